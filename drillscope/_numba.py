@@ -1,0 +1,70 @@
+"""Import numba with an on-disk cache that is always writable and never stale.
+
+numba caches a compiled function beside its source and checks only that one file's time
+stamp, so a kernel that calls a changed function in another module can load stale machine
+code; and in a read-only install without a writable home, ``cache=True`` fails. Unless the
+user set ``NUMBA_CACHE_DIR``, drillscope therefore caches in a folder keyed by a hash of
+its own kernel sources, under the first writable of ``$XDG_CACHE_HOME/drillscope`` (or
+``~/.cache/drillscope``) and the system temporary folder.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["njit", "cache_dir"]
+
+_HERE = Path(__file__).resolve().parent
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe"):
+            pass
+        return True
+    except OSError:
+        return False
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha256()
+    for path in sorted(_HERE.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _choose_cache_dir() -> str | None:
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    key = f"numba-{_source_hash()}"
+    home_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    user = os.getuid() if hasattr(os, "getuid") else "user"
+    for base in (home_cache / "drillscope", Path(tempfile.gettempdir()) / f"drillscope-{user}"):
+        if _writable(base / key):
+            return str(base / key)
+    return None
+
+
+_chosen = _choose_cache_dir()
+if _chosen is not None:
+    os.environ["NUMBA_CACHE_DIR"] = _chosen
+
+import numba  # noqa: E402  (numba reads NUMBA_CACHE_DIR when first imported)
+
+if _chosen is not None:
+    numba.config.CACHE_DIR = _chosen
+
+
+def cache_dir() -> str:
+    """Where numba caches compiled functions in this process."""
+    return str(numba.config.CACHE_DIR or _HERE / "__pycache__")
+
+
+def njit(func):  # type: ignore[no-untyped-def]
+    """``numba.njit`` with drillscope's settings: cached, numpy error model."""
+    return numba.njit(cache=True, error_model="numpy")(func)

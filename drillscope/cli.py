@@ -1,0 +1,197 @@
+"""The ``drillscope`` command line.
+
+Every command turns bad input (a :class:`~drillscope.errors.DrillscopeError`) into one
+sentence on standard error and exit code 2; any other failure is an internal error, exit
+code 1 (set ``DRILLSCOPE_DEBUG=1`` for the traceback). Heavy libraries are imported inside
+the commands so that ``drillscope --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from functools import wraps
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+import typer
+
+from . import __version__
+from .errors import DrillscopeError
+
+app = typer.Typer(
+    name="drillscope",
+    help="What the bit was doing, from surface drilling data.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _fail(message: str, code: int) -> None:
+    typer.echo(f"drillscope: error: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _guarded(func: Callable[..., Any]) -> Callable[..., Any]:
+    @wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except DrillscopeError as exc:
+            _fail(str(exc), 2)
+        except typer.Exit:
+            raise
+        except Exception as exc:  # internal error: exit 1, traceback on request
+            if os.environ.get("DRILLSCOPE_DEBUG"):
+                raise
+            _fail(f"internal error: {type(exc).__name__}: {exc} (set DRILLSCOPE_DEBUG=1 for the traceback)", 1)
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"drillscope {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True, help="Print the version."),
+) -> None:
+    """What the bit was doing, from surface drilling data."""
+
+
+@app.command()
+@_guarded
+def simulate(
+    scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (or use --preset)."),
+    preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild."),
+    out: Path = typer.Option(..., "--out", "-o", help="Output log file; the suffix picks the format (.csv)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML; the scenario's [string] table overrides it."),
+    duration: Optional[float] = typer.Option(None, help="Override the duration [s]."),
+    rate: Optional[float] = typer.Option(None, help="Override the output rate [Hz]."),
+    seed: Optional[int] = typer.Option(None, help="Override the noise seed."),
+    fmt: Optional[str] = typer.Option(None, "--format", help="Output format plugin name (default: by suffix)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
+) -> None:
+    """Simulate a scenario and write the surface log with its ground truth."""
+    from .errors import ScenarioError
+    from .formats import writer_for
+    from .metrics import crossing_period, swing_index
+    from .params import load_string
+    from .scenario import load_preset, load_scenario
+    from .simulate import simulate as run
+
+    if (scenario is None) == (preset is None):
+        raise ScenarioError("give either a scenario file or --preset NAME, not both or neither.")
+    if out.exists() and not force:
+        raise ScenarioError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+    if not out.parent.is_dir():
+        raise ScenarioError(f"{out}: the folder {out.parent} does not exist; create it or choose another --out.")
+    writer = writer_for(out, fmt)
+    base = load_string(string)
+    sc = load_preset(preset, base) if preset is not None else load_scenario(scenario, base)  # type: ignore[arg-type]
+    for name, value in (("duration", duration), ("output_rate", rate)):
+        if value is not None and not value > 0:
+            raise ScenarioError(f"--{'rate' if name == 'output_rate' else name} = {value:g} must be positive.")
+    if seed is not None and seed < 0:
+        raise ScenarioError(f"--seed = {seed} must be a whole number >= 0.")
+    sc = sc.with_(
+        duration=duration or sc.duration, output_rate=rate or sc.output_rate,
+        seed=sc.seed if seed is None else seed,
+    )
+    sim = run(sc)
+    log = sim.log()
+    writer.write(log, out)
+    if not quiet:
+        t, wb = log.time, log["truth_bit_speed"]
+        late = t >= min(30.0, 0.5 * t[-1])
+        typer.echo(f"wrote {out} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
+        ssi = swing_index(wb[late])
+        period = f", period {crossing_period(t[late], wb[late]):.2f} s" if ssi >= 0.05 else ", no oscillation"
+        typer.echo(
+            f"bit speed after {t[late][0]:g} s: {wb[late].min():.2f} to {wb[late].max():.2f} rad/s, "
+            f"swing index {ssi:.2f}{period}"
+        )
+
+
+@app.command()
+@_guarded
+def design(
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML (default: the paper's)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
+) -> None:
+    """Print the reduced model, the LQR gains and the Kalman gains."""
+    import numpy as np
+
+    from .design import PAPER_QC, PAPER_QN, PAPER_RC, PAPER_RN
+    from .design import design as run_design
+    from .params import load_string
+    from .reduced import reduced_model
+
+    model = reduced_model(load_string(string))
+    d = run_design(model)
+
+    def arr(a: np.ndarray) -> Any:
+        a = np.asarray(a)
+        if np.iscomplexobj(a):
+            return [[float(z.real), float(z.imag)] for z in a]
+        return a.tolist()
+
+    doc = {
+        "string": str(string) if string else "paper",
+        "J1": model.J1, "J2": model.J2, "kT": model.kT, "cT": model.cT,
+        "A_m": arr(model.A_m), "B_m": arr(model.B_m), "B_dm": arr(model.B_dm),
+        "A0": arr(model.A0), "B0": arr(model.B0), "C0": arr(model.C0), "D0": arr(model.D0),
+        "lqr": {"Qc": list(PAPER_QC), "Rc": PAPER_RC, "K": arr(d.K), "poles": arr(d.controller_poles),
+                "controllable": d.controllable},
+        "kalman": {"Q": PAPER_QN, "R": list(PAPER_RN), "L": arr(d.L), "poles": arr(d.estimator_poles),
+                   "observable": d.observable},
+    }
+    if as_json:
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    np.set_printoptions(precision=5, suppress=False, linewidth=100)
+    lines = [
+        f"reduced model (eqs 17-26) from {doc['string']} parameters",
+        f"  J1 = {model.J1:g} kg·m²   J2 = {model.J2:g} kg·m²   kT = {model.kT:.5g} N·m/rad   cT = {model.cT:.5g} N·m·s/rad",
+        f"  A_m =\n{np.array2string(model.A_m, prefix='  ')}",
+        f"  B_m = {model.B_m.ravel()}   B_dm = {model.B_dm.ravel()}",
+        f"  A0 =\n{np.array2string(model.A0, prefix='  ')}",
+        f"  B0 = {model.B0.ravel()}   D0 = {model.D0.ravel()}",
+        f"  C0 =\n{np.array2string(model.C0, prefix='  ')}",
+        f"LQR (eq 31), Qc = diag{PAPER_QC}, Rc = {PAPER_RC:g}: {'controllable' if d.controllable else 'NOT controllable'}",
+        f"  K = {np.array2string(d.K, precision=2)}",
+        f"  closed-loop poles = {np.array2string(d.controller_poles, precision=4)} 1/s",
+        f"Kalman estimator (eqs 27-28), Q = {PAPER_QN:g}, R = {PAPER_RN[0]:g}·I: {'observable' if d.observable else 'NOT observable'}",
+        f"  L =\n{np.array2string(d.L, prefix='  ', precision=5)}",
+        f"  estimator poles = {np.array2string(d.estimator_poles, precision=4)} 1/s",
+    ]
+    typer.echo("\n".join(lines))
+
+
+@app.command()
+@_guarded
+def presets() -> None:
+    """List the bundled simulation presets."""
+    from .scenario import load_preset, preset_names
+
+    for name in preset_names():
+        typer.echo(f"{name:8s} {load_preset(name).description}")
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Entry point; returns the exit code (tests call it with ``argv``)."""
+    try:
+        app(args=argv, prog_name="drillscope")
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,176 @@
+"""Top-drive controllers closed around the high-fidelity model.
+
+Three controllers, each a thin object that packs itself into the vector the compiled
+integrator reads:
+
+* :class:`OpenLoop`: constant motor torque (energy checks, free run-down).
+* :class:`PI`: the paper's reference case, PI on top-drive speed.
+* :class:`LQG`: the paper's Fig. 5 loop: the Kalman estimator of eq (27), driven by the
+  surface measurements ``(φr, φ̇r)`` and the applied torque only, feeding control law (30)
+  with the LQR gains of eq (31).
+
+Motor torque is clamped to ``[0, torque_limit]``. With ``anti_windup`` (default) the
+integrators stop while the clamp is active and the error would drive further into it
+(conditional integration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._numba import njit
+from .params import DrillString
+from .reduced import reduced_model
+
+__all__ = ["OpenLoop", "PI", "LQG", "Controller", "KINDS"]
+
+KINDS = ("open", "pi", "lqg")
+
+# packed controller vector
+_KIND, _SETPOINT, _KP, _KI, _LIMIT, _TORQUE, _AW = range(7)
+_K0 = 7  # four LQR gains
+_L0 = 11  # 5x2 Kalman gain, row-major
+_A0 = 21  # 5x5 A0, row-major
+_B0 = 46  # 5 B0
+N_CTL = 51
+
+
+@dataclass(frozen=True)
+class OpenLoop:
+    """Constant motor torque ``torque`` [N·m] (clamped to ``[0, torque_limit]``)."""
+
+    torque: float = 0.0
+    torque_limit: float = 1e5
+
+    def pack(self, string: DrillString) -> np.ndarray:
+        v = np.zeros(N_CTL)
+        v[_KIND], v[_TORQUE], v[_LIMIT] = 0, self.torque, self.torque_limit
+        return v
+
+
+@dataclass(frozen=True)
+class PI:
+    """PI control of top-drive speed.
+
+    ``T = kp·(v_ref - φ̇r) + ki·∫(v_ref - φ̇r)dt`` clamped to ``[0, torque_limit]``.
+
+    Attributes
+    ----------
+    setpoint : float
+        Reference speed v_ref [rad/s].
+    kp : float
+        Proportional gain [N·m·s/rad].
+    ki : float
+        Integral gain [N·m/rad].
+    torque_limit : float
+        Motor torque limit [N·m].
+    anti_windup : bool
+        Conditional integration while clamped.
+    """
+
+    setpoint: float = 11.6
+    kp: float = 1e4
+    ki: float = 2e3
+    torque_limit: float = 1e5
+    anti_windup: bool = True
+
+    def pack(self, string: DrillString) -> np.ndarray:
+        v = np.zeros(N_CTL)
+        v[_KIND], v[_SETPOINT], v[_KP], v[_KI] = 1, self.setpoint, self.kp, self.ki
+        v[_LIMIT], v[_AW] = self.torque_limit, float(self.anti_windup)
+        return v
+
+
+@dataclass(frozen=True)
+class LQG:
+    """LQR law (30) on Kalman estimates (27), both designed on the reduced model.
+
+    Attributes
+    ----------
+    setpoint : float
+        Reference speed v_ref [rad/s].
+    Qc, Rc, Qn, Rn
+        Design weights, see :func:`drillscope.design.design`; defaults are the paper's.
+    torque_limit : float
+        Motor torque limit [N·m].
+    anti_windup : bool
+        Conditional integration of both integral terms of (30) while clamped.
+    """
+
+    setpoint: float = 11.6
+    Qc: tuple[float, ...] = (200.0, 200.0, 300.0, 300.0)
+    Rc: float = 0.01
+    Qn: float = 35.0
+    Rn: tuple[float, float] = (1e-5, 1e-5)
+    torque_limit: float = 1e5
+    anti_windup: bool = True
+    design_string: DrillString | None = field(default=None, compare=False)
+
+    def pack(self, string: DrillString) -> np.ndarray:
+        from .design import design
+
+        model = reduced_model(self.design_string or string)
+        d = design(model, self.Qc, self.Rc, self.Qn, self.Rn)
+        v = np.zeros(N_CTL)
+        v[_KIND], v[_SETPOINT], v[_LIMIT] = 2, self.setpoint, self.torque_limit
+        v[_AW] = float(self.anti_windup)
+        v[_K0:_L0] = d.K
+        v[_L0:_A0] = d.L.ravel()
+        v[_A0:_B0] = model.A0.ravel()
+        v[_B0:N_CTL] = model.B0.ravel()
+        return v
+
+
+Controller = OpenLoop | PI | LQG
+
+
+@njit
+def _clamp(u, limit):  # type: ignore[no-untyped-def]
+    return min(max(u, 0.0), limit)
+
+
+@njit
+def _hold(u, limit, err, aw):  # type: ignore[no-untyped-def]
+    """True when conditional integration stops the integrator."""
+    return aw > 0.5 and ((u > limit and err > 0.0) or (u < 0.0 and err < 0.0))
+
+
+@njit
+def controller(s, c, ds):  # type: ignore[no-untyped-def]
+    """Motor torque [N·m]; writes the controller-state derivatives into ``ds``.
+
+    Controller states: ``s[12]`` surface integral, ``s[13]`` bit integral (LQG),
+    ``s[14:19]`` the estimate of ``[φr, φb, φ̇r, φ̇b, x_dm]`` (LQG).
+    """
+    kind = int(c[_KIND])
+    limit = c[_LIMIT]
+    for i in range(12, 19):
+        ds[i] = 0.0
+    if kind == 0:
+        return _clamp(c[_TORQUE], limit)
+    ref = c[_SETPOINT]
+    err_r = ref - s[4]
+    if kind == 1:
+        u = c[_KP] * err_r + c[_KI] * s[12]
+        if not _hold(u, limit, err_r, c[_AW]):
+            ds[12] = err_r
+        return _clamp(u, limit)
+    # LQG: control law (30) on the measured surface and estimated bit states
+    err_b = ref - s[17]
+    u = c[_K0] * s[12] + c[_K0 + 1] * s[13] + c[_K0 + 2] * err_r + c[_K0 + 3] * err_b
+    if not _hold(u, limit, c[_K0] * err_r + c[_K0 + 1] * err_b, c[_AW]):
+        ds[12] = err_r
+        ds[13] = err_b
+    torque = _clamp(u, limit)
+    # estimator (27): y = [φr, φ̇r] measured at the surface
+    inn0 = s[0] - s[14]
+    inn1 = s[4] - s[16]
+    for i in range(5):
+        acc = c[_B0 + i] * torque
+        for j in range(5):
+            acc += c[_A0 + 5 * i + j] * s[14 + j]
+        acc += c[_L0 + 2 * i] * inn0 + c[_L0 + 2 * i + 1] * inn1
+        ds[14 + i] = acc
+    return torque

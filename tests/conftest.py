@@ -1,0 +1,33 @@
+"""Shared fixtures: preset simulations are run once per test session."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from drillscope.scenario import load_preset
+from drillscope.simulate import Simulation, simulate
+
+
+@lru_cache(maxsize=None)
+def preset_simulation(name: str) -> Simulation:
+    return simulate(load_preset(name))
+
+
+@pytest.fixture(scope="session")
+def pi_sim() -> Simulation:
+    return preset_simulation("pi")
+
+
+@pytest.fixture(scope="session")
+def lqg_sim() -> Simulation:
+    return preset_simulation("lqg")
+
+
+def after(sim: Simulation, t0: float) -> tuple[np.ndarray, np.ndarray]:
+    """Time and true bit speed from ``t0`` on."""
+    t = sim.trajectory.t
+    m = t >= t0
+    return t[m], sim.trajectory.states[m, 7]
