@@ -1,7 +1,8 @@
 """CSV format plugin: drillscope's own CSV layout.
 
 Layout: one header line of ``role [unit]`` columns, the first being ``time [s]``, then one
-row per sample, comma-separated, numbers in ``%.10g``. Roles are the canonical ones of
+row per sample, comma-separated, numbers in their shortest exact form (a round trip
+returns the same bits). Roles are the canonical ones of
 :data:`drillscope.log.ROLES` and units their SI units; ground truth columns start with
 ``truth_``. Field CSV exports with vendor mnemonics are the ingest issue's reader.
 """
@@ -40,11 +41,12 @@ class CsvFormat:
 
     def write(self, log: Log, path: Path) -> None:
         """Write ``log`` atomically (an existing file is replaced whole or not at all)."""
-        roles = list(log.channels)
-        header = ",".join(["time [s]"] + [f"{r} [{log.channels[r].unit}]" for r in roles])
-        data = np.column_stack([log.time] + [log.channels[r].values for r in roles])
+        import pandas as pd
+
+        columns = {"time [s]": log.time}
+        columns.update({f"{role} [{ch.unit}]": ch.values for role, ch in log.channels.items()})
         buffer = io.StringIO()
-        np.savetxt(buffer, data, delimiter=",", fmt="%.10g", header=header, comments="")
+        pd.DataFrame(columns).to_csv(buffer, index=False, lineterminator="\n")
         atomic_write_bytes(path, buffer.getvalue().encode("utf-8"))
 
     def read(self, path: Path) -> Log:

@@ -1,0 +1,84 @@
+"""Format plugins: entry-point discovery, broken plugins, atomic writes."""
+
+from __future__ import annotations
+
+import os
+import re
+from importlib.metadata import EntryPoint
+
+import numpy as np
+import pytest
+
+from drillscope.errors import FormatError
+from drillscope.formats import ENTRY_POINT_GROUP, load_plugins, plugins, reader_for, writer_for
+from drillscope.log import Channel, Log
+from drillscope.tomlio import atomic_write_bytes
+
+
+def test_csv_plugin_registered_by_entry_point():
+    found = plugins()
+    assert "csv" in found and ".csv" in found["csv"].suffixes
+
+
+def test_third_party_plugin_through_hand_built_entry_point():
+    ep = EntryPoint(name="csv", value="drillscope_csv:CsvFormat", group=ENTRY_POINT_GROUP)
+    assert set(load_plugins([ep])) == {"csv"}
+
+
+def test_broken_plugin_warns_and_the_rest_work():
+    eps = [
+        EntryPoint(name="broken", value="no_such_module_xyz:Reader", group=ENTRY_POINT_GROUP),
+        EntryPoint(name="notaplugin", value="os:path", group=ENTRY_POINT_GROUP),
+        EntryPoint(name="csv", value="drillscope_csv:CsvFormat", group=ENTRY_POINT_GROUP),
+    ]
+    with pytest.warns(UserWarning, match="failed to load") as record:
+        found = load_plugins(eps)
+    assert set(found) == {"csv"} and len(record) == 2
+
+
+def test_unknown_format_names_installed(tmp_path):
+    with pytest.raises(FormatError, match=r"installed: csv \(\.csv\)"):
+        writer_for(tmp_path / "x.csv", "parquet")
+    garbage = tmp_path / "x.bin"
+    garbage.write_bytes(b"\x00\x01")
+    with pytest.raises(FormatError, match="no installed reader recognises"):
+        reader_for(garbage)
+
+
+def test_csv_round_trip_exact_layout(tmp_path):
+    t = np.arange(5) * 0.1
+    log = Log(time=t, channels={"surface_speed": Channel(np.array([1.0, 2, 3, 4, 5]), "rad/s", "x", "rad/s")})
+    path = tmp_path / "a.csv"
+    writer_for(path).write(log, path)
+    assert path.read_text().splitlines()[0] == "time [s],surface_speed [rad/s]"
+    back = reader_for(path).read(path)
+    assert np.array_equal(back.time, t) and np.array_equal(back["surface_speed"], log["surface_speed"])
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("time [s],bogus [m]\n0,1\n", "column 2 'bogus [m]' is not a canonical"),
+        ("time [s],surface_speed [rpm]\n0,1\n", "gives surface_speed in 'rpm'"),
+        ("time [s],surface_speed [rad/s]\n0,abc\n", "not a drillscope CSV log"),
+    ],
+)
+def test_csv_reader_errors_name_the_place(tmp_path, text, fragment):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(FormatError, match=re.escape(fragment)):
+        reader_for(path).read(path)
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    path = tmp_path / "out.csv"
+    path.write_bytes(b"old contents")
+
+    def boom(fd: int) -> None:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(os, "fsync", boom)
+    with pytest.raises(OSError):
+        atomic_write_bytes(path, b"new contents that never land")
+    assert path.read_bytes() == b"old contents"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.csv"]
