@@ -88,20 +88,24 @@ def bit_torque(w, Td, WR, Jb, fr, rule):  # type: ignore[no-untyped-def]
     a = abs(w)
     D = s * Td
     t_plus = WR * f_plus(a, fr)
-    t_minus0 = WR * f_minus(a, 0.0, fr)
+    # eq (12) as t_minus(acc) = WR·(f0 - k1·g(acc)); only g depends on the acceleration
+    inv_nu = 1.0 / fr[_NU]
+    k1 = (fr[_F] + fr[_DF] / (1.0 + a * inv_nu) - fr[_F2]) / fr[_F2]
+    u0 = a * inv_nu
+    t_minus0 = WR * (fr[_F0] - k1 / (1.0 + u0 * u0))
     if D > t_plus:
         mag = t_plus
-    elif D < t_minus0 or rule == 1:
-        # lower branch: resolve the tau * acceleration term of eq (14)
-        mag = t_minus0
-        for _ in range(_FIXED_POINT_ITERATIONS):
-            mag = WR * f_minus(a, (D - mag) / Jb, fr)
-    elif rule == 2:
+    elif rule == 2 and D >= t_minus0:
         mag = D
     else:
+        # lower branch (or the mean with it in the band): resolve the τ·φ̈b term of eq (14)
+        upper = 0.0 if (D < t_minus0 or rule == 1) else 1.0
+        c_acc = fr[_TAU] * inv_nu / Jb
         mag = t_minus0
         for _ in range(_FIXED_POINT_ITERATIONS):
-            mag = 0.5 * (t_plus + WR * f_minus(a, (D - mag) / Jb, fr))
+            u = u0 - c_acc * (D - mag)
+            t_minus = WR * (fr[_F0] - k1 / (1.0 + u * u))
+            mag = t_minus + upper * 0.5 * (t_plus - t_minus)
     t_f = s * mag
     if a < fr[_DV] and mag >= abs(Td):
         return Td, t_f

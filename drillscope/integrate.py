@@ -237,17 +237,29 @@ def integrate_reference(
     method: str = "LSODA",
     rtol: float = 1e-8,
     atol: float = 1e-8,
+    max_step: float = 0.01,
+    max_evaluations: int = 5_000_000,
     rule: str = "mean",
     coupling: str = "consistent",
 ) -> Trajectory:
-    """Integrate the same right-hand side with ``scipy.integrate.solve_ivp``."""
+    """Integrate the same right-hand side with ``scipy.integrate.solve_ivp``.
+
+    ``max_step`` defaults to 0.01 s: without a step limit LSODA's stiff mode can stall on
+    the friction-branch switches (measured: more than 60 s for 150 s of the pi preset at
+    several tolerances). More than ``max_evaluations`` right-hand-side calls raise
+    ``RuntimeError`` instead of running on.
+    """
     from scipy.integrate import solve_ivp
 
     rule_i, coupling_i = _codes(rule, coupling)
     p, c = pack_string(string), controller.pack(string)
     aux = np.empty(N_AUX)
+    calls = [0]
 
     def f(_t: float, y: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        if calls[0] > max_evaluations:
+            raise RuntimeError(f"solve_ivp {method} needed more than {max_evaluations} evaluations")
         dy = np.empty(N_STATE)
         rhs(y, p, c, rule_i, coupling_i, dy, aux)
         return dy
@@ -255,7 +267,8 @@ def integrate_reference(
     n_out = int(math.floor(duration * output_rate + 1e-9)) + 1
     t_eval = np.arange(n_out) / output_rate
     s0 = initial_state() if state0 is None else np.asarray(state0, dtype=np.float64)
-    sol = solve_ivp(f, (0.0, t_eval[-1]), s0, method=method, t_eval=t_eval, rtol=rtol, atol=atol)
+    sol = solve_ivp(f, (0.0, t_eval[-1]), s0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                    max_step=max_step)
     if not sol.success:
         raise RuntimeError(f"solve_ivp failed: {sol.message}")
     states = sol.y.T.copy()
