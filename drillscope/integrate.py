@@ -37,6 +37,8 @@ __all__ = ["Trajectory", "integrate", "integrate_reference", "initial_state", "D
 DEFAULT_RTOL = 1e-6
 #: Largest step [s]; keeps the controller and the wall contact resolved.
 MAX_STEP = 0.05
+#: Step budget of one integration; beyond it the parameters are too stiff to be useful.
+_MAX_STEPS = 20_000_000
 _SCALE = np.array([1.0] * 8 + [0.01, 0.01, 0.1, 0.1] + [1.0] * 6 + [1e4])
 
 
@@ -100,7 +102,7 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax):  # type: ig
     t_end = (n_out - 1) * dt
     while i_out < n_out:
         h = min(h, t_end - t)
-        if h < 1e-12 * max(1.0, t):
+        if h < 1e-12 * max(1.0, t) or n_acc + n_rej >= _MAX_STEPS:
             return states[:i_out], aux_out[:i_out], n_acc, n_rej
         for j in range(n):
             tmp[j] = y[j] + h * (0.2 * k1[j])
@@ -208,7 +210,8 @@ def integrate(
     Raises
     ------
     ScenarioError
-        When the step size collapses (parameters too stiff for the integrator).
+        When the step size collapses or the step budget runs out (parameters too stiff or
+        unstable for the integrator).
     """
     rule_i, coupling_i = _codes(rule, coupling)
     dt = 1.0 / output_rate
@@ -221,8 +224,9 @@ def integrate(
     if states.shape[0] < n_out:
         t_stop = (states.shape[0] - 1) * dt
         raise ScenarioError(
-            f"the integration step collapsed near t = {t_stop:.3f} s; the parameters make the "
-            "model too stiff or unstable, check the string and controller values."
+            f"the integration stopped near t = {t_stop:.3f} s (step collapsed or over "
+            f"{_MAX_STEPS} steps); the parameters make the model too stiff or unstable, check "
+            "the string, controller and initial values."
         )
     return Trajectory(np.arange(n_out) * dt, states, aux, int(steps), int(rejected))
 

@@ -85,6 +85,15 @@ def test_friction_rule_is_a_named_choice():
     assert bit["mean"].min() < 1.0
 
 
+def test_diverging_state_is_a_clear_error():
+    from drillscope.errors import ScenarioError
+    from drillscope.integrate import initial_state
+
+    sc = load_preset("pi")
+    with pytest.raises(ScenarioError, match="the integration stopped near t = 0.000 s"):
+        integrate(sc.string, sc.controller, 1.0, state0=initial_state(speeds=(1e300, 0, 0, 0)))
+
+
 def test_output_rate_and_duration():
     sc = load_preset("pi")
     tr = integrate(sc.string, sc.controller, 2.5, 10.0)
