@@ -176,6 +176,66 @@ def design(
 
 @app.command()
 @_guarded
+def inspect(
+    log_path: Path = typer.Argument(..., metavar="LOG", help="Log file to read."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
+    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
+    fmt: Optional[str] = typer.Option(None, "--format", help="Reader plugin name (default: by suffix, then sniffing)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
+) -> None:
+    """Show what a reader found in a log: channels, units, time base, gaps, warnings."""
+    import numpy as np
+
+    from .formats import reader_for
+    from .mnemonics import load_channel_map, parse_map_option
+    from .qc import step_stats
+
+    spec = load_channel_map(channel_map) if channel_map else {}
+    spec.update(parse_map_option(mapping or []))
+    reader = reader_for(log_path, fmt)
+    log = reader.read(log_path, channel_map=spec or None, policy=policy)
+    steps = step_stats(log.time)
+    doc = {
+        "source": log.source,
+        "reader": f"{reader.name} {reader.version}",
+        "samples": len(log),
+        "start_time": log.start_time.isoformat() if log.start_time else None,
+        "duration_s": float(log.time[-1] - log.time[0]) if len(log) else 0.0,
+        **steps,
+        "channels": [
+            {"role": role, "unit": ch.unit, "source_name": ch.source_name, "source_unit": ch.source_unit,
+             "conversion": ch.conversion, "valid": int(np.isfinite(ch.values).sum())}
+            for role, ch in log.channels.items()
+        ],
+        "gaps": [list(g) for g in log.gaps],
+        "rotating": [list(r) for r in log.rotating],
+        "warnings": log.warnings,
+        "history": log.history,
+    }
+    if as_json:
+        typer.echo(json.dumps(doc, indent=2))
+        return
+    lines = [
+        f"{log.source}: read by {doc['reader']}, {doc['samples']} samples over {doc['duration_s']:g} s"
+        + (f" from {doc['start_time']}" if doc["start_time"] else ""),
+        f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
+        f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)",
+        f"{'role':24s} {'source name':24s} {'source unit':12s} {'SI unit':8s} {'conversion':18s} valid",
+    ]
+    for ch in doc["channels"]:
+        lines.append(f"{ch['role']:24s} {ch['source_name']:24s} {ch['source_unit']:12s} {ch['unit']:8s} "
+                     f"{ch['conversion']:18s} {ch['valid']}")
+    lines.append(f"gaps: {len(log.gaps)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.gaps[:20])
+                 + (f"\n  ... {len(log.gaps) - 20} more" if len(log.gaps) > 20 else ""))
+    lines.append(f"rotating segments: {len(log.rotating)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.rotating[:20])
+                 + (f"\n  ... {len(log.rotating) - 20} more" if len(log.rotating) > 20 else ""))
+    lines.append(f"warnings: {len(log.warnings)}" + "".join(f"\n  {w}" for w in log.warnings))
+    typer.echo("\n".join(lines))
+
+
+@app.command()
+@_guarded
 def presets() -> None:
     """List the bundled simulation presets."""
     from .scenario import load_preset, preset_names

@@ -85,7 +85,8 @@ def writer_for(path: str | os.PathLike[str], fmt: str | None = None) -> FormatPl
 
 
 def reader_for(path: str | os.PathLike[str], fmt: str | None = None) -> FormatPlugin:
-    """The plugin that reads ``path``: by ``fmt`` name, else by suffix, else by sniffing."""
+    """The plugin that reads ``path``: by ``fmt`` name, else the one plugin that claims its
+    suffix, else the first that recognises its content (suffix claimants first)."""
     path = Path(path)
     available = plugins()
     if fmt is not None:
@@ -93,6 +94,8 @@ def reader_for(path: str | os.PathLike[str], fmt: str | None = None) -> FormatPl
             raise FormatError(f"{path}: no format named {fmt!r} is installed; installed: {_installed()}.")
         return available[fmt]
     by_suffix = [p for p in available.values() if path.suffix.lower() in p.suffixes]
+    if len(by_suffix) == 1:
+        return by_suffix[0]  # its reader says precisely what is wrong with a broken file
     for plugin in by_suffix + [p for p in available.values() if p not in by_suffix]:
         if plugin.sniff(path):
             return plugin

@@ -97,6 +97,10 @@ class Log:
         Processing steps applied, in order.
     metadata : dict of str to str
         Free-form facts (scenario name, seed, ...).
+    gaps : list of (float, float)
+        Intervals [s] with no samples, longer than the quality-control gap limit.
+    rotating : list of (float, float)
+        Intervals [s] where the string rotates (surface speed above about 5 rpm).
     """
 
     time: np.ndarray
@@ -107,6 +111,8 @@ class Log:
     warnings: list[str] = field(default_factory=list)
     history: list[str] = field(default_factory=list)
     metadata: dict[str, str] = field(default_factory=dict)
+    gaps: list[tuple[float, float]] = field(default_factory=list)
+    rotating: list[tuple[float, float]] = field(default_factory=list)
 
     def __getitem__(self, role: str) -> np.ndarray:
         return self.channels[role].values

@@ -47,27 +47,16 @@ def test_unknown_format_names_installed(tmp_path):
 
 def test_csv_round_trip_exact_layout(tmp_path):
     t = np.arange(5) * 0.1
-    log = Log(time=t, channels={"surface_speed": Channel(np.array([1.0, 2, 3, 4, 5]), "rad/s", "x", "rad/s")})
+    log = Log(time=t, channels={
+        "surface_speed": Channel(np.array([1.0, 2, 3, 4, 5]), "rad/s", "x", "rad/s"),
+        "surface_torque": Channel(np.array([1e4, 2e4, 3e4, 4e4, 5.5e4]), "N·m", "y", "N·m"),
+    })
     path = tmp_path / "a.csv"
     writer_for(path).write(log, path)
-    assert path.read_text().splitlines()[0] == "time [s],surface_speed [rad/s]"
+    assert path.read_text().splitlines()[0] == "time [s],surface_speed [rad/s],surface_torque [N·m]"
     back = reader_for(path).read(path)
     assert np.array_equal(back.time, t) and np.array_equal(back["surface_speed"], log["surface_speed"])
-
-
-@pytest.mark.parametrize(
-    "text, fragment",
-    [
-        ("time [s],bogus [m]\n0,1\n", "column 2 'bogus [m]' is not a canonical"),
-        ("time [s],surface_speed [rpm]\n0,1\n", "gives surface_speed in 'rpm'"),
-        ("time [s],surface_speed [rad/s]\n0,abc\n", "not a drillscope CSV log"),
-    ],
-)
-def test_csv_reader_errors_name_the_place(tmp_path, text, fragment):
-    path = tmp_path / "bad.csv"
-    path.write_text(text)
-    with pytest.raises(FormatError, match=re.escape(fragment)):
-        reader_for(path).read(path)
+    assert back.channels["surface_torque"].conversion == "none"
 
 
 def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):

@@ -1,0 +1,127 @@
+"""Vendor channel mnemonics and explicit channel maps.
+
+:data:`ALIASES` maps each canonical role (plus ``time`` and ``date``) to the mnemonics that
+name it in field exports, compared after :func:`normalise_name` (upper case, letters and
+digits only). Anything the table misses, and headerless files, are mapped explicitly with a
+:class:`ChannelMap`: from ``--map ROLE=COLUMN[:UNIT]`` on the command line, or from a TOML
+file::
+
+    [channels]
+    time = { column = 1, unit = "s" }            # 1-based column number ...
+    surface_speed = { column = "TD_RPM", unit = "rpm" }   # ... or header name
+    surface_torque = { column = 9, unit = "ft.lbf", scale = 1.0 }
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from .errors import FormatError
+from .log import ROLES
+from .tomlio import read_toml
+
+__all__ = ["ALIASES", "DEFAULT_UNITS", "ColumnSpec", "ChannelMap", "normalise_name", "match_role",
+           "load_channel_map", "parse_map_option"]
+
+ALIASES: dict[str, tuple[str, ...]] = {
+    "time": ("TIME", "TIMES", "ELAPSED", "ELAPSEDTIME", "ETIM", "ETIME", "TIMESTAMP", "DATETIME", "TIMEDATE"),
+    "date": ("DATE", "YYYYMMDD"),
+    "surface_speed": ("RPM", "TDRPM", "SRPM", "TOPDRIVERPM", "ROTARYSPEED", "SURFACERPM", "RPMA", "TDSPEED",
+                      "ROTARYRPM", "SURFACESPEED", "TOPDRIVESPEED", "TDSRPM", "ROTSPEED"),
+    "surface_torque": ("TQ", "TQA", "STOR", "TORQUE", "SURFACETORQUE", "TDTORQUE", "TOPDRIVETORQUE", "TRQ",
+                       "TDTQ", "STQ", "ROTARYTORQUE", "TORQUEA", "TDSTORQUE"),
+    "surface_angle": ("TDANGLE", "SURFACEANGLE", "ROTARYANGLE", "TOPDRIVEANGLE"),
+    "hook_load": ("HKLD", "HKL", "HKLA", "HOOKLOAD"),
+    "wob": ("WOB", "SWOB", "WOBA", "WEIGHTONBIT"),
+    "bit_depth": ("BITDEPTH", "DBTM", "BDEP", "BITPOSITION", "BITDEPTHMD"),
+    "hole_depth": ("HOLEDEPTH", "DMEA", "DEPTH", "DEPT", "HDEP", "HOLEDEPTHMD"),
+    "downhole_speed": ("DHRPM", "BITRPM", "DOWNHOLERPM", "BHARPM", "MWDRPM"),
+}
+# canonical role names (as drillscope itself writes them) always match
+for _role in ROLES:
+    if _role in ALIASES:
+        ALIASES[_role] = ALIASES[_role] + (re.sub(r"[^A-Z0-9]", "", _role.upper()),)
+
+#: Units implied by a mnemonic when the header gives none.
+DEFAULT_UNITS = {"RPM": "rpm", "TDRPM": "rpm", "SRPM": "rpm", "TOPDRIVERPM": "rpm", "SURFACERPM": "rpm",
+                 "RPMA": "rpm", "ROTARYRPM": "rpm", "TDSRPM": "rpm", "DHRPM": "rpm", "BITRPM": "rpm",
+                 "DOWNHOLERPM": "rpm", "BHARPM": "rpm", "MWDRPM": "rpm"}
+
+
+def normalise_name(name: str) -> str:
+    """Upper case, letters and digits only: ``"Top Drive RPM"`` -> ``"TOPDRIVERPM"``."""
+    return re.sub(r"[^A-Z0-9]", "", name.upper())
+
+
+_LOOKUP = {alias: role for role, aliases in ALIASES.items() for alias in aliases}
+
+
+def match_role(name: str) -> str | None:
+    """The role a header name stands for, or ``None``."""
+    if name in ROLES:
+        return name
+    return _LOOKUP.get(normalise_name(name))
+
+
+@dataclass(frozen=True)
+class ColumnSpec:
+    """Where a role is in a file and in which unit.
+
+    Attributes
+    ----------
+    column : str or int
+        Header name, or 1-based column number.
+    unit : str or None
+        Unit of the values (``None``: from the header or the mnemonic).
+    scale : float
+        Extra factor applied before the unit conversion (e.g. psi-scaled torque) [-].
+    """
+
+    column: str | int
+    unit: str | None = None
+    scale: float = 1.0
+
+
+ChannelMap = dict[str, ColumnSpec]
+_MAP_ROLES = ("time", "date", *ROLES)
+
+
+def _spec(role: str, value: Any, where: str) -> ColumnSpec:
+    if role not in _MAP_ROLES:
+        raise FormatError(f"{where}: unknown role {role!r}; map one of time, date, {', '.join(r for r in ROLES if not r.startswith('truth_'))}.")
+    if not isinstance(value, Mapping) or "column" not in value or set(value) - {"column", "unit", "scale"}:
+        raise FormatError(f"{where}: {role} must be written {{ column = NAME or NUMBER, unit = \"...\", scale = 1.0 }}.")
+    column, unit, scale = value["column"], value.get("unit"), value.get("scale", 1.0)
+    if isinstance(column, bool) or not isinstance(column, (str, int)) or (isinstance(column, int) and column < 1):
+        raise FormatError(f"{where}: {role} column = {column!r} must be a header name or a column number from 1.")
+    if unit is not None and not isinstance(unit, str):
+        raise FormatError(f"{where}: {role} unit = {unit!r} must be a string such as \"rpm\".")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not scale > 0:
+        raise FormatError(f"{where}: {role} scale = {scale!r} must be a positive number.")
+    return ColumnSpec(column, unit, float(scale))
+
+
+def load_channel_map(path: str | os.PathLike[str]) -> ChannelMap:
+    """Read a channel-map TOML file (a ``[channels]`` table)."""
+    doc = read_toml(path, FormatError)
+    if set(doc) != {"channels"} or not isinstance(doc["channels"], Mapping):
+        raise FormatError(f"{path}: a channel map holds one [channels] table; see `drillscope inspect --help`.")
+    return {role: _spec(role, value, f"{path}: [channels]") for role, value in doc["channels"].items()}
+
+
+def parse_map_option(options: list[str]) -> ChannelMap:
+    """Parse ``ROLE=COLUMN[:UNIT]`` command-line options (COLUMN a name or 1-based number)."""
+    out: ChannelMap = {}
+    for option in options:
+        role, sep, rest = option.partition("=")
+        if not sep or not rest:
+            raise FormatError(f"--map {option!r} must read ROLE=COLUMN or ROLE=COLUMN:UNIT, e.g. surface_speed=5:rpm.")
+        column, _, unit = rest.partition(":")
+        value: dict[str, Any] = {"column": int(column) if column.isdigit() else column}
+        if unit:
+            value["unit"] = unit
+        out[role.strip()] = _spec(role.strip(), value, f"--map {option}")
+    return out

@@ -1,0 +1,266 @@
+"""Reading field CSV exports into a canonical log.
+
+Steps, in order: sniff the text (encoding, delimiter, decimal comma, header and unit rows),
+read the table (pandas, pyarrow engine where it applies), resolve each role from an explicit
+channel map or the mnemonic table, convert units once to SI, then quality control: missing
+values (empty cells and null sentinels), non-numeric cells, time stamps, gaps, spikes, dead
+channels and rotating segments. Every repair is counted in the log's warnings.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from drillscope import qc
+from drillscope.errors import FormatError
+from drillscope.log import ROLES, Channel, Log
+from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_role, normalise_name
+from drillscope.units import si_factor
+
+__all__ = ["read_csv_log", "REQUIRED"]
+
+REQUIRED = ("surface_speed", "surface_torque")
+_HEAD_BYTES = 1 << 16
+_UNIT_IN_HEADER = re.compile(r"^(.*?)\s*[\(\[]\s*([^\)\]]*?)\s*[\)\]]\s*$")
+_NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
+
+
+def _is_number(cell: str) -> bool:
+    return bool(_NUMBER.match(cell.strip()))
+
+
+def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
+    with open(path, "rb") as handle:
+        head = handle.read(_HEAD_BYTES)
+    if not head.strip():
+        raise FormatError(f"{path}: the file is empty; export the log again with its data rows.")
+    nul = head.find(bytes(1))
+    if nul >= 0:
+        raise FormatError(f"{path}: byte {nul} is a NUL: this is a binary file, not CSV text; "
+                          "check that the right file was given.")
+    try:
+        text = head.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        if exc.start < len(head) - 4 and policy == "strict":
+            line = head[: exc.start].count(b"\n") + 1
+            raise FormatError(f"{path}: line {line} is not UTF-8 text; convert the file to UTF-8, or read it "
+                              "with policy lenient (Latin-1).") from None
+        text = head[: exc.start].decode("utf-8-sig") if exc.start >= len(head) - 4 else head.decode("latin-1")
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if len(head) == _HEAD_BYTES and len(lines) > 1:
+        lines = lines[:-1]  # the last line of the sample may be cut
+    return lines[:200], text
+
+
+def _delimiter(lines: list[str]) -> str:
+    best, best_score = r"\s+", 0
+    for cand in (",", ";", "\t", "|"):
+        counts = [ln.count(cand) for ln in lines]
+        if not counts or max(counts) == 0:
+            continue
+        mode = max(set(counts), key=counts.count)
+        score = counts.count(mode) * (mode > 0)
+        if score > best_score:
+            best, best_score = cand, score
+    return best
+
+
+def _split(line: str, sep: str) -> list[str]:
+    cells = re.split(sep, line.strip()) if sep == r"\s+" else line.split(sep)
+    return [c.strip().strip('"').strip("'").strip() for c in cells]
+
+
+def _column_label(index: int, names: list[str] | None) -> str:
+    return f"column {index + 1}" + (f" {names[index]!r}" if names else "")
+
+
+def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+                 required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
+    """Read a CSV export into a :class:`~drillscope.log.Log` (SI units, quality-controlled).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    channel_map : dict of role to ColumnSpec, optional
+        Explicit columns and units; they take precedence over the mnemonic table.
+    policy : str
+        ``strict`` (default) or ``lenient`` (drillscope.qc.POLICIES).
+    required : tuple of str
+        Roles that must be found.
+
+    Raises
+    ------
+    FormatError
+        One sentence with the file, the line or column, and the fix.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if policy not in qc.POLICIES:
+        raise FormatError(f"{path}: unknown policy {policy!r}; use one of {', '.join(qc.POLICIES)}.")
+    if not path.is_file():
+        raise FormatError(f"{path}: no such file; check the path.")
+    lines, _ = _sniff(path, policy)
+    sep = _delimiter(lines)
+    first = _split(lines[0], sep)
+    has_header = not any(_is_number(c) for c in first if c)
+    header_rows = 0
+    names: list[str] | None = None
+    units: list[str | None] = [None] * len(first)
+    if has_header:
+        header_rows = 1
+        names = first
+        if len(lines) > 2 and not any(_is_number(c) for c in _split(lines[1], sep) if c):
+            header_rows = 2
+            units = [u or None for u in _split(lines[1], sep)]
+        for i, name in enumerate(names):
+            m = _UNIT_IN_HEADER.match(name)
+            if m and m.group(1):
+                names[i], units[i] = m.group(1).strip(), units[i] or m.group(2).strip() or None
+    if len(lines) <= header_rows:
+        raise FormatError(f"{path}: there are no data rows after the header (line {header_rows}); "
+                          "export the log again with its data.")
+    sample = lines[header_rows: header_rows + 50]
+    decimal = "," if sep != "," and any(re.search(r"\d,\d", ln) for ln in sample) else "."
+    width = len(_split(lines[header_rows], sep))
+    if names is not None and len(names) != width:
+        raise FormatError(f"{path}: line {header_rows + 1} has {width} fields but the header has {len(names)}; "
+                          "fix the header or the delimiter.")
+
+    kwargs = dict(sep=sep, header=None, skiprows=header_rows, names=list(range(width)))
+    try:
+        if sep != r"\s+" and decimal == "." and len(sep) == 1:
+            frame = pd.read_csv(path, engine="pyarrow", **kwargs)
+        else:
+            frame = pd.read_csv(path, engine="c", decimal=decimal, **kwargs)
+    except Exception as exc:  # pandas and pyarrow raise many types for a broken table
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise FormatError(f"{path}: the table cannot be parsed ({detail}); check the delimiter and the row lengths.") from None
+
+    # resolve roles
+    specs: dict[str, tuple[int, str | None, float]] = {}
+    for role, spec in (channel_map or {}).items():
+        if isinstance(spec.column, int):
+            if spec.column > width:
+                raise FormatError(f"{path}: the map puts {role} in column {spec.column}, but the file has {width} columns.")
+            j = spec.column - 1
+        else:
+            matches = [i for i, n in enumerate(names or []) if n == spec.column or normalise_name(n) == normalise_name(spec.column)]
+            if not matches:
+                raise FormatError(f"{path}: the map names column {spec.column!r} for {role}, but the header has "
+                                  f"{', '.join(names or ['no names'])}; use one of those names or a column number.")
+            j = matches[0]
+        specs[role] = (j, spec.unit or units[j], spec.scale)
+    used = {j for j, _, _ in specs.values()}
+    if names is not None:
+        for j, name in enumerate(names):
+            role = match_role(name)
+            if role and role not in specs and j not in used:
+                specs[role] = (j, units[j] or DEFAULT_UNITS.get(normalise_name(name)), 1.0)
+                used.add(j)
+    found = ", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names else f"{width} unnamed columns (no header)"
+    for role in ("time", *required):
+        if role not in specs:
+            raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
+                              "or a channel-map file.")
+
+    warnings: list[str] = []
+    line_of = np.arange(len(frame)) + header_rows + 1
+
+    def numeric(j: int, label: str) -> np.ndarray:
+        col = frame[j]
+        if col.dtype.kind in "fiu":
+            values = col.to_numpy(dtype=np.float64)
+        else:
+            text = col.astype("string").str.strip()
+            if decimal == ",":
+                text = text.str.replace(",", ".", regex=False)
+            values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+            bad = np.isnan(values) & text.notna().to_numpy() & (text.fillna("") != "").to_numpy()
+            if bad.any():
+                k = int(np.argmax(bad))
+                if policy == "strict":
+                    raise FormatError(f"{path}: line {line_of[k]}, {label}: {text.iloc[k]!r} is not a number; fix the "
+                                      "cell, or read with policy lenient to treat such cells as missing.")
+                warnings.append(f"{label}: {bad.sum()} non-numeric cells set missing (first at line {line_of[k]})")
+        return values
+
+    # time axis
+    tj, tunit, _ = specs["time"]
+    tcol = frame[tj]
+    start_time = None
+    if tcol.dtype.kind in "fiu" or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
+        t = numeric(tj, _column_label(tj, names)) * si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}")
+    else:
+        stamps = tcol.astype("string")
+        if "date" in specs:
+            stamps = frame[specs["date"][0]].astype("string") + " " + stamps
+        parsed = pd.to_datetime(stamps, utc=True, errors="coerce", format="mixed")
+        bad = parsed.isna().to_numpy() & stamps.notna().to_numpy()
+        if bad.any() and (policy == "strict" or bad.all()):
+            k = int(np.argmax(bad))
+            raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {stamps.iloc[k]!r} is not a time "
+                              "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
+        if bad.any():
+            warnings.append(f"time: {bad.sum()} unreadable time stamps dropped")
+        start_time = parsed[parsed.notna()].iloc[0].to_pydatetime()
+        t = ((parsed - parsed[parsed.notna()].iloc[0]).dt.total_seconds()).to_numpy(dtype=np.float64, na_value=np.nan)
+
+    keep, time_warnings = qc.clean_time(t, policy, str(path), line_of)
+    warnings.extend(time_warnings)
+    t = t[keep]
+    if t.size == 0:
+        raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
+    offset = t[0]
+    t = t - offset
+
+    channels: dict[str, Channel] = {}
+    for role, (j, unit, scale) in specs.items():
+        if role in ("time", "date") or role not in ROLES:
+            continue
+        label = _column_label(j, names)
+        si = ROLES[role][0]
+        if unit is None:
+            raise FormatError(f"{path}: {label} ({role}) has no unit; give it in the header, e.g. "
+                              f"'{names[j] if names else role} [{si}]', or map it with --map {role}={j + 1}:UNIT.")
+        factor = si_factor(unit, si, f"{path}: {label}") * scale
+        raw = numeric(j, label)
+        empty = np.isnan(raw)
+        sentinel = np.isin(raw, qc.NULL_SENTINELS)
+        values = np.where(sentinel, np.nan, raw)[keep] * factor
+        if empty[keep].any():
+            warnings.append(f"{role}: {empty[keep].sum()} empty cells left missing")
+        if sentinel[keep].any():
+            used_sentinels = sorted({float(v) for v in raw[sentinel]})
+            warnings.append(f"{role}: {sentinel[keep].sum()} null values ({', '.join(f'{v:g}' for v in used_sentinels)}) set missing")
+        if not role.startswith("truth_"):  # ground truth is exact: no sensor checks
+            reason = qc.dead_channel(values)
+            spikes = 0 if reason else qc.count_spikes(values)
+            if reason:
+                warnings.append(f"{role}: dead channel ({reason})")
+            if spikes:
+                warnings.append(f"{role}: {spikes} spikes flagged (kept)")
+        conversion = "none" if factor == 1.0 else f"× {factor:.10g}"
+        channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, conversion)
+
+    gaps = qc.find_gaps(t)
+    if gaps:
+        warnings.append(f"time: {len(gaps)} gaps longer than {qc.GAP_FACTOR:g} median steps, "
+                        f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
+    rotating = qc.rotating_segments(t, channels["surface_speed"].values) if "surface_speed" in channels else []
+    return Log(
+        time=t,
+        channels=channels,
+        start_time=start_time,
+        source=str(path),
+        reader=reader,
+        warnings=warnings,
+        history=[f"read by {reader} {version}: {keep.sum()} of {len(frame)} rows, delimiter {sep!r}, decimal "
+                 f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
+        gaps=gaps,
+        rotating=rotating,
+    )
