@@ -33,6 +33,7 @@ def _is_number(cell: str) -> bool:
 
 
 def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
+    """The first lines of text, and the encoding to read the file with."""
     with open(path, "rb") as handle:
         head = handle.read(_HEAD_BYTES)
     if not head.strip():
@@ -44,15 +45,25 @@ def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
     try:
         text = head.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        if exc.start < len(head) - 4 and policy == "strict":
+        cut_at_end = len(head) == _HEAD_BYTES and exc.start >= len(head) - 4  # a character cut by the sample
+        if cut_at_end:
+            text = head[: exc.start].decode("utf-8-sig", errors="replace")
+        elif policy == "strict":
             line = head[: exc.start].count(b"\n") + 1
             raise FormatError(f"{path}: line {line} is not UTF-8 text; convert the file to UTF-8, or read it "
                               "with policy lenient (Latin-1).") from None
-        text = head[: exc.start].decode("utf-8-sig") if exc.start >= len(head) - 4 else head.decode("latin-1")
+        else:
+            return _lines(path, head, head.decode("latin-1")), "latin-1"
+    return _lines(path, head, text), "utf-8"
+
+
+def _lines(path: Path, head: bytes, text: str) -> list[str]:
     lines = [ln for ln in text.splitlines() if ln.strip()]
     if len(head) == _HEAD_BYTES and len(lines) > 1:
         lines = lines[:-1]  # the last line of the sample may be cut
-    return lines[:200], text
+    if not lines:
+        raise FormatError(f"{path}: the file holds no text lines; export the log again with its data rows.")
+    return lines[:200]
 
 
 def _delimiter(lines: list[str]) -> str:
@@ -104,7 +115,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         raise FormatError(f"{path}: unknown policy {policy!r}; use one of {', '.join(qc.POLICIES)}.")
     if not path.is_file():
         raise FormatError(f"{path}: no such file; check the path.")
-    lines, _ = _sniff(path, policy)
+    lines, encoding = _sniff(path, policy)
     sep = _delimiter(lines)
     first = _split(lines[0], sep)
     has_header = not any(_is_number(c) for c in first if c)
@@ -116,7 +127,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         names = first
         if len(lines) > 2 and not any(_is_number(c) for c in _split(lines[1], sep) if c):
             header_rows = 2
-            units = [u or None for u in _split(lines[1], sep)]
+            units = ([u or None for u in _split(lines[1], sep)] + [None] * len(first))[: len(first)]
         for i, name in enumerate(names):
             m = _UNIT_IN_HEADER.match(name)
             if m and m.group(1):
@@ -131,7 +142,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         raise FormatError(f"{path}: line {header_rows + 1} has {width} fields but the header has {len(names)}; "
                           "fix the header or the delimiter.")
 
-    kwargs = dict(sep=sep, header=None, skiprows=header_rows, names=list(range(width)))
+    kwargs = dict(sep=sep, header=None, skiprows=header_rows, names=list(range(width)), encoding=encoding)
     try:
         if sep != r"\s+" and decimal == "." and len(sep) == 1:
             frame = pd.read_csv(path, engine="pyarrow", **kwargs)
@@ -140,6 +151,11 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     except Exception as exc:  # pandas and pyarrow raise many types for a broken table
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise FormatError(f"{path}: the table cannot be parsed ({detail}); check the delimiter and the row lengths.") from None
+
+    for j in frame.columns:
+        if frame[j].dtype == object and frame[j].map(lambda v: isinstance(v, bytes)).any():
+            raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the file "
+                              "to UTF-8, or read it with policy lenient (Latin-1).")
 
     # resolve roles
     specs: dict[str, tuple[int, str | None, float]] = {}
