@@ -226,7 +226,6 @@ def steady_state(string: DrillString, speed: float, rule: str = "mean") -> np.nd
         td = tb
     t_bit = td + string.cm * speed  # torque in the collar-to-bit spring
     s = initial_state(collar=(0.0, 0.0, 0.0, 0.0))
-    s[3] = 0.0
     s[2] = t_bit / string.kb
     s[1] = s[2] + t_bit / string.kc
     s[0] = s[1] + t_bit / string.kp
@@ -245,7 +244,7 @@ def _settle_controller(state: np.ndarray, string: DrillString, controller: Contr
 
         k1 = design(reduced_model(controller.design_string or string), controller.Qc, controller.Rc,
                     controller.Qn, controller.Rn).K[0]
-        state[12] = (torque - 0.0) / k1
+        state[12] = torque / k1
         state[14:19] = (state[0], state[3], state[4], state[7], torque - string.cr * state[4])
 
 
