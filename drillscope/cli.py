@@ -234,6 +234,17 @@ def inspect(
     typer.echo("\n".join(lines))
 
 
+@app.command("plugins")
+@_guarded
+def list_plugins() -> None:
+    """List the installed log-format plugins with their versions."""
+    from .formats import plugins as installed
+
+    for plugin in installed().values():
+        can = "read, write" if callable(getattr(plugin, "write", None)) else "read"
+        typer.echo(f"{plugin.name:10s} {plugin.version:10s} {', '.join(plugin.suffixes):12s} {can}  ({type(plugin).__module__})")
+
+
 @app.command()
 @_guarded
 def presets() -> None:

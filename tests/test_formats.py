@@ -20,6 +20,14 @@ def test_csv_plugin_registered_by_entry_point():
     assert "csv" in found and ".csv" in found["csv"].suffixes
 
 
+def test_plugins_command_lists_versions(capsys):
+    from drillscope.cli import main
+
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("csv") and "0.1.0" in out and "read, write" in out
+
+
 def test_third_party_plugin_through_hand_built_entry_point():
     ep = EntryPoint(name="csv", value="drillscope_csv:CsvFormat", group=ENTRY_POINT_GROUP)
     assert set(load_plugins([ep])) == {"csv"}
