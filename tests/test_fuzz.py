@@ -76,3 +76,46 @@ def test_mutated_toml(edits):
                 load(path)
             except DrillscopeError:
                 pass
+
+
+def _small_mcap() -> bytes:
+    from drillscope.log import Channel, Log
+    from drillscope.formats import writer_for
+    import numpy as np
+
+    t = np.arange(200) * 0.01
+    log = Log(time=t, channels={"surface_speed": Channel(np.sin(t) + 11, "rad/s", "s", "rad/s"),
+                                "surface_torque": Channel(np.cos(t) * 1e4, "N·m", "t", "N·m"),
+                                "truth_bit_speed": Channel(np.sin(2 * t), "rad/s", "b", "rad/s")})
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.mcap"
+        writer_for(path).write(log, path)
+        return path.read_bytes()
+
+
+GOOD_MCAP = _small_mcap()
+
+
+@SETTINGS
+@given(edit_lists)
+def test_mutated_mcap(edits):
+    data = _mutate(GOOD_MCAP, edits)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "f.mcap"
+        path.write_bytes(data)
+        try:
+            reader_for(path).read(path)
+        except DrillscopeError:
+            pass
+
+
+@SETTINGS
+@given(st.integers(0, len(GOOD_MCAP)))
+def test_truncated_mcap(cut):
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "f.mcap"
+        path.write_bytes(GOOD_MCAP[:cut])
+        try:
+            reader_for(path).read(path)
+        except DrillscopeError:
+            pass

@@ -1,0 +1,57 @@
+"""MCAP format plugin: drillscope's own layout (bulk path) and other recordings.
+
+drillscope's layout (written by :meth:`McapFormat.write`, documented in docs/formats.md):
+topic ``/drillscope/surface`` with the surface channels and ``/drillscope/truth`` with the
+simulator's ground truth, one message per sample, schema encoding ``ros2msg`` (a flat list of
+``float64`` fields named by role, SI units), message encoding ``cdr``; a metadata record
+``drillscope`` with the units, source, reader and processing history. Foxglove plots it as it
+is (``/drillscope/surface.surface_speed``). Fixed-size payloads make the bulk read a gather.
+
+Other recordings (JSON with jsonschema, ROS 2 CDR such as ``sensor_msgs/msg/JointState`` or
+``std_msgs/msg/Float64``, protobuf) are read through mcap's decoders with a channel map whose
+columns are ``/topic.field.path[index]`` (see ``drillscope_mcap.generic``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from drillscope.errors import FormatError
+from drillscope.log import Log
+from drillscope.mnemonics import ChannelMap
+
+from .generic import read_generic
+from .layout import is_drillscope_layout, read_layout, write_layout
+
+__all__ = ["McapFormat"]
+
+MAGIC = b"\x89MCAP0\r\n"
+
+
+class McapFormat:
+    """Read and write MCAP recordings."""
+
+    name = "mcap"
+    version = "0.1.0"
+    suffixes = (".mcap",)
+
+    def sniff(self, path: Path) -> bool:
+        try:
+            with open(path, "rb") as handle:
+                return handle.read(8) == MAGIC
+        except OSError:
+            return False
+
+    def read(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict") -> Log:
+        """Read a recording: the bulk path for drillscope's layout, else mcap's decoders."""
+        path = Path(path)
+        if not self.sniff(path):
+            raise FormatError(f"{path}: does not start with the MCAP magic bytes: it is empty or not an MCAP file; "
+                              "check that the right file was given.")
+        if not channel_map and is_drillscope_layout(path):
+            return read_layout(path, policy, version=self.version)
+        return read_generic(path, channel_map or {}, policy, version=self.version)
+
+    def write(self, log: Log, path: Path) -> None:
+        """Write ``log`` in drillscope's layout, atomically."""
+        write_layout(log, Path(path))

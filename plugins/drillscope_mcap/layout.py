@@ -1,0 +1,220 @@
+"""drillscope's own MCAP layout: writer and bulk reader (with chunk-level recovery)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zlib
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from drillscope import qc
+from drillscope.errors import FormatError
+from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
+
+from .scan import decompress, scan_messages
+
+__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "is_drillscope_layout", "LAYOUT"]
+
+LAYOUT = "drillscope/1"
+SURFACE_TOPIC = "/drillscope/surface"
+TRUTH_TOPIC = "/drillscope/truth"
+_SCHEMAS = {SURFACE_TOPIC: "drillscope_msgs/msg/Surface", TRUTH_TOPIC: "drillscope_msgs/msg/Truth"}
+_CDR_LE = b"\x00\x01\x00\x00"
+
+
+def _groups(log: Log) -> dict[str, list[str]]:
+    roles = list(log.channels)
+    return {SURFACE_TOPIC: [r for r in roles if not r.startswith(TRUTH_PREFIX)],
+            TRUTH_TOPIC: [r for r in roles if r.startswith(TRUTH_PREFIX)]}
+
+
+def write_layout(log: Log, path: Path) -> None:
+    """Write ``log`` in drillscope's MCAP layout through a temporary file (atomic)."""
+    from mcap.writer import CompressionType, Writer
+
+    start_ns = int(log.start_time.timestamp() * 1e9) if log.start_time else 0
+    times = start_ns + np.round(log.time * 1e9).astype(np.int64)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            writer = Writer(handle, compression=CompressionType.ZSTD)
+            writer.start(profile="ros2", library="drillscope")
+            writer.add_metadata("drillscope", {
+                "layout": LAYOUT,
+                "units": json.dumps({r: ch.unit for r, ch in log.channels.items()}),
+                "source": log.source,
+                "reader": log.reader,
+                "start_time": log.start_time.isoformat() if log.start_time else "",
+                "history": json.dumps(log.history),
+                "warnings": json.dumps(log.warnings),
+            })
+            streams = []
+            for topic, roles in _groups(log).items():
+                if not roles:
+                    continue
+                text = "".join(f"float64 {r}\n" for r in roles)
+                sid = writer.register_schema(_SCHEMAS[topic], "ros2msg", text.encode())
+                cid = writer.register_channel(topic, "cdr", sid)
+                rows = np.ascontiguousarray(np.column_stack([log.channels[r].values for r in roles]), dtype="<f8")
+                streams.append((cid, rows.tobytes(), 8 * len(roles)))
+            # samples interleaved in time order, so that a cut file loses only its tail
+            for i, t in enumerate(times.tolist()):
+                for cid, payload, width in streams:
+                    writer.add_message(cid, t, _CDR_LE + payload[i * width:(i + 1) * width], t, sequence=i)
+            writer.finish()
+            handle.flush()
+            os.fsync(handle.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _metadata(path: Path) -> dict[str, str] | None:
+    """drillscope's metadata record, read from the summary (None when absent or unreadable)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as handle:
+            for record in make_reader(handle).iter_metadata():
+                if record.name == "drillscope":
+                    return dict(record.metadata)
+    except Exception:  # no summary (truncated file): fall back to a sequential scan
+        return _metadata_sequential(path)
+    return None
+
+
+def _metadata_sequential(path: Path) -> dict[str, str] | None:
+    from mcap.records import Metadata
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(path, "rb") as handle:
+            for record in StreamReader(handle, emit_chunks=True).records:
+                if isinstance(record, Metadata) and record.name == "drillscope":
+                    return dict(record.metadata)
+    except Exception:
+        return None
+    return None
+
+
+def _meta_json(meta: dict[str, str], key: str, default, warnings: list[str]):  # type: ignore[no-untyped-def]
+    try:
+        value = json.loads(meta.get(key) or json.dumps(default))
+    except ValueError:
+        warnings.append(f"mcap: the drillscope metadata field {key!r} is damaged and was ignored")
+        return default
+    return value if isinstance(value, type(default)) else default
+
+
+def is_drillscope_layout(path: Path) -> bool:
+    meta = _metadata(path)
+    return bool(meta and meta.get("layout") == LAYOUT)
+
+
+def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
+    """Bulk-read a recording in drillscope's layout; damaged chunks are skipped and counted."""
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    meta = _metadata(path) or {}
+    warnings: list[str] = []
+    units = _meta_json(meta, "units", {}, warnings)
+    fields: dict[int, list[str]] = {}  # channel id -> roles
+    topic_of: dict[int, str] = {}
+    schema_fields: dict[int, list[str]] = {}
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
+    chunks = bad = 0
+    with open(path, "rb") as handle:
+        try:
+            for record in StreamReader(handle, emit_chunks=True).records:
+                if not isinstance(record, Chunk):
+                    continue
+                chunks += 1
+                try:
+                    data = decompress(record.compression, record.data, record.uncompressed_size)
+                except Exception:
+                    bad += 1
+                    continue
+                if record.uncompressed_crc and zlib.crc32(data) != record.uncompressed_crc:
+                    bad += 1
+                    continue
+                channel, log_time, start, size, schemas, channels, buf, _ = scan_messages(data)
+                for sid, _name, _enc, text in schemas:
+                    schema_fields[sid] = [ln.split()[1] for ln in text.decode().splitlines() if ln.strip()]
+                for cid, sid, topic, _enc in channels:
+                    fields[cid], topic_of[cid] = schema_fields.get(sid, []), topic
+                for cid, roles in fields.items():
+                    pick = channel == cid
+                    if not pick.any() or topic_of[cid] not in parts:
+                        continue
+                    width = 8 * len(roles)
+                    if np.any(size[pick] != 4 + width):
+                        raise FormatError(f"{path}: topic {topic_of[cid]}: a message is not {4 + width} bytes; the "
+                                          "file does not follow drillscope's layout, read it with a channel map.")
+                    offs = start[pick][:, None] + 4 + np.arange(width)[None, :]
+                    values = buf[offs].view("<f8").reshape(-1, len(roles))
+                    parts[topic_of[cid]].append((log_time[pick], values))
+        except FormatError:
+            raise
+        except Exception as exc:  # truncated or corrupt past this point: keep what was read
+            warnings.append(f"mcap: the file is damaged after {chunks} chunks ({type(exc).__name__}); "
+                            f"the rest of {path.stat().st_size - handle.tell()} bytes is lost")
+    if bad:
+        warnings.append(f"mcap: {bad} of {chunks} chunks failed their CRC or decompression and were skipped")
+    if not parts[SURFACE_TOPIC]:
+        raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or damaged.")
+    roles_of = {topic_of[c]: fields[c] for c in fields}
+    t_ns = np.concatenate([p[0] for p in parts[SURFACE_TOPIC]])
+    surface = np.concatenate([p[1] for p in parts[SURFACE_TOPIC]])
+    order = np.argsort(t_ns, kind="stable")
+    t_ns, surface = t_ns[order], surface[order]
+    t = (t_ns - t_ns[0]) / 1e9
+    keep, time_warnings = qc.clean_time(t, "lenient" if policy == "lenient" else "strict", str(path),
+                                        np.arange(t.size) + 1)
+    warnings.extend(time_warnings)
+    channels: dict[str, Channel] = {}
+    for k, role in enumerate(roles_of[SURFACE_TOPIC]):
+        unit = units.get(role, ROLES.get(role, ("", ""))[0])
+        channels[role] = Channel(np.ascontiguousarray(surface[keep, k]), unit, f"{SURFACE_TOPIC}.{role}", unit)
+    if parts[TRUTH_TOPIC]:
+        tt = np.concatenate([p[0] for p in parts[TRUTH_TOPIC]])
+        truth = np.concatenate([p[1] for p in parts[TRUTH_TOPIC]])
+        o = np.argsort(tt, kind="stable")
+        tt, truth = tt[o], truth[o]
+        same = tt.size == t_ns.size and np.array_equal(tt, t_ns)
+        for k, role in enumerate(roles_of[TRUTH_TOPIC]):
+            values = truth[:, k] if same else np.interp(t_ns, tt, truth[:, k], left=np.nan, right=np.nan)
+            unit = units.get(role, ROLES.get(role, ("", ""))[0])
+            channels[role] = Channel(np.ascontiguousarray(values[keep]), unit, f"{TRUTH_TOPIC}.{role}", unit)
+    t = t[keep]
+    for role, ch in channels.items():
+        missing = int(np.isnan(ch.values).sum())
+        if missing and not role.startswith(TRUTH_PREFIX):
+            warnings.append(f"{role}: {missing} missing values")
+    try:
+        start_time = datetime.fromisoformat(meta["start_time"]) if meta.get("start_time") else None
+    except ValueError:
+        start_time = None
+        warnings.append("mcap: the start time in drillscope's metadata is damaged and was ignored")
+    history = _meta_json(meta, "history", [], warnings) + [
+        f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {path}"]
+    return Log(
+        time=t - t[0] if t.size else t,
+        channels=channels,
+        start_time=start_time,
+        source=str(path),
+        reader="mcap",
+        warnings=_meta_json(meta, "warnings", [], warnings) + warnings,
+        history=history,
+        metadata={"mcap_layout": LAYOUT},
+        gaps=qc.find_gaps(t),
+        rotating=qc.rotating_segments(t, channels["surface_speed"].values) if "surface_speed" in channels else [],
+    )

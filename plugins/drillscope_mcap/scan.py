@@ -1,0 +1,110 @@
+"""Bulk scan of MCAP chunks: every message record of a decompressed chunk in one compiled pass.
+
+The pure-Python ``iter_decoded_messages`` path builds objects per message (about 80
+thousand a second); here each chunk is decompressed once and its records are walked by a
+numba loop that returns, per message, the channel id, log time and payload offset and size.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+from drillscope._numba import njit
+
+__all__ = ["scan_messages", "decompress"]
+
+_MESSAGE = 0x05
+
+
+@njit
+def _scan(buf):  # type: ignore[no-untyped-def]
+    n = buf.shape[0]
+    count = 0
+    p = 0
+    while p + 9 <= n:
+        length = 0
+        for k in range(8):
+            length |= np.int64(buf[p + 1 + k]) << (8 * k)
+        if length < 0 or p + 9 + length > n:
+            break
+        if buf[p] == _MESSAGE:
+            count += 1
+        p += 9 + length
+    channel = np.empty(count, np.int64)
+    log_time = np.empty(count, np.int64)
+    start = np.empty(count, np.int64)
+    size = np.empty(count, np.int64)
+    others = []  # (opcode, start, length) of schema and channel records
+    end = p
+    p = 0
+    i = 0
+    while p < end:
+        length = 0
+        for k in range(8):
+            length |= np.int64(buf[p + 1 + k]) << (8 * k)
+        if buf[p] == 0x03 or buf[p] == 0x04:
+            others.append((np.int64(buf[p]), np.int64(p + 9), length))
+        if buf[p] == _MESSAGE:
+            channel[i] = np.int64(buf[p + 9]) | (np.int64(buf[p + 10]) << 8)
+            t = np.int64(0)
+            for k in range(8):
+                t |= np.int64(buf[p + 15 + k]) << (8 * k)
+            log_time[i] = t
+            start[i] = p + 31
+            size[i] = length - 22
+            i += 1
+        p += 9 + length
+    return channel, log_time, start, size, others, end
+
+
+def decompress(compression: str, data: bytes, size: int) -> bytes:
+    """Decompress an MCAP chunk's records (``""``, ``"zstd"`` or ``"lz4"``)."""
+    if compression == "":
+        return data
+    if compression == "zstd":
+        import zstandard
+
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    raise ValueError(f"unknown chunk compression {compression!r}")
+
+
+def _string(buf: bytes, p: int) -> tuple[str, int]:
+    n = struct.unpack_from("<I", buf, p)[0]
+    return buf[p + 4: p + 4 + n].decode("utf-8", errors="replace"), p + 4 + n
+
+
+def parse_schema(buf: bytes, p: int) -> tuple[int, str, str, bytes]:
+    """Schema record at ``p``: id, name, encoding, data."""
+    sid = struct.unpack_from("<H", buf, p)[0]
+    name, p = _string(buf, p + 2)
+    encoding, p = _string(buf, p)
+    n = struct.unpack_from("<I", buf, p)[0]
+    return sid, name, encoding, buf[p + 4: p + 4 + n]
+
+
+def parse_channel(buf: bytes, p: int) -> tuple[int, int, str, str]:
+    """Channel record at ``p``: id, schema id, topic, message encoding."""
+    cid, sid = struct.unpack_from("<HH", buf, p)
+    topic, p = _string(buf, p + 4)
+    encoding, p = _string(buf, p)
+    return cid, sid, topic, encoding
+
+
+def scan_messages(records: bytes):  # type: ignore[no-untyped-def]
+    """Scan the records of a decompressed chunk.
+
+    Returns channel ids, log times [ns], payload starts and sizes of its message records,
+    the schema and channel records found (parsed), the buffer as uint8, and the number of
+    bytes that held whole records (less than the length when the chunk is cut).
+    """
+    buf = np.frombuffer(records, dtype=np.uint8)
+    channel, log_time, start, size, others, end = _scan(buf)
+    schemas = [parse_schema(records, int(p)) for op, p, _ in others if op == 0x03]
+    channels = [parse_channel(records, int(p)) for op, p, _ in others if op == 0x04]
+    return channel, log_time, start, size, schemas, channels, buf, int(end)
