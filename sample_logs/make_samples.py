@@ -18,11 +18,12 @@ from drillscope.tomlio import atomic_write_bytes
 RPM = 2 * np.pi / 60
 KFTLBF = 1355.8179483314004
 
-#: file name -> (preset, output rate [Hz])
+#: file stem -> (preset, output rate [Hz]); each is written as .csv and .mcap
 SIMULATED = {
-    "stick_slip.csv": ("pi", 20.0),
-    "lqg_suppressed.csv": ("lqg", 20.0),
-    "no_stick_slip.csv": ("smooth", 20.0),
+    "stick_slip": ("pi", 20.0),
+    "lqg_suppressed": ("lqg", 20.0),
+    "no_stick_slip": ("smooth", 20.0),
+    "mild_oscillation": ("mild", 20.0),
 }
 
 
@@ -50,10 +51,11 @@ def recorder_1hz(seed: int = 11) -> str:
 
 def main(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    for name, (preset, rate) in SIMULATED.items():
+    for stem, (preset, rate) in SIMULATED.items():
         log = simulate(load_preset(preset).with_(output_rate=rate)).log()
-        path = folder / name
-        writer_for(path).write(log, path)
+        for suffix in (".csv", ".mcap"):
+            path = folder / f"{stem}{suffix}"
+            writer_for(path).write(log, path)
     atomic_write_bytes(folder / "recorder_1hz.csv", recorder_1hz().encode())
 
 
