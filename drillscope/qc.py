@@ -97,24 +97,23 @@ def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> list[tuple[float, fl
 
 
 def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
-    """Isolated outliers: samples that stand out from the median of their 5-sample
-    neighbourhood by more than ``threshold`` noise deviations and 5 % of the channel's
-    1-99 % range. The noise deviation is estimated robustly from the first differences,
-    so steps and ramps (which a 5-sample median follows) are not spikes."""
-    import pandas as pd
-
+    """Isolated outliers: samples farther from the median of themselves and their two
+    neighbours than ``threshold`` noise deviations and 5 % of the channel's 1-99 % range.
+    The noise deviation is estimated robustly from the first differences; steps and ramps,
+    which a 3-sample median follows, are not spikes. Vectorised (no rolling window)."""
     finite = np.isfinite(x)
     if finite.sum() < 10:
         return 0
-    s = pd.Series(x)
-    med = s.rolling(5, center=True, min_periods=3).median().to_numpy()
+    a, b, c = x[:-2], x[1:-1], x[2:]
+    med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
     diffs = np.abs(np.diff(x[finite]))
     sigma = 1.4826 * float(np.median(diffs)) / np.sqrt(2.0)
     lo, hi = np.percentile(x[finite], [1, 99])
     limit = max(threshold * sigma, 0.05 * (hi - lo))
     if limit <= 0:
         return 0
-    return int((np.abs(x - med) > limit)[finite].sum())
+    with np.errstate(invalid="ignore"):
+        return int(np.count_nonzero(np.abs(b - med) > limit))
 
 
 def dead_channel(x: np.ndarray) -> str | None:
