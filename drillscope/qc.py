@@ -106,9 +106,11 @@ def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
         return 0
     a, b, c = x[:-2], x[1:-1], x[2:]
     med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
-    diffs = np.abs(np.diff(x[finite]))
+    values = x[finite]
+    step = max(1, values.size // 200_000)  # the noise and range statistics from a subsample
+    diffs = np.abs(values[1::step] - values[:-1:step])
     sigma = 1.4826 * float(np.median(diffs)) / np.sqrt(2.0)
-    lo, hi = np.percentile(x[finite], [1, 99])
+    lo, hi = np.percentile(values[::step], [1, 99])
     limit = max(threshold * sigma, 0.05 * (hi - lo))
     if limit <= 0:
         return 0

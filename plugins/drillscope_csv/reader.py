@@ -88,6 +88,47 @@ def _column_label(index: int, names: list[str] | None) -> str:
     return f"column {index + 1}" + (f" {names[index]!r}" if names else "")
 
 
+def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: int, needed: list[int],
+                  encoding: str) -> dict[int, "np.ndarray | object"]:
+    """The needed columns only: float arrays where a column is all numbers (or empty), else
+    pandas string series. pyarrow's CSV parser where it applies, pandas' C parser for
+    decimal commas and white-space delimiters."""
+    import pandas as pd
+
+    try:
+        if sep != r"\s+" and decimal == "." and len(sep) == 1:
+            import pyarrow as pa
+            import pyarrow.csv as pacsv
+
+            names = [f"c{i}" for i in range(width)]
+            table = pacsv.read_csv(
+                path,
+                read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names, encoding=encoding),
+                parse_options=pacsv.ParseOptions(delimiter=sep),
+                convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed]),
+            )
+            out: dict[int, object] = {}
+            for j in needed:
+                col = table.column(names[j])
+                if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_null(col.type):
+                    out[j] = col.cast(pa.float64()).to_numpy()
+                elif pa.types.is_binary(col.type):
+                    raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the "
+                                      "file to UTF-8, or read it with policy lenient (Latin-1).")
+                else:
+                    out[j] = col.to_pandas()
+            return out
+        frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
+                            names=list(range(width)), usecols=needed, encoding=encoding)
+        return {j: (frame[j].to_numpy(dtype=np.float64) if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
+    except FormatError:
+        raise
+    except Exception as exc:  # pandas and pyarrow raise many types for a broken table
+        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise FormatError(f"{path}: the table cannot be parsed ({detail}); check the delimiter and the row "
+                          "lengths.") from None
+
+
 def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                  required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
     """Read a CSV export into a :class:`~drillscope.log.Log` (SI units, quality-controlled).
@@ -142,21 +183,6 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         raise FormatError(f"{path}: line {header_rows + 1} has {width} fields but the header has {len(names)}; "
                           "fix the header or the delimiter.")
 
-    kwargs = dict(sep=sep, header=None, skiprows=header_rows, names=list(range(width)), encoding=encoding)
-    try:
-        if sep != r"\s+" and decimal == "." and len(sep) == 1:
-            frame = pd.read_csv(path, engine="pyarrow", **kwargs)
-        else:
-            frame = pd.read_csv(path, engine="c", decimal=decimal, **kwargs)
-    except Exception as exc:  # pandas and pyarrow raise many types for a broken table
-        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise FormatError(f"{path}: the table cannot be parsed ({detail}); check the delimiter and the row lengths.") from None
-
-    for j in frame.columns:
-        if frame[j].dtype == object and frame[j].map(lambda v: isinstance(v, bytes)).any():
-            raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the file "
-                              "to UTF-8, or read it with policy lenient (Latin-1).")
-
     # resolve roles
     specs: dict[str, tuple[int, str | None, float]] = {}
     for role, spec in (channel_map or {}).items():
@@ -184,13 +210,17 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
             raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
                               "or a channel-map file.")
 
+    needed = sorted({j for j, _, _ in specs.values()})
+    frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding)
+    n_rows = len(next(iter(frame.values())))
+
     warnings: list[str] = []
-    line_of = np.arange(len(frame)) + header_rows + 1
+    line_of = np.arange(n_rows) + header_rows + 1
 
     def numeric(j: int, label: str) -> np.ndarray:
         col = frame[j]
-        if col.dtype.kind in "fiu":
-            values = col.to_numpy(dtype=np.float64)
+        if isinstance(col, np.ndarray):
+            values = col
         else:
             text = col.astype("string").str.strip()
             if decimal == ",":
@@ -209,12 +239,12 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     tj, tunit, _ = specs["time"]
     tcol = frame[tj]
     start_time = None
-    if tcol.dtype.kind in "fiu" or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
+    if isinstance(tcol, np.ndarray) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
         t = numeric(tj, _column_label(tj, names)) * si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}")
     else:
-        stamps = tcol.astype("string")
+        stamps = pd.Series(tcol).astype("string")
         if "date" in specs:
-            stamps = frame[specs["date"][0]].astype("string") + " " + stamps
+            stamps = pd.Series(frame[specs["date"][0]]).astype("string") + " " + stamps
         parsed = pd.to_datetime(stamps, utc=True, errors="coerce", format="mixed")
         bad = parsed.isna().to_numpy() & stamps.notna().to_numpy()
         if bad.any() and (policy == "strict" or bad.all()):
@@ -275,7 +305,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         source=str(path),
         reader=reader,
         warnings=warnings,
-        history=[f"read by {reader} {version}: {keep.sum()} of {len(frame)} rows, delimiter {sep!r}, decimal "
+        history=[f"read by {reader} {version}: {keep.sum()} of {n_rows} rows, delimiter {sep!r}, decimal "
                  f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
         gaps=gaps,
         rotating=rotating,

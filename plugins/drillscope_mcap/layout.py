@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 import tempfile
 import zlib
 from datetime import datetime
@@ -15,7 +16,7 @@ from drillscope import qc
 from drillscope.errors import FormatError
 from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
 
-from .scan import decompress, scan_messages
+from .scan import decompress, gather_float64, iter_chunks, scan_messages
 
 __all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "is_drillscope_layout", "LAYOUT"]
 
@@ -121,9 +122,6 @@ def is_drillscope_layout(path: Path) -> bool:
 
 def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
     """Bulk-read a recording in drillscope's layout; damaged chunks are skipped and counted."""
-    from mcap.records import Chunk
-    from mcap.stream_reader import StreamReader
-
     meta = _metadata(path) or {}
     warnings: list[str] = []
     units = _meta_json(meta, "units", {}, warnings)
@@ -132,41 +130,48 @@ def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
     schema_fields: dict[int, list[str]] = {}
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
     chunks = bad = 0
+    import mmap
+
     with open(path, "rb") as handle:
+        size = path.stat().st_size
+        view = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
         try:
-            for record in StreamReader(handle, emit_chunks=True).records:
-                if not isinstance(record, Chunk):
-                    continue
+            for item in iter_chunks(view):
+                if item[0] == "truncated":
+                    warnings.append(f"mcap: the file is damaged after {chunks} chunks (a record is cut at byte "
+                                    f"{item[1]}); the rest of {size - item[1]} bytes is lost")
+                    break
+                compression, raw, usize, crc = item
                 chunks += 1
                 try:
-                    data = decompress(record.compression, record.data, record.uncompressed_size)
+                    data = decompress(compression, raw, usize)
                 except Exception:
                     bad += 1
                     continue
-                if record.uncompressed_crc and zlib.crc32(data) != record.uncompressed_crc:
+                if crc and zlib.crc32(data) != crc:
                     bad += 1
                     continue
-                channel, log_time, start, size, schemas, channels, buf, _ = scan_messages(data)
+                channel, log_time, start, msize, schemas, chans, buf, _ = scan_messages(data)
                 for sid, _name, _enc, text in schemas:
-                    schema_fields[sid] = [ln.split()[1] for ln in text.decode().splitlines() if ln.strip()]
-                for cid, sid, topic, _enc in channels:
+                    schema_fields[sid] = [ln.split()[1] for ln in text.decode(errors="replace").splitlines()
+                                          if len(ln.split()) == 2]
+                for cid, sid, topic, _enc in chans:
                     fields[cid], topic_of[cid] = schema_fields.get(sid, []), topic
                 for cid, roles in fields.items():
                     pick = channel == cid
-                    if not pick.any() or topic_of[cid] not in parts:
+                    if not roles or not pick.any() or topic_of[cid] not in parts:
                         continue
                     width = 8 * len(roles)
-                    if np.any(size[pick] != 4 + width):
+                    if np.any(msize[pick] != 4 + width):
                         raise FormatError(f"{path}: topic {topic_of[cid]}: a message is not {4 + width} bytes; the "
                                           "file does not follow drillscope's layout, read it with a channel map.")
-                    offs = start[pick][:, None] + 4 + np.arange(width)[None, :]
-                    values = buf[offs].view("<f8").reshape(-1, len(roles))
+                    values = gather_float64(buf, start[pick] + 4, len(roles))
                     parts[topic_of[cid]].append((log_time[pick], values))
-        except FormatError:
-            raise
-        except Exception as exc:  # truncated or corrupt past this point: keep what was read
-            warnings.append(f"mcap: the file is damaged after {chunks} chunks ({type(exc).__name__}); "
-                            f"the rest of {path.stat().st_size - handle.tell()} bytes is lost")
+        except (struct.error, ValueError, IndexError) as exc:
+            warnings.append(f"mcap: the file is damaged after {chunks} chunks ({type(exc).__name__}); the rest is lost")
+        finally:
+            if size:
+                view.close()
     if bad:
         warnings.append(f"mcap: {bad} of {chunks} chunks failed their CRC or decompression and were skipped")
     if not parts[SURFACE_TOPIC]:

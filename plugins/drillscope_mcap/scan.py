@@ -13,7 +13,7 @@ import numpy as np
 
 from drillscope._numba import njit
 
-__all__ = ["scan_messages", "decompress"]
+__all__ = ["scan_messages", "decompress", "gather_float64", "iter_chunks"]
 
 _MESSAGE = 0x05
 
@@ -59,19 +59,66 @@ def _scan(buf):  # type: ignore[no-untyped-def]
     return channel, log_time, start, size, others, end
 
 
+@njit
+def gather_float64(buf, start, nf):  # type: ignore[no-untyped-def]
+    """Rows of ``nf`` little-endian float64 values at byte offsets ``start`` of ``buf``."""
+    out = np.empty((start.size, nf))
+    for i in range(start.size):
+        p = start[i]
+        out[i, :] = buf[p:p + 8 * nf].view(np.float64)
+    return out
+
+
 def decompress(compression: str, data: bytes, size: int) -> bytes:
     """Decompress an MCAP chunk's records (``""``, ``"zstd"`` or ``"lz4"``)."""
     if compression == "":
-        return data
+        return bytes(data)
     if compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
     if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(data)
+        return lz4.frame.decompress(bytes(data))
     raise ValueError(f"unknown chunk compression {compression!r}")
+
+
+_CHUNK, _DATA_END = 0x06, 0x0F
+
+
+def iter_chunks(data: bytes | memoryview):  # type: ignore[no-untyped-def]
+    """Walk the top-level records of an MCAP file's data section.
+
+    Yields ``(compression, records, uncompressed_size, uncompressed_crc)`` for every whole
+    chunk record, then, when the data section ends early (truncated file), one
+    ``("truncated", offset)`` tuple. Message indexes and the summary are skipped unread.
+    """
+    size = len(data)
+    p = 8  # after the magic
+    while p + 9 <= size:
+        op = data[p]
+        (length,) = struct.unpack_from("<Q", data, p + 1)
+        body = p + 9
+        if body + length > size:
+            yield ("truncated", p)
+            return
+        if op == _DATA_END:
+            return
+        if op == _CHUNK:
+            _start, _end, usize, crc = struct.unpack_from("<QQQI", data, body)
+            q = body + 28
+            (n,) = struct.unpack_from("<I", data, q)
+            compression = bytes(data[q + 4: q + 4 + n]).decode("ascii", errors="replace")
+            q += 4 + n
+            (nrec,) = struct.unpack_from("<Q", data, q)
+            if q + 8 + nrec > body + length:
+                yield ("truncated", p)
+                return
+            yield (compression, data[q + 8: q + 8 + nrec], usize, crc)
+        p = body + length
+    if p < size:
+        yield ("truncated", p)
 
 
 def _string(buf: bytes, p: int) -> tuple[str, int]:
