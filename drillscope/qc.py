@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._numba import njit
 from .errors import FormatError
 
 __all__ = ["NULL_SENTINELS", "POLICIES", "clean_time", "find_gaps", "count_spikes", "dead_channel",
@@ -47,26 +48,19 @@ def clean_time(t: np.ndarray, policy: str, where: str, line_of: np.ndarray) -> t
     warnings : list of str
     """
     warnings: list[str] = []
-    keep = np.isfinite(t)
-    if (~keep).any():
-        warnings.append(f"time: {(~keep).sum()} rows without a time stamp dropped")
-    idx = np.flatnonzero(keep)
-    if idx.size:
-        running = np.maximum.accumulate(t[idx])
-        previous = np.concatenate([[-np.inf], running[:-1]])
-        dup = t[idx] == previous
-        back = t[idx] < previous
-        if back.any():
-            first = idx[np.argmax(back)]
-            if policy == "strict":
-                raise FormatError(
-                    f"{where}: line {line_of[first]}: time goes back ({t[first]:g} s after {previous[np.argmax(back)]:g} s); "
-                    "sort the file by time, or read it with policy lenient to drop such rows."
-                )
-            warnings.append(f"time: {back.sum()} rows with a backward time step dropped (first at line {line_of[first]})")
-        if dup.any():
-            warnings.append(f"time: {dup.sum()} rows with a repeated time stamp dropped (first kept)")
-        keep[idx[dup | back]] = False
+    keep, missing, repeated, backward, first = _time_order(np.ascontiguousarray(t, dtype=np.float64))
+    if missing:
+        warnings.append(f"time: {missing} rows without a time stamp dropped")
+    if backward:
+        if policy == "strict":
+            before = np.nanmax(t[:first]) if first > 0 else float("nan")
+            raise FormatError(
+                f"{where}: line {line_of[first]}: time goes back ({t[first]:g} s after {before:g} s); "
+                "sort the file by time, or read it with policy lenient to drop such rows."
+            )
+        warnings.append(f"time: {backward} rows with a backward time step dropped (first at line {line_of[first]})")
+    if repeated:
+        warnings.append(f"time: {repeated} rows with a repeated time stamp dropped (first kept)")
     return keep, warnings
 
 
@@ -87,12 +81,18 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
     }
 
 
+def _median_step(dt: np.ndarray) -> float:
+    """Median time step, from a subsample of long logs (a median needs no more)."""
+    step = max(1, dt.size // 200_000)
+    return float(np.median(dt[::step]))
+
+
 def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> list[tuple[float, float]]:
     """Intervals ``(start, end)`` [s] where the step exceeds ``factor`` median steps."""
     if t.size < 3:
         return []
     dt = np.diff(t)
-    big = np.flatnonzero(dt > factor * np.median(dt))
+    big = np.flatnonzero(dt > factor * _median_step(dt))
     return [(float(t[i]), float(t[i + 1])) for i in big]
 
 
@@ -104,8 +104,6 @@ def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
     finite = np.isfinite(x)
     if finite.sum() < 10:
         return 0
-    a, b, c = x[:-2], x[1:-1], x[2:]
-    med = np.maximum(np.minimum(a, b), np.minimum(np.maximum(a, b), c))
     values = x[finite]
     step = max(1, values.size // 200_000)  # the noise and range statistics from a subsample
     diffs = np.abs(values[1::step] - values[:-1:step])
@@ -114,17 +112,73 @@ def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
     limit = max(threshold * sigma, 0.05 * (hi - lo))
     if limit <= 0:
         return 0
-    with np.errstate(invalid="ignore"):
-        return int(np.count_nonzero(np.abs(b - med) > limit))
+    return int(_count_med3_outliers(x, limit))
+
+
+@njit
+def _count_med3_outliers(x, limit):  # type: ignore[no-untyped-def]
+    count = 0
+    for i in range(1, x.size - 1):
+        a, b, c = x[i - 1], x[i], x[i + 1]
+        med = max(min(a, b), min(max(a, b), c))
+        if abs(b - med) > limit:  # False for NaN
+            count += 1
+    return count
+
+
+@njit
+def convert_channel(raw, sentinels, keep, factor):  # type: ignore[no-untyped-def]
+    """Kept samples in SI (sentinels set missing) and the counts of empty and sentinel cells."""
+    s0, s1, s2, s3 = sentinels[0], sentinels[1], sentinels[2], sentinels[3]
+    out = np.empty(raw.size)
+    empty = 0
+    sentinel = 0
+    k = 0
+    for i in range(raw.size):
+        if keep[i]:
+            v = raw[i]
+            if v != v:
+                empty += 1
+            elif v == s0 or v == s1 or v == s2 or v == s3:
+                sentinel += 1
+                v = np.nan
+            out[k] = v * factor
+            k += 1
+    return out[:k], empty, sentinel
+
+
+@njit
+def _time_order(t):  # type: ignore[no-untyped-def]
+    """Keep mask (finite, strictly increasing), counts of missing, repeated and backward
+    stamps, and the index of the first backward one (-1 if none)."""
+    keep = np.zeros(t.size, np.bool_)
+    last = -np.inf
+    missing = repeated = backward = 0
+    first_back = -1
+    for i in range(t.size):
+        v = t[i]
+        if not np.isfinite(v):
+            missing += 1
+        elif v > last:
+            keep[i] = True
+            last = v
+        elif v == last:
+            repeated += 1
+        else:
+            backward += 1
+            if first_back < 0:
+                first_back = i
+    return keep, missing, repeated, backward, first_back
 
 
 def dead_channel(x: np.ndarray) -> str | None:
     """Why a channel carries no information (all missing, or constant), or ``None``."""
-    finite = x[np.isfinite(x)]
-    if finite.size == 0:
+    finite = np.isfinite(x)
+    if not finite.any():
         return "all values missing"
-    if finite.size > 1 and np.ptp(finite) == 0.0:
-        return f"constant at {finite[0]:g}"
+    lo, hi = np.nanmin(x), np.nanmax(x)
+    if lo == hi and np.count_nonzero(finite) > 1:
+        return f"constant at {lo:g}"
     return None
 
 
@@ -132,9 +186,17 @@ def rotating_segments(t: np.ndarray, speed: np.ndarray, threshold: float = ROTAT
                       min_duration: float = MIN_SEGMENT) -> list[tuple[float, float]]:
     """Intervals ``(start, end)`` [s] where the surface speed stays above ``threshold``.
 
-    Missing speed samples end a segment. Segments shorter than ``min_duration`` are left out.
+    A missing speed sample keeps the state of the sample before it (a null is not a stop);
+    segments shorter than ``min_duration`` are left out.
     """
-    on = np.isfinite(speed) & (np.abs(speed) > threshold)
+    finite = np.isfinite(speed)
+    if not finite.any():
+        return []
+    on = np.abs(np.where(finite, speed, 0.0)) > threshold
+    if not finite.all():  # carry the last known state across missing samples
+        idx = np.where(finite, np.arange(speed.size), 0)
+        np.maximum.accumulate(idx, out=idx)
+        on = on[idx] & finite[idx]
     if not on.any():
         return []
     edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))

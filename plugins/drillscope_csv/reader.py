@@ -275,14 +275,12 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
                               f"'{names[j] if names else role} [{si}]', or map it with --map {role}={j + 1}:UNIT.")
         factor = si_factor(unit, si, f"{path}: {label}") * scale
         raw = numeric(j, label)
-        empty = np.isnan(raw)
-        sentinel = np.isin(raw, qc.NULL_SENTINELS)
-        values = np.where(sentinel, np.nan, raw)[keep] * factor
-        if empty[keep].any():
-            warnings.append(f"{role}: {empty[keep].sum()} empty cells left missing")
-        if sentinel[keep].any():
-            used_sentinels = sorted({float(v) for v in raw[sentinel]})
-            warnings.append(f"{role}: {sentinel[keep].sum()} null values ({', '.join(f'{v:g}' for v in used_sentinels)}) set missing")
+        values, n_empty, n_sentinel = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
+        if n_empty:
+            warnings.append(f"{role}: {n_empty} empty cells left missing")
+        if n_sentinel:
+            found_sentinels = sorted({float(v) for v in np.asarray(qc.NULL_SENTINELS) if (raw == v).any()})
+            warnings.append(f"{role}: {n_sentinel} null values ({', '.join(f'{v:g}' for v in found_sentinels)}) set missing")
         if not role.startswith("truth_"):  # ground truth is exact: no sensor checks
             reason = qc.dead_channel(values)
             spikes = 0 if reason else qc.count_spikes(values)
