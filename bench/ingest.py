@@ -6,8 +6,9 @@ quality control included) against plain ``pandas.read_csv`` with the pyarrow eng
 C engine, for information). MCAP: drillscope's layout (surface topic), read by the bulk path
 against the mcap library's ``iter_decoded_messages`` with the ROS 2 decoder, timed on the
 first 300 000 messages and scaled per message (the whole file would take minutes). Each
-reader runs in its own process (imports done before the clock starts) and reports its
-own peak resident memory (VmHWM).
+reader runs in its own process (imports done, and drillscope's compiled kernels loaded by
+reading two sample logs, before the clock starts) and reports its own peak resident memory
+(VmHWM).
 
 Run: ``python bench/ingest.py [HOURS]``. The last line is one JSON object.
 """
@@ -36,6 +37,11 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 plugins(); si_factor("rpm", "rad/s", "warm-up")  # imports and registries outside the timing
 kind, path = sys.argv[1], sys.argv[2]
+if kind == "drillscope":  # load the compiled kernels from numba's cache outside the timing
+    from pathlib import Path
+    samples = Path(sys.argv[3])
+    for sample in ("recorder_1hz.csv", "stick_slip.mcap"):
+        reader_for(samples / sample).read(samples / sample)
 t0 = time.perf_counter()
 if kind == "drillscope":
     n = len(reader_for(path).read(path))
@@ -95,11 +101,12 @@ def main() -> dict[str, object]:
         made = time.perf_counter() - t0
         print(f"{HOURS:g} h at {RATE:g} Hz: {n} rows; CSV {csv.stat().st_size / 1e6:.0f} MB, "
               f"MCAP {mcap.stat().st_size / 1e6:.0f} MB (made in {made:.0f} s)")
-        _run("drillscope", str(csv))  # compile and cache numba kernels outside the timing
-        csv_ours = _run("drillscope", str(csv))
+        samples = str(Path(__file__).resolve().parents[1] / "sample_logs")
+        _run("drillscope", str(csv), samples)  # compile and cache numba kernels outside the timing
+        csv_ours = _run("drillscope", str(csv), samples)
         csv_pa = _run("pandas-pyarrow", str(csv))
         csv_c = _run("pandas-c", str(csv))
-        mcap_ours = _run("drillscope", str(mcap))
+        mcap_ours = _run("drillscope", str(mcap), samples)
         mcap_base = _run("mcap-decoded", str(mcap), str(BASELINE_MESSAGES))
     rate = {k: v["n"] / v["seconds"] for k, v in
             {"csv_ours": csv_ours, "csv_pa": csv_pa, "csv_c": csv_c, "mcap_ours": mcap_ours, "mcap_base": mcap_base}.items()}
