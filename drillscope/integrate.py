@@ -25,10 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._numba import njit
-from .controllers import Controller
+from .controllers import LQG, Controller
 from .errors import ScenarioError
 from .friction import BAND_RULES
-from .model import COUPLINGS, N_AUX, N_STATE, pack_string, rhs
+from .model import COUPLINGS, N_AUX, N_STATE, outputs, pack_string, rhs
 from .params import DrillString
 
 __all__ = ["Trajectory", "integrate", "integrate_reference", "initial_state", "DEFAULT_RTOL"]
@@ -85,13 +85,15 @@ def initial_state(
 
 
 @njit
-def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax):  # type: ignore[no-untyped-def]
+def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  # type: ignore[no-untyped-def]
     n = s0.shape[0]
     states = np.empty((n_out, n))
     aux_out = np.empty((n_out, 6))
+    # only the first n_active entries move (the PI and open-loop controllers leave the
+    # estimator states at their initial values); the error norm still divides by n
     y = s0.copy()
-    ynew = np.empty(n)
-    tmp = np.empty(n)
+    ynew = s0.copy()
+    tmp = s0.copy()
     k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     k5, k6, k7 = np.empty(n), np.empty(n), np.empty(n)
     aux = np.empty(6)
@@ -104,34 +106,34 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax):  # type: ig
         h = min(h, t_end - t)
         if h < 1e-12 * max(1.0, t) or n_acc + n_rej >= _MAX_STEPS:
             return states[:i_out], aux_out[:i_out], n_acc, n_rej
-        for j in range(n):
+        for j in range(n_active):
             tmp[j] = y[j] + h * (0.2 * k1[j])
         rhs(tmp, p, c, rule, coupling, k2, aux)
-        for j in range(n):
+        for j in range(n_active):
             tmp[j] = y[j] + h * (3 / 40 * k1[j] + 9 / 40 * k2[j])
         rhs(tmp, p, c, rule, coupling, k3, aux)
-        for j in range(n):
+        for j in range(n_active):
             tmp[j] = y[j] + h * (44 / 45 * k1[j] - 56 / 15 * k2[j] + 32 / 9 * k3[j])
         rhs(tmp, p, c, rule, coupling, k4, aux)
-        for j in range(n):
+        for j in range(n_active):
             tmp[j] = y[j] + h * (
                 19372 / 6561 * k1[j] - 25360 / 2187 * k2[j] + 64448 / 6561 * k3[j] - 212 / 729 * k4[j]
             )
         rhs(tmp, p, c, rule, coupling, k5, aux)
-        for j in range(n):
+        for j in range(n_active):
             tmp[j] = y[j] + h * (
                 9017 / 3168 * k1[j] - 355 / 33 * k2[j] + 46732 / 5247 * k3[j] + 49 / 176 * k4[j]
                 - 5103 / 18656 * k5[j]
             )
         rhs(tmp, p, c, rule, coupling, k6, aux)
-        for j in range(n):
+        for j in range(n_active):
             ynew[j] = y[j] + h * (
                 35 / 384 * k1[j] + 500 / 1113 * k3[j] + 125 / 192 * k4[j] - 2187 / 6784 * k5[j]
                 + 11 / 84 * k6[j]
             )
         rhs(ynew, p, c, rule, coupling, k7, aux)
         err = 0.0
-        for j in range(n):
+        for j in range(n_active):
             e = h * (
                 71 / 57600 * k1[j] - 71 / 16695 * k3[j] + 71 / 1920 * k4[j] - 17253 / 339200 * k5[j]
                 + 22 / 525 * k6[j] - 1 / 40 * k7[j]
@@ -147,14 +149,14 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax):  # type: ig
                 h10 = th * (1.0 - th) ** 2
                 h01 = th * th * (3.0 - 2.0 * th)
                 h11 = th * th * (th - 1.0)
-                for j in range(n):
+                for j in range(n_active):
                     tmp[j] = h00 * y[j] + h10 * h * k1[j] + h01 * ynew[j] + h11 * h * k7[j]
-                rhs(tmp, p, c, rule, coupling, k2, aux)
+                outputs(tmp, p, c, rule, k2, aux)
                 states[i_out] = tmp
                 aux_out[i_out] = aux
                 i_out += 1
             t = t_new
-            for j in range(n):
+            for j in range(n_active):
                 y[j] = ynew[j]
                 k1[j] = k7[j]
             n_acc += 1
@@ -219,7 +221,7 @@ def integrate(
     s0 = initial_state() if state0 is None else np.asarray(state0, dtype=np.float64)
     states, aux, steps, rejected = _dopri5(
         s0, pack_string(string), controller.pack(string), rule_i, coupling_i, dt, n_out,
-        rtol, _SCALE, max_step,
+        rtol, _SCALE, max_step, N_STATE if isinstance(controller, LQG) else 13,
     )
     if states.shape[0] < n_out:
         t_stop = (states.shape[0] - 1) * dt

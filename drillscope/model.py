@@ -30,7 +30,7 @@ from .controllers import controller
 from .friction import bit_torque
 from .params import DrillString
 
-__all__ = ["pack_string", "rhs", "energy", "N_STATE", "N_AUX", "AUX_NAMES", "COUPLINGS"]
+__all__ = ["pack_string", "rhs", "outputs", "energy", "N_STATE", "N_AUX", "AUX_NAMES", "COUPLINGS"]
 
 N_STATE = 19
 #: Auxiliary outputs of :func:`rhs`, in order.
@@ -52,6 +52,38 @@ def pack_string(string: DrillString) -> np.ndarray:
          f.alpha1, f.alpha2, f.f0, f.f2, f.f, f.delta_f, f.nu, f.tau, f.Dv],
         dtype=np.float64,
     )
+
+
+@njit
+def _wall(p, x, y, vx, vy, wc):  # type: ignore[no-untyped-def]
+    """Collar-wall geometry and contact: e_r, ṙ, r·θ̇, slip velocity v, F_r, F_θ."""
+    r = math.sqrt(x * x + y * y)
+    if r > 0.0:
+        erx, ery = x / r, y / r
+    else:
+        erx, ery = 1.0, 0.0
+    rdot = vx * erx + vy * ery
+    rthdot = vy * erx - vx * ery  # r·θ̇
+    v = rthdot + p[_R] * wc  # slip velocity of the contact point
+    f_r = 0.0
+    if r >= p[_C0]:
+        f_r = min(-p[_KW] * (r - p[_C0]) - p[_CW] * rdot, 0.0)
+    f_th = 0.0
+    if v > 0.0:
+        f_th = p[_MUW] * f_r
+    elif v < 0.0:
+        f_th = -p[_MUW] * f_r
+    return erx, ery, rdot, rthdot, v, f_r, f_th
+
+
+@njit
+def outputs(s, p, c, rule, scratch, aux):  # type: ignore[no-untyped-def]
+    """The auxiliary outputs of :func:`rhs` alone (same formulas, no accelerations)."""
+    torque = controller(s, c, scratch)
+    t_drive = p[_KB] * (s[2] - s[3]) + p[_CB] * (s[6] - s[7]) - p[_CM] * s[7]
+    _erx, _ery, _rdot, _rthdot, _v, f_r, f_th = _wall(p, s[8], s[9], s[10], s[11], s[6])
+    t_b, t_f = bit_torque(s[7], t_drive, p[_WR], p[_JB], p, rule)
+    aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = torque, t_b, t_f, t_drive, f_r, f_th
 
 
 @njit
@@ -83,23 +115,7 @@ def rhs(s, p, c, rule, coupling, ds, aux):  # type: ignore[no-untyped-def]
     t_bit = p[_KB] * (s[2] - s[3]) + p[_CB] * (wc - wb)
     t_drive = t_bit - p[_CM] * wb
 
-    # lateral geometry in Cartesian form
-    r = math.sqrt(x * x + y * y)
-    if r > 0.0:
-        erx, ery = x / r, y / r
-    else:
-        erx, ery = 1.0, 0.0
-    rdot = vx * erx + vy * ery
-    rthdot = vy * erx - vx * ery  # r·θ̇
-    v = rthdot + p[_R] * wc  # slip velocity of the contact point
-    f_r = 0.0
-    if r >= p[_C0]:
-        f_r = min(-p[_KW] * (r - p[_C0]) - p[_CW] * rdot, 0.0)
-    f_th = 0.0
-    if v > 0.0:
-        f_th = p[_MUW] * f_r
-    elif v < 0.0:
-        f_th = -p[_MUW] * f_r
+    erx, ery, rdot, rthdot, v, f_r, f_th = _wall(p, x, y, vx, vy, wc)
     cv = p[_C] * abs(v)
     fx = f_r * erx - f_th * ery - p[_K] * x - cv * vx
     fy = f_r * ery + f_th * erx - p[_K] * y - cv * vy
