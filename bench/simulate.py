@@ -78,7 +78,7 @@ def main() -> dict[str, object]:
     for method, rtol in (("LSODA", 1e-8), ("DOP853", 1e-8), ("RK45", 1e-6)):
         seconds, ref = _best(
             lambda: integrate_reference(sc.string, sc.controller, DURATION, method=method, rtol=rtol, atol=rtol,
-                                        max_step=0.01 if method == "LSODA" else np.inf), 2
+                                        max_step=0.01 if method == "LSODA" else np.inf), 3
         )
         baselines[method] = seconds
         rows.append({"run": f"solve_ivp {method} rtol=atol={rtol:g}", "seconds": seconds, **err(ref)})

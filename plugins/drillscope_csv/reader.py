@@ -103,7 +103,8 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
             names = [f"c{i}" for i in range(width)]
             table = pacsv.read_csv(
                 path,
-                read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names, encoding=encoding),
+                read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names,
+                                               encoding="utf8" if encoding == "utf-8" else encoding),
                 parse_options=pacsv.ParseOptions(delimiter=sep),
                 convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed]),
             )
