@@ -196,3 +196,35 @@ MSG: builtin_interfaces/Time
 int32 sec
 uint32 nanosec
 """
+
+
+BAD = Path(__file__).parent / "data" / "bad_mcap"
+#: broken MCAP file -> ("recovered", warning fragment) or ("error", message fragment)
+CORPUS = {
+    "truncated": ("recovered", "is lost"),
+    "crc_broken": ("recovered", "failed their CRC or decompression"),
+    "empty": ("error", "does not start with the MCAP magic bytes"),
+    "not_mcap": ("error", "does not start with the MCAP magic bytes"),
+    "magic_then_garbage": ("error", "neither drillscope's layout nor a readable topic list"),
+}
+
+
+def test_mcap_corpus_is_complete():
+    assert {p.stem for p in BAD.glob("*.mcap")} == set(CORPUS)
+
+
+@pytest.mark.parametrize("name", sorted(CORPUS))
+def test_mcap_corpus(name, capsys):
+    path = BAD / f"{name}.mcap"
+    outcome, fragment = CORPUS[name]
+    if outcome == "recovered":
+        log = reader_for(path).read(path)
+        assert 0 < len(log) < 8000 and any(fragment in w for w in log.warnings)
+        assert main(["inspect", str(path)]) == 0
+        assert fragment in capsys.readouterr().out
+    else:
+        with pytest.raises(FormatError, match=fragment):
+            reader_for(path).read(path)
+        assert main(["inspect", str(path)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and str(path) in err

@@ -33,7 +33,7 @@ def _groups(log: Log) -> dict[str, list[str]]:
             TRUTH_TOPIC: [r for r in roles if r.startswith(TRUTH_PREFIX)]}
 
 
-def write_layout(log: Log, path: Path) -> None:
+def write_layout(log: Log, path: Path, chunk_size: int = 1 << 20) -> None:
     """Write ``log`` in drillscope's MCAP layout through a temporary file (atomic)."""
     from mcap.writer import CompressionType, Writer
 
@@ -42,7 +42,7 @@ def write_layout(log: Log, path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as handle:
-            writer = Writer(handle, compression=CompressionType.ZSTD)
+            writer = Writer(handle, chunk_size=chunk_size, compression=CompressionType.ZSTD)
             writer.start(profile="ros2", library="drillscope")
             writer.add_metadata("drillscope", {
                 "layout": LAYOUT,
