@@ -35,15 +35,20 @@ text_edits = st.lists(st.tuples(st.integers(0, 10_000), st.integers(0, 8),
                                                  b"2024-05-01T00:00:00Z", b"nan", b"1e400", b'"', b" "])), max_size=8)
 
 
-def _read_csv(data: bytes, policy: str) -> None:
+def _read(data: bytes, name: str, policy: str = "strict") -> None:
+    """Read ``data`` as file ``name``: a drillscope error, or a log that starts at t = 0."""
     with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "f.csv"
+        path = Path(tmp) / name
         path.write_bytes(data)
         try:
             log = reader_for(path).read(path, policy=policy)
         except DrillscopeError:
             return
         assert len(log) >= 1 and log.time[0] == 0.0
+
+
+def _read_csv(data: bytes, policy: str) -> None:
+    _read(data, "f.csv", policy)
 
 
 @SETTINGS
@@ -99,23 +104,10 @@ GOOD_MCAP = _small_mcap()
 @SETTINGS
 @given(edit_lists)
 def test_mutated_mcap(edits):
-    data = _mutate(GOOD_MCAP, edits)
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "f.mcap"
-        path.write_bytes(data)
-        try:
-            reader_for(path).read(path)
-        except DrillscopeError:
-            pass
+    _read(_mutate(GOOD_MCAP, edits), "f.mcap")
 
 
 @SETTINGS
 @given(st.integers(0, len(GOOD_MCAP)))
 def test_truncated_mcap(cut):
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "f.mcap"
-        path.write_bytes(GOOD_MCAP[:cut])
-        try:
-            reader_for(path).read(path)
-        except DrillscopeError:
-            pass
+    _read(GOOD_MCAP[:cut], "f.mcap")
