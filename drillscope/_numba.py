@@ -68,3 +68,8 @@ def cache_dir() -> str:
 def njit(func):  # type: ignore[no-untyped-def]
     """``numba.njit`` with drillscope's settings: cached, numpy error model."""
     return numba.njit(cache=True, error_model="numpy")(func)
+
+
+def njit_inline(func):  # type: ignore[no-untyped-def]
+    """:func:`njit`, inlined into its callers at numba's IR level (hot-loop helpers)."""
+    return numba.njit(cache=True, error_model="numpy", inline="always")(func)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import njit, njit_inline
 from .params import DrillString
 from .reduced import reduced_model
 
@@ -126,18 +126,18 @@ class LQG:
 Controller = OpenLoop | PI | LQG
 
 
-@njit
+@njit_inline
 def _clamp(u, limit):  # type: ignore[no-untyped-def]
     return min(max(u, 0.0), limit)
 
 
-@njit
+@njit_inline
 def _hold(u, limit, err, aw):  # type: ignore[no-untyped-def]
     """True when conditional integration stops the integrator."""
     return aw > 0.5 and ((u > limit and err > 0.0) or (u < 0.0 and err < 0.0))
 
 
-@njit
+@njit_inline
 def controller(s, c, ds):  # type: ignore[no-untyped-def]
     """Motor torque [N·m]; writes the controller-state derivatives into ``ds``.
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from ._numba import njit
+from ._numba import njit, njit_inline
 
 __all__ = ["f_plus", "f_minus", "bit_torque", "BAND_RULES"]
 
@@ -34,7 +34,7 @@ _A1, _A2, _F0, _F2, _F, _DF, _NU, _TAU, _DV = range(22, 31)
 _FIXED_POINT_ITERATIONS = 3
 
 
-@njit
+@njit_inline
 def f_plus(a, fr):  # type: ignore[no-untyped-def]
     """Upper (accelerating) branch ``f+`` of eq (11) at speed ``a`` [rad/s]; dimensionless."""
     return math.tanh(a) + fr[_A1] * a / (1.0 + fr[_A2] * a * a)
@@ -52,7 +52,7 @@ def f_minus(a, acc, fr):  # type: ignore[no-untyped-def]
     return fr[_F0] - (f1 - fr[_F2]) / fr[_F2] * g
 
 
-@njit
+@njit_inline
 def bit_torque(w, Td, WR, Jb, fr, rule):  # type: ignore[no-untyped-def]
     """Bit-rock torque ``T_b`` and branch friction ``T_f`` [N·m].
 

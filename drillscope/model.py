@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import njit, njit_inline
 from .controllers import controller
 from .friction import bit_torque
 from .params import DrillString
@@ -54,7 +54,7 @@ def pack_string(string: DrillString) -> np.ndarray:
     )
 
 
-@njit
+@njit_inline
 def _wall(p, x, y, vx, vy, wc):  # type: ignore[no-untyped-def]
     """Collar-wall geometry and contact: e_r, ṙ, r·θ̇, slip velocity v, F_r, F_θ."""
     r = math.sqrt(x * x + y * y)
@@ -76,7 +76,7 @@ def _wall(p, x, y, vx, vy, wc):  # type: ignore[no-untyped-def]
     return erx, ery, rdot, rthdot, v, f_r, f_th
 
 
-@njit
+@njit_inline
 def outputs(s, p, c, rule, scratch, aux):  # type: ignore[no-untyped-def]
     """The auxiliary outputs of :func:`rhs` alone (same formulas, no accelerations)."""
     torque = controller(s, c, scratch)
@@ -86,7 +86,7 @@ def outputs(s, p, c, rule, scratch, aux):  # type: ignore[no-untyped-def]
     aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = torque, t_b, t_f, t_drive, f_r, f_th
 
 
-@njit
+@njit_inline
 def rhs(s, p, c, rule, coupling, ds, aux):  # type: ignore[no-untyped-def]
     """Time derivative of the state ``s``, written into ``ds``; outputs into ``aux``.
 
