@@ -43,6 +43,8 @@ class OpenLoop:
 
     torque: float = 0.0
     torque_limit: float = 1e5
+    #: State entries the integrator moves: the plant and the (unused) integral.
+    moving_states = 13
 
     def pack(self, string: DrillString) -> np.ndarray:
         v = np.zeros(N_CTL)
@@ -75,6 +77,8 @@ class PI:
     ki: float = 2e3
     torque_limit: float = 1e5
     anti_windup: bool = True
+    #: State entries the integrator moves: the plant and the speed-error integral.
+    moving_states = 13
 
     def pack(self, string: DrillString) -> np.ndarray:
         v = np.zeros(N_CTL)
@@ -107,6 +111,8 @@ class LQG:
     torque_limit: float = 1e5
     anti_windup: bool = True
     design_string: DrillString | None = field(default=None, compare=False)
+    #: State entries the integrator moves: the plant, both integrals and the estimate.
+    moving_states = 19
 
     def pack(self, string: DrillString) -> np.ndarray:
         from .design import design

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._numba import njit
-from .controllers import LQG, Controller
+from .controllers import Controller
 from .errors import ScenarioError
 from .friction import BAND_RULES
 from .model import COUPLINGS, N_AUX, N_STATE, outputs, pack_string, rhs
@@ -89,8 +89,8 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  
     n = s0.shape[0]
     states = np.empty((n_out, n))
     aux_out = np.empty((n_out, 6))
-    # only the first n_active entries move (the PI and open-loop controllers leave the
-    # estimator states at their initial values); the error norm still divides by n
+    # only the first n_active entries move (the controller's ``moving_states``; PI and open
+    # loop leave the LQG states at their initial values); the error norm still divides by n
     y = s0.copy()
     ynew = s0.copy()
     tmp = s0.copy()
@@ -221,7 +221,7 @@ def integrate(
     s0 = initial_state() if state0 is None else np.asarray(state0, dtype=np.float64)
     states, aux, steps, rejected = _dopri5(
         s0, pack_string(string), controller.pack(string), rule_i, coupling_i, dt, n_out,
-        rtol, _SCALE, max_step, N_STATE if isinstance(controller, LQG) else 13,
+        rtol, _SCALE, max_step, controller.moving_states,
     )
     if states.shape[0] < n_out:
         t_stop = (states.shape[0] - 1) * dt

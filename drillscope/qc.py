@@ -12,10 +12,11 @@ import numpy as np
 from ._numba import njit
 from .errors import FormatError
 
-__all__ = ["NULL_SENTINELS", "POLICIES", "clean_time", "find_gaps", "count_spikes", "dead_channel",
-           "rotating_segments", "step_stats"]
+__all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "find_gaps", "count_spikes",
+           "dead_channel", "rotating_segments", "step_stats", "convert_channel", "findings"]
 
-#: Values that mean "no data" in field exports (LAS convention and common variants).
+#: Values that mean "no data" in field exports (LAS convention and common variants); four,
+#: as :func:`convert_channel` compares them unrolled.
 NULL_SENTINELS = (-999.25, -9999.0, -999.0, -99999.0)
 #: ``strict``: a backward time step or a non-numeric cell is an error. ``lenient``: such rows
 #: and cells are dropped or set missing, and counted.
@@ -26,6 +27,12 @@ GAP_FACTOR = 3.0
 ROTATING_SPEED = 0.5
 #: Shortest rotating segment reported [s].
 MIN_SEGMENT = 10.0
+
+
+def check_policy(policy: str, where: str) -> None:
+    """Raise for a policy name that is not one of :data:`POLICIES`."""
+    if policy not in POLICIES:
+        raise FormatError(f"{where}: unknown policy {policy!r}; use one of {', '.join(POLICIES)}.")
 
 
 def clean_time(t: np.ndarray, policy: str, where: str, line_of: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -70,7 +77,7 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
         return {"median_step_s": float("nan"), "min_step_s": float("nan"), "max_step_s": float("nan"),
                 "sample_rate_hz": float("nan"), "jitter_s": float("nan")}
     dt = np.diff(t)
-    median = float(np.median(dt))
+    median = _median_step(dt)
     normal = dt[dt <= GAP_FACTOR * median]
     return {
         "median_step_s": median,
@@ -100,7 +107,7 @@ def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
     """Isolated outliers: samples farther from the median of themselves and their two
     neighbours than ``threshold`` noise deviations and 5 % of the channel's 1-99 % range.
     The noise deviation is estimated robustly from the first differences; steps and ramps,
-    which a 3-sample median follows, are not spikes. Vectorised (no rolling window)."""
+    which a 3-sample median follows, are not spikes. One compiled pass over the samples."""
     finite = np.isfinite(x)
     if finite.sum() < 10:
         return 0
@@ -128,11 +135,15 @@ def _count_med3_outliers(x, limit):  # type: ignore[no-untyped-def]
 
 @njit
 def convert_channel(raw, sentinels, keep, factor):  # type: ignore[no-untyped-def]
-    """Kept samples in SI (sentinels set missing) and the counts of empty and sentinel cells."""
+    """Kept samples in SI, with the sentinels set missing.
+
+    Returns the values, the count of empty (NaN) cells and the count of each of the four
+    sentinels, all over the kept rows.
+    """
     s0, s1, s2, s3 = sentinels[0], sentinels[1], sentinels[2], sentinels[3]
     out = np.empty(raw.size)
+    hits = np.zeros(4, np.int64)
     empty = 0
-    sentinel = 0
     k = 0
     for i in range(raw.size):
         if keep[i]:
@@ -140,11 +151,11 @@ def convert_channel(raw, sentinels, keep, factor):  # type: ignore[no-untyped-de
             if v != v:
                 empty += 1
             elif v == s0 or v == s1 or v == s2 or v == s3:
-                sentinel += 1
+                hits[0 if v == s0 else 1 if v == s1 else 2 if v == s2 else 3] += 1
                 v = np.nan
             out[k] = v * factor
             k += 1
-    return out[:k], empty, sentinel
+    return out[:k], empty, hits
 
 
 @njit
@@ -202,3 +213,31 @@ def rotating_segments(t: np.ndarray, speed: np.ndarray, threshold: float = ROTAT
     edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends) if t[b] - t[a] >= min_duration]
+
+
+def findings(t: np.ndarray, channels: dict) -> tuple[list[tuple[float, float]], list[tuple[float, float]], list[str]]:
+    """What every reader reports about a finished log: gaps, rotating segments, and warnings
+    for gaps and for dead or spiky sensor channels (ground-truth channels are not checked).
+
+    Parameters
+    ----------
+    t : ndarray
+        Time [s], strictly increasing.
+    channels : dict of role to Channel
+    """
+    warnings: list[str] = []
+    for role, ch in channels.items():
+        if role.startswith("truth_"):
+            continue
+        reason = dead_channel(ch.values)
+        if reason:
+            warnings.append(f"{role}: dead channel ({reason})")
+        elif spikes := count_spikes(ch.values):
+            warnings.append(f"{role}: {spikes} spikes flagged (kept)")
+    gaps = find_gaps(t)
+    if gaps:
+        warnings.append(f"time: {len(gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
+                        f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
+    speed = channels.get("surface_speed")
+    rotating = rotating_segments(t, speed.values) if speed is not None else []
+    return gaps, rotating, warnings

@@ -153,8 +153,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     import pandas as pd
 
     path = Path(path)
-    if policy not in qc.POLICIES:
-        raise FormatError(f"{path}: unknown policy {policy!r}; use one of {', '.join(qc.POLICIES)}.")
+    qc.check_policy(policy, str(path))
     if not path.is_file():
         raise FormatError(f"{path}: no such file; check the path.")
     lines, encoding = _sniff(path, policy)
@@ -276,34 +275,23 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
                               f"'{names[j] if names else role} [{si}]', or map it with --map {role}={j + 1}:UNIT.")
         factor = si_factor(unit, si, f"{path}: {label}") * scale
         raw = numeric(j, label)
-        values, n_empty, n_sentinel = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
+        values, n_empty, hits = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
         if n_empty:
             warnings.append(f"{role}: {n_empty} empty cells left missing")
-        if n_sentinel:
-            found_sentinels = sorted({float(v) for v in np.asarray(qc.NULL_SENTINELS) if (raw == v).any()})
-            warnings.append(f"{role}: {n_sentinel} null values ({', '.join(f'{v:g}' for v in found_sentinels)}) set missing")
-        if not role.startswith("truth_"):  # ground truth is exact: no sensor checks
-            reason = qc.dead_channel(values)
-            spikes = 0 if reason else qc.count_spikes(values)
-            if reason:
-                warnings.append(f"{role}: dead channel ({reason})")
-            if spikes:
-                warnings.append(f"{role}: {spikes} spikes flagged (kept)")
+        if hits.sum():
+            found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
+            warnings.append(f"{role}: {hits.sum()} null values ({found}) set missing")
         conversion = "none" if factor == 1.0 else f"× {factor:.10g}"
         channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, conversion)
 
-    gaps = qc.find_gaps(t)
-    if gaps:
-        warnings.append(f"time: {len(gaps)} gaps longer than {qc.GAP_FACTOR:g} median steps, "
-                        f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
-    rotating = qc.rotating_segments(t, channels["surface_speed"].values) if "surface_speed" in channels else []
+    gaps, rotating, found = qc.findings(t, channels)
     return Log(
         time=t,
         channels=channels,
         start_time=start_time,
         source=str(path),
         reader=reader,
-        warnings=warnings,
+        warnings=warnings + found,
         history=[f"read by {reader} {version}: {keep.sum()} of {n_rows} rows, delimiter {sep!r}, decimal "
                  f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
         gaps=gaps,

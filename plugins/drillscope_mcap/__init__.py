@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from drillscope import qc
 from drillscope.errors import FormatError
 from drillscope.log import Log
 from drillscope.mnemonics import ChannelMap
@@ -45,6 +46,7 @@ class McapFormat:
     def read(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict") -> Log:
         """Read a recording: the bulk path for drillscope's layout, else mcap's decoders."""
         path = Path(path)
+        qc.check_policy(policy, str(path))
         if not self.sniff(path):
             raise FormatError(f"{path}: does not start with the MCAP magic bytes: it is empty or not an MCAP file; "
                               "check that the right file was given.")

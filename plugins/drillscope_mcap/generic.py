@@ -191,14 +191,15 @@ def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", ve
             warnings.append(f"{role}: {missing} samples missing after alignment on the surface-speed time base")
         channels[role] = Channel(aligned[keep], si, str(spec.column), unit, "none" if factor == 1 else f"× {factor:.10g}")
     t = t[keep]
+    gaps, rotating, found = qc.findings(t, channels)
     return Log(
         time=t,
         channels=channels,
         source=str(path),
         reader="mcap",
-        warnings=warnings,
+        warnings=warnings + found,
         history=[f"read by mcap {version} (decoders): {t.size} samples, time from "
                  f"{'header stamps' if use_header else 'log time'}, aligned on {channel_map['surface_speed'].column}"],
-        gaps=qc.find_gaps(t),
-        rotating=qc.rotating_segments(t, channels["surface_speed"].values),
+        gaps=gaps,
+        rotating=rotating,
     )

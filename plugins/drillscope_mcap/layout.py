@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import mmap
 import os
 import struct
 import tempfile
@@ -130,8 +131,6 @@ def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
     schema_fields: dict[int, list[str]] = {}
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
     chunks = bad = 0
-    import mmap
-
     with open(path, "rb") as handle:
         size = path.stat().st_size
         view = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
@@ -182,8 +181,7 @@ def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
     order = np.argsort(t_ns, kind="stable")
     t_ns, surface = t_ns[order], surface[order]
     t = (t_ns - t_ns[0]) / 1e9
-    keep, time_warnings = qc.clean_time(t, "lenient" if policy == "lenient" else "strict", str(path),
-                                        np.arange(t.size) + 1)
+    keep, time_warnings = qc.clean_time(t, policy, str(path), np.arange(t.size) + 1)
     warnings.extend(time_warnings)
     channels: dict[str, Channel] = {}
     for k, role in enumerate(roles_of[SURFACE_TOPIC]):
@@ -211,15 +209,16 @@ def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
         warnings.append("mcap: the start time in drillscope's metadata is damaged and was ignored")
     history = _meta_json(meta, "history", [], warnings) + [
         f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {path}"]
+    gaps, rotating, found = qc.findings(t, channels)
     return Log(
-        time=t - t[0] if t.size else t,
+        time=t,
         channels=channels,
         start_time=start_time,
         source=str(path),
         reader="mcap",
-        warnings=_meta_json(meta, "warnings", [], warnings) + warnings,
+        warnings=_meta_json(meta, "warnings", [], warnings) + warnings + found,
         history=history,
         metadata={"mcap_layout": LAYOUT},
-        gaps=qc.find_gaps(t),
-        rotating=qc.rotating_segments(t, channels["surface_speed"].values) if "surface_speed" in channels else [],
+        gaps=gaps,
+        rotating=rotating,
     )
