@@ -22,7 +22,7 @@ from drillscope.log import Log
 from drillscope.mnemonics import ChannelMap
 
 from .generic import read_generic
-from .layout import is_drillscope_layout, read_layout, write_layout
+from .layout import is_drillscope_layout, read_layout, read_metadata, write_layout
 
 __all__ = ["McapFormat"]
 
@@ -50,8 +50,10 @@ class McapFormat:
         if not self.sniff(path):
             raise FormatError(f"{path}: does not start with the MCAP magic bytes: it is empty or not an MCAP file; "
                               "check that the right file was given.")
-        if not channel_map and is_drillscope_layout(path):
-            return read_layout(path, policy, version=self.version)
+        if not channel_map:
+            meta = read_metadata(path)
+            if is_drillscope_layout(meta):
+                return read_layout(path, meta, policy, version=self.version)
         return read_generic(path, channel_map or {}, policy, version=self.version)
 
     def write(self, log: Log, path: Path) -> None:

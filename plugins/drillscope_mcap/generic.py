@@ -34,12 +34,7 @@ _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]")
 
 def field_getter(path: str) -> Callable[[Any], Any]:
     """A function that takes ``field.sub[2].x`` out of a decoded message (object or dict)."""
-    steps: list[str | int] = []
-    pos = 0
-    for part in path.split("."):
-        for m in _TOKEN.finditer(part):
-            steps.append(m.group(1) if m.group(1) else int(m.group(2)))
-        pos += 1
+    steps: list[str | int] = [m.group(1) or int(m.group(2)) for m in _TOKEN.finditer(path)]
 
     def get(msg: Any) -> Any:
         for step in steps:

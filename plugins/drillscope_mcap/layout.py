@@ -19,7 +19,7 @@ from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
 
 from .scan import decompress, gather_float64, iter_chunks, scan_messages
 
-__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "is_drillscope_layout", "LAYOUT"]
+__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout", "LAYOUT"]
 
 LAYOUT = "drillscope/1"
 SURFACE_TOPIC = "/drillscope/surface"
@@ -79,7 +79,7 @@ def write_layout(log: Log, path: Path, chunk_size: int = 1 << 20) -> None:
         raise
 
 
-def _metadata(path: Path) -> dict[str, str] | None:
+def read_metadata(path: Path) -> dict[str, str] | None:
     """drillscope's metadata record, read from the summary (None when absent or unreadable)."""
     from mcap.reader import make_reader
 
@@ -116,14 +116,14 @@ def _meta_json(meta: dict[str, str], key: str, default, warnings: list[str]):  #
     return value if isinstance(value, type(default)) else default
 
 
-def is_drillscope_layout(path: Path) -> bool:
-    meta = _metadata(path)
+def is_drillscope_layout(meta: dict[str, str] | None) -> bool:
+    """Whether metadata from :func:`read_metadata` marks drillscope's own layout."""
     return bool(meta and meta.get("layout") == LAYOUT)
 
 
-def read_layout(path: Path, policy: str = "strict", version: str = "") -> Log:
-    """Bulk-read a recording in drillscope's layout; damaged chunks are skipped and counted."""
-    meta = _metadata(path) or {}
+def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", version: str = "") -> Log:
+    """Bulk-read a recording in drillscope's layout (``meta`` from :func:`read_metadata`);
+    damaged chunks are skipped and counted."""
     warnings: list[str] = []
     units = _meta_json(meta, "units", {}, warnings)
     fields: dict[int, list[str]] = {}  # channel id -> roles
