@@ -17,12 +17,18 @@ integrators stop while the clamp is active and the error would drive further int
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ._numba import njit, njit_inline
 from .params import DrillString
 from .reduced import reduced_model
+
+if TYPE_CHECKING:
+    from .design import Design
+    from .reduced import ReducedModel
 
 __all__ = ["OpenLoop", "PI", "LQG", "Controller", "KINDS"]
 
@@ -114,11 +120,12 @@ class LQG:
     #: State entries the integrator moves: the plant, both integrals and the estimate.
     moving_states = 19
 
-    def pack(self, string: DrillString) -> np.ndarray:
-        from .design import design
+    def design(self, string: DrillString) -> "tuple[ReducedModel, Design]":
+        """The reduced model and its LQG design for the plant ``string`` (cached)."""
+        return _lqg_design(self.design_string or string, self.Qc, self.Rc, self.Qn, self.Rn)
 
-        model = reduced_model(self.design_string or string)
-        d = design(model, self.Qc, self.Rc, self.Qn, self.Rn)
+    def pack(self, string: DrillString) -> np.ndarray:
+        model, d = self.design(string)
         v = np.zeros(N_CTL)
         v[_KIND], v[_SETPOINT], v[_LIMIT] = 2, self.setpoint, self.torque_limit
         v[_AW] = float(self.anti_windup)
@@ -130,6 +137,15 @@ class LQG:
 
 
 Controller = OpenLoop | PI | LQG
+
+
+@lru_cache(maxsize=32)
+def _lqg_design(string: DrillString, Qc: tuple[float, ...], Rc: float, Qn: float,
+                Rn: tuple[float, float]) -> "tuple[ReducedModel, Design]":
+    from .design import design
+
+    model = reduced_model(string)
+    return model, design(model, Qc, Rc, Qn, Rn)
 
 
 @njit_inline

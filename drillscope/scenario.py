@@ -239,12 +239,7 @@ def _settle_controller(state: np.ndarray, string: DrillString, controller: Contr
     if isinstance(controller, PI) and controller.ki > 0:
         state[12] = torque / controller.ki
     elif isinstance(controller, LQG):
-        from .design import design
-        from .reduced import reduced_model
-
-        k1 = design(reduced_model(controller.design_string or string), controller.Qc, controller.Rc,
-                    controller.Qn, controller.Rn).K[0]
-        state[12] = torque / k1
+        state[12] = torque / controller.design(string)[1].K[0]
         state[14:19] = (state[0], state[3], state[4], state[7], torque - string.cr * state[4])
 
 
