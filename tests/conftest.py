@@ -31,3 +31,17 @@ def after(sim: Simulation, t0: float) -> tuple[np.ndarray, np.ndarray]:
     t = sim.trajectory.t
     m = t >= t0
     return t[m], sim.trajectory.states[m, 7]
+
+
+def assert_one_sentence(message: str, path) -> None:  # type: ignore[no-untyped-def]
+    """A DrillscopeError message: starts with the file, one line, ends with a full stop."""
+    assert message.startswith(str(path)) and "\n" not in message and message.endswith("."), message
+
+
+def assert_cli_error(err: str, path=None) -> None:  # type: ignore[no-untyped-def]
+    """What a failed command printed on stderr: one 'drillscope: error:' line, no traceback,
+    naming the file when one is given."""
+    err = err.strip()
+    assert err.startswith("drillscope: error: ") and "\n" not in err and "Traceback" not in err, err
+    if path is not None:
+        assert str(path) in err, err

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import assert_cli_error, assert_one_sentence
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.formats import reader_for
@@ -173,10 +174,9 @@ def test_broken_csv_one_sentence(name, capsys):
         read(path)
     message = str(info.value)
     assert EXPECTED[name] in message
-    assert message.startswith(str(path)) and "\n" not in message
+    assert_one_sentence(message, path)
     assert main(["inspect", str(path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "Traceback" not in err and str(path) in err
+    assert_cli_error(capsys.readouterr().err, path)
 
 
 def test_latin1_lenient():

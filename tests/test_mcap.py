@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import preset_simulation
+from conftest import assert_cli_error, preset_simulation
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.formats import reader_for, writer_for
@@ -167,8 +167,7 @@ def test_bad_mcap_files(tmp_path, capsys, content, args, fragment):
     with pytest.raises(FormatError, match=fragment):
         reader_for(path).read(path)
     assert main(["inspect", str(path), *args]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "Traceback" not in err
+    assert_cli_error(capsys.readouterr().err, path)
 
 
 def test_generic_recording_needs_a_map(tmp_path, capsys):
@@ -226,5 +225,4 @@ def test_mcap_corpus(name, capsys):
         with pytest.raises(FormatError, match=fragment):
             reader_for(path).read(path)
         assert main(["inspect", str(path)]) == 2
-        err = capsys.readouterr().err.strip()
-        assert err.count("\n") == 0 and str(path) in err
+        assert_cli_error(capsys.readouterr().err, path)

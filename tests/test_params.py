@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import assert_cli_error, assert_one_sentence
 from drillscope.errors import ParameterError
 from drillscope.params import PAPER_STRING, dump_string, load_string, string_from_tables
 
@@ -61,7 +62,7 @@ def test_bad_values_one_sentence(tmp_path, text, fragment):
         load_string(path)
     message = str(info.value)
     assert fragment in message
-    assert message.startswith(str(path)) and "\n" not in message and message.endswith(".")
+    assert_one_sentence(message, path)
 
 
 def test_missing_file():
@@ -80,5 +81,4 @@ def test_bad_string_corpus_cli(path, capsys):
     from drillscope.cli import main
 
     assert main(["design", "--string", str(path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and str(path) in err and "Traceback" not in err
+    assert_cli_error(capsys.readouterr().err, path)

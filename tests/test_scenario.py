@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import preset_simulation
+from conftest import assert_cli_error, assert_one_sentence, preset_simulation
 from drillscope.cli import main
 from drillscope.controllers import LQG, PI
 from drillscope.errors import ScenarioError
@@ -48,15 +48,14 @@ def test_bad_scenario_one_sentence(name):
         load_scenario(path)
     message = str(info.value)
     assert EXPECTED[name] in message
-    assert message.startswith(str(path)) and "\n" not in message and message.endswith(".")
+    assert_one_sentence(message, path)
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_bad_scenario_cli_exit_2(name, tmp_path, capsys):
     out = tmp_path / "out.csv"
     assert main(["simulate", str(BAD / f"{name}.toml"), "--out", str(out)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("drillscope: error: ") and err.count("\n") == 0 and "Traceback" not in err
+    assert_cli_error(capsys.readouterr().err, BAD / f"{name}.toml")
     assert not out.exists()
 
 
