@@ -11,9 +11,10 @@ import numpy as np
 
 from ._numba import njit
 from .errors import FormatError
+from .log import Log
 
 __all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "find_gaps", "count_spikes",
-           "dead_channel", "rotating_segments", "step_stats", "convert_channel", "findings"]
+           "dead_channel", "rotating_segments", "step_stats", "convert_channel", "finish"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
@@ -215,29 +216,22 @@ def rotating_segments(t: np.ndarray, speed: np.ndarray, threshold: float = ROTAT
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends) if t[b] - t[a] >= min_duration]
 
 
-def findings(t: np.ndarray, channels: dict) -> tuple[list[tuple[float, float]], list[tuple[float, float]], list[str]]:
-    """What every reader reports about a finished log: gaps, rotating segments, and warnings
-    for gaps and for dead or spiky sensor channels (ground-truth channels are not checked).
-
-    Parameters
-    ----------
-    t : ndarray
-        Time [s], strictly increasing.
-    channels : dict of role to Channel
-    """
-    warnings: list[str] = []
-    for role, ch in channels.items():
+def finish(log: Log) -> Log:
+    """What every reader reports about the log it built, added to it in place: the gaps,
+    the rotating segments, and warnings for gaps and for dead or spiky sensor channels
+    (ground-truth channels are not checked). Returns the same log."""
+    for role, ch in log.channels.items():
         if role.startswith("truth_"):
             continue
         reason = dead_channel(ch.values)
         if reason:
-            warnings.append(f"{role}: dead channel ({reason})")
+            log.warnings.append(f"{role}: dead channel ({reason})")
         elif spikes := count_spikes(ch.values):
-            warnings.append(f"{role}: {spikes} spikes flagged (kept)")
-    gaps = find_gaps(t)
-    if gaps:
-        warnings.append(f"time: {len(gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
-                        f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
-    speed = channels.get("surface_speed")
-    rotating = rotating_segments(t, speed.values) if speed is not None else []
-    return gaps, rotating, warnings
+            log.warnings.append(f"{role}: {spikes} spikes flagged (kept)")
+    log.gaps = find_gaps(log.time)
+    if log.gaps:
+        log.warnings.append(f"time: {len(log.gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
+                            f"{sum(b - a for a, b in log.gaps):g} s in all (kept as gaps)")
+    if "surface_speed" in log:
+        log.rotating = rotating_segments(log.time, log["surface_speed"])
+    return log

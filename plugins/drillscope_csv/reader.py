@@ -284,16 +284,13 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         conversion = "none" if factor == 1.0 else f"× {factor:.10g}"
         channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, conversion)
 
-    gaps, rotating, found = qc.findings(t, channels)
-    return Log(
+    return qc.finish(Log(
         time=t,
         channels=channels,
         start_time=start_time,
         source=str(path),
         reader=reader,
-        warnings=warnings + found,
+        warnings=warnings,
         history=[f"read by {reader} {version}: {keep.sum()} of {n_rows} rows, delimiter {sep!r}, decimal "
                  f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
-        gaps=gaps,
-        rotating=rotating,
-    )
+    ))

@@ -186,15 +186,12 @@ def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", ve
             warnings.append(f"{role}: {missing} samples missing after alignment on the surface-speed time base")
         channels[role] = Channel(aligned[keep], si, str(spec.column), unit, "none" if factor == 1 else f"× {factor:.10g}")
     t = t[keep]
-    gaps, rotating, found = qc.findings(t, channels)
-    return Log(
+    return qc.finish(Log(
         time=t,
         channels=channels,
         source=str(path),
         reader="mcap",
-        warnings=warnings + found,
+        warnings=warnings,
         history=[f"read by mcap {version} (decoders): {t.size} samples, time from "
                  f"{'header stamps' if use_header else 'log time'}, aligned on {channel_map['surface_speed'].column}"],
-        gaps=gaps,
-        rotating=rotating,
-    )
+    ))

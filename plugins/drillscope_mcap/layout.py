@@ -209,16 +209,13 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
         warnings.append("mcap: the start time in drillscope's metadata is damaged and was ignored")
     history = _meta_json(meta, "history", [], warnings) + [
         f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {path}"]
-    gaps, rotating, found = qc.findings(t, channels)
-    return Log(
+    return qc.finish(Log(
         time=t,
         channels=channels,
         start_time=start_time,
         source=str(path),
         reader="mcap",
-        warnings=_meta_json(meta, "warnings", [], warnings) + warnings + found,
+        warnings=_meta_json(meta, "warnings", [], warnings) + warnings,
         history=history,
         metadata={"mcap_layout": LAYOUT},
-        gaps=gaps,
-        rotating=rotating,
-    )
+    ))
