@@ -8,7 +8,8 @@ against the mcap library's ``iter_decoded_messages`` with the ROS 2 decoder, tim
 first 300 000 messages and scaled per message (the whole file would take minutes). Each
 reader runs in its own process (imports done, and drillscope's compiled kernels loaded by
 reading two sample logs, before the clock starts) and reports its own peak resident memory
-(VmHWM).
+(VmHWM). The CSV readers run ``CSV_REPEATS`` times each, taking turns, and each one's best
+time counts (the machine is shared: a single run can be slowed by someone else's work).
 
 Run: ``python bench/ingest.py [HOURS]``. The last line is one JSON object.
 """
@@ -27,6 +28,7 @@ import numpy as np
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 RATE = 100.0
 BASELINE_MESSAGES = 300_000
+CSV_REPEATS = 3
 
 _CHILD = r"""
 import json, sys, time
@@ -67,6 +69,18 @@ def _run(*args: str) -> dict[str, float]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _best_csv_runs(csv: Path, samples: str) -> dict[str, dict[str, float]]:
+    """Each CSV reader's fastest of :data:`CSV_REPEATS` runs, the readers taking turns."""
+    kinds = {"drillscope": (str(csv), samples), "pandas-pyarrow": (str(csv),), "pandas-c": (str(csv),)}
+    runs: dict[str, list[dict[str, float]]] = {kind: [] for kind in kinds}
+    for _ in range(CSV_REPEATS):
+        for kind, args in kinds.items():
+            runs[kind].append(_run(kind, *args))
+    for kind, results in runs.items():
+        print(f"{kind}: " + ", ".join(f"{r['seconds']:.2f}" for r in results) + " s")
+    return {kind: min(results, key=lambda r: r["seconds"]) for kind, results in runs.items()}
+
+
 def _make_logs(folder: Path) -> tuple[Path, Path, int]:
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -103,17 +117,16 @@ def main() -> dict[str, object]:
               f"MCAP {mcap.stat().st_size / 1e6:.0f} MB (made in {made:.0f} s)")
         samples = str(Path(__file__).resolve().parents[1] / "sample_logs")
         _run("drillscope", str(csv), samples)  # compile and cache numba kernels outside the timing
-        csv_ours = _run("drillscope", str(csv), samples)
-        csv_pa = _run("pandas-pyarrow", str(csv))
-        csv_c = _run("pandas-c", str(csv))
+        best = _best_csv_runs(csv, samples)
+        csv_ours, csv_pa, csv_c = best["drillscope"], best["pandas-pyarrow"], best["pandas-c"]
         mcap_ours = _run("drillscope", str(mcap), samples)
         mcap_base = _run("mcap-decoded", str(mcap), str(BASELINE_MESSAGES))
     rate = {k: v["n"] / v["seconds"] for k, v in
             {"csv_ours": csv_ours, "csv_pa": csv_pa, "csv_c": csv_c, "mcap_ours": mcap_ours, "mcap_base": mcap_base}.items()}
     rows = [
-        ("CSV drillscope reader (units + QC)", csv_ours, rate["csv_ours"], "rows/s"),
-        ("CSV pandas.read_csv engine=pyarrow", csv_pa, rate["csv_pa"], "rows/s"),
-        ("CSV pandas.read_csv engine=c", csv_c, rate["csv_c"], "rows/s"),
+        (f"CSV drillscope reader (units + QC), best of {CSV_REPEATS}", csv_ours, rate["csv_ours"], "rows/s"),
+        (f"CSV pandas.read_csv engine=pyarrow, best of {CSV_REPEATS}", csv_pa, rate["csv_pa"], "rows/s"),
+        (f"CSV pandas.read_csv engine=c, best of {CSV_REPEATS}", csv_c, rate["csv_c"], "rows/s"),
         ("MCAP drillscope bulk path", mcap_ours, rate["mcap_ours"], "msg/s"),
         (f"MCAP iter_decoded_messages (first {BASELINE_MESSAGES})", mcap_base, rate["mcap_base"], "msg/s"),
     ]
@@ -127,6 +140,7 @@ def main() -> dict[str, object]:
         "csv_ratio_vs_pandas_pyarrow": round(rate["csv_ours"] / rate["csv_pa"], 2),
         "mcap_ratio_vs_iter_decoded": round(rate["mcap_ours"] / rate["mcap_base"], 1),
         "rows": n,
+        "csv_best_of": CSV_REPEATS,
         "csv_rows_per_s": round(rate["csv_ours"]),
         "pandas_pyarrow_rows_per_s": round(rate["csv_pa"]),
         "mcap_messages_per_s": round(rate["mcap_ours"]),

@@ -28,6 +28,8 @@ GAP_FACTOR = 3.0
 ROTATING_SPEED = 0.5
 #: Shortest rotating segment reported [s].
 MIN_SEGMENT = 10.0
+#: A spike is farther than this many noise deviations from its 3-sample median.
+SPIKE_THRESHOLD = 10.0
 
 
 def check_policy(policy: str, where: str) -> None:
@@ -47,8 +49,9 @@ def clean_time(t: np.ndarray, policy: str, where: str, line_of: np.ndarray) -> t
         ``strict`` or ``lenient`` (:data:`POLICIES`).
     where : str
         File name for messages.
-    line_of : ndarray of int
-        File line number of each row (for messages).
+    line_of : sequence of int
+        File line number of each row (for messages): an array, or a ``range`` when the
+        rows are consecutive lines (nothing is computed until a message needs it).
 
     Returns
     -------
@@ -78,7 +81,7 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
         return {"median_step_s": float("nan"), "min_step_s": float("nan"), "max_step_s": float("nan"),
                 "sample_rate_hz": float("nan"), "jitter_s": float("nan")}
     dt = np.diff(t)
-    median = _median_step(dt)
+    median = _median_step(t)
     normal = dt[dt <= GAP_FACTOR * median]
     return {
         "median_step_s": median,
@@ -89,30 +92,44 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
     }
 
 
-def _median_step(dt: np.ndarray) -> float:
-    """Median time step, from a subsample of long logs (a median needs no more)."""
-    step = max(1, dt.size // 200_000)
-    return float(np.median(dt[::step]))
+def _median_step(t: np.ndarray) -> float:
+    """Median time step, from every ``step``-th step of long logs (a median needs no more):
+    the steps ``t[i + 1] - t[i]`` for ``i = 0, step, 2 step, ...``, without the full
+    difference array."""
+    step = max(1, (t.size - 1) // 200_000)
+    return float(np.median(t[1::step] - t[:-1:step]))
 
 
 def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> list[tuple[float, float]]:
     """Intervals ``(start, end)`` [s] where the step exceeds ``factor`` median steps."""
     if t.size < 3:
         return []
-    dt = np.diff(t)
-    big = np.flatnonzero(dt > factor * _median_step(dt))
-    return [(float(t[i]), float(t[i + 1])) for i in big]
+    return [(float(t[i]), float(t[i + 1])) for i in _long_steps(t, factor * _median_step(t))]
 
 
-def count_spikes(x: np.ndarray, threshold: float = 10.0) -> int:
+@njit
+def _long_steps(t, limit):  # type: ignore[no-untyped-def]
+    """Indices ``i`` with ``t[i + 1] - t[i] > limit``, in one pass."""
+    found = [0 for _ in range(0)]
+    for i in range(t.size - 1):
+        if t[i + 1] - t[i] > limit:
+            found.append(i)
+    return found
+
+
+def count_spikes(x: np.ndarray, threshold: float = SPIKE_THRESHOLD) -> int:
     """Isolated outliers: samples farther from the median of themselves and their two
     neighbours than ``threshold`` noise deviations and 5 % of the channel's 1-99 % range.
     The noise deviation is estimated robustly from the first differences; steps and ramps,
     which a 3-sample median follows, are not spikes. One compiled pass over the samples."""
-    finite = np.isfinite(x)
-    if finite.sum() < 10:
+    return _count_spikes(x, _finite_range(x)[0], threshold)
+
+
+def _count_spikes(x: np.ndarray, n_finite: int, threshold: float) -> int:
+    """:func:`count_spikes` for a channel known to hold ``n_finite`` finite samples."""
+    if n_finite < 10:
         return 0
-    values = x[finite]
+    values = x if n_finite == x.size else x[np.isfinite(x)]
     step = max(1, values.size // 200_000)  # the noise and range statistics from a subsample
     diffs = np.abs(values[1::step] - values[:-1:step])
     sigma = 1.4826 * float(np.median(diffs)) / np.sqrt(2.0)
@@ -134,29 +151,83 @@ def _count_med3_outliers(x, limit):  # type: ignore[no-untyped-def]
     return count
 
 
-@njit
-def convert_channel(raw, sentinels, keep, factor):  # type: ignore[no-untyped-def]
-    """Kept samples in SI, with the sentinels set missing.
+def convert_channel(chunks: "list[np.ndarray]", sentinels: np.ndarray, keep: np.ndarray,
+                    factor: float) -> tuple[np.ndarray, int, np.ndarray, tuple[int, float, float]]:
+    """Kept samples in SI, with the null sentinels set missing, in one compiled pass.
 
-    Returns the values, the count of empty (NaN) cells and the count of each of the four
-    sentinels, all over the kept rows.
+    Parameters
+    ----------
+    chunks : sequence of ndarray
+        The channel as read, in consecutive pieces (a column of a pyarrow table, or one array).
+    sentinels : ndarray
+        The four values that mean "no data" (:data:`NULL_SENTINELS`), compared before scaling.
+    keep : ndarray of bool
+        Rows to keep, over all the pieces.
+    factor : float
+        Scale to the SI unit.
+
+    Returns
+    -------
+    values : ndarray
+        The kept samples times ``factor``, NaN where the cell was empty or a sentinel.
+    empty : int
+        Count of empty (NaN) cells over the kept rows.
+    hits : ndarray of int
+        Count of each sentinel over the kept rows.
+    finite_range : (int, float, float)
+        Count of finite values and their NaN-ignoring minimum and maximum, as
+        :func:`finish` takes them.
     """
+    out = np.empty(sum(c.size for c in chunks))
+    tally = np.zeros(6, np.int64)  # empty cells, the four sentinels, finite values
+    bounds = np.array([np.inf, -np.inf])
+    k = start = 0
+    for chunk in chunks:
+        k = _convert_into(chunk, sentinels, keep[start:start + chunk.size], factor, out, k, tally, bounds)
+        start += chunk.size
+    return out[:k], int(tally[0]), tally[1:5], (int(tally[5]), float(bounds[0]), float(bounds[1]))
+
+
+@njit
+def _convert_into(raw, sentinels, keep, factor, out, k, tally, bounds):  # type: ignore[no-untyped-def]
+    """Write the kept samples of ``raw`` (sentinels set missing, then scaled) to ``out``
+    from index ``k`` on, and return the next index. Adds to ``tally`` the empty cells, the
+    hits of each sentinel and the finite values, and widens ``bounds`` (minimum, maximum
+    ignoring NaN) to the values written, as :func:`_finite_range` counts them."""
     s0, s1, s2, s3 = sentinels[0], sentinels[1], sentinels[2], sentinels[3]
-    out = np.empty(raw.size)
-    hits = np.zeros(4, np.int64)
-    empty = 0
-    k = 0
+    empty = h0 = h1 = h2 = h3 = finite = 0
+    lo, hi = bounds[0], bounds[1]
     for i in range(raw.size):
         if keep[i]:
             v = raw[i]
             if v != v:
                 empty += 1
             elif v == s0 or v == s1 or v == s2 or v == s3:
-                hits[0 if v == s0 else 1 if v == s1 else 2 if v == s2 else 3] += 1
+                if v == s0:
+                    h0 += 1
+                elif v == s1:
+                    h1 += 1
+                elif v == s2:
+                    h2 += 1
+                else:
+                    h3 += 1
                 v = np.nan
-            out[k] = v * factor
+            v = v * factor
+            out[k] = v
             k += 1
-    return out[:k], empty, hits
+            if v == v:
+                lo = min(lo, v)
+                hi = max(hi, v)
+                if abs(v) < np.inf:
+                    finite += 1
+    tally[0] += empty
+    tally[1] += h0
+    tally[2] += h1
+    tally[3] += h2
+    tally[4] += h3
+    tally[5] += finite
+    bounds[0], bounds[1] = lo, hi
+    return k
 
 
 @njit
@@ -185,48 +256,92 @@ def _time_order(t):  # type: ignore[no-untyped-def]
 
 def dead_channel(x: np.ndarray) -> str | None:
     """Why a channel carries no information (all missing, or constant), or ``None``."""
-    finite = np.isfinite(x)
-    if not finite.any():
+    return _dead_reason(x, *_finite_range(x))
+
+
+def _dead_reason(x: np.ndarray, n_finite: int, lo: float, hi: float) -> str | None:
+    """:func:`dead_channel` from the channel's count of finite samples and its range
+    (:func:`_finite_range`)."""
+    if n_finite == 0:
         return "all values missing"
-    lo, hi = np.nanmin(x), np.nanmax(x)
-    if lo == hi and np.count_nonzero(finite) > 1:
-        return f"constant at {lo:g}"
+    if lo == hi and n_finite > 1:
+        return f"constant at {np.nanmin(x):g}"  # numpy's pick between 0.0 and -0.0
     return None
+
+
+@njit
+def _finite_range(x):  # type: ignore[no-untyped-def]
+    """Count of finite samples, and the minimum and maximum ignoring NaN (infinities
+    included, as ``np.nanmin`` and ``np.nanmax``), in one pass."""
+    n_finite = 0
+    lo, hi = np.inf, -np.inf
+    for v in x:
+        if v == v:
+            lo = min(lo, v)
+            hi = max(hi, v)
+            if abs(v) < np.inf:
+                n_finite += 1
+    return n_finite, lo, hi
 
 
 def rotating_segments(t: np.ndarray, speed: np.ndarray, threshold: float = ROTATING_SPEED,
                       min_duration: float = MIN_SEGMENT) -> list[tuple[float, float]]:
     """Intervals ``(start, end)`` [s] where the surface speed stays above ``threshold``.
 
-    A missing speed sample keeps the state of the sample before it (a null is not a stop);
-    segments shorter than ``min_duration`` are left out.
+    A missing speed sample keeps the state of the sample before it (a null is not a stop;
+    missing samples before the first known one count as stopped); segments shorter than
+    ``min_duration`` are left out.
     """
-    finite = np.isfinite(speed)
-    if not finite.any():
-        return []
-    on = np.abs(np.where(finite, speed, 0.0)) > threshold
-    if not finite.all():  # carry the last known state across missing samples
-        idx = np.where(finite, np.arange(speed.size), 0)
-        np.maximum.accumulate(idx, out=idx)
-        on = on[idx] & finite[idx]
-    if not on.any():
-        return []
-    edges = np.diff(np.concatenate([[0], on.astype(np.int8), [0]]))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends) if t[b] - t[a] >= min_duration]
+    return [(float(t[a]), float(t[b])) for a, b in _rotating_runs(t, speed, threshold, min_duration)]
 
 
-def finish(log: Log) -> Log:
+@njit
+def _rotating_runs(t, speed, threshold, min_duration):  # type: ignore[no-untyped-def]
+    """First and last index of each run of rotating samples lasting ``min_duration`` or
+    more, in one pass."""
+    runs = [(0, 0) for _ in range(0)]
+    on = False
+    first = 0
+    for i in range(speed.size + 1):
+        now = False
+        if i < speed.size:
+            v = speed[i]
+            now = abs(v) > threshold if abs(v) < np.inf else on  # not finite: keep the state
+        if now and not on:
+            first = i
+        elif on and not now and t[i - 1] - t[first] >= min_duration:
+            runs.append((first, i - 1))
+        on = now
+    return runs
+
+
+def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
     """What every reader reports about the log it built, added to it in place: the gaps,
     the rotating segments, and warnings for gaps and for dead or spiky sensor channels
-    (ground-truth channels are not checked). Returns the same log."""
+    (ground-truth channels are not checked).
+
+    Parameters
+    ----------
+    log : Log
+        The log as read.
+    ranges : dict of str to (int, float, float), optional
+        For some channels, by role, the count of finite values and their NaN-ignoring
+        minimum and maximum when the reader has them already (:func:`convert_channel`
+        returns them); computed here for the others.
+
+    Returns
+    -------
+    Log
+        The same log.
+    """
     for role, ch in log.channels.items():
         if role.startswith("truth_"):
             continue
-        reason = dead_channel(ch.values)
+        n_finite, lo, hi = (ranges or {}).get(role) or _finite_range(ch.values)
+        reason = _dead_reason(ch.values, n_finite, lo, hi)
         if reason:
             log.warnings.append(f"{role}: dead channel ({reason})")
-        elif spikes := count_spikes(ch.values):
+        elif spikes := _count_spikes(ch.values, n_finite, SPIKE_THRESHOLD):
             log.warnings.append(f"{role}: {spikes} spikes flagged (kept)")
     log.gaps = find_gaps(log.time)
     if log.gaps:

@@ -26,6 +26,7 @@ REQUIRED = ("surface_speed", "surface_torque")
 _HEAD_BYTES = 1 << 16
 _UNIT_IN_HEADER = re.compile(r"^(.*?)\s*[\(\[]\s*([^\)\]]*?)\s*[\)\]]\s*$")
 _NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
+_FLOAT = re.compile(r"^[+-]?(\d+\.\d*|\.\d+|\d+(\.\d*)?[eE][+-]?\d+)$")  # not an integer
 
 
 def _is_number(cell: str) -> bool:
@@ -88,46 +89,100 @@ def _column_label(index: int, names: list[str] | None) -> str:
     return f"column {index + 1}" + (f" {names[index]!r}" if names else "")
 
 
+def _float_columns(sample: list[str], sep: str, needed: list[int]) -> list[int]:
+    """The needed columns that pyarrow will infer as float64: numbers only in the sample,
+    one of them written with a fraction or an exponent. The sample lies in pyarrow's first
+    block, from which it infers a column's type, so reading these columns as float64 from
+    the start gives the same values (and a column that holds something else after the
+    sample still fails, as inferred it would)."""
+    rows = [_split(line, sep) for line in sample]
+    floats = []
+    for j in needed:
+        cells = [row[j] for row in rows if j < len(row) and row[j]]
+        if cells and all(_is_number(c) for c in cells) and any(_FLOAT.match(c) for c in cells):
+            floats.append(j)
+    return floats
+
+
+def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed: list[int], encoding: str,
+                     floats: list[int]) -> dict[int, "list[np.ndarray] | object"]:
+    """:func:`_read_columns` by pyarrow's parser, the ``floats`` columns read as float64."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    names = [f"c{i}" for i in range(width)]
+    table = pacsv.read_csv(
+        path,
+        read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names,
+                                       encoding="utf8" if encoding == "utf-8" else encoding),
+        parse_options=pacsv.ParseOptions(delimiter=sep),
+        convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
+                                             column_types={names[j]: pa.float64() for j in floats}),
+    )
+    out: dict[int, object] = {}
+    for j in needed:
+        col = table.column(names[j])
+        if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_null(col.type):
+            out[j] = [chunk.to_numpy(zero_copy_only=False) for chunk in col.cast(pa.float64()).chunks]
+        elif pa.types.is_binary(col.type):
+            raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the "
+                              "file to UTF-8, or read it with policy lenient (Latin-1).")
+        else:
+            out[j] = col.to_pandas()
+    return out
+
+
 def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: int, needed: list[int],
-                  encoding: str) -> dict[int, "np.ndarray | object"]:
-    """The needed columns only: float arrays where a column is all numbers (or empty), else
-    pandas string series. pyarrow's CSV parser where it applies, pandas' C parser for
-    decimal commas and white-space delimiters."""
+                  encoding: str, sample: list[str]) -> dict[int, "list[np.ndarray] | object"]:
+    """The needed columns only: a list of float arrays (the table's chunks, in order) where
+    a column is all numbers (or empty), else a pandas string series. pyarrow's CSV parser
+    where it applies (float64 from the start for the columns :func:`_float_columns` finds
+    in the ``sample`` lines, all inferred if that read fails), pandas' C parser for decimal
+    commas and white-space delimiters."""
     import pandas as pd
 
     try:
         if sep != r"\s+" and decimal == "." and len(sep) == 1:
-            import pyarrow as pa
-            import pyarrow.csv as pacsv
-
-            names = [f"c{i}" for i in range(width)]
-            table = pacsv.read_csv(
-                path,
-                read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names,
-                                               encoding="utf8" if encoding == "utf-8" else encoding),
-                parse_options=pacsv.ParseOptions(delimiter=sep),
-                convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed]),
-            )
-            out: dict[int, object] = {}
-            for j in needed:
-                col = table.column(names[j])
-                if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_null(col.type):
-                    out[j] = col.cast(pa.float64()).to_numpy()
-                elif pa.types.is_binary(col.type):
-                    raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the "
-                                      "file to UTF-8, or read it with policy lenient (Latin-1).")
-                else:
-                    out[j] = col.to_pandas()
-            return out
+            floats = _float_columns(sample, sep, needed)
+            if floats:
+                try:
+                    return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, floats)
+                except FormatError:
+                    raise
+                except Exception:  # a cell that is not a number after the sample: infer all types
+                    pass
+            return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [])
         frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
                             names=list(range(width)), usecols=needed, encoding=encoding)
-        return {j: (frame[j].to_numpy(dtype=np.float64) if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
+        return {j: ([frame[j].to_numpy(dtype=np.float64)] if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
     except FormatError:
         raise
     except Exception as exc:  # pandas and pyarrow raise many types for a broken table
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise FormatError(f"{path}: the table cannot be parsed ({detail}); check the delimiter and the row "
                           "lengths.") from None
+
+
+def _row_count(col: "list[np.ndarray] | object") -> int:
+    """Rows in a column as :func:`_read_columns` returns it."""
+    return sum(chunk.size for chunk in col) if isinstance(col, list) else len(col)
+
+
+def _series(col: "list[np.ndarray] | object") -> object:
+    """A column as :func:`_read_columns` returns it, as one pandas series."""
+    import pandas as pd
+
+    return pd.Series(np.concatenate(col)) if isinstance(col, list) else pd.Series(col)
+
+
+def _scaled(chunks: list[np.ndarray], factor: float) -> np.ndarray:
+    """The chunks of a numeric column times ``factor``, as one new array."""
+    out = np.empty(sum(chunk.size for chunk in chunks))
+    start = 0
+    for chunk in chunks:
+        np.multiply(chunk, factor, out=out[start:start + chunk.size])
+        start += chunk.size
+    return out
 
 
 def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
@@ -211,40 +266,39 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
                               "or a channel-map file.")
 
     needed = sorted({j for j, _, _ in specs.values()})
-    frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding)
-    n_rows = len(next(iter(frame.values())))
+    frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding, lines[header_rows:])
+    n_rows = _row_count(next(iter(frame.values())))
 
     warnings: list[str] = []
-    line_of = np.arange(n_rows) + header_rows + 1
+    line_of = range(header_rows + 1, header_rows + 1 + n_rows)  # file line of each row
 
-    def numeric(j: int, label: str) -> np.ndarray:
+    def numeric(j: int, label: str) -> list[np.ndarray]:
         col = frame[j]
-        if isinstance(col, np.ndarray):
-            values = col
-        else:
-            text = col.astype("string").str.strip()
-            if decimal == ",":
-                text = text.str.replace(",", ".", regex=False)
-            values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
-            bad = np.isnan(values) & text.notna().to_numpy() & (text.fillna("") != "").to_numpy()
-            if bad.any():
-                k = int(np.argmax(bad))
-                if policy == "strict":
-                    raise FormatError(f"{path}: line {line_of[k]}, {label}: {text.iloc[k]!r} is not a number; fix the "
-                                      "cell, or read with policy lenient to treat such cells as missing.")
-                warnings.append(f"{label}: {bad.sum()} non-numeric cells set missing (first at line {line_of[k]})")
-        return values
+        if isinstance(col, list):
+            return col
+        text = col.astype("string").str.strip()
+        if decimal == ",":
+            text = text.str.replace(",", ".", regex=False)
+        values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+        bad = np.isnan(values) & text.notna().to_numpy() & (text.fillna("") != "").to_numpy()
+        if bad.any():
+            k = int(np.argmax(bad))
+            if policy == "strict":
+                raise FormatError(f"{path}: line {line_of[k]}, {label}: {text.iloc[k]!r} is not a number; fix the "
+                                  "cell, or read with policy lenient to treat such cells as missing.")
+            warnings.append(f"{label}: {bad.sum()} non-numeric cells set missing (first at line {line_of[k]})")
+        return [values]
 
     # time axis
     tj, tunit, _ = specs["time"]
     tcol = frame[tj]
     start_time = None
-    if isinstance(tcol, np.ndarray) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
-        t = numeric(tj, _column_label(tj, names)) * si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}")
+    if isinstance(tcol, list) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
+        t = _scaled(numeric(tj, _column_label(tj, names)), si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}"))
     else:
         stamps = pd.Series(tcol).astype("string")
         if "date" in specs:
-            stamps = pd.Series(frame[specs["date"][0]]).astype("string") + " " + stamps
+            stamps = _series(frame[specs["date"][0]]).astype("string") + " " + stamps
         parsed = pd.to_datetime(stamps, utc=True, errors="coerce", format="mixed")
         bad = parsed.isna().to_numpy() & stamps.notna().to_numpy()
         if bad.any() and (policy == "strict" or bad.all()):
@@ -254,17 +308,21 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         if bad.any():
             warnings.append(f"time: {bad.sum()} unreadable time stamps dropped")
         start_time = parsed[parsed.notna()].iloc[0].to_pydatetime()
-        t = ((parsed - parsed[parsed.notna()].iloc[0]).dt.total_seconds()).to_numpy(dtype=np.float64, na_value=np.nan)
+        t = ((parsed - parsed[parsed.notna()].iloc[0]).dt.total_seconds()).to_numpy(dtype=np.float64, na_value=np.nan,
+                                                                                   copy=True)
 
     keep, time_warnings = qc.clean_time(t, policy, str(path), line_of)
     warnings.extend(time_warnings)
-    t = t[keep]
+    if not keep.all():
+        t = t[keep]
     if t.size == 0:
         raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
     offset = t[0]
-    t = t - offset
+    if offset or np.signbit(offset):
+        t -= offset  # in place: t is this reader's own array
 
     channels: dict[str, Channel] = {}
+    ranges: dict[str, tuple[int, float, float]] = {}
     for role, (j, unit, scale) in specs.items():
         if role in ("time", "date") or role not in ROLES:
             continue
@@ -275,7 +333,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
                               f"'{names[j] if names else role} [{si}]', or map it with --map {role}={j + 1}:UNIT.")
         factor = si_factor(unit, si, f"{path}: {label}") * scale
         raw = numeric(j, label)
-        values, n_empty, hits = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
+        values, n_empty, hits, ranges[role] = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
         if n_empty:
             warnings.append(f"{role}: {n_empty} empty cells left missing")
         if hits.sum():
@@ -293,4 +351,4 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         warnings=warnings,
         history=[f"read by {reader} {version}: {keep.sum()} of {n_rows} rows, delimiter {sep!r}, decimal "
                  f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
-    ))
+    ), ranges)
