@@ -29,6 +29,10 @@ _API = {
     "LQG": "controllers",
     "OpenLoop": "controllers",
     "DrillscopeError": "errors",
+    "estimate": "estimation",
+    "Estimates": "estimation",
+    "state_model": "statespace",
+    "sensor_noise": "sensornoise",
 }
 
 __all__ = ["__version__", *_API]

@@ -256,7 +256,15 @@ def presets() -> None:
 
 
 def main(argv: Optional[list[str]] = None) -> int:
-    """Entry point; returns the exit code (tests call it with ``argv``)."""
+    """Entry point; returns the exit code (tests call it with ``argv``).
+
+    Unless the user set it, numpy's transparent-huge-page advice is turned off for the
+    process (``NUMPY_MADVISE_HUGEPAGE=0``, read when numpy is first imported): a command
+    touches its large arrays once, and where the kernel defragments on madvise (the
+    common ``defrag=madvise`` setting) the first touch of huge pages stalls on compaction.
+    Measured in docs/performance.md.
+    """
+    os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
     try:
         app(args=argv, prog_name="drillscope")
     except SystemExit as exc:

@@ -1,0 +1,140 @@
+"""Benchmark: chain-model filter and RTS smoother over a 24 h, 100 Hz log (8.64 M samples).
+
+The log is the pi preset's 150 s at 100 Hz (speed and torque only) tiled to 24 h, built
+in memory. drillscope's ``estimate`` (sensor-noise measurement, discretisation, filter,
+smoother, the whole table) runs in a fresh process that reports its time, the peak
+resident memory (VmHWM) and, for context, the size of the log and of the table. The
+baseline is filterpy's ``KalmanFilter`` predict/update loop plus ``rts_smoother`` on the
+same discrete model and data, timed on a slice and scaled per sample (the whole log would
+take over an hour). Both are single-threaded, so samples per second are per core.
+
+drillscope's figures are taken with numpy's transparent-huge-page advice off, as the
+``drillscope`` command runs (drillscope.cli.main), and again with numpy's default: on a
+kernel that defragments on madvise, the first touch of huge pages stalls on compaction,
+while later calls in the same process reuse them.
+
+Run: ``python bench/estimate.py [HOURS]``. The last line is one JSON object.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
+BASELINE_SAMPLES = 20_000
+
+_CHILD = r"""
+import json, sys, time
+import numpy as np
+from drillscope.estimation import estimate
+from drillscope.log import Channel, Log
+from drillscope.scenario import load_preset
+from drillscope.simulate import simulate
+
+hours, kind, n_base = float(sys.argv[1]), sys.argv[2], int(sys.argv[3])
+base = simulate(load_preset("pi")).log()
+per = len(base) - 1
+n = int(hours * 3600 * 100)
+reps = -(-n // per)
+channels = {r: Channel(np.tile(base[r][:per], reps)[:n], "", "", "") for r in ("surface_speed", "surface_torque")}
+log = Log(time=np.arange(n) / 100.0, channels=channels, source="tiled pi")
+small = Log(time=log.time[:2000], channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()})
+estimate(small)  # load the compiled kernels outside the timing
+
+if kind == "drillscope":
+    t0 = time.perf_counter()
+    est = estimate(log)
+    seconds = time.perf_counter() - t0
+    peak = [int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM")][0] / 1024
+    table_mb = sum(v.nbytes for v in est.columns.values()) / 2**20
+    log_mb = (log.time.nbytes + sum(c.values.nbytes for c in channels.values())) / 2**20
+    propagated = est.counts["covariance_propagated"]
+    del est
+    again = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        estimate(log)
+        again.append(time.perf_counter() - t0)
+    again = min(again)
+    print(json.dumps({"n": n, "seconds": seconds, "again_s": again, "peak_mb": peak, "log_mb": log_mb,
+                      "table_mb": table_mb, "propagated": propagated}))
+else:
+    # the same discrete model, noise and data as drillscope's run, through filterpy
+    from filterpy.kalman import KalmanFilter
+    from drillscope import estimation as E
+    from drillscope.discretize import discretize, step_classes
+    from drillscope.params import PAPER_STRING as s
+    from drillscope.statespace import state_model
+    est = estimate(small)
+    sm = state_model(s, "chain")
+    d = discretize(sm.A, sm.B, est.settings.friction_q * np.outer(sm.G, sm.G), np.array([0.01]),
+                   est.settings.noise["torque"])
+    y, u = channels["surface_speed"].values[:n_base], channels["surface_torque"].values[:n_base]
+    kf = KalmanFilter(dim_x=sm.n, dim_z=1, dim_u=1)
+    kf.F, kf.B, kf.Q, kf.H = d.Ad[0], d.Bd[0][:, None], d.Qd[0], sm.C
+    kf.R = np.array([[est.settings.measurement_var[0]]])
+    kf.x = E._initial_mean(sm, s, y[0], u[0], 0.0)[:, None]
+    kf.P = E._initial_cov(sm, s, E.Noise(0.05, 500.0, 0.0))
+    t0 = time.perf_counter()
+    xs, Ps = np.zeros((n_base, sm.n, 1)), np.zeros((n_base, sm.n, sm.n))
+    for k in range(n_base):
+        if k:
+            kf.predict(u=np.array([[u[k - 1]]]))
+        kf.update(np.array([[y[k]]]))
+        xs[k], Ps[k] = kf.x, kf.P
+    kf.rts_smoother(xs, Ps)
+    seconds = time.perf_counter() - t0
+    print(json.dumps({"n": n_base, "seconds": seconds}))
+"""
+
+
+def _run(kind: str, hugepage_advice: bool = False) -> dict[str, float]:
+    env = dict(os.environ, NUMPY_MADVISE_HUGEPAGE="1" if hugepage_advice else "0")
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(HOURS), kind, str(BASELINE_SAMPLES)],
+                         capture_output=True, text=True, check=True, env=env)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> dict[str, object]:
+    ours = _run("drillscope")  # numpy's huge-page advice off, as the drillscope command sets it
+    advised = _run("drillscope", hugepage_advice=True)  # numpy's default
+    base = _run("filterpy")
+    rate = ours["n"] / ours["seconds"]
+    rate_again = ours["n"] / ours["again_s"]
+    base_rate = base["n"] / base["seconds"]
+    print(f"{HOURS:g} h at 100 Hz: {ours['n']} samples (log {ours['log_mb']:.0f} MB, estimates table "
+          f"{ours['table_mb']:.0f} MB); covariance propagated on {ours['propagated']} samples, steady elsewhere")
+    print(f"{'run':52s} {'seconds':>9s} {'samples/s':>12s}")
+    print(f"{'drillscope estimate, chain filter + RTS smoother':52s} {ours['seconds']:9.2f} {rate:12.3g}")
+    print(f"{'  the same, best of two more calls in the process':52s} {ours['again_s']:9.2f} {rate_again:12.3g}")
+    print(f"{'  numpy default (huge-page advice on), first call':52s} {advised['seconds']:9.2f} "
+          f"{advised['n'] / advised['seconds']:12.3g}")
+    print(f"{'  numpy default, best of two more calls':52s} {advised['again_s']:9.2f} "
+          f"{advised['n'] / advised['again_s']:12.3g}")
+    print(f"{'filterpy KalmanFilter loop + rts_smoother':52s} {base['seconds']:9.2f} {base_rate:12.3g}"
+          f"   (first {base['n']} samples)")
+    print(f"peak memory (VmHWM) of the drillscope process after the first call: {ours['peak_mb']:.0f} MB")
+    result = {
+        "bench": "estimate",
+        "baseline": "filterpy KalmanFilter predict/update loop + rts_smoother, same model and data, per sample",
+        "ratio": round(rate / base_rate, 1),
+        "samples": ours["n"],
+        "seconds": round(ours["seconds"], 3),
+        "samples_per_s_per_core": round(rate),
+        "samples_per_s_later_calls": round(rate_again),
+        "samples_per_s_numpy_default_first_call": round(advised["n"] / advised["seconds"]),
+        "samples_per_s_numpy_default_later_calls": round(advised["n"] / advised["again_s"]),
+        "filterpy_samples_per_s": round(base_rate),
+        "peak_mb": round(ours["peak_mb"]),
+        "log_mb": round(ours["log_mb"]),
+        "table_mb": round(ours["table_mb"]),
+    }
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

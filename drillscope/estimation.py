@@ -1,0 +1,369 @@
+"""Offline estimation of bit speed and bit-rock torque from surface signals.
+
+One pipeline: pick the measured channels, build the estimator model
+(drillscope.statespace), discretise it at the log's steps (drillscope.discretize), run the
+Kalman filter and the Rauch-Tung-Striebel smoother (drillscope.kalman), and return a table
+of estimates with standard deviations, in SI units.
+
+Weights (docs/model.md, "Estimator"):
+
+* ``chain`` (default): measurement variances are the sensor noise (measured on the log by
+  drillscope.sensornoise unless given); the torque noise enters as input noise; the
+  bit-rock torque is a random walk of intensity ``friction_q`` [N²·m²/s], by default
+  ``(W·R)² / FRICTION_TIME`` with the weight on bit ``W`` and bit radius ``R`` (the walk's
+  standard deviation reaches one ``W·R`` in :data:`FRICTION_TIME`). The value was chosen
+  on simulated logs with known truth (docs/model.md).
+* ``reduced``: the paper's continuous weights ``Q = 35`` on the disturbance and
+  ``R = 1e-5`` on each measurement, ``R_d = R / h`` at the median step ``h``, no input
+  noise (for reproducing the paper).
+
+The torque held over each step is the mean of the two samples that bound it (the
+trapezoid rule; at 1 Hz this halves the error of holding the first sample, docs/model.md).
+Missing measurements are predicted through; a missing torque sample holds the previous
+one; steps longer than ``restart_gap`` restart the filter. Each is counted in the result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .discretize import discretize, step_classes
+from .errors import FormatError, ParameterError
+from .kalman import kalman_filter, rts_smoother, steady_state
+from .log import Log
+from .params import PAPER_STRING, DrillString
+from .scenario import Noise
+from .sensornoise import sensor_noise
+from .statespace import MODELS, StateModel, state_model, unobservable_modes
+
+__all__ = ["estimate", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME"]
+
+#: Time scale [s] of the default friction random walk of the ``chain`` model.
+FRICTION_TIME = 120.0
+#: The paper's Kalman weights (section 4): Q on the disturbance noise, R on each measurement.
+PAPER_Q = 35.0
+PAPER_R = 1e-5
+#: Default restart limit [s] for gaps.
+RESTART_GAP = 5.0
+
+#: Columns of the estimates table and their SI units.
+COLUMNS: dict[str, str] = {
+    "time_s": "s",
+    "surface_speed": "rad/s",
+    "surface_torque": "N·m",
+    "bit_speed": "rad/s",
+    "bit_speed_std": "rad/s",
+    "bit_speed_filtered": "rad/s",
+    "friction_torque": "N·m",
+    "friction_torque_std": "N·m",
+    "twist": "rad",
+    "twist_std": "rad",
+}
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """What the estimator was run with (the ``estimator`` entry of a summary).
+
+    Attributes
+    ----------
+    model : str
+        ``chain`` or ``reduced``.
+    smoother : bool
+        Whether the reported estimates are smoothed (RTS) or filtered.
+    measured : tuple of str
+        Measured channels; ``surface_torque`` is the input.
+    noise : dict of str to float
+        Sensor-noise standard deviations used (speed [rad/s], torque [N·m], angle [rad])
+        and whether they were measured on the log.
+    friction_q : float
+        Friction random-walk intensity [N²·m²/s].
+    measurement_var : tuple of float
+        Discrete measurement variances, per measured channel.
+    restart_gap : float
+        Gaps longer than this restart the filter [s].
+    median_step : float
+        Median sample step [s].
+    """
+
+    model: str
+    smoother: bool
+    measured: tuple[str, ...]
+    noise: dict[str, Any]
+    friction_q: float
+    measurement_var: tuple[float, ...]
+    restart_gap: float
+    median_step: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON."""
+        d = asdict(self)
+        d["measured"] = list(self.measured)
+        d["measurement_var"] = list(self.measurement_var)
+        return d
+
+
+@dataclass
+class Estimates:
+    """The estimates table and how it was made.
+
+    Attributes
+    ----------
+    columns : dict of str to ndarray
+        Keyed as :data:`COLUMNS`, all of one length.
+    settings : EstimatorSettings
+    counts : dict of str to int
+        Samples predicted without a speed measurement, torque samples held, restarts,
+        irregular steps, and samples whose covariance was propagated (not steady).
+    warnings : list of str
+        The counts above that are not zero, as sentences for the summary.
+    """
+
+    columns: dict[str, np.ndarray]
+    settings: EstimatorSettings
+    counts: dict[str, int]
+    warnings: list[str] = field(default_factory=list)
+
+    units = COLUMNS
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __len__(self) -> int:
+        return int(self.columns["time_s"].size)
+
+    def frame(self):  # type: ignore[no-untyped-def]
+        """The table as a pandas DataFrame; ``frame.attrs["units"]`` holds the units."""
+        import pandas as pd
+
+        frame = pd.DataFrame(self.columns)
+        frame.attrs["units"] = dict(COLUMNS)
+        return frame
+
+
+def _hold(u: np.ndarray) -> tuple[np.ndarray, int]:
+    """Replace NaN input samples by the previous finite one (the first finite one at the
+    start); return the filled input and how many were filled."""
+    bad = ~np.isfinite(u)
+    n_bad = int(bad.sum())
+    if not n_bad:
+        return u, 0
+    idx = np.where(bad, 0, np.arange(u.size))
+    np.maximum.accumulate(idx, out=idx)
+    first = int(np.argmax(~bad))
+    filled = u[idx]
+    filled[: first] = u[first]
+    return filled, n_bad
+
+
+def _unwrap(angle: np.ndarray, speed: np.ndarray | None, t: np.ndarray) -> np.ndarray:
+    """Angle made continuous: each step gets the multiple of 2π that brings it closest to
+    ``speed·dt`` (or to zero without a speed channel), so a wrapped angle channel is
+    unwrapped even when the string turns more than half a revolution per sample."""
+    d = np.diff(angle)
+    expected = np.zeros_like(d) if speed is None else np.nan_to_num(speed[:-1]) * np.diff(t)
+    turns = np.rint((expected - d) / (2 * np.pi))
+    turns[~np.isfinite(turns)] = 0.0
+    if not turns.any():
+        return angle
+    return angle + np.concatenate([[0.0], np.cumsum(turns)]) * 2 * np.pi
+
+
+def _initial_mean(sm: StateModel, string: DrillString, speed: float, torque: float, angle: float) -> np.ndarray:
+    """Steady rigid rotation at the first measured speed, springs wound by the first torque."""
+    x = np.zeros(sm.n)
+    carried = torque - string.cr * speed if sm.name == "chain" else torque
+    for i, k in enumerate(sm.stiffness):
+        x[i] = carried / k
+    for name in sm.states:
+        if name.endswith("_speed"):
+            x[sm.states.index(name)] = speed
+    x[sm.states.index("friction")] = carried - (string.cm * speed if sm.name == "chain" else 0.0)
+    if "surface_angle" in sm.states:
+        x[sm.states.index("surface_angle")] = angle
+    return x
+
+
+def _initial_cov(sm: StateModel, string: DrillString, noise: Noise) -> np.ndarray:
+    """A wide prior: twists of one W·R-scale torque, speeds of 10 rad/s, friction of 2 W·R."""
+    torque = 2.0 * string.wob * string.R
+    sd = np.zeros(sm.n)
+    sd[: sm.stiffness.size] = torque / sm.stiffness
+    for i, name in enumerate(sm.states):
+        if name.endswith("_speed"):
+            sd[i] = 10.0
+    sd[sm.states.index("friction")] = torque
+    if "surface_angle" in sm.states:
+        sd[sm.states.index("surface_angle")] = max(noise.angle, 1e-3) * 10
+    return np.diag(sd**2)
+
+
+def _first_finite(x: np.ndarray, start: int, stop: int) -> float:
+    seg = x[start:stop]
+    ok = np.flatnonzero(np.isfinite(seg))
+    return float(seg[ok[0]]) if ok.size else 0.0
+
+
+def estimate(
+    log: Log,
+    string: DrillString | None = None,
+    model: str = "chain",
+    *,
+    smoother: bool = True,
+    noise: Noise | None = None,
+    friction_q: float | None = None,
+    restart_gap: float = RESTART_GAP,
+    use_angle: bool = True,
+) -> Estimates:
+    """Estimate bit speed, bit-rock torque and twist from a log's surface channels.
+
+    Parameters
+    ----------
+    log : Log
+        Needs ``surface_torque`` [N·m] and ``surface_speed`` [rad/s] or ``surface_angle``
+        [rad].
+    string : DrillString, optional
+        Parameter set; the paper's appendix by default.
+    model : str
+        ``chain`` (default) or ``reduced`` (the paper's, with its weights).
+    smoother : bool
+        Report RTS-smoothed estimates (default) or the causal filter's.
+    noise : Noise, optional
+        Sensor-noise standard deviations; measured on the log where not given (a zero
+        field is measured too).
+    friction_q : float, optional
+        Friction random-walk intensity [N²·m²/s]; see the module notes for the default.
+    restart_gap : float
+        Gaps longer than this [s] restart the filter; shorter ones are predicted through.
+    use_angle : bool
+        Measure ``surface_angle`` when the log has it.
+
+    Returns
+    -------
+    Estimates
+
+    Raises
+    ------
+    FormatError
+        A needed channel is missing.
+    ParameterError
+        An impossible setting.
+    """
+    string = string or PAPER_STRING
+    where = log.source or "the log"
+    if model not in MODELS:
+        raise ParameterError(f"unknown estimator model {model!r}; use one of {', '.join(MODELS)}.")
+    if "surface_torque" not in log:
+        raise FormatError(f"{where}: no surface_torque channel, the estimator's input; map the top-drive "
+                          "torque with --map surface_torque=COLUMN:UNIT.")
+    has_speed = "surface_speed" in log
+    angle = use_angle and "surface_angle" in log
+    if not has_speed and not angle:
+        raise FormatError(f"{where}: no surface_speed channel (and no surface_angle): the bit is not observable "
+                          "from torque alone; map the top-drive speed with --map surface_speed=COLUMN:UNIT.")
+    if not np.isfinite(restart_gap) or restart_gap <= 0:
+        raise ParameterError(f"restart gap {restart_gap!r} s is impossible; give a positive number of seconds.")
+    if friction_q is not None and not (np.isfinite(friction_q) and friction_q > 0):
+        raise ParameterError(f"friction random-walk intensity {friction_q!r} is impossible; give a positive "
+                             "number in N²·m²/s.")
+    t = np.asarray(log.time, dtype=np.float64)
+    if t.size < 2:
+        raise FormatError(f"{where}: {t.size} sample; the estimator needs at least two.")
+
+    sm = state_model(string, model, angle=angle)
+    measured = tuple(r for r in sm.measured if r in log)
+    if not has_speed:  # angle only: drop the speed measurement row
+        measured = ("surface_angle",)
+    if modes := unobservable_modes(sm.A, np.stack([sm.row(r) for r in measured])):
+        raise FormatError(f"{where}: the {model} model is not observable from {', '.join(measured)} "
+                          f"({len(modes)} hidden modes); add the surface_speed channel.")
+    idx = np.array([sm.states.index(r) for r in measured], dtype=np.int64)
+
+    classes, steps, median = step_classes(t, restart_gap)
+    if restart_gap <= 2.0 * median:
+        raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
+                             f"({median:g} s each); give a longer one.")
+
+    measured_noise = sensor_noise(log)
+    given = noise or Noise()
+    levels = Noise(*(g if g > 0 else m for g, m in
+                     zip((given.speed, given.torque, given.angle),
+                         (measured_noise.speed, measured_noise.torque, measured_noise.angle))))
+    if model == "chain":
+        q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
+        sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
+        R = np.array([max(sd[r], 1e-12) ** 2 for r in measured])
+        input_std = levels.torque
+    else:
+        q = friction_q if friction_q is not None else PAPER_Q
+        R = np.full(len(measured), PAPER_R / median)
+        input_std = 0.0
+    disc = discretize(sm.A, sm.B, q * np.outer(sm.G, sm.G), steps, input_std)
+    steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
+
+    torque, n_held = _hold(np.asarray(log["surface_torque"], dtype=np.float64))
+    u = np.empty_like(torque)  # held over the step from k to k + 1
+    np.add(torque[:-1], torque[1:], out=u[:-1])
+    u[:-1] *= 0.5
+    u[-1] = torque[-1]
+    speed = np.asarray(log["surface_speed"], dtype=np.float64) if has_speed else None
+    cols = [speed] if has_speed else []
+    if angle:
+        cols.append(_unwrap(np.asarray(log["surface_angle"], dtype=np.float64), speed, t))
+    y = cols[0][:, None] if len(cols) == 1 else np.column_stack(cols)
+
+    starts = np.flatnonzero(classes < 0)
+    stops = np.append(starts[1:], t.size)
+    ref = speed if has_speed else np.gradient(y[:, 0], t)
+    X0 = np.stack([_initial_mean(sm, string, _first_finite(ref, a, b), float(torque[a]),
+                                 _first_finite(y[:, -1], a, b)) for a, b in zip(starts, stops)])
+    P0 = _initial_cov(sm, string, levels)
+    H = np.stack([sm.bit_speed, sm.friction, sm.twist])
+
+    filtered = kalman_filter(y, u, classes, disc, idx, R, X0, P0, steady, H, variances=not smoother)
+    n_propagated = int(filtered.covariance.shape[0])
+    bit_filtered = filtered.mean[0].copy()
+    mean, var = rts_smoother(filtered, classes, disc, steady, H) if smoother else (filtered.mean, filtered.var)
+    np.sqrt(var, out=var)
+    columns = {
+        "time_s": t,
+        "surface_speed": speed if has_speed else ref,
+        "surface_torque": torque,
+        "bit_speed": mean[0], "bit_speed_std": var[0],
+        "bit_speed_filtered": bit_filtered,
+        "friction_torque": mean[1], "friction_torque_std": var[1],
+        "twist": mean[2], "twist_std": var[2],
+    }
+    columns = {name: columns[name] for name in COLUMNS}
+
+    no_speed = int(np.count_nonzero(~np.isfinite(speed))) if has_speed else 0
+    counts = {
+        "speed_missing_predicted": no_speed,
+        "torque_held": n_held,
+        "restarts": int(starts.size - 1),
+        "irregular_steps": int(np.count_nonzero(classes > 0)),
+        "covariance_propagated": n_propagated,
+    }
+    warnings = []
+    if no_speed:
+        warnings.append(f"estimator: {no_speed} samples without surface speed predicted through")
+    if n_held:
+        warnings.append(f"estimator: {n_held} missing torque samples held at the previous value")
+    if counts["restarts"]:
+        warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
+    settings = EstimatorSettings(
+        model=model,
+        smoother=smoother,
+        measured=measured,
+        noise={"speed": levels.speed, "torque": levels.torque, "angle": levels.angle,
+               "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"),
+                                                     (given.speed, given.torque, given.angle)) if g <= 0]},
+        friction_q=float(q),
+        measurement_var=tuple(float(r) for r in R),
+        restart_gap=float(restart_gap),
+        median_step=median,
+    )
+    return Estimates(columns, settings, counts, warnings)
