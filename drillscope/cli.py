@@ -234,6 +234,177 @@ def inspect(
     typer.echo("\n".join(lines))
 
 
+def _read_log(path: Path, mapping: Optional[list[str]], channel_map: Optional[Path], policy: str, reader: Optional[str]):  # type: ignore[no-untyped-def]
+    from .formats import reader_for
+    from .mnemonics import load_channel_map, parse_map_option
+
+    spec = load_channel_map(channel_map) if channel_map else {}
+    spec.update(parse_map_option(mapping or []))
+    return reader_for(path, reader).read(path, channel_map=spec or None, policy=policy)
+
+
+def _summary_table(doc: dict[str, Any], out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    def num(x: Any, fmt: str = ".3g", unit: str = "") -> str:
+        return "—" if x is None else f"{x:{fmt}}{unit}"
+
+    o = doc["overall"]
+    table = Table(title=f"{doc['source']['path']}: {doc['samples']} samples, {doc['duration_s']:.6g} s", title_justify="left")
+    table.add_column("overall")
+    table.add_column("value", justify="right")
+    table.add_row("severity (median window)", str(o["severity"]))
+    table.add_row("worst window", str(o["worst"]))
+    table.add_row("SSI", num(o["ssi"], ".2f"))
+    table.add_row("stick-slip period", num(o["period_s"], ".2f", " s"))
+    table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
+    table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
+    table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
+    table.add_row("windows", f"{len(doc['windows'])} of {doc['detector']['window_s']:g} s")
+    shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
+    table.add_row("time share", shares)
+    table.add_row("events", str(len(doc["events"])))
+    table.add_row("warnings", str(len(doc["warnings"])))
+    console = Console(stderr=False)
+    console.print(table)
+    for e in doc["events"][:10]:
+        console.print(f"  event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}")
+    console.print(f"wrote {out}/summary.json and {out}/{next(p.name for p in out.iterdir() if p.name.startswith('estimates.'))}")
+
+
+@app.command()
+@_guarded
+def analyze(
+    logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files to analyze."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent)."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
+    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
+    reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML (default: the paper's)."),
+    model: str = typer.Option("chain", "--model", help="Estimator model: chain (default) or reduced (the paper's)."),
+    causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's."),
+    speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log)."),
+    torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log)."),
+    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
+    window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
+    table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default) or csv."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
+    force: bool = typer.Option(False, "--force", help="Replace existing output folders."),
+) -> None:
+    """Estimate bit speed and friction from surface data, classify stick-slip, write the results."""
+    from dataclasses import replace
+
+    from .analysis import TABLE_FORMATS
+    from .analysis import analyze as run
+    from .analysis import write_outputs
+    from .detect import load_detector_settings
+    from .errors import FormatError, ParameterError
+    from .params import load_string
+    from .scenario import Noise
+
+    if table_format not in TABLE_FORMATS:
+        raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
+        if value is not None and not value > 0:
+            raise ParameterError(f"{name} = {value:g} is impossible; give a positive number.")
+    stems = [p.stem for p in logs]
+    if len(set(stems)) < len(stems):
+        raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
+                          "in separate runs with --out.")
+    base = Path("drillscope-out") if out is None or len(logs) > 1 else None
+    targets = [(out if base is None else (out or base) / p.stem) for p in logs]
+    for target in targets:
+        if target.exists() and not force:  # checked before any work
+            raise FormatError(f"{target}: the output folder already exists; pass --force to replace it, or choose "
+                              "another --out.")
+    settings = load_detector_settings(detector)
+    if window is not None:
+        settings = replace(settings, window_s=window)
+    drill_string = load_string(string)
+    noise = Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0)
+    docs = []
+    progress = _progress(quiet or as_json, len(logs))
+    with progress:
+        task = progress.add_task("analyzing", total=3 * len(logs))
+        for path, target in zip(logs, targets):
+            progress.update(task, description=f"reading {path.name}")
+            log = _read_log(path, mapping, channel_map, policy, reader)
+            progress.update(task, advance=1, description=f"estimating {path.name}")
+            analysis = run(log, drill_string, model=model, smoother=not causal, noise=noise, detector=settings,
+                           string_source=str(string) if string else "paper")
+            progress.update(task, advance=1, description=f"writing {target}")
+            docs.append((write_outputs(analysis, target, fmt=table_format, force=force), target))
+            progress.update(task, advance=1)
+    if as_json:
+        typer.echo(json.dumps(docs[0][0] if len(docs) == 1 else [d for d, _ in docs], indent=1, ensure_ascii=False))
+    elif not quiet:
+        for doc, target in docs:
+            _summary_table(doc, target)
+
+
+@app.command()
+@_guarded
+def validate(
+    scenarios: Optional[list[Path]] = typer.Argument(None, metavar="[SCENARIO.toml...]", help="Scenario files (default: the bundled presets)."),
+    out: Path = typer.Option(Path("validation.json"), "--out", "-o", help="Where to write the results."),
+    skip: float = typer.Option(30.0, "--skip", help="Seconds of each simulation left out (the wind-up from rest)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing; the exit code tells."),
+) -> None:
+    """Simulate, analyze and compare with the ground truth; exit 1 when a figure misses its tolerance."""
+    from .errors import ParameterError
+    from .scenario import load_preset, load_scenario, preset_names
+    from .tomlio import atomic_write_bytes
+    from .validation import validate_scenario
+
+    if out.exists() and not force:
+        raise ParameterError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+    if not skip >= 0:
+        raise ParameterError(f"--skip = {skip:g} is impossible; give a number of seconds >= 0.")
+    chosen = [load_scenario(p) for p in scenarios] if scenarios else [load_preset(n) for n in preset_names()]
+    for sc in chosen:
+        if sc.duration <= skip + 10.0:
+            raise ParameterError(f"scenario {sc.name!r} lasts {sc.duration:g} s, too short to score after --skip {skip:g} s; "
+                                 "make it longer or lower --skip.")
+    results = [validate_scenario(sc, skip_s=skip) for sc in chosen]
+    doc = {"schema": "drillscope.validation/1", "drillscope_version": __version__, "tolerances": results[0]["tolerances"],
+           "ok": all(r["ok"] for r in results), "scenarios": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
+    atomic_write_bytes(out, (json.dumps(doc, indent=1) + "\n").encode())
+    if not quiet:
+        from rich.console import Console
+        from rich.table import Table
+
+        def f(x: Any, fmt: str) -> str:
+            return "—" if x is None else format(x, fmt)
+
+        table = Table(title=f"validation against ground truth (from {skip:g} s); written to {out}", title_justify="left")
+        for col in ("scenario", "Hz", "filter RMS", "smoother RMS", "SSI rel err", "SSI abs err", "period err",
+                    "class agreement", "severity", ""):
+            table.add_column(col, justify="left" if col in ("scenario", "severity") else "right")
+        for r in results:
+            table.add_row(r["scenario"], f"{r['rate_hz']:g}", f(r["filter_rms"], ".2f"),
+                          f"{r['smoother_rms']:.2f} ≤ {r['smoother_rms_limit']:.2f}", f(r["ssi_error"], ".1%"),
+                          f(r["ssi_abs_error"], ".3f"), f(r["period_error"], ".2%"),
+                          f"{f(r['class_agreement'], '.0%')} of {r['eligible_windows']}", str(r["overall_severity"]),
+                          "ok" if r["ok"] else "MISSED: " + ", ".join(k for k, v in r["passed"].items() if not v))
+        Console().print(table)
+    if not doc["ok"]:
+        raise typer.Exit(1)
+
+
+def _progress(hidden: bool, count: int):  # type: ignore[no-untyped-def]
+    """A rich progress bar on standard error (hidden for --quiet, --json and non-terminals)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    console = Console(stderr=True)
+    return Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=console,
+                    disable=hidden or not console.is_terminal, transient=True)
+
+
 @app.command("plugins")
 @_guarded
 def list_plugins() -> None:

@@ -46,6 +46,9 @@ FRICTION_TIME = 120.0
 #: The paper's Kalman weights (section 4): Q on the disturbance noise, R on each measurement.
 PAPER_Q = 35.0
 PAPER_R = 1e-5
+#: Smallest sensor-noise level the chain model uses, per channel (SI): a measurement
+#: taken as exact makes the covariances singular.
+NOISE_FLOOR = {"surface_speed": 1e-3, "surface_torque": 1.0, "surface_angle": 1e-4}
 #: Default restart limit [s] for gaps.
 RESTART_GAP = 5.0
 
@@ -87,6 +90,9 @@ class EstimatorSettings:
         Gaps longer than this restart the filter [s].
     median_step : float
         Median sample step [s].
+    steady_bit_speed_std : float
+        Bit-speed standard deviation of the reported estimate at its steady state (the
+        median step, every measurement present) [rad/s].
     """
 
     model: str
@@ -97,6 +103,7 @@ class EstimatorSettings:
     measurement_var: tuple[float, ...]
     restart_gap: float
     median_step: float
+    steady_bit_speed_std: float
 
     def as_dict(self) -> dict[str, Any]:
         """Plain types, for JSON."""
@@ -287,7 +294,7 @@ def estimate(
         raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
                              f"({median:g} s each); give a longer one.")
 
-    measured_noise = sensor_noise(log)
+    measured_noise = sensor_noise(log)  # zero only for a constant channel: then the floor below
     given = noise or Noise()
     levels = Noise(*(g if g > 0 else m for g, m in
                      zip((given.speed, given.torque, given.angle),
@@ -295,8 +302,8 @@ def estimate(
     if model == "chain":
         q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
         sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
-        R = np.array([max(sd[r], 1e-12) ** 2 for r in measured])
-        input_std = levels.torque
+        R = np.array([max(sd[r], NOISE_FLOOR[r]) ** 2 for r in measured])
+        input_std = max(levels.torque, NOISE_FLOOR["surface_torque"])
     else:
         q = friction_q if friction_q is not None else PAPER_Q
         R = np.full(len(measured), PAPER_R / median)
@@ -365,5 +372,6 @@ def estimate(
         measurement_var=tuple(float(r) for r in R),
         restart_gap=float(restart_gap),
         median_step=median,
+        steady_bit_speed_std=float(np.sqrt(sm.bit_speed @ (steady.Ps if smoother else steady.Pf) @ sm.bit_speed)),
     )
     return Estimates(columns, settings, counts, warnings)

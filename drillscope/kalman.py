@@ -359,6 +359,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
     G = np.empty((n, n))
     tmp = np.empty((n, n))
     tmp2 = np.empty((n, n))
+    M, W, Z = np.empty((n, n)), np.empty((n, n)), np.zeros((n, n))
     ps_steady = False
     k = N - 1
     while k >= 0:
@@ -404,20 +405,18 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
                 if ps_steady:
                     Ps[:, :] = Ps_ss
                     ps_steady = False
-                for i in range(n):  # Ps_k = Pf_k + G (Ps_{k+1} − Pp) Gᵀ
-                    for j in range(n):
-                        acc = 0.0
-                        for q in range(n):
-                            acc += G[i, q] * (Ps[q, j] - Pp[q, j])
-                        tmp[i, j] = acc
+                # Ps_k = Pf_k + G (Ps_{k+1} − Pp) Gᵀ in Joseph form, a sum of covariances (stays
+                # positive where the plain form loses it on ill-conditioned logs):
+                # (I − G A) Pf (I − G A)ᵀ + G (Q + Ps_{k+1}) Gᵀ
                 for i in range(n):
-                    for j in range(i, n):
-                        acc = Pf[i, j]
+                    for j in range(n):
+                        acc = 1.0 if i == j else 0.0
                         for q in range(n):
-                            acc += tmp[i, q] * G[j, q]
-                        tmp2[i, j] = acc
-                        tmp2[j, i] = acc
-                Ps[:, :] = tmp2
+                            acc -= G[i, q] * Ad[c, q, j]
+                        M[i, j] = acc
+                        W[i, j] = Qd[c, i, j] + Ps[i, j]
+                _predict_cov(G, W, Z, tmp2, tmp)
+                _predict_cov(M, Pf, tmp2, Ps, tmp)
                 if gain_ss and _near(Ps, Ps_ss, tol):
                     ps_steady = True
         for a in range(nh):

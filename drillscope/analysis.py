@@ -1,0 +1,161 @@
+"""The analysis pipeline: estimate, detect, summarise, write.
+
+:func:`analyze` turns a canonical log into an :class:`Analysis` (estimates and detection);
+:func:`summary` makes the ``drillscope.summary/1`` document (docs/formats.md);
+:func:`write_outputs` writes ``summary.json`` and the estimates table into an output
+folder atomically: everything goes into a fresh temporary folder beside the target, which
+replaces the target in one rename, so an existing result is never half overwritten.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .detect import Detection, DetectorSettings, detect, natural_period
+from .errors import FormatError
+from .estimation import Estimates, estimate
+from .log import Log
+from .params import PAPER_STRING, DrillString
+from .scenario import Noise
+
+__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
+
+SCHEMA = "drillscope.summary/1"
+TABLE_FORMATS = ("parquet", "csv")
+
+
+@dataclass
+class Analysis:
+    """A log, its estimates and its detection."""
+
+    log: Log
+    estimates: Estimates
+    detection: Detection
+    string_source: str
+
+
+def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
+            noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
+            string_source: str = "paper") -> Analysis:
+    """Estimate and detect.
+
+    The detector reads the measured ``downhole_speed`` when the log has one (and
+    ``use_downhole``), else the estimated bit speed.
+    """
+    string = string or PAPER_STRING
+    est = estimate(log, string, model, smoother=smoother, noise=noise)
+    measured = use_downhole and "downhole_speed" in log
+    bit = log["downhole_speed"] if measured else est["bit_speed"]
+    det = detect(log.time, bit, est["surface_speed"], est["surface_torque"], natural_period_s=natural_period(string),
+                 gaps=log.gaps, bit_speed_std=None if measured else est["bit_speed_std"],
+                 steady_std=est.settings.steady_bit_speed_std, settings=detector)
+    return Analysis(log, est, det, string_source)
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: non-finite floats become null, numpy scalars plain numbers."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def summary(analysis: Analysis) -> dict[str, Any]:
+    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
+    log, est, det = analysis.log, analysis.estimates, analysis.detection
+    t = log.time
+    duration = float(t[-1] - t[0]) if t.size else 0.0
+    step = float(np.median(np.diff(t[:: max(1, t.size // 200_000)]))) if t.size > 1 else float("nan")
+    doc = {
+        "schema": SCHEMA,
+        "drillscope_version": __version__,
+        "source": {
+            "path": log.source,
+            "reader": log.reader,
+            "start_time": log.start_time.isoformat() if log.start_time else None,
+            "channels": [{"role": role, "source_name": ch.source_name, "source_unit": ch.source_unit,
+                          "unit": ch.unit, "conversion": ch.conversion}
+                         for role, ch in log.channels.items()],
+        },
+        "samples": len(log),
+        "duration_s": duration,
+        "sample_rate_hz": 1.0 / step if step > 0 else None,
+        "warnings": [*log.warnings, *est.warnings],
+        "history": [*log.history,
+                    f"estimated: {est.settings.model} model, {'RTS smoother' if est.settings.smoother else 'causal filter'}, "
+                    f"string {analysis.string_source}",
+                    f"detected: {det.window_s:g} s windows"],
+        "estimator": {**est.settings.as_dict(), "string": analysis.string_source, "counts": est.counts},
+        "detector": {**det.settings.as_dict(), "window_s": det.window_s,
+                     "bit_speed_source": "downhole_speed" if "downhole_speed" in log else "estimate"},
+        "overall": det.overall,
+        "period_s": det.period_s,
+        "torque_period_s": det.torque_period_s,
+        "natural_period_s": det.natural_period_s,
+        "severity_fraction": det.severity_fraction,
+        "events": det.events,
+        "gaps": [list(g) for g in log.gaps],
+        "rotating": [list(r) for r in log.rotating],
+        "windows": det.windows,
+    }
+    return _clean(doc)
+
+
+def _write_table(est: Estimates, path: Path, fmt: str) -> None:
+    import pyarrow as pa
+
+    table = pa.table(est.columns)
+    table = table.replace_schema_metadata({"units": json.dumps(est.units, ensure_ascii=False)})
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        pq.write_table(table, path, compression="zstd", compression_level=1)
+    else:
+        import pyarrow.csv as pacsv
+
+        pacsv.write_csv(table, path)
+
+
+def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False) -> dict[str, Any]:
+    """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
+    summary. The folder appears complete or not at all."""
+    if fmt not in TABLE_FORMATS:
+        raise FormatError(f"--format {fmt!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    out = Path(out)
+    if out.exists() and not force:
+        raise FormatError(f"{out}: the output folder already exists; pass --force to replace it, or choose "
+                          "another --out.")
+    if out.exists() and not out.is_dir():
+        raise FormatError(f"{out}: exists and is not a folder; choose another --out.")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    doc = summary(analysis)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+            os.replace(out, old / out.name)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return doc

@@ -1,0 +1,381 @@
+"""Stick-slip detection: severity, period and events, window by window.
+
+The log is cut into consecutive windows of equal length (the last one takes the remainder).
+The default length is :attr:`DetectorSettings.periods` (three) stick-slip periods, the
+period being the median over the provisional 120 s windows that mostly rotate and are
+settled, and swing at least as much as ``mild`` (or the string's first natural period when none does). A window that overlaps a gap is labelled ``gap``, one
+where the rotary is not turning for more than a tenth of it ``stopped``; neither is
+classified; nor is one where more than half the samples are *unsettled*: their estimated
+bit-speed standard deviation is more than twice the estimator's steady-state one (its
+start-up at the log start and after restarts, and stretches without measurements; such
+samples are left out of every window's statistics). Every other window gets, from bit speed (estimated or measured):
+
+* the swing index ``SSI = (max − min) / (2·mean)`` and its class: ``none`` < 0.2 ≤
+  ``mild`` < 0.5 ≤ ``moderate`` < 1.0 ≤ ``severe`` < 1.5 ≤ ``critical`` (thresholds
+  configurable);
+* the stick fraction (share of time below ``stick_speed``), bit-speed minimum, mean and
+  maximum, and the ratio of the maximum to the mean surface speed;
+* the period from bit speed and, independently, from surface torque (autocorrelation peak
+  between 1.5 and 60 s, refined by a parabola, on the window resampled to its median step;
+  ``None`` when the peak correlation is below 0.3: no oscillation);
+* the surface-only indices of rig practice, each the median over ``short_window_s``
+  (3 s) sub-windows: ``(Tmax − Tmin)/Tmean`` of surface torque and
+  ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
+
+Events: runs of at least ``event_windows`` (two) consecutive windows classed above
+``mild``, each with start, end, worst class and period (median of its windows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError
+from .params import DrillString
+from .tomlio import read_toml
+
+__all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
+           "natural_period", "severity_of", "dominant_period"]
+
+SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
+#: Every window label: a severity class, or why the window is not classified.
+LABELS = (*SEVERITIES, "stopped", "gap", "unsettled")
+#: Samples whose bit-speed standard deviation exceeds this multiple of the estimator's
+#: steady-state one are "unsettled" (its start-up, at the log start and after restarts,
+#: and stretches predicted without measurements).
+UNSETTLED_STD = 2.0
+_PROVISIONAL_WINDOW = 120.0
+_MIN_LAG, _MAX_LAG = 1.5, 60.0
+_MIN_CORRELATION = 0.3
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """Detector options (TOML tables ``[severity]`` and ``[detector]``).
+
+    Attributes
+    ----------
+    thresholds : tuple of 4 float
+        SSI lower bounds of ``mild``, ``moderate``, ``severe``, ``critical`` [-].
+    window_s : float or None
+        Window length [s]; ``None`` chooses ``periods`` stick-slip periods.
+    periods : float
+        Periods per window when the length is chosen.
+    stick_speed : float
+        Bit speed below which the bit counts as stuck [rad/s].
+    short_window_s : float
+        Sub-window of the surface-only indices [s].
+    event_windows : int
+        Consecutive windows above ``mild`` that make an event.
+    rotating_speed : float
+        Surface speed below which the rotary counts as stopped [rad/s].
+    """
+
+    thresholds: tuple[float, float, float, float] = (0.2, 0.5, 1.0, 1.5)
+    window_s: float | None = None
+    periods: float = 3.0
+    stick_speed: float = 1.0
+    short_window_s: float = 3.0
+    event_windows: int = 2
+    rotating_speed: float = 0.5
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON."""
+        d = asdict(self)
+        d["thresholds"] = dict(zip(SEVERITIES[1:], self.thresholds))
+        return d
+
+
+def load_detector_settings(path: str | Path | None) -> DetectorSettings:
+    """Read detector settings from TOML; ``None`` gives the defaults.
+
+    ``[severity]`` takes ``mild``, ``moderate``, ``severe``, ``critical`` (SSI thresholds,
+    increasing); ``[detector]`` takes the other fields of :class:`DetectorSettings`.
+    """
+    settings = DetectorSettings()
+    if path is None:
+        return settings
+    doc = read_toml(path, ParameterError)
+    unknown = set(doc) - {"severity", "detector"}
+    if unknown:
+        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity] and [detector].")
+    sev = doc.get("severity", {})
+    bad = set(sev) - set(SEVERITIES[1:])
+    if bad:
+        raise ParameterError(f"{path}: [severity] has unknown key {sorted(bad)[0]!r}; use mild, moderate, severe, critical.")
+    thresholds = tuple(_number(path, f"severity.{k}", sev.get(k, d)) for k, d in zip(SEVERITIES[1:], settings.thresholds))
+    if not all(0 < a < b for a, b in zip(thresholds, thresholds[1:])) or thresholds[0] <= 0:
+        raise ParameterError(f"{path}: [severity] thresholds {list(thresholds)} must be positive and increasing "
+                             "(mild < moderate < severe < critical).")
+    det = dict(doc.get("detector", {}))
+    fields = {"window_s", "periods", "stick_speed", "short_window_s", "event_windows", "rotating_speed"}
+    bad = set(det) - fields
+    if bad:
+        raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(fields))}.")
+    values = {k: _number(path, f"detector.{k}", v) for k, v in det.items()}
+    for k, v in values.items():
+        if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)):
+            raise ParameterError(f"{path}: detector.{k} = {v:g} is impossible; give a positive "
+                                 f"{'whole number' if k == 'event_windows' else 'number'}.")
+    if "event_windows" in values:
+        values["event_windows"] = int(values["event_windows"])
+    return replace(settings, thresholds=thresholds, **values)  # type: ignore[arg-type]
+
+
+def _number(path: str | Path, key: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise ParameterError(f"{path}: {key} = {value!r} is not a number; write a plain number.")
+    return float(value)
+
+
+def severity_of(ssi: float, thresholds: tuple[float, ...]) -> str:
+    """The severity class of a swing index."""
+    return SEVERITIES[int(np.searchsorted(np.asarray(thresholds), ssi, side="right"))]
+
+
+def natural_period(string: DrillString) -> float:
+    """First torsional natural period [s] of the string: undamped, top drive held, bit free
+    (the pipe, collar and bit inertias on kp, kc, kb)."""
+    M = np.diag([string.Jp, string.Jc, string.Jb])
+    k = (string.kp, string.kc, string.kb)
+    K = np.array([[k[0] + k[1], -k[1], 0.0], [-k[1], k[1] + k[2], -k[2]], [0.0, -k[2], k[2]]])
+    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
+    return float(2 * np.pi / np.sqrt(w2.min()))
+
+
+def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
+    """Period [s] of the strongest oscillation of ``x`` between 1.5 and 60 s, or ``None``.
+
+    The samples are resampled to their median step; the biased autocorrelation's highest
+    peak in the lag range after its first dip below zero (refined by a parabola through it
+    and its neighbours) is the period, if its correlation is at least 0.3.
+    """
+    ok = np.isfinite(x)
+    if ok.sum() < 8:
+        return None
+    t, x = t[ok], x[ok]
+    step = float(np.median(np.diff(t)))
+    if not step > 0:
+        return None
+    grid = np.arange(t[0], t[-1], step)
+    y = np.interp(grid, t, x)
+    y = y - y.mean()
+    n = y.size
+    lo, hi = int(np.ceil(_MIN_LAG / step)), min(int(_MAX_LAG / step), n // 2)
+    if hi <= lo + 1:
+        return None
+    spec = np.fft.rfft(y, 2 * n)
+    r = np.fft.irfft(spec * np.conj(spec))[:n]
+    if not r[0] > 0:
+        return None
+    r = r / r[0]
+    negative = np.flatnonzero(r[:hi + 1] < 0)  # the peak sought comes after the first dip below zero
+    if negative.size == 0:
+        return None
+    start = max(lo, int(negative[0]))
+    lag = start + int(np.argmax(r[start:hi + 1]))
+    if r[lag] < _MIN_CORRELATION or lag in (start, hi):
+        return None
+    a, b, c = r[lag - 1], r[lag], r[lag + 1]
+    denom = a - 2 * b + c
+    shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+    return float((lag + shift) * step)
+
+
+@dataclass
+class Detection:
+    """Windows, overall figures and events of one log.
+
+    Attributes
+    ----------
+    windows : list of dict
+        Per window (keys as in docs/formats.md, ``summary.json``).
+    window_s : float
+        Window length used [s].
+    period_s, torque_period_s : float or None
+        Median stick-slip period over the windows, from bit speed and from surface torque [s].
+    natural_period_s : float
+        First torsional natural period of the string model [s].
+    overall : dict
+        ``severity``, ``worst``, ``ssi``, ``period_s``, ``stick_fraction``.
+    severity_fraction : dict of str to float
+        Share of the log's time in each label.
+    events : list of dict
+        Stick-slip episodes.
+    settings : DetectorSettings
+    """
+
+    windows: list[dict[str, Any]]
+    window_s: float
+    period_s: float | None
+    torque_period_s: float | None
+    natural_period_s: float
+    overall: dict[str, Any]
+    severity_fraction: dict[str, float]
+    events: list[dict[str, Any]] = field(default_factory=list)
+    settings: DetectorSettings = field(default_factory=DetectorSettings)
+
+
+def _median(values: list[float | None]) -> float | None:
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
+def _short_index(t: np.ndarray, x: np.ndarray, length: float) -> float | None:
+    """Median over ``length`` sub-windows of (max − min) / mean."""
+    edges = np.arange(t[0], t[-1] + 1e-9, length)
+    idx = np.searchsorted(t, edges)
+    out = []
+    for a, b in zip(idx[:-1], idx[1:]):
+        seg = x[a:b]
+        seg = seg[np.isfinite(seg)]
+        if seg.size >= 2 and seg.mean() > 0:
+            out.append((seg.max() - seg.min()) / seg.mean())
+    return float(np.median(out)) if out else None
+
+
+def _edges(t0: float, t1: float, length: float) -> np.ndarray:
+    count = max(1, int((t1 - t0) // length))
+    edges = t0 + np.arange(count + 1) * length
+    edges[-1] = t1
+    return edges
+
+
+def _overlaps(a: float, b: float, spans: list[tuple[float, float]]) -> float:
+    """Total length [s] of ``spans`` inside ``[a, b]``."""
+    return float(sum(max(0.0, min(b, y) - max(a, x)) for x, y in spans))
+
+
+def _choose_window(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, settings: DetectorSettings,
+                   natural: float) -> tuple[float, float | None]:
+    """Window length: ``periods`` times the median period of the provisional windows that
+    are mostly usable (nine tenths rotating and settled; the rest is left out) and swing at
+    least as much as ``mild``."""
+    if settings.window_s is not None:
+        return settings.window_s, None
+    edges = _edges(t[0], t[-1], _PROVISIONAL_WINDOW)
+    idx = np.searchsorted(t, edges)
+    periods = []
+    for a, b in zip(idx[:-1], idx[1:]):
+        ok = usable[a:b]
+        x = bit[a:b][ok]
+        if ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:
+            continue
+        if (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
+            periods.append(dominant_period(t[a:b][ok], x))
+    period = _median(periods)
+    return float(np.ceil(settings.periods * (period or natural))), period
+
+
+def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
+           natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
+           bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
+           settings: DetectorSettings | None = None) -> Detection:
+    """Classify a log window by window.
+
+    Parameters
+    ----------
+    t : ndarray
+        Time from the log start [s].
+    bit_speed : ndarray
+        Bit speed, estimated or measured [rad/s].
+    surface_speed, surface_torque : ndarray
+        Surface channels [rad/s], [N·m] (NaN where missing).
+    natural_period_s : float
+        First natural period of the string model [s] (:func:`natural_period`).
+    gaps : list of (float, float), optional
+        Gaps of the log [s] (Log.gaps).
+    bit_speed_std : ndarray, optional
+        Standard deviation of an estimated bit speed [rad/s]; marks unsettled samples.
+    steady_std : float, optional
+        The estimator's steady-state bit-speed standard deviation [rad/s] (default: the
+        median of ``bit_speed_std``).
+    settings : DetectorSettings, optional
+    """
+    settings = settings or DetectorSettings()
+    gaps = gaps or []
+    stopped = np.abs(np.nan_to_num(surface_speed, nan=0.0)) < settings.rotating_speed
+    if bit_speed_std is None:
+        settled = np.ones(t.size, dtype=bool)
+    else:
+        reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
+        settled = bit_speed_std <= UNSETTLED_STD * reference
+    window, _ = _choose_window(t, bit_speed, settled & ~stopped, settings, natural_period_s)
+    edges = _edges(t[0], t[-1], window)
+    idx = np.searchsorted(t, edges)
+    idx[-1] = t.size
+    windows: list[dict[str, Any]] = []
+    for (a, b), (ta, tb) in zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:])):
+        w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
+        ok = settled[a:b]
+        ts, bit = t[a:b][ok], bit_speed[a:b][ok]
+        gap = _overlaps(float(ta), float(tb), gaps)
+        if gap > 0 or b - a < 2:
+            w["severity"] = "gap"
+        elif stopped[a:b].mean() > 0.1:
+            w["severity"] = "stopped"
+        elif ok.mean() < 0.5:
+            w["severity"] = "unsettled"
+        else:
+            mean = float(bit.mean())
+            ssi = float((bit.max() - bit.min()) / (2 * mean)) if mean > 0 else float("inf")
+            w.update(severity=severity_of(ssi, settings.thresholds), ssi=ssi)
+        if w["severity"] in SEVERITIES:
+            surface_mean = float(np.nanmean(surface_speed[a:b]))
+            w.update(
+                period_s=dominant_period(ts, bit),
+                torque_period_s=dominant_period(t[a:b], surface_torque[a:b]),
+                stick_fraction=float(np.mean(bit < settings.stick_speed)),
+                bit_speed_min=float(bit.min()), bit_speed_mean=float(bit.mean()), bit_speed_max=float(bit.max()),
+                max_surface_ratio=float(bit.max() / surface_mean) if surface_mean > 0 else None,
+                torque_index=_short_index(t[a:b], surface_torque[a:b], settings.short_window_s),
+                rpm_index=_short_index(t[a:b], surface_speed[a:b], settings.short_window_s),
+            )
+        else:
+            w.update(ssi=None, period_s=None, torque_period_s=None, stick_fraction=None, bit_speed_min=None,
+                     bit_speed_mean=None, bit_speed_max=None, max_surface_ratio=None, torque_index=None,
+                     rpm_index=None)
+        windows.append(w)
+    return _summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]))
+
+
+def _summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
+               duration: float) -> Detection:
+    classified = [w for w in windows if w["severity"] in SEVERITIES]
+    lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
+    oscillating = [w for w in classified if w["severity"] != "none"]
+    if classified:
+        ssi = float(np.median([w["ssi"] for w in classified]))
+        stick = float(np.sum(lengths * [w["stick_fraction"] for w in classified]) / lengths.sum())
+        worst = max((w["severity"] for w in classified), key=SEVERITIES.index)
+        overall = {"severity": severity_of(ssi, settings.thresholds), "worst": worst, "ssi": ssi,
+                   "period_s": _median([w["period_s"] for w in oscillating]), "stick_fraction": stick}
+    else:
+        overall = {"severity": None, "worst": None, "ssi": None, "period_s": None, "stick_fraction": None}
+    share = {label: 0.0 for label in LABELS}
+    for w in windows:
+        share[w["severity"]] += (w["t_end"] - w["t_start"]) / duration if duration > 0 else 0.0
+    events = []
+    run: list[dict[str, Any]] = []
+    for w in [*windows, {"severity": "none"}]:
+        if w["severity"] in SEVERITIES[2:]:
+            run.append(w)
+            continue
+        if len(run) >= settings.event_windows:
+            events.append({
+                "t_start": run[0]["t_start"], "t_end": run[-1]["t_end"],
+                "worst": max((r["severity"] for r in run), key=SEVERITIES.index),
+                "period_s": _median([r["period_s"] for r in run]),
+                "windows": len(run),
+            })
+        run = []
+    return Detection(
+        windows=windows, window_s=window,
+        period_s=_median([w["period_s"] for w in oscillating]),
+        torque_period_s=_median([w["torque_period_s"] for w in oscillating]),
+        natural_period_s=natural, overall=overall, severity_fraction=share, events=events, settings=settings,
+    )
