@@ -1,7 +1,7 @@
 """Benchmark: chain-model filter and RTS smoother over a 24 h, 100 Hz log (8.64 M samples).
 
-The log is the pi preset's 150 s at 100 Hz (speed and torque only) tiled to 24 h, built
-in memory. drillscope's ``estimate`` (sensor-noise measurement, discretisation, filter,
+The log is the pi preset run for 24 h at 100 Hz (speed and torque only, bench/_daylog.py),
+built in memory. drillscope's ``estimate`` (sensor-noise measurement, discretisation, filter,
 smoother, the whole table) runs in a fresh process that reports its time, the peak
 resident memory (VmHWM) and, for context, the size of the log and of the table. The
 baseline is filterpy's ``KalmanFilter`` predict/update loop plus ``rts_smoother`` on the
@@ -22,6 +22,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 BASELINE_SAMPLES = 20_000
@@ -31,16 +32,14 @@ import json, sys, time
 import numpy as np
 from drillscope.estimation import estimate
 from drillscope.log import Channel, Log
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
 
 hours, kind, n_base = float(sys.argv[1]), sys.argv[2], int(sys.argv[3])
-base = simulate(load_preset("pi")).log()
-per = len(base) - 1
-n = int(hours * 3600 * 100)
-reps = -(-n // per)
-channels = {r: Channel(np.tile(base[r][:per], reps)[:n], "", "", "") for r in ("surface_speed", "surface_torque")}
-log = Log(time=np.arange(n) / 100.0, channels=channels, source="tiled pi")
+sys.path.insert(0, sys.argv[4])
+from _daylog import day_surface
+t, speed, torque = day_surface(hours)
+n = t.size
+channels = {"surface_speed": Channel(speed, "", "", ""), "surface_torque": Channel(torque, "", "", "")}
+log = Log(time=t, channels=channels, source="pi, a day")
 small = Log(time=log.time[:2000], channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()})
 estimate(small)  # load the compiled kernels outside the timing
 
@@ -93,7 +92,8 @@ else:
 
 def _run(kind: str, hugepage_advice: bool = False) -> dict[str, float]:
     env = dict(os.environ, NUMPY_MADVISE_HUGEPAGE="1" if hugepage_advice else "0")
-    out = subprocess.run([sys.executable, "-c", _CHILD, str(HOURS), kind, str(BASELINE_SAMPLES)],
+    out = subprocess.run([sys.executable, "-c", _CHILD, str(HOURS), kind, str(BASELINE_SAMPLES),
+                          str(Path(__file__).resolve().parent)],
                          capture_output=True, text=True, check=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 

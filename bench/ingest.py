@@ -1,6 +1,6 @@
 """Benchmark: reading a 24 h, 100 Hz log (8.64 million rows or messages per channel).
 
-The log is the pi preset's 150 s at 100 Hz tiled to 24 h. CSV: a vendor-style export
+The log is the pi preset run for 24 h at 100 Hz (bench/_daylog.py). CSV: a vendor-style export
 (``TIME (s),TD_RPM (rpm),TQ (kft.lbf),HKLD (klbf)``), read by drillscope's reader (units,
 quality control included) against plain ``pandas.read_csv`` with the pyarrow engine (and the
 C engine, for information). MCAP: drillscope's layout (surface topic), read by the bulk path
@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from _daylog import make_day_logs
 
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 RATE = 100.0
@@ -81,37 +81,10 @@ def _best_csv_runs(csv: Path, samples: str) -> dict[str, dict[str, float]]:
     return {kind: min(results, key=lambda r: r["seconds"]) for kind, results in runs.items()}
 
 
-def _make_logs(folder: Path) -> tuple[Path, Path, int]:
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-
-    from drillscope.formats import writer_for
-    from drillscope.log import Channel, Log
-    from drillscope.scenario import load_preset
-    from drillscope.simulate import simulate
-
-    base = simulate(load_preset("pi").with_(output_rate=RATE)).log()
-    per = len(base) - 1  # tile without repeating the end sample
-    n = int(HOURS * 3600 * RATE)
-    reps = -(-n // per)
-    speed = np.tile(base["surface_speed"][:per], reps)[:n]
-    torque = np.tile(base["surface_torque"][:per], reps)[:n]
-    t = np.arange(n) / RATE
-    csv = folder / "day.csv"
-    table = pa.table({"TIME (s)": t, "TD_RPM (rpm)": speed * 60 / (2 * np.pi), "TQ (kft.lbf)": torque / 1355.8179483314004,
-                      "HKLD (klbf)": np.full(n, 210.0) + 0.01 * (np.arange(n) % 100)})
-    pacsv.write_csv(table, csv)
-    mcap = folder / "day.mcap"
-    log = Log(time=t, channels={"surface_speed": Channel(speed, "rad/s", "", "rad/s"),
-                                "surface_torque": Channel(torque, "N·m", "", "N·m")})
-    writer_for(mcap).write(log, mcap)
-    return csv, mcap, n
-
-
 def main() -> dict[str, object]:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        csv, mcap, n = _make_logs(Path(tmp))
+        csv, mcap, n = make_day_logs(Path(tmp), HOURS, RATE)
         made = time.perf_counter() - t0
         print(f"{HOURS:g} h at {RATE:g} Hz: {n} rows; CSV {csv.stat().st_size / 1e6:.0f} MB, "
               f"MCAP {mcap.stat().st_size / 1e6:.0f} MB (made in {made:.0f} s)")

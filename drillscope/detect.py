@@ -18,9 +18,9 @@ samples are left out of every window's statistics). Every other window gets, fro
 * the period from bit speed and, independently, from surface torque (autocorrelation peak
   between 1.5 and 60 s, refined by a parabola, on the window resampled to its median step;
   ``None`` when the peak correlation is below 0.3: no oscillation);
-* the surface-only indices of rig practice, each the median over ``short_window_s``
-  (3 s) sub-windows: ``(Tmax − Tmin)/Tmean`` of surface torque and
-  ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
+* the surface-only indices of rig practice, each the median over the ``short_window_s``
+  (3 s) blocks (counted from the log start) inside the window: ``(Tmax − Tmin)/Tmean`` of
+  surface torque and ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
 
 Events: runs of at least ``event_windows`` (two) consecutive windows classed above
 ``mild``, each with start, end, worst class and period (median of its windows).
@@ -51,6 +51,7 @@ UNSETTLED_STD = 2.0
 _PROVISIONAL_WINDOW = 120.0
 _MIN_LAG, _MAX_LAG = 1.5, 60.0
 _MIN_CORRELATION = 0.3
+_PERIOD_STEP = 0.05  # [s] the finest grid the period search uses
 
 
 @dataclass(frozen=True)
@@ -150,7 +151,7 @@ def natural_period(string: DrillString) -> float:
 def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
     """Period [s] of the strongest oscillation of ``x`` between 1.5 and 60 s, or ``None``.
 
-    The samples are resampled to their median step; the biased autocorrelation's highest
+    The samples are resampled to their median step (or 0.05 s if finer); the biased autocorrelation's highest
     peak in the lag range after its first dip below zero (refined by a parabola through it
     and its neighbours) is the period, if its correlation is at least 0.3.
     """
@@ -158,7 +159,7 @@ def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
     if ok.sum() < 8:
         return None
     t, x = t[ok], x[ok]
-    step = float(np.median(np.diff(t)))
+    step = max(float(np.median(np.diff(t))), _PERIOD_STEP)  # 20 Hz resolves 1.5 s periods (parabola refines)
     if not step > 0:
         return None
     grid = np.arange(t[0], t[-1], step)
@@ -225,17 +226,50 @@ def _median(values: list[float | None]) -> float | None:
     return float(np.median(v)) if v else None
 
 
-def _short_index(t: np.ndarray, x: np.ndarray, length: float) -> float | None:
-    """Median over ``length`` sub-windows of (max − min) / mean."""
-    edges = np.arange(t[0], t[-1] + 1e-9, length)
-    idx = np.searchsorted(t, edges)
-    out = []
-    for a, b in zip(idx[:-1], idx[1:]):
-        seg = x[a:b]
-        seg = seg[np.isfinite(seg)]
-        if seg.size >= 2 and seg.mean() > 0:
-            out.append((seg.max() - seg.min()) / seg.mean())
-    return float(np.median(out)) if out else None
+def _block_index(t: np.ndarray, x: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """(max − min) / mean of ``x`` in consecutive ``length`` blocks from ``t[0]``; the block
+    start times and the values (NaN where a block has fewer than two samples or a
+    non-positive mean). Missing samples are left out."""
+    starts = np.arange(t[0], t[-1], length)
+    idx = np.searchsorted(t, starts)
+    ok = np.isfinite(x)
+    hi = np.maximum.reduceat(np.where(ok, x, -np.inf), idx)
+    lo = np.minimum.reduceat(np.where(ok, x, np.inf), idx)
+    total = np.add.reduceat(np.where(ok, x, 0.0), idx)
+    count = np.add.reduceat(ok.astype(np.int64), idx)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = total / count
+        value = (hi - lo) / mean
+    value[(count < 2) | ~(mean > 0) | (np.diff(np.append(idx, t.size)) == 0)] = np.nan
+    return starts, value
+
+
+def _median_in(starts: np.ndarray, values: np.ndarray, a: float, b: float, length: float) -> float | None:
+    """Median of the block values whose blocks lie inside ``[a, b]``."""
+    inside = values[(starts >= a - 1e-9) & (starts + length <= b + 1e-9)]
+    inside = inside[np.isfinite(inside)]
+    return float(np.median(inside)) if inside.size else None
+
+
+def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled: np.ndarray, stopped: np.ndarray,
+                  stick_speed: float) -> dict[str, np.ndarray]:
+    """Per window (sample ranges ``idx[i]:idx[i+1]``, none empty at the front): counts of
+    settled, stopped and stuck samples, and the settled bit speed's min, mean and max."""
+    starts = np.minimum(idx[:-1], bit.size - 1)
+    settled_bit = np.where(settled, bit, 0.0)
+    count = np.add.reduceat(settled.astype(np.int64), starts)
+    finite = np.isfinite(surface)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return {
+            "settled": count,
+            "stopped": np.add.reduceat(stopped.astype(np.int64), starts),
+            "stuck": np.add.reduceat((settled & (bit < stick_speed)).astype(np.int64), starts),
+            "min": np.minimum.reduceat(np.where(settled, bit, np.inf), starts),
+            "max": np.maximum.reduceat(np.where(settled, bit, -np.inf), starts),
+            "mean": np.add.reduceat(settled_bit, starts) / count,
+            "surface_mean": np.add.reduceat(np.where(finite, surface, 0.0), starts)
+            / np.add.reduceat(finite.astype(np.int64), starts),
+        }
 
 
 def _edges(t0: float, t1: float, length: float) -> np.ndarray:
@@ -308,34 +342,40 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     edges = _edges(t[0], t[-1], window)
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
+    blocks = settings.short_window_s
+    torque_blocks = _block_index(t, surface_torque, blocks)
+    rpm_blocks = _block_index(t, surface_speed, blocks)
+    stats = _window_stats(idx, bit_speed, surface_speed, settled, stopped, settings.stick_speed)
     windows: list[dict[str, Any]] = []
-    for (a, b), (ta, tb) in zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:])):
+    for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
         w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
-        ok = settled[a:b]
-        ts, bit = t[a:b][ok], bit_speed[a:b][ok]
-        gap = _overlaps(float(ta), float(tb), gaps)
-        if gap > 0 or b - a < 2:
+        n, n_ok = b - a, stats["settled"][i]
+        if _overlaps(float(ta), float(tb), gaps) > 0 or n < 2:
             w["severity"] = "gap"
-        elif stopped[a:b].mean() > 0.1:
+        elif stats["stopped"][i] > 0.1 * n:
             w["severity"] = "stopped"
-        elif ok.mean() < 0.5:
+        elif n_ok < 0.5 * n:
             w["severity"] = "unsettled"
         else:
-            mean = float(bit.mean())
-            ssi = float((bit.max() - bit.min()) / (2 * mean)) if mean > 0 else float("inf")
-            w.update(severity=severity_of(ssi, settings.thresholds), ssi=ssi)
-        if w["severity"] in SEVERITIES:
-            surface_mean = float(np.nanmean(surface_speed[a:b]))
+            mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
+            ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
+            if n_ok == n:
+                ts, bit = t[a:b], bit_speed[a:b]
+            else:
+                ok = settled[a:b]
+                ts, bit = t[a:b][ok], bit_speed[a:b][ok]
+            surface_mean = stats["surface_mean"][i]
             w.update(
+                severity=severity_of(ssi, settings.thresholds), ssi=ssi,
                 period_s=dominant_period(ts, bit),
                 torque_period_s=dominant_period(t[a:b], surface_torque[a:b]),
-                stick_fraction=float(np.mean(bit < settings.stick_speed)),
-                bit_speed_min=float(bit.min()), bit_speed_mean=float(bit.mean()), bit_speed_max=float(bit.max()),
-                max_surface_ratio=float(bit.max() / surface_mean) if surface_mean > 0 else None,
-                torque_index=_short_index(t[a:b], surface_torque[a:b], settings.short_window_s),
-                rpm_index=_short_index(t[a:b], surface_speed[a:b], settings.short_window_s),
+                stick_fraction=float(stats["stuck"][i] / n_ok),
+                bit_speed_min=float(lo), bit_speed_mean=float(mean), bit_speed_max=float(hi),
+                max_surface_ratio=float(hi / surface_mean) if surface_mean > 0 else None,
+                torque_index=_median_in(*torque_blocks, ta, tb, blocks),
+                rpm_index=_median_in(*rpm_blocks, ta, tb, blocks),
             )
-        else:
+        if w["severity"] not in SEVERITIES:
             w.update(ssi=None, period_s=None, torque_period_s=None, stick_fraction=None, bit_speed_min=None,
                      bit_speed_mean=None, bit_speed_max=None, max_surface_ratio=None, torque_index=None,
                      rpm_index=None)
