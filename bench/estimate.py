@@ -69,7 +69,7 @@ else:
     from drillscope.statespace import state_model
     est = estimate(small)
     sm = state_model(s, "chain")
-    d = discretize(sm.A, sm.B, est.settings.friction_q * np.outer(sm.G, sm.G), np.array([0.01]),
+    d = discretize(sm.A, sm.B, sm.noise_intensity(est.settings.friction_q, est.settings.friction_rate_q), np.array([0.01]),
                    est.settings.noise["torque"])
     y, u = channels["surface_speed"].values[:n_base], channels["surface_torque"].values[:n_base]
     kf = KalmanFilter(dim_x=sm.n, dim_z=1, dim_u=1)

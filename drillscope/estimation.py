@@ -9,10 +9,11 @@ Weights (docs/model.md, "Estimator"):
 
 * ``chain`` (default): measurement variances are the sensor noise (measured on the log by
   drillscope.sensornoise unless given); the torque noise enters as input noise; the
-  bit-rock torque is a random walk of intensity ``friction_q`` [N²·m²/s], by default
-  ``(W·R)² / FRICTION_TIME`` with the weight on bit ``W`` and bit radius ``R`` (the walk's
-  standard deviation reaches one ``W·R`` in :data:`FRICTION_TIME`). The value was chosen
-  on simulated logs with known truth (docs/model.md).
+  bit-rock torque is a random walk of intensity ``friction_q`` [N²·m²/s] plus a drift
+  whose own random walk has intensity ``friction_rate_q`` [N²·m²/s³], by default
+  ``(W·R)² / FRICTION_TIME`` and ``(W·R)² / FRICTION_RATE_TIME³`` with the weight on bit
+  ``W`` and bit radius ``R``. The values were chosen on simulated logs with known truth
+  (docs/model.md, 12).
 * ``reduced``: the paper's continuous weights ``Q = 35`` on the disturbance and
   ``R = 1e-5`` on each measurement, ``R_d = R / h`` at the median step ``h``, no input
   noise (for reproducing the paper).
@@ -39,10 +40,13 @@ from .scenario import Noise
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME"]
+__all__ = ["estimate", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
-FRICTION_TIME = 120.0
+FRICTION_TIME = 400.0
+#: Time scale [s] of the default random walk of the friction's drift (``chain``):
+#: ``q_rate = (W·R)² / FRICTION_RATE_TIME³``.
+FRICTION_RATE_TIME = 7.5
 #: The paper's Kalman weights (section 4): Q on the disturbance noise, R on each measurement.
 PAPER_Q = 35.0
 PAPER_R = 1e-5
@@ -84,6 +88,8 @@ class EstimatorSettings:
         and whether they were measured on the log.
     friction_q : float
         Friction random-walk intensity [N²·m²/s].
+    friction_rate_q : float
+        Intensity of the random walk of the friction's drift [N²·m²/s³] (0 for ``reduced``).
     measurement_var : tuple of float
         Discrete measurement variances, per measured channel.
     restart_gap : float
@@ -100,6 +106,7 @@ class EstimatorSettings:
     measured: tuple[str, ...]
     noise: dict[str, Any]
     friction_q: float
+    friction_rate_q: float
     measurement_var: tuple[float, ...]
     restart_gap: float
     median_step: float
@@ -195,7 +202,8 @@ def _initial_mean(sm: StateModel, string: DrillString, speed: float, torque: flo
 
 
 def _initial_cov(sm: StateModel, string: DrillString, noise: Noise) -> np.ndarray:
-    """A wide prior: twists of one W·R-scale torque, speeds of 10 rad/s, friction of 2 W·R."""
+    """A wide prior: twists of one 2·W·R torque, speeds of 10 rad/s, friction of 2·W·R, its
+    drift of 2·W·R in 10 s."""
     torque = 2.0 * string.wob * string.R
     sd = np.zeros(sm.n)
     sd[: sm.stiffness.size] = torque / sm.stiffness
@@ -203,6 +211,8 @@ def _initial_cov(sm: StateModel, string: DrillString, noise: Noise) -> np.ndarra
         if name.endswith("_speed"):
             sd[i] = 10.0
     sd[sm.states.index("friction")] = torque
+    if "friction_rate" in sm.states:
+        sd[sm.states.index("friction_rate")] = torque / 10.0
     if "surface_angle" in sm.states:
         sd[sm.states.index("surface_angle")] = max(noise.angle, 1e-3) * 10
     return np.diag(sd**2)
@@ -222,6 +232,7 @@ def estimate(
     smoother: bool = True,
     noise: Noise | None = None,
     friction_q: float | None = None,
+    friction_rate_q: float | None = None,
     restart_gap: float = RESTART_GAP,
     use_angle: bool = True,
 ) -> Estimates:
@@ -243,6 +254,8 @@ def estimate(
         field is measured too).
     friction_q : float, optional
         Friction random-walk intensity [N²·m²/s]; see the module notes for the default.
+    friction_rate_q : float, optional
+        Intensity of the random walk of the friction's drift [N²·m²/s³] (``chain``).
     restart_gap : float
         Gaps longer than this [s] restart the filter; shorter ones are predicted through.
     use_angle : bool
@@ -273,9 +286,10 @@ def estimate(
                           "from torque alone; map the top-drive speed with --map surface_speed=COLUMN:UNIT.")
     if not np.isfinite(restart_gap) or restart_gap <= 0:
         raise ParameterError(f"restart gap {restart_gap!r} s is impossible; give a positive number of seconds.")
-    if friction_q is not None and not (np.isfinite(friction_q) and friction_q > 0):
-        raise ParameterError(f"friction random-walk intensity {friction_q!r} is impossible; give a positive "
-                             "number in N²·m²/s.")
+    for name, value, unit in (("friction random-walk intensity", friction_q, "N²·m²/s"),
+                              ("friction drift intensity", friction_rate_q, "N²·m²/s³")):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"{name} {value!r} is impossible; give a positive number in {unit}.")
     t = np.asarray(log.time, dtype=np.float64)
     if t.size < 2:
         raise FormatError(f"{where}: {t.size} sample; the estimator needs at least two.")
@@ -301,14 +315,16 @@ def estimate(
                          (measured_noise.speed, measured_noise.torque, measured_noise.angle))))
     if model == "chain":
         q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
+        q_rate = friction_rate_q if friction_rate_q is not None else (string.wob * string.R) ** 2 / FRICTION_RATE_TIME**3
         sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
         R = np.array([max(sd[r], NOISE_FLOOR[r]) ** 2 for r in measured])
         input_std = max(levels.torque, NOISE_FLOOR["surface_torque"])
     else:
         q = friction_q if friction_q is not None else PAPER_Q
+        q_rate = 0.0
         R = np.full(len(measured), PAPER_R / median)
         input_std = 0.0
-    disc = discretize(sm.A, sm.B, q * np.outer(sm.G, sm.G), steps, input_std)
+    disc = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), steps, input_std)
     steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
 
     torque, n_held = _hold(np.asarray(log["surface_torque"], dtype=np.float64))
@@ -369,6 +385,7 @@ def estimate(
                "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"),
                                                      (given.speed, given.torque, given.angle)) if g <= 0]},
         friction_q=float(q),
+        friction_rate_q=float(q_rate),
         measurement_var=tuple(float(r) for r in R),
         restart_gap=float(restart_gap),
         median_step=median,

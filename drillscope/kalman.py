@@ -139,6 +139,22 @@ def _predict_cov(A, P, Q, out, tmp):  # type: ignore[no-untyped-def]
 
 
 @njit
+def _sparse_rows(H):  # type: ignore[no-untyped-def]
+    """The nonzero columns and weights of each row of ``H`` (padded), and their counts."""
+    nh, n = H.shape
+    cols = np.zeros((nh, n), np.int64)
+    weights = np.zeros((nh, n))
+    counts = np.zeros(nh, np.int64)
+    for a in range(nh):
+        for i in range(n):
+            if H[a, i] != 0.0:
+                cols[a, counts[a]] = i
+                weights[a, counts[a]] = H[a, i]
+                counts[a] += 1
+    return cols, weights, counts
+
+
+@njit
 def _quad(H, P, a):  # type: ignore[no-untyped-def]
     """``H[a] P H[a]ᵀ``."""
     n = P.shape[0]
@@ -152,17 +168,17 @@ def _quad(H, P, a):  # type: ignore[no-untyped-def]
 
 
 @njit
-def _forward_steady(k, y, u, classes, AT, B, idx, K, HT, x, xp, hf, nu):  # type: ignore[no-untyped-def]
+def _forward_steady(k, y, u, classes, AT, B, idx, K, hcols, hw, hn, x, xp, hf, nu):  # type: ignore[no-untyped-def]
     """Steady-gain filter steps from sample ``k`` while the step is the median one and
     every measurement is present; returns the first sample it did not process. The
     variances of these samples are the steady ones and are not written.
 
-    ``AT`` and ``HT`` are transposed so the inner loops run over independent outputs
-    (they vectorise; a dot-product loop would wait on each addition)."""
+    ``AT`` is transposed so the inner loop runs over independent outputs (it vectorises; a
+    dot-product loop would wait on each addition); the output rows are sparse
+    (:func:`_sparse_rows`)."""
     N, m = y.shape
     n = x.shape[0]
-    nh = HT.shape[1]
-    h = np.empty(nh)
+    nh = hn.shape[0]
     while k < N and classes[k] == 0:
         for r in range(m):
             if np.isnan(y[k, r]):
@@ -182,13 +198,10 @@ def _forward_steady(k, y, u, classes, AT, B, idx, K, HT, x, xp, hf, nu):  # type
             for i in range(n):
                 x[i] += K[r, i] * v
         for a in range(nh):
-            h[a] = 0.0
-        for i in range(n):
-            xi = x[i]
-            for a in range(nh):
-                h[a] += HT[i, a] * xi
-        for a in range(nh):
-            hf[a, k] = h[a]
+            acc = 0.0
+            for q in range(hn[a]):
+                acc += hw[a, q] * x[hcols[a, q]]
+            hf[a, k] = acc
         k += 1
     return k
 
@@ -206,7 +219,8 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
     d_store = np.empty((cap, n))
     n_store = 0
     A0, B0 = Ad[0], Bd[0]
-    AT0, KT, HT = np.ascontiguousarray(A0.T), np.ascontiguousarray(K_ss.T), np.ascontiguousarray(H.T)
+    AT0, KT = np.ascontiguousarray(A0.T), np.ascontiguousarray(K_ss.T)
+    hcols, hw, hn = _sparse_rows(H)
     x = np.empty(n)
     xp = np.empty(n)
     P = np.empty((n, n))
@@ -217,7 +231,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
     k = 0
     while k < N:
         if steady:
-            k = _forward_steady(k, y, u, classes, AT0, B0, idx, KT, HT, x, xp, hf, nu)
+            k = _forward_steady(k, y, u, classes, AT0, B0, idx, KT, hcols, hw, hn, x, xp, hf, nu)
             if k == N:
                 break
         c = classes[k]
@@ -307,7 +321,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
 
 
 @njit
-def _backward_steady(k, hf, vf, nu, classes, slot, K, GT, H, vs_ss, lam, e):  # type: ignore[no-untyped-def]
+def _backward_steady(k, hf, vf, nu, classes, slot, K, GT, hcols, hw, hn, vs_ss, lam, e):  # type: ignore[no-untyped-def]
     """Steady smoother steps downwards from sample ``k`` while both it and the next sample
     ran at the filter's steady state; returns the first sample it did not process.
     ``GT`` is the transposed gain (see :func:`_forward_steady`)."""
@@ -329,8 +343,8 @@ def _backward_steady(k, hf, vf, nu, classes, slot, K, GT, H, vs_ss, lam, e):  # 
                 lam[i] += GT[j, i] * ej
         for a in range(nh):
             acc = hf[a, k]
-            for i in range(n):
-                acc += H[a, i] * lam[i]
+            for q in range(hn[a]):
+                acc += hw[a, q] * lam[hcols[a, q]]
             hf[a, k] = acc
             vf[a, k] = vs_ss[a]
         k -= 1
@@ -354,6 +368,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
     lam = np.zeros(n)
     e = np.empty(n)
     GT_ss = np.ascontiguousarray(G_ss.T)
+    hcols, hw, hn = _sparse_rows(H)
     Ps = np.empty((n, n))
     Pp = np.empty((n, n))
     G = np.empty((n, n))
@@ -364,7 +379,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
     k = N - 1
     while k >= 0:
         if ps_steady and k < N - 1:
-            k = _backward_steady(k, hf, vf, nu, classes, slot, K_ss, GT_ss, H, vs_ss, lam, e)
+            k = _backward_steady(k, hf, vf, nu, classes, slot, K_ss, GT_ss, hcols, hw, hn, vs_ss, lam, e)
             if k < 0:
                 break
         if k == N - 1 or classes[k + 1] < 0:  # last sample of a segment

@@ -11,7 +11,11 @@ as a last state and measured.
 
 ``chain`` (eqs 2-7, torsional part, lateral motion and eccentric terms left out)::
 
-    x = [φr−φp, φp−φc, φc−φb, φ̇r, φ̇p, φ̇c, φ̇b, T_b (, φr)]
+    x = [φr−φp, φp−φc, φc−φb, φ̇r, φ̇p, φ̇c, φ̇b, T_b, Ṫ_b (, φr)]
+
+Its bit-rock torque carries a drift: ``Ṫ_b = r + w``, ``ṙ = w_r`` (a random walk plus an
+integrated one). While the bit sticks, the torque on it ramps up as the string winds; the
+drift state follows such a ramp without asking the random walk to (docs/model.md, 12).
 
 ``reduced`` (the paper's eqs 17-26, J1 = Jr + Jp, J2 = Jc + Jb, series stiffness kT,
 cT = 0.08 kT)::
@@ -48,6 +52,8 @@ class StateModel:
         Dynamics [1/s] and input matrix [per N·m·s].
     G : ndarray, shape (n,)
         Where the friction random walk ``w`` [N·m/s] enters (the friction state).
+    rate : ndarray or None, shape (n,)
+        Where the drift's random walk ``w_r`` [N·m/s²] enters (``chain`` only).
     C : ndarray, shape (m, n)
         Measurement rows, one per entry of ``measured``.
     measured : tuple of str
@@ -63,6 +69,7 @@ class StateModel:
     A: np.ndarray
     B: np.ndarray
     G: np.ndarray
+    rate: np.ndarray | None
     C: np.ndarray
     measured: tuple[str, ...]
     bit_speed: np.ndarray
@@ -75,6 +82,14 @@ class StateModel:
         """Number of states."""
         return self.A.shape[0]
 
+    def noise_intensity(self, q: float, q_rate: float) -> np.ndarray:
+        """Continuous process-noise intensity: ``q`` [N²·m²/s] on the friction random walk,
+        ``q_rate`` [N²·m²/s³] on its drift (ignored by ``reduced``)."""
+        Qc = q * np.outer(self.G, self.G)
+        if self.rate is not None:
+            Qc += q_rate * np.outer(self.rate, self.rate)
+        return Qc
+
     def row(self, state: str) -> np.ndarray:
         """The unit row selecting ``state``."""
         e = np.zeros(self.n)
@@ -86,7 +101,7 @@ def _chain(s: DrillString) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
     J = np.array([s.Jr, s.Jp, s.Jc, s.Jb])
     k = np.array([s.kp, s.kc, s.kb])
     c = np.array([s.cp, s.cc, s.cb])
-    A = np.zeros((8, 8))
+    A = np.zeros((9, 9))
     for i in range(3):  # twist i = φ_i − φ_{i+1}
         A[i, 3 + i], A[i, 4 + i] = 1.0, -1.0
     for i in range(3):  # spring and damper i act between inertias i and i+1
@@ -98,9 +113,11 @@ def _chain(s: DrillString) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
     A[6, 6] -= s.cm  # mud damping on the bit
     A[6, 7] = -1.0  # bit-rock torque
     A[3:7] /= J[:, None]
-    B = np.zeros(8)
+    A[7, 8] = 1.0  # its drift
+    B = np.zeros(9)
     B[3] = 1.0 / s.Jr
-    names = ("twist_rp", "twist_pc", "twist_cb", "surface_speed", "pipe_speed", "collar_speed", "bit_speed", "friction")
+    names = ("twist_rp", "twist_pc", "twist_cb", "surface_speed", "pipe_speed", "collar_speed", "bit_speed", "friction",
+             "friction_rate")
     return names, A, B
 
 
@@ -149,6 +166,7 @@ def state_model(string: DrillString, name: str = "chain", angle: bool = False) -
         A=A,
         B=B[:, None],
         G=unit[names.index("friction")],
+        rate=unit[names.index("friction_rate")] if "friction_rate" in names else None,
         C=C,
         measured=measured,
         bit_speed=unit[names.index("bit_speed")],

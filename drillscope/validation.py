@@ -40,7 +40,9 @@ class Tolerances:
     smoother_rms : float
         Bit-speed RMS error of the smoother as a share of the true bit-speed range, not
         below 1.5 rad/s; 0.055 and 1.5 rad/s are the estimation issue's bound for the ``pi``
-        case (1.5 rad/s on a 0-27 rad/s swing).
+        case (1.5 rad/s on a 0-27 rad/s swing). Logs sampled below 10 Hz get twice that:
+        the estimation issue only asks for their errors to be reported (1 Hz sees a 16 s
+        cycle 16 times), and twice still fails a broken estimator.
     ssi : float
         Largest relative SSI error of a window whose true SSI is 0.5 or more; 0.15 as the
         estimation issue's.
@@ -84,6 +86,8 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
     settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
     rms = {k: float(np.sqrt(np.mean((est[k][settled] - true[settled]) ** 2))) for k in ("bit_speed_filtered", "bit_speed")}
     rms_limit = max(1.5, tol.smoother_rms * float(true[settled].max() - true[settled].min()))
+    if scenario.output_rate < 10.0:
+        rms_limit *= 2.0
     rel_errors, abs_errors, eligible, agree, true_periods, est_periods = [], [], 0, 0, [], []
     thresholds = np.asarray(det.settings.thresholds)
     for w in det.windows:

@@ -44,7 +44,7 @@ def _problem(n_samples=9000, seed=3):
     t[4000:] += 0.0037  # one odd step, once the filter is steady
     t[6000:] += 0.05  # a short gap, predicted through
     classes, steps, _ = step_classes(t, restart_gap=1.0)
-    disc = discretize(sm.A, sm.B, 1e7 * np.outer(sm.G, sm.G), steps, input_std=500.0)
+    disc = discretize(sm.A, sm.B, sm.noise_intensity(1e7, 3e6), steps, input_std=500.0)
     u = 30e3 + 2e3 * np.sin(t) + rng.normal(0, 500, t.size)
     y = (11.6 + 0.5 * np.sin(0.4 * t) + rng.normal(0, 0.05, t.size))[:, None]
     y[[700, 701, 4500], 0] = np.nan
@@ -53,7 +53,7 @@ def _problem(n_samples=9000, seed=3):
     x0 = np.zeros(sm.n)
     x0[3:7] = 11.6
     x0[7] = 30e3
-    P0 = np.diag([1.0, 1.0, 1.0, 4.0, 4.0, 4.0, 4.0, 1e8])
+    P0 = np.diag([1.0, 1.0, 1.0, 4.0, 4.0, 4.0, 4.0, 1e8, 1e6])
     return sm, t, classes, disc, u, y, idx, R, x0, P0
 
 
