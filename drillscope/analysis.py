@@ -4,7 +4,9 @@
 :func:`summary` makes the ``drillscope.summary/1`` document (docs/formats.md);
 :func:`write_outputs` writes ``summary.json`` and the estimates table into an output
 folder atomically: everything goes into a fresh temporary folder beside the target, which
-replaces the target in one rename, so an existing result is never half overwritten.
+then takes the target's place (an old result is first renamed aside, then removed), so a
+result is never half written or half overwritten. ``--force`` replaces only a folder that
+holds nothing but drillscope's results.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class Analysis:
     estimates: Estimates
     detection: Detection
     string_source: str
+    bit_speed_source: str = "estimate"
 
 
 def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
@@ -50,16 +53,21 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     """Estimate and detect.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
-    ``use_downhole``), else the estimated bit speed.
+    ``use_downhole``), else the estimated bit speed. A string that turns backwards (negative
+    median surface speed) is classified with every sign flipped.
     """
     string = string or PAPER_STRING
     est = estimate(log, string, model, smoother=smoother, noise=noise)
     measured = use_downhole and "downhole_speed" in log
     bit = log["downhole_speed"] if measured else est["bit_speed"]
-    det = detect(log.time, bit, est["surface_speed"], est["surface_torque"], natural_period_s=natural_period(string),
-                 gaps=log.gaps, bit_speed_std=None if measured else est["bit_speed_std"],
-                 steady_std=est.settings.steady_bit_speed_std, settings=detector)
-    return Analysis(log, est, det, string_source)
+    # a string turning the other way (negative speeds and torque) is classified as turning forwards
+    sign = -1.0 if np.nanmedian(est["surface_speed"]) < 0 else 1.0
+    det = detect(log.time, sign * bit, sign * est["surface_speed"], sign * est["surface_torque"],
+                 natural_period_s=natural_period(string), gaps=log.gaps,
+                 bit_speed_std=None if measured else est["bit_speed_std"],
+                 steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
+                 settings=detector)
+    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
 
 
 def _clean(value: Any) -> Any:
@@ -80,7 +88,7 @@ def summary(analysis: Analysis) -> dict[str, Any]:
     log, est, det = analysis.log, analysis.estimates, analysis.detection
     t = log.time
     duration = float(t[-1] - t[0]) if t.size else 0.0
-    step = float(np.median(np.diff(t[:: max(1, t.size // 200_000)]))) if t.size > 1 else float("nan")
+    step = est.settings.median_step
     doc = {
         "schema": SCHEMA,
         "drillscope_version": __version__,
@@ -102,7 +110,7 @@ def summary(analysis: Analysis) -> dict[str, Any]:
                     f"detected: {det.window_s:g} s windows"],
         "estimator": {**est.settings.as_dict(), "string": analysis.string_source, "counts": est.counts},
         "detector": {**det.settings.as_dict(), "window_s": det.window_s,
-                     "bit_speed_source": "downhole_speed" if "downhole_speed" in log else "estimate"},
+                     "bit_speed_source": analysis.bit_speed_source},
         "overall": det.overall,
         "period_s": det.period_s,
         "torque_period_s": det.torque_period_s,
@@ -133,20 +141,45 @@ def _write_table(est: Estimates, path: Path, fmt: str) -> None:
         pacsv.write_csv(table, path)
 
 
+_RESULT_FILES = ("summary.json", *(f"estimates.{f}" for f in TABLE_FORMATS))
+
+
+def check_output_folder(out: Path, force: bool) -> None:
+    """Refuse an output folder that cannot or must not be written: one that exists (without
+    ``force``), a file, the working folder or one above it, a folder under a file, or (even
+    with ``force``) a folder that holds anything but drillscope's results."""
+    resolved = Path(out).resolve()
+    if resolved == Path.cwd() or resolved in Path.cwd().parents or resolved.parent == resolved:
+        raise FormatError(f"{out}: is the working folder or above it; give a new folder with --out.")
+    for parent in resolved.parents:
+        if parent.exists() and not parent.is_dir():
+            raise FormatError(f"{out}: {parent} is a file, not a folder; choose another --out.")
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise FormatError(f"{out}: exists and is not a folder; choose another --out.")
+    if not force:
+        raise FormatError(f"{out}: the output folder already exists; pass --force to replace it, or choose "
+                          "another --out.")
+    others = sorted(p.name for p in out.iterdir() if p.name not in _RESULT_FILES)
+    if others:
+        raise FormatError(f"{out}: holds {others[0]!r}, which is not a drillscope result, so --force will not "
+                          "replace it; choose another --out.")
+
+
 def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False) -> dict[str, Any]:
     """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
     summary. The folder appears complete or not at all."""
     if fmt not in TABLE_FORMATS:
         raise FormatError(f"--format {fmt!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
     out = Path(out)
-    if out.exists() and not force:
-        raise FormatError(f"{out}: the output folder already exists; pass --force to replace it, or choose "
-                          "another --out.")
-    if out.exists() and not out.is_dir():
-        raise FormatError(f"{out}: exists and is not a folder; choose another --out.")
+    check_output_folder(out, force)
     out.parent.mkdir(parents=True, exist_ok=True)
     doc = summary(analysis)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are for the team
     try:
         (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
         _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)

@@ -250,18 +250,21 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     def num(x: Any, fmt: str = ".3g", unit: str = "") -> str:
         return "—" if x is None else f"{x:{fmt}}{unit}"
 
+    def word(x: Any) -> str:
+        return "—" if x is None else str(x)
+
     o = doc["overall"]
     table = Table(title=f"{doc['source']['path']}: {doc['samples']} samples, {doc['duration_s']:.6g} s", title_justify="left")
     table.add_column("overall")
     table.add_column("value", justify="right")
-    table.add_row("severity (median window)", str(o["severity"]))
-    table.add_row("worst window", str(o["worst"]))
+    table.add_row("severity (median window)", word(o["severity"]))
+    table.add_row("worst window", word(o["worst"]))
     table.add_row("SSI", num(o["ssi"], ".2f"))
     table.add_row("stick-slip period", num(o["period_s"], ".2f", " s"))
     table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
     table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
-    table.add_row("windows", f"{len(doc['windows'])} of {doc['detector']['window_s']:g} s")
+    table.add_row("windows", f"{len(doc['windows'])} of {num(doc['detector']['window_s'], 'g', ' s')}")
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))
@@ -299,7 +302,7 @@ def analyze(
 
     from .analysis import TABLE_FORMATS
     from .analysis import analyze as run
-    from .analysis import write_outputs
+    from .analysis import check_output_folder, write_outputs
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
     from .params import load_string
@@ -308,18 +311,16 @@ def analyze(
     if table_format not in TABLE_FORMATS:
         raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
-        if value is not None and not value > 0:
-            raise ParameterError(f"{name} = {value:g} is impossible; give a positive number.")
+        if value is not None and not (0 < value < 1e12):
+            raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
     stems = [p.stem for p in logs]
     if len(set(stems)) < len(stems):
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
     base = Path("drillscope-out") if out is None or len(logs) > 1 else None
     targets = [(out if base is None else (out or base) / p.stem) for p in logs]
-    for target in targets:
-        if target.exists() and not force:  # checked before any work
-            raise FormatError(f"{target}: the output folder already exists; pass --force to replace it, or choose "
-                              "another --out.")
+    for target in targets:  # checked before any work
+        check_output_folder(target, force)
     settings = load_detector_settings(detector)
     if window is not None:
         settings = replace(settings, window_s=window)
@@ -362,6 +363,9 @@ def validate(
 
     if out.exists() and not force:
         raise ParameterError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+    if out.is_dir() or not out.parent.is_dir():
+        raise ParameterError(f"{out}: {'is a folder' if out.is_dir() else f'the folder {out.parent} does not exist'}; "
+                             "give a file in an existing folder with --out.")
     if not skip >= 0:
         raise ParameterError(f"--skip = {skip:g} is impossible; give a number of seconds >= 0.")
     chosen = [load_scenario(p) for p in scenarios] if scenarios else [load_preset(n) for n in preset_names()]

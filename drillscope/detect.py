@@ -3,21 +3,28 @@
 The log is cut into consecutive windows of equal length (the last one takes the remainder).
 The default length is :attr:`DetectorSettings.periods` (three) stick-slip periods, the
 period being the median over the provisional 120 s windows that mostly rotate and are
-settled, and swing at least as much as ``mild`` (or the string's first natural period when none does). A window that overlaps a gap is labelled ``gap``, one
-where the rotary is not turning for more than a tenth of it ``stopped``; neither is
-classified; nor is one where more than half the samples are *unsettled*: their estimated
-bit-speed standard deviation is more than twice the estimator's steady-state one (its
-start-up at the log start and after restarts, and stretches without measurements; such
-samples are left out of every window's statistics). Every other window gets, from bit speed (estimated or measured):
+settled, and swing at least as much as ``mild`` (or the string's first natural period
+when none does). Not classified, but labelled:
+
+* ``gap``: the window overlaps a gap longer than the estimator's restart limit, or its gaps
+  add up to more than a tenth of it (shorter gaps are predicted through);
+* ``stopped``: the rotary is not turning for more than a tenth of it (missing samples do
+  not count as stopped);
+* ``unsettled``: more than half its samples have an estimated bit-speed standard deviation
+  above twice the estimator's steady-state one (its start-up at the log start and after
+  restarts, and stretches without measurements; such samples are left out of every
+  window's statistics).
+
+Every other window gets, from bit speed (estimated or measured):
 
 * the swing index ``SSI = (max − min) / (2·mean)`` and its class: ``none`` < 0.2 ≤
   ``mild`` < 0.5 ≤ ``moderate`` < 1.0 ≤ ``severe`` < 1.5 ≤ ``critical`` (thresholds
   configurable);
 * the stick fraction (share of time below ``stick_speed``), bit-speed minimum, mean and
   maximum, and the ratio of the maximum to the mean surface speed;
-* the period from bit speed and, independently, from surface torque (autocorrelation peak
-  between 1.5 and 60 s, refined by a parabola, on the window resampled to its median step;
-  ``None`` when the peak correlation is below 0.3: no oscillation);
+* the period from bit speed and, independently, from surface torque (the first
+  autocorrelation peak between 1.5 and 60 s within 85 % of the highest, refined by a
+  parabola; ``None`` when the peak correlation is below 0.3: no oscillation);
 * the surface-only indices of rig practice, each the median over the ``short_window_s``
   (3 s) blocks (counted from the log start) inside the window: ``(Tmax − Tmin)/Tmean`` of
   surface torque and ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
@@ -52,6 +59,7 @@ _PROVISIONAL_WINDOW = 120.0
 _MIN_LAG, _MAX_LAG = 1.5, 60.0
 _MIN_CORRELATION = 0.3
 _PERIOD_STEP = 0.05  # [s] the finest grid the period search uses
+_PEAK_SHARE = 0.85
 
 
 @dataclass(frozen=True)
@@ -151,9 +159,11 @@ def natural_period(string: DrillString) -> float:
 def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
     """Period [s] of the strongest oscillation of ``x`` between 1.5 and 60 s, or ``None``.
 
-    The samples are resampled to their median step (or 0.05 s if finer); the biased autocorrelation's highest
-    peak in the lag range after its first dip below zero (refined by a parabola through it
-    and its neighbours) is the period, if its correlation is at least 0.3.
+    The samples are resampled to their median step, or to 0.05 s where that is finer. After
+    the biased autocorrelation's first dip below zero, the first peak in the lag range that
+    reaches 85 % of the highest one (a periodic signal's peaks at T, 2T, ... are nearly
+    equal) is the period, refined by a parabola through it and its neighbours, if the
+    highest peak's correlation is at least 0.3.
     """
     ok = np.isfinite(x)
     if ok.sum() < 8:
@@ -178,9 +188,16 @@ def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
     if negative.size == 0:
         return None
     start = max(lo, int(negative[0]))
-    lag = start + int(np.argmax(r[start:hi + 1]))
-    if r[lag] < _MIN_CORRELATION or lag in (start, hi):
+    seg = r[start:hi + 1]
+    best = float(seg.max())
+    if best < _MIN_CORRELATION:
         return None
+    # the first local peak within _PEAK_SHARE of the highest: on a periodic signal the
+    # peaks at T, 2T, ... are nearly equal, and the highest may be a multiple
+    peaks = np.flatnonzero((seg[1:-1] >= seg[:-2]) & (seg[1:-1] > seg[2:]) & (seg[1:-1] >= _PEAK_SHARE * best)) + 1
+    if peaks.size == 0:
+        return None
+    lag = start + int(peaks[0])
     a, b, c = r[lag - 1], r[lag], r[lag + 1]
     denom = a - 2 * b + c
     shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
@@ -308,7 +325,7 @@ def _choose_window(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, settings:
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
-           settings: DetectorSettings | None = None) -> Detection:
+           restart_gap: float = 5.0, settings: DetectorSettings | None = None) -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -328,17 +345,27 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     steady_std : float, optional
         The estimator's steady-state bit-speed standard deviation [rad/s] (default: the
         median of ``bit_speed_std``).
+    restart_gap : float
+        The estimator's restart limit [s]: a window that overlaps a longer gap, or whose
+        gaps add up to more than a tenth of it, is labelled ``gap``; shorter gaps were
+        predicted through and the window is classified.
     settings : DetectorSettings, optional
     """
     settings = settings or DetectorSettings()
     gaps = gaps or []
-    stopped = np.abs(np.nan_to_num(surface_speed, nan=0.0)) < settings.rotating_speed
+    with np.errstate(invalid="ignore"):
+        stopped = np.abs(surface_speed) < settings.rotating_speed  # a missing sample is not a stop
     if bit_speed_std is None:
-        settled = np.ones(t.size, dtype=bool)
+        settled = np.isfinite(bit_speed)
     else:
         reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
         settled = bit_speed_std <= UNSETTLED_STD * reference
     window, _ = _choose_window(t, bit_speed, settled & ~stopped, settings, natural_period_s)
+    step = float(np.median(np.diff(t[:: max(1, t.size // 200_000)]))) if t.size > 1 else 1.0
+    for name, value in (("window", window), ("short window", settings.short_window_s)):
+        if not (np.isfinite(value) and value >= 2 * step):
+            raise ParameterError(f"the {name} of {value:g} s is impossible for this log (samples every {step:g} s); "
+                                 "give a finite length of at least two sample steps.")
     edges = _edges(t[0], t[-1], window)
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
@@ -350,7 +377,9 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
         w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
         n, n_ok = b - a, stats["settled"][i]
-        if _overlaps(float(ta), float(tb), gaps) > 0 or n < 2:
+        gap_time = _overlaps(float(ta), float(tb), gaps)
+        long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
+        if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
             w["severity"] = "gap"
         elif stats["stopped"][i] > 0.1 * n:
             w["severity"] = "stopped"

@@ -174,16 +174,27 @@ def _hold(u: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def _unwrap(angle: np.ndarray, speed: np.ndarray | None, t: np.ndarray) -> np.ndarray:
-    """Angle made continuous: each step gets the multiple of 2π that brings it closest to
-    ``speed·dt`` (or to zero without a speed channel), so a wrapped angle channel is
-    unwrapped even when the string turns more than half a revolution per sample."""
-    d = np.diff(angle)
-    expected = np.zeros_like(d) if speed is None else np.nan_to_num(speed[:-1]) * np.diff(t)
+    """Angle made continuous: each step between finite samples gets the multiple of 2π that
+    brings it closest to the speed times the elapsed time (or to zero without a speed
+    channel), so a wrapped angle channel is unwrapped even when the string turns more than
+    half a revolution per sample, and across missing samples."""
+    ok = np.flatnonzero(np.isfinite(angle))
+    if ok.size < 2:
+        return angle
+    d = np.diff(angle[ok])
+    if speed is None:
+        expected = np.zeros_like(d)
+    else:
+        # the turn between two finite samples: mean logged speed over the samples between
+        w = np.nan_to_num(speed)
+        cum = np.concatenate([[0.0], np.cumsum(w[:-1] * np.diff(t))])
+        expected = cum[ok[1:]] - cum[ok[:-1]]
     turns = np.rint((expected - d) / (2 * np.pi))
-    turns[~np.isfinite(turns)] = 0.0
     if not turns.any():
         return angle
-    return angle + np.concatenate([[0.0], np.cumsum(turns)]) * 2 * np.pi
+    out = angle.copy()
+    out[ok] += np.concatenate([[0.0], np.cumsum(turns)]) * 2 * np.pi
+    return out
 
 
 def _initial_mean(sm: StateModel, string: DrillString, speed: float, torque: float, angle: float) -> np.ndarray:
@@ -233,7 +244,7 @@ def estimate(
     noise: Noise | None = None,
     friction_q: float | None = None,
     friction_rate_q: float | None = None,
-    restart_gap: float = RESTART_GAP,
+    restart_gap: float | None = None,
     use_angle: bool = True,
 ) -> Estimates:
     """Estimate bit speed, bit-rock torque and twist from a log's surface channels.
@@ -256,8 +267,9 @@ def estimate(
         Friction random-walk intensity [N²·m²/s]; see the module notes for the default.
     friction_rate_q : float, optional
         Intensity of the random walk of the friction's drift [N²·m²/s³] (``chain``).
-    restart_gap : float
+    restart_gap : float, optional
         Gaps longer than this [s] restart the filter; shorter ones are predicted through.
+        Default 5 s, or five median steps of a log sampled more slowly than every second.
     use_angle : bool
         Measure ``surface_angle`` when the log has it.
 
@@ -284,7 +296,7 @@ def estimate(
     if not has_speed and not angle:
         raise FormatError(f"{where}: no surface_speed channel (and no surface_angle): the bit is not observable "
                           "from torque alone; map the top-drive speed with --map surface_speed=COLUMN:UNIT.")
-    if not np.isfinite(restart_gap) or restart_gap <= 0:
+    if restart_gap is not None and not (np.isfinite(restart_gap) and restart_gap > 0):
         raise ParameterError(f"restart gap {restart_gap!r} s is impossible; give a positive number of seconds.")
     for name, value, unit in (("friction random-walk intensity", friction_q, "N²·m²/s"),
                               ("friction drift intensity", friction_rate_q, "N²·m²/s³")):
@@ -293,16 +305,25 @@ def estimate(
     t = np.asarray(log.time, dtype=np.float64)
     if t.size < 2:
         raise FormatError(f"{where}: {t.size} sample; the estimator needs at least two.")
+    for role in ("surface_torque", *(("surface_speed",) if has_speed else ()), *(("surface_angle",) if angle else ())):
+        if not np.isfinite(log[role]).any():
+            raise FormatError(f"{where}: the {role} channel has no valid sample; check its column or field and its "
+                              "null value, or map another one.")
 
     sm = state_model(string, model, angle=angle)
     measured = tuple(r for r in sm.measured if r in log)
     if not has_speed:  # angle only: drop the speed measurement row
         measured = ("surface_angle",)
     if modes := unobservable_modes(sm.A, np.stack([sm.row(r) for r in measured])):
+        fix = ("check the string parameters (a near-zero stiffness or inertia hides modes)" if has_speed
+               else "add the surface_speed channel")
         raise FormatError(f"{where}: the {model} model is not observable from {', '.join(measured)} "
-                          f"({len(modes)} hidden modes); add the surface_speed channel.")
+                          f"({len(modes)} hidden modes); {fix}.")
     idx = np.array([sm.states.index(r) for r in measured], dtype=np.int64)
 
+    if restart_gap is None:  # the default, and at least five steps of a slowly sampled log
+        at = np.arange(1, t.size, max(1, t.size // 200_000))
+        restart_gap = max(RESTART_GAP, 5.0 * float(np.median(t[at] - t[at - 1])))
     classes, steps, median = step_classes(t, restart_gap)
     if restart_gap <= 2.0 * median:
         raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "

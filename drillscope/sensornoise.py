@@ -3,8 +3,9 @@
 White noise of standard deviation ``σ`` on a smooth signal gives second differences
 ``x[k+1] − 2 x[k] + x[k−1]`` of variance ``6 σ²``, while the signal itself contributes only
 ``ẍ h²``. drillscope takes the robust spread (1.4826 × median absolute deviation) of the
-second differences over ``√6``, and not less than the resolution of a quantised channel
-(its smallest step over ``√12``). At 100 Hz the surface signals of a stick-slip cycle add
+second differences over ``√6``; for a quantised channel that mostly holds its value (most
+second differences exactly zero), not less than its resolution (its smallest step over
+``√12``). At 100 Hz the surface signals of a stick-slip cycle add
 well under 1 % to it; at 1 Hz their curvature inflates the estimate (by about a factor two
 for torque in the ``pi`` case), so give the levels explicitly when they are known.
 """
@@ -36,6 +37,8 @@ def noise_std(x: np.ndarray, period: float | None = None) -> float:
     if d2.size < 10:
         return 0.0
     sigma = float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    if np.mean(d2 == 0.0) < 0.5:
+        return sigma
     # a quantised channel that mostly holds its value has no spread at all: it is then
     # only known to its resolution, the smallest step it takes (uniform error, q/√12)
     steps = np.abs(x[mid + 1] - x[mid])

@@ -110,7 +110,8 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
     ep = [p for p in est_periods if p is not None]
     period_true = float(np.median(tp)) if tp else None
     period_est = float(np.median(ep)) if ep else None
-    period_err = abs(period_est / period_true - 1) if period_true and period_est else (None if not period_true else float("inf"))
+    # no estimated period where the truth has one is a miss; JSON has no infinity, so 1 (100 %)
+    period_err = abs(period_est / period_true - 1) if period_true and period_est else (None if not period_true else 1.0)
     figures = {
         "filter_rms": rms["bit_speed_filtered"],
         "smoother_rms": rms["bit_speed"],

@@ -57,14 +57,16 @@ def test_windows_events_and_labels():
     t = np.linspace(0.0, 300.0, 3001)
     bit, surface, torque = _signal(t)
     surface[(t >= 240) & (t < 270)] = 0.0  # rotary stopped for 30 s
-    det = detect(t, bit, surface, torque, natural_period_s=13.6, gaps=[(120.0, 121.0)],
+    det = detect(t, bit, surface, torque, natural_period_s=13.6, gaps=[(120.0, 126.0), (200.0, 201.0)],
                  settings=DetectorSettings(window_s=30.0))
     labels = [w["severity"] for w in det.windows]
     assert labels == ["none", "none", "critical", "critical", "gap", "critical", "none", "none", "stopped", "none"]
     assert det.windows[2]["period_s"] == pytest.approx(10.0, rel=0.01)
     assert det.windows[2]["torque_period_s"] == pytest.approx(10.0, rel=0.01)
     assert det.windows[2]["stick_fraction"] == pytest.approx(0.5, abs=0.02)
-    # the gap splits the episode: one event of two windows; the single window after it is not one
+    # the 6 s gap (longer than the 5 s restart limit) makes its window a gap; the 1 s gap at
+    # 200 s is predicted through and its window classified. The gap splits the episode: one
+    # event of two windows; the single window after it is not one
     assert [(e["t_start"], e["t_end"], e["worst"]) for e in det.events] == [(60.0, 120.0, "critical")]
     assert det.severity_fraction["stopped"] == pytest.approx(0.1, abs=1e-3)
     assert sum(det.severity_fraction.values()) == pytest.approx(1.0)
