@@ -77,9 +77,10 @@ def main() -> dict[str, object]:
         csv, mcap, n = make_day_logs(folder, HOURS, RATE)
         print(f"{HOURS:g} h at {RATE:g} Hz: {n} samples; CSV {csv.stat().st_size / 1e6:.0f} MB, "
               f"MCAP {mcap.stat().st_size / 1e6:.0f} MB")
-        samples = Path(__file__).resolve().parents[1] / "sample_logs"
-        for sample in ("stick_slip.csv", "stick_slip.mcap"):  # compile (or load) every kernel outside the timing
-            _analyze(samples / sample, folder / "warm")
+        # compile (or load) every kernel outside the timing, on 3 minutes of the same files
+        (folder / "small").mkdir()
+        for small in make_day_logs(folder / "small", 0.05, RATE)[:2]:
+            _analyze(small, folder / "warm")
         csv_run = _analyze(csv, folder / "out-csv")
         mcap_run = _analyze(mcap, folder / "out-mcap")
         pandas_c = _baseline("pandas-c", csv)

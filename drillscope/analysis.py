@@ -61,8 +61,10 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     measured = use_downhole and "downhole_speed" in log
     bit = log["downhole_speed"] if measured else est["bit_speed"]
     # a string turning the other way (negative speeds and torque) is classified as turning forwards
-    sign = -1.0 if np.nanmedian(est["surface_speed"]) < 0 else 1.0
-    det = detect(log.time, sign * bit, sign * est["surface_speed"], sign * est["surface_torque"],
+    surface, torque = est["surface_speed"], est["surface_torque"]
+    if np.nanmedian(surface[:: max(1, surface.size // 1_000_000)]) < 0:
+        bit, surface, torque = -bit, -surface, -torque
+    det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural_period(string), gaps=log.gaps,
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
