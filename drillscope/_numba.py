@@ -4,13 +4,14 @@ numba caches a compiled function beside its source and checks only that one file
 stamp, so a kernel that calls a changed function in another module can load stale machine
 code; and in a read-only install without a writable home, ``cache=True`` fails. Unless the
 user set ``NUMBA_CACHE_DIR``, drillscope therefore caches in a folder keyed by a hash of
-its own kernel sources, under the first writable of ``$XDG_CACHE_HOME/drillscope`` (or
-``~/.cache/drillscope``) and the system temporary folder.
+the kernel modules and the package modules they import, under the first writable of
+``$XDG_CACHE_HOME/drillscope`` (or ``~/.cache/drillscope``) and the system temporary folder.
 """
 
 from __future__ import annotations
 
 import hashlib
+import re
 import os
 import tempfile
 from pathlib import Path
@@ -30,9 +31,23 @@ def _writable(folder: Path) -> bool:
         return False
 
 
+def _kernel_sources() -> list[Path]:
+    """The modules that compile kernels and every package module they import (the rest of
+    the package can change without invalidating the cache)."""
+    pending = [p for p in _HERE.glob("*.py") if "from ._numba import" in p.read_text(encoding="utf-8")]
+    seen: set[Path] = {_HERE / "_numba.py"}
+    while pending:
+        path = pending.pop()
+        if path in seen or not path.exists():
+            continue
+        seen.add(path)
+        pending.extend(_HERE / f"{name}.py" for name in re.findall(r"^\s*from \.(\w+) import", path.read_text(encoding="utf-8"), re.M))
+    return sorted(seen)
+
+
 def _source_hash() -> str:
     digest = hashlib.sha256()
-    for path in sorted(_HERE.glob("*.py")):
+    for path in _kernel_sources():
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

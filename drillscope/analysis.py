@@ -3,22 +3,18 @@
 :func:`analyze` turns a canonical log into an :class:`Analysis` (estimates and detection);
 :func:`summary` makes the ``drillscope.summary/1`` document (docs/formats.md);
 :func:`write_outputs` writes ``summary.json`` and the estimates table into an output
-folder atomically: everything goes into a fresh temporary folder beside the target, which
-then takes the target's place (an old result is first renamed aside, then removed), so a
-result is never half written or half overwritten. ``--force`` replaces only a folder that
-holds nothing but drillscope's results.
+folder atomically (:mod:`drillscope.outputs`): a result is never half written or half
+overwritten, and ``--force`` replaces only a folder that holds nothing but drillscope's
+results.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -27,6 +23,7 @@ from .detect import Detection, DetectorSettings, detect, natural_period
 from .errors import FormatError
 from .estimation import Estimates, estimate
 from .log import Log
+from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
 from .scenario import Noise
 
@@ -85,6 +82,24 @@ def _clean(value: Any) -> Any:
     return value
 
 
+DEPTH_ROLES = ("bit_depth", "hole_depth")
+
+
+def window_depths(log: Log, windows: list[dict[str, Any]]) -> tuple[str | None, list[float]]:
+    """The median depth [m] in each window, from ``bit_depth`` (else ``hole_depth``); the role
+    used, or None (and no depths) when the log has neither."""
+    role = next((r for r in DEPTH_ROLES if r in log), None)
+    if role is None:
+        return None, []
+    depth, t = log[role], log.time
+    depths = []
+    for w in windows:
+        lo, hi = np.searchsorted(t, [w["t_start"], w["t_end"]])
+        part = depth[lo:hi]
+        depths.append(float(np.median(part[np.isfinite(part)])) if np.isfinite(part).any() else math.nan)
+    return role, depths
+
+
 def summary(analysis: Analysis) -> dict[str, Any]:
     """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
     log, est, det = analysis.log, analysis.estimates, analysis.detection
@@ -123,6 +138,10 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         "rotating": [list(r) for r in log.rotating],
         "windows": det.windows,
     }
+    role, depths = window_depths(log, det.windows)
+    if role is not None:
+        doc["depth_source"] = role
+        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(det.windows, depths)]
     return _clean(doc)
 
 
@@ -143,56 +162,37 @@ def _write_table(est: Estimates, path: Path, fmt: str) -> None:
         pacsv.write_csv(table, path)
 
 
-_RESULT_FILES = ("summary.json", *(f"estimates.{f}" for f in TABLE_FORMATS))
+_RESULT_FILES = ("summary.json", "report.html", *(f"estimates.{f}" for f in TABLE_FORMATS))
+
+
+def _is_result(name: str) -> bool:
+    return name in _RESULT_FILES or name.endswith(".rrd")
 
 
 def check_output_folder(out: Path, force: bool) -> None:
-    """Refuse an output folder that cannot or must not be written: one that exists (without
-    ``force``), a file, the working folder or one above it, a folder under a file, or (even
-    with ``force``) a folder that holds anything but drillscope's results."""
-    resolved = Path(out).resolve()
-    if resolved == Path.cwd() or resolved in Path.cwd().parents or resolved.parent == resolved:
-        raise FormatError(f"{out}: is the working folder or above it; give a new folder with --out.")
-    for parent in resolved.parents:
-        if parent.exists() and not parent.is_dir():
-            raise FormatError(f"{out}: {parent} is a file, not a folder; choose another --out.")
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise FormatError(f"{out}: exists and is not a folder; choose another --out.")
-    if not force:
-        raise FormatError(f"{out}: the output folder already exists; pass --force to replace it, or choose "
-                          "another --out.")
-    others = sorted(p.name for p in out.iterdir() if p.name not in _RESULT_FILES)
-    if others:
-        raise FormatError(f"{out}: holds {others[0]!r}, which is not a drillscope result, so --force will not "
-                          "replace it; choose another --out.")
+    """Refuse an analysis output folder that cannot or must not be written
+    (:func:`drillscope.outputs.check_folder`)."""
+    check_folder(out, force, _is_result, "drillscope result")
 
 
-def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False) -> dict[str, Any]:
+Extra = Callable[[Analysis, dict[str, Any], Path], None]
+
+
+def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False,
+                  extras: Sequence[Extra] = ()) -> dict[str, Any]:
     """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
-    summary. The folder appears complete or not at all."""
+    summary. The folder appears complete or not at all.
+
+    Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
+    (the report, the rerun recording) into the folder before it takes its place."""
     if fmt not in TABLE_FORMATS:
         raise FormatError(f"--format {fmt!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
     out = Path(out)
     check_output_folder(out, force)
-    out.parent.mkdir(parents=True, exist_ok=True)
     doc = summary(analysis)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are for the team
-    try:
+    with atomic_folder(out) as tmp:
         (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
         _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-            os.replace(out, old / out.name)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        for extra in extras:
+            extra(analysis, doc, tmp)
     return doc

@@ -75,10 +75,16 @@ def simulate(
     rate: Optional[float] = typer.Option(None, help="Override the output rate [Hz]."),
     seed: Optional[int] = typer.Option(None, help="Override the noise seed."),
     fmt: Optional[str] = typer.Option(None, "--format", help="Output format plugin name (default: by suffix)."),
+    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>.rrd beside the log), spawn, connect (with --url), serve, none."),
+    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
 ) -> None:
-    """Simulate a scenario and write the surface log with its ground truth."""
+    """Simulate a scenario and write the surface log with its ground truth.
+
+    `drillscope simulate sweep SPEC.toml` runs a grid of scenarios instead (the stick-slip
+    map; `drillscope simulate sweep --help`).
+    """
     from .errors import ScenarioError
     from .formats import writer_for
     from .metrics import crossing_period, swing_index
@@ -86,10 +92,16 @@ def simulate(
     from .scenario import load_preset, load_scenario
     from .simulate import simulate as run
 
+    from .viewer import SINKS
+
     if (scenario is None) == (preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME, not both or neither.")
-    if out.exists() and not force:
-        raise ScenarioError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+    if viewer not in SINKS:
+        raise ScenarioError(f"--viewer {viewer!r} is unknown; use one of {', '.join(SINKS)}.")
+    recording = out.with_suffix(".rrd")
+    for target in (out, recording) if viewer in ("auto", "save") else (out,):
+        if target.exists() and not force:
+            raise ScenarioError(f"{target}: already exists; pass --force to replace it, or choose another --out.")
     if not out.parent.is_dir():
         raise ScenarioError(f"{out}: the folder {out.parent} does not exist; create it or choose another --out.")
     writer = writer_for(out, fmt)
@@ -107,7 +119,10 @@ def simulate(
     sim = run(sc)
     log = sim.log()
     writer.write(log, out)
+    note = _stream_simulation(sim, viewer, recording, url) if viewer != "serve" else None
     if not quiet:
+        if note:
+            typer.echo(note)
         t, wb = log.time, log["truth_bit_speed"]
         late = t >= min(30.0, 0.5 * t[-1])
         typer.echo(f"wrote {out} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
@@ -117,6 +132,88 @@ def simulate(
             f"bit speed after {t[late][0]:g} s: {wb[late].min():.2f} to {wb[late].max():.2f} rad/s, "
             f"swing index {ssi:.2f}{period}"
         )
+    if viewer == "serve":
+        from .viewer import log_simulation
+
+        _serve(lambda rec: log_simulation(rec, sim), out.stem)
+
+
+def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str]) -> str | None:
+    """Send a simulation to the rerun sink; a saved recording is written beside it and
+    renamed into place when complete. Return the sentence saying where it went."""
+    import tempfile
+
+    from .viewer import close_stream, log_simulation, open_stream
+
+    if mode == "none":
+        return None
+    fd, tmp = tempfile.mkstemp(prefix=f".{recording.name}.", dir=recording.parent)
+    os.close(fd)
+    try:
+        rec, note = open_stream(mode, application_id="drillscope", recording_name=recording.stem,
+                                save_path=Path(tmp), url=url)
+        try:
+            log_simulation(rec, sim)
+        finally:
+            close_stream(rec, mode)
+        if Path(tmp).stat().st_size:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
+            os.replace(tmp, recording)
+            note = note.replace(tmp, str(recording))
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+    return note
+
+
+@app.command("simulate-sweep", hidden=True)
+@_guarded
+def simulate_sweep(
+    spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Sweep file: base scenario and \\[sweep] axes (docs/sweep.md)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default sweep-out/<spec stem>)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML under the base scenario."),
+    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, stick speed)."),
+    duration: Optional[float] = typer.Option(None, help="Override the duration of every run [s]."),
+    rate: Optional[float] = typer.Option(None, help="Override the output rate [Hz]."),
+    skip: Optional[float] = typer.Option(None, help="Seconds of each run left out of its classification."),
+    start: Optional[str] = typer.Option(None, help="Initial state of every run: base, rest or steady."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes (default: the cores available)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
+    as_json: bool = typer.Option(False, "--json", help="Print sweep.json to standard output."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output folder."),
+) -> None:
+    """Simulate a grid of set-points, WOB and string parameters: the stick-slip map."""
+    from . import pool
+    from .detect import load_detector_settings
+    from .errors import ScenarioError
+    from .params import load_string
+    from .sweep import check_sweep_folder, load_sweep, run_sweep, write_sweep
+
+    for name, value in (("duration", duration), ("rate", rate)):
+        if value is not None and not (0 < value < 1e9):
+            raise ScenarioError(f"--{name} = {value:g} is impossible; give a positive, finite number.")
+    spec = load_sweep(spec_path, load_string(string) if string else None)
+    if duration is not None or rate is not None:
+        spec = spec.with_(base=spec.base.with_(duration=duration or spec.base.duration,
+                                               output_rate=rate or spec.base.output_rate))
+    if skip is not None or start is not None:
+        spec = spec.with_(**{k: v for k, v in (("skip", skip), ("start", start)) if v is not None})
+    target = out or Path("sweep-out") / spec_path.stem
+    check_sweep_folder(target, force)  # before the work
+    progress = _progress(quiet or as_json, spec.size)
+    with progress:
+        task = progress.add_task(f"simulating {spec.size} points", total=spec.size)
+        result = run_sweep(spec, jobs=jobs, scheduler=pool.scheduler_address(scheduler),
+                           settings=load_detector_settings(detector), on_done=lambda o: progress.update(task, advance=1))
+    write_sweep(result, target, force=force)
+    if as_json:
+        typer.echo((target / "sweep.json").read_text(encoding="utf-8"), nl=False)
+    elif not quiet:
+        counts = ", ".join(f"{k} {v}" for k, v in result.severity_count().items() if v)
+        typer.echo(f"{spec.size} points in {result.elapsed_s:.1f} s ({result.workers}): {counts}")
+        typer.echo(f"wrote {target}/: sweep.csv, sweep.json, map.png")
 
 
 @app.command()
@@ -188,13 +285,10 @@ def inspect(
     import numpy as np
 
     from .formats import reader_for
-    from .mnemonics import load_channel_map, parse_map_option
     from .qc import step_stats
 
-    spec = load_channel_map(channel_map) if channel_map else {}
-    spec.update(parse_map_option(mapping or []))
     reader = reader_for(log_path, fmt)
-    log = reader.read(log_path, channel_map=spec or None, policy=policy)
+    log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
     steps = step_stats(log.time)
     doc = {
         "source": log.source,
@@ -234,13 +328,30 @@ def inspect(
     typer.echo("\n".join(lines))
 
 
-def _read_log(path: Path, mapping: Optional[list[str]], channel_map: Optional[Path], policy: str, reader: Optional[str]):  # type: ignore[no-untyped-def]
-    from .formats import reader_for
+def _channel_spec(mapping: Optional[list[str]], channel_map: Optional[Path]) -> dict[str, Any] | None:
     from .mnemonics import load_channel_map, parse_map_option
 
     spec = load_channel_map(channel_map) if channel_map else {}
     spec.update(parse_map_option(mapping or []))
-    return reader_for(path, reader).read(path, channel_map=spec or None, policy=policy)
+    return spec or None
+
+
+def _expand(paths: list[Path]) -> list[Path]:
+    """Expand glob patterns the shell left alone (quoted, or on a Dask client)."""
+    import glob
+
+    from .errors import FormatError
+
+    out: list[Path] = []
+    for p in paths:
+        if glob.has_magic(str(p)) and not p.exists():
+            found = sorted(glob.glob(str(p), recursive=True))
+            if not found:
+                raise FormatError(f"{p}: no file matches this pattern; check the path.")
+            out.extend(Path(f) for f in found)
+        else:
+            out.append(p)
+    return out
 
 
 def _summary_table(doc: dict[str, Any], out: Path) -> None:
@@ -273,13 +384,13 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     console.print(table)
     for e in doc["events"][:10]:
         console.print(f"  event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}")
-    console.print(f"wrote {out}/summary.json and {out}/{next(p.name for p in out.iterdir() if p.name.startswith('estimates.'))}")
+    console.print(f"wrote {out}/: {', '.join(sorted(p.name for p in out.iterdir()))}")
 
 
 @app.command()
 @_guarded
 def analyze(
-    logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files to analyze."),
+    logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files or glob patterns to analyze."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent)."),
     mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
@@ -293,30 +404,45 @@ def analyze(
     detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
     window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
     table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default) or csv."),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
+    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
+    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
     force: bool = typer.Option(False, "--force", help="Replace existing output folders."),
 ) -> None:
-    """Estimate bit speed and friction from surface data, classify stick-slip, write the results."""
+    """Estimate bit speed and friction from surface data, classify stick-slip, write the results.
+
+    Several logs run on a local process pool (or a Dask cluster with --scheduler); a log
+    that fails is reported and the others finish, and fleet.json sums them up.
+    """
     from dataclasses import replace
 
-    from .analysis import TABLE_FORMATS
-    from .analysis import analyze as run
-    from .analysis import check_output_folder, write_outputs
+    from . import pool
+    from .analysis import TABLE_FORMATS, check_output_folder
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
+    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
     from .scenario import Noise
+    from .viewer import SINKS
 
     if table_format not in TABLE_FORMATS:
         raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    if viewer not in SINKS:
+        raise ParameterError(f"--viewer {viewer!r} is unknown; use one of {', '.join(SINKS)}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
+    logs = _expand(logs)
     stems = [p.stem for p in logs]
     if len(set(stems)) < len(stems):
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
+    if len(logs) > 1 and viewer in ("spawn", "serve"):
+        raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or none.")
     base = Path("drillscope-out") if out is None or len(logs) > 1 else None
     targets = [(out if base is None else (out or base) / p.stem) for p in logs]
     for target in targets:  # checked before any work
@@ -324,26 +450,76 @@ def analyze(
     settings = load_detector_settings(detector)
     if window is not None:
         settings = replace(settings, window_s=window)
-    drill_string = load_string(string)
-    noise = Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0)
-    docs = []
-    progress = _progress(quiet or as_json, len(logs))
+    options = AnalyzeOptions(
+        string=load_string(string), string_source=str(string) if string else "paper", model=model,
+        smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
+        table_format=table_format, force=force, report=report, viewer=viewer, url=url)
+    read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
+    batch = [AnalyzeJob(path, target, read, options) for path, target in zip(logs, targets)]
+    address = pool.scheduler_address(scheduler)
+    progress = _progress(quiet or as_json, len(batch))
     with progress:
-        task = progress.add_task("analyzing", total=3 * len(logs))
-        for path, target in zip(logs, targets):
-            progress.update(task, description=f"reading {path.name}")
-            log = _read_log(path, mapping, channel_map, policy, reader)
-            progress.update(task, advance=1, description=f"estimating {path.name}")
-            analysis = run(log, drill_string, model=model, smoother=not causal, noise=noise, detector=settings,
-                           string_source=str(string) if string else "paper")
-            progress.update(task, advance=1, description=f"writing {target}")
-            docs.append((write_outputs(analysis, target, fmt=table_format, force=force), target))
-            progress.update(task, advance=1)
+        task = progress.add_task(f"analyzing {len(batch)} log{'s' if len(batch) > 1 else ''}", total=len(batch))
+        outcomes = pool.run(analyze_file, batch, jobs=jobs, scheduler=address, preload=("drillscope.fleet",),
+                            on_done=lambda o: progress.update(task, advance=1))
+    docs = [(o.value["summary"], job.out) for o, job in zip(outcomes, batch) if o.ok]  # type: ignore[index]
+    fleet = fleet_summary(batch, outcomes)
+    if len(batch) > 1:
+        write_json(fleet, (out or base) / "fleet.json")  # type: ignore[operator]
     if as_json:
-        typer.echo(json.dumps(docs[0][0] if len(docs) == 1 else [d for d, _ in docs], indent=1, ensure_ascii=False))
+        payload = docs[0][0] if len(batch) == 1 and docs else fleet if len(batch) > 1 else None
+        if payload is not None:
+            typer.echo(json.dumps(payload, indent=1, ensure_ascii=False))
     elif not quiet:
-        for doc, target in docs:
+        for (doc, target), o in zip(docs, (o for o in outcomes if o.ok)):
             _summary_table(doc, target)
+            for note in o.value["notes"]:  # type: ignore[index]
+                typer.echo(note)
+        if len(batch) > 1:
+            _fleet_table(fleet, (out or base) / "fleet.json")  # type: ignore[operator]
+    failed = [(job, o) for job, o in zip(batch, outcomes) if not o.ok]
+    for job, o in failed:
+        typer.echo(f"drillscope: error: {o.error}", err=True)
+    if failed:
+        raise typer.Exit(1 if any(o.internal for _, o in failed) else 2)
+    if viewer == "serve":  # one log, analysed in this process
+        from .viewer import log_analysis
+
+        value = outcomes[0].value
+        _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem)  # type: ignore[index]
+
+
+def _serve(send: Callable[[Any], None], name: str) -> None:
+    """Serve a recording over gRPC until interrupted (Ctrl-C)."""
+    from .viewer import close_stream, keep_serving, open_stream
+
+    rec, sentence = open_stream("serve", application_id="drillscope", recording_name=name, save_path=None)
+    try:
+        send(rec)
+        typer.echo(f"{sentence} (Ctrl-C stops serving)")
+        keep_serving(rec)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        close_stream(rec, "serve")
+
+
+def _fleet_table(fleet: dict[str, Any], path: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"{fleet['logs_total']} logs, {fleet['logs_failed']} failed", title_justify="left")
+    for name in ("log", "severity", "worst", "period", "time share (moderate and worse)", "events"):
+        table.add_column(name)
+    for e in fleet["logs"]:
+        if not e["ok"]:
+            table.add_row(Path(e["path"]).name, "failed", "—", "—", "—", "—")
+            continue
+        share = sum(v for k, v in e["severity_fraction"].items() if k in ("moderate", "severe", "critical"))
+        period = "—" if e["period_s"] is None else f"{e['period_s']:.2f} s"
+        table.add_row(Path(e["path"]).name, str(e["severity"]), str(e["worst"]), period, f"{share:.0%}", str(e["events"]))
+    Console().print(table)
+    Console().print(f"wrote {path}")
 
 
 @app.command()
@@ -409,6 +585,35 @@ def _progress(hidden: bool, count: int):  # type: ignore[no-untyped-def]
                     disable=hidden or not console.is_terminal, transient=True)
 
 
+@app.command()
+@_guarded
+def report(
+    folders: list[Path] = typer.Argument(..., metavar="DIR...", help="Analysis folders (or folders of them, e.g. drillscope-out)."),
+    out: Path = typer.Option(Path("report.html"), "--out", "-o", help="The report file to write."),
+    title: Optional[str] = typer.Option(None, "--title", help="Report title (default: from the logs)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing report."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
+) -> None:
+    """Combine analysis folders (e.g. all logs of one well) into one report, ordered by start time."""
+    from .errors import FormatError
+    from .report import load_result, render_report, write_report
+
+    if out.exists() and not force:
+        raise FormatError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+    found: list[Path] = []
+    for folder in folders:
+        if folder.is_dir() and not (folder / "summary.json").exists():
+            inner = sorted(p.parent for p in folder.glob("*/summary.json"))
+            if inner:
+                found.extend(inner)
+                continue
+        found.append(folder)
+    results = [load_result(folder) for folder in found]
+    write_report(render_report(results, title=title), out)
+    if not quiet:
+        typer.echo(f"wrote {out}: {len(results)} log{'s' if len(results) > 1 else ''}")
+
+
 @app.command("plugins")
 @_guarded
 def list_plugins() -> None:
@@ -440,8 +645,11 @@ def main(argv: Optional[list[str]] = None) -> int:
     Measured in docs/performance.md.
     """
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args[:2] == ["simulate", "sweep"]:  # a sub-command of simulate, which also takes a file
+        args[:2] = ["simulate-sweep"]
     try:
-        app(args=argv, prog_name="drillscope")
+        app(args=args, prog_name="drillscope")
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return 0

@@ -233,7 +233,7 @@ def steady_state(string: DrillString, speed: float, rule: str = "mean") -> np.nd
     return s
 
 
-def _settle_controller(state: np.ndarray, string: DrillString, controller: Controller) -> None:
+def settle_controller(state: np.ndarray, string: DrillString, controller: Controller) -> None:
     """Set the controller states so that a steady start needs no controller transient."""
     torque = string.cr * state[4] + string.kp * (state[0] - state[1])
     if isinstance(controller, PI) and controller.ki > 0:
@@ -305,7 +305,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_
             f"beyond the clearance Rh - R = {string.clearance:g} m; start it inside the borehole."
         )
     if start == "steady":
-        _settle_controller(state, string, controller)
+        settle_controller(state, string, controller)
     noise = t["noise"]
     return Scenario(
         name=sc.text("name", Path(source).stem),

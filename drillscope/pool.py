@@ -1,0 +1,162 @@
+"""Run independent tasks in this process, on a local process pool, or on a Dask cluster.
+
+One function, :func:`run`, serves every fleet-sized job (many logs, simulator sweeps). A task
+that fails does not stop the others: each task's outcome carries its value or its error
+sentence. The local pool forks its workers from a forkserver that has already imported the
+modules named in ``preload`` (drillscope and its numba kernels), so a worker starts in
+milliseconds rather than re-importing everything. A Dask cluster is used when a scheduler
+address is given (``--scheduler`` or the ``DRILLSCOPE_SCHEDULER`` environment variable);
+its workers and its scheduler must be able to import drillscope, and the files they read
+and write must be where they can see them (a shared file system, or the same machine).
+"""
+
+from __future__ import annotations
+
+import os
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any, Callable, Generic, Sequence, TypeVar
+
+from .errors import DrillscopeError, ParameterError
+
+__all__ = ["Outcome", "run", "default_jobs", "scheduler_address", "SCHEDULER_ENV"]
+
+SCHEDULER_ENV = "DRILLSCOPE_SCHEDULER"
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class Outcome(Generic[R]):
+    """What became of one task.
+
+    Attributes
+    ----------
+    index : int
+        The task's position in the input.
+    value : object or None
+        The task's return value, None when it failed.
+    error : str or None
+        The failure as one sentence: a :class:`~drillscope.errors.DrillscopeError`'s own
+        message (bad input), or ``internal error: ...`` for anything else.
+    internal : bool
+        Whether the failure was an internal error rather than bad input.
+    """
+
+    index: int
+    value: R | None
+    error: str | None = None
+    internal: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def _call(func: Callable[[T], R], item: T) -> tuple[R | None, str | None, bool]:
+    """Run one task, turning its exception into a sentence (exceptions need not pickle)."""
+    try:
+        return func(item), None, False
+    except DrillscopeError as exc:
+        return None, str(exc), False
+    except Exception as exc:  # internal: keep the last frame for the user's bug report
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return None, f"internal error: {type(exc).__name__}: {exc} (at {os.path.basename(where.filename)}:{where.lineno})", True
+
+
+def default_jobs() -> int:
+    """Worker processes by default: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def scheduler_address(option: str | None) -> str | None:
+    """The Dask scheduler address from the option, else from ``DRILLSCOPE_SCHEDULER``."""
+    address = option or os.environ.get(SCHEDULER_ENV) or None
+    return address.strip() if address else None
+
+
+def run(func: Callable[[T], R], items: Sequence[T], *, jobs: int | None = None, scheduler: str | None = None,
+        preload: Sequence[str] = ("drillscope",), on_done: Callable[[Outcome[R]], None] | None = None,
+        ) -> list[Outcome[R]]:
+    """Apply ``func`` to every item; return the outcomes in input order.
+
+    Parameters
+    ----------
+    func : callable
+        A module-level function (it is pickled by reference for the workers).
+    items : sequence
+        Its arguments, one per task (picklable).
+    jobs : int, optional
+        Local worker processes (default :func:`default_jobs`); 1, or a single task, runs in
+        this process. Ignored when ``scheduler`` is given.
+    scheduler : str, optional
+        Address of a running Dask distributed scheduler (``tcp://host:8786``).
+    preload : sequence of str
+        Modules the local forkserver imports once before forking workers (the forkserver
+        is started once per process, by the first local pool).
+    on_done : callable, optional
+        Called in this process with each outcome as it completes (progress bars).
+    """
+    if jobs is not None and jobs < 1:
+        raise ParameterError(f"--jobs = {jobs} is impossible; give 1 or more worker processes.")
+    done = on_done or (lambda outcome: None)
+    if scheduler:
+        outcomes = _run_dask(func, items, scheduler, done)
+    elif len(items) <= 1 or (jobs or default_jobs()) == 1:
+        outcomes = []
+        for i, item in enumerate(items):
+            outcomes.append(Outcome(i, *_call(func, item)))
+            done(outcomes[-1])
+    else:
+        outcomes = _run_local(func, items, min(jobs or default_jobs(), len(items)), preload, done)
+    return sorted(outcomes, key=lambda o: o.index)
+
+
+def _run_local(func: Callable[[T], R], items: Sequence[T], workers: int, preload: Sequence[str],
+               done: Callable[[Outcome[R]], None]) -> list[Outcome[R]]:
+    import multiprocessing as mp
+
+    context = mp.get_context("forkserver")
+    context.set_forkserver_preload(list(preload))
+    outcomes = []
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(_call, func, item): i for i, item in enumerate(items)}
+        for future in as_completed(futures):
+            outcomes.append(Outcome(futures[future], *_result(future)))
+            done(outcomes[-1])
+    return outcomes
+
+
+def _result(future: Any) -> tuple[Any, str | None, bool]:
+    try:
+        return future.result()
+    except Exception as exc:  # the worker died (killed, out of memory): that task failed
+        return None, f"internal error: the worker process failed: {type(exc).__name__}: {exc}", True
+
+
+def _run_dask(func: Callable[[T], R], items: Sequence[T], address: str,
+              done: Callable[[Outcome[R]], None]) -> list[Outcome[R]]:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise ParameterError(f"--scheduler {address} needs Dask; install it with: python3 -m pip install "
+                             "'drillscope[dask]'.") from None
+    try:
+        client = Client(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ParameterError(f"the Dask scheduler at {address} cannot be reached ({exc}); start it, or give the "
+                             f"right address with --scheduler or {SCHEDULER_ENV}.") from None
+    outcomes = []
+    with client:
+        futures = client.map(_call, [func] * len(items), list(items), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        for future in dask_completed(futures, loop=client.loop):
+            outcomes.append(Outcome(index[future.key], *_result(future)))
+            done(outcomes[-1])
+    return outcomes

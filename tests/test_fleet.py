@@ -1,0 +1,109 @@
+"""Many logs: the task pool (serial, local processes, Dask), failures that do not stop the
+rest, and the fleet summary."""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+from pathlib import Path
+
+import pytest
+
+from conftest import assert_one_sentence
+from drillscope import pool
+from drillscope.cli import main
+from drillscope.errors import FormatError, ParameterError
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
+
+
+def square_or_fail(x: int) -> int:
+    if x == 3:
+        raise FormatError("log3.csv: line 7 is broken; fix it.")
+    if x == 4:
+        raise ZeroDivisionError("boom")
+    return x * x
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_pool_keeps_order_and_isolates_failures(jobs):
+    seen = []
+    outcomes = pool.run(square_or_fail, [0, 1, 2, 3, 4, 5], jobs=jobs, preload=("drillscope.pool",),
+                        on_done=seen.append)
+    assert [o.index for o in outcomes] == list(range(6)) and len(seen) == 6
+    assert [o.value for o in outcomes] == [0, 1, 4, None, None, 25]
+    assert outcomes[3].error == "log3.csv: line 7 is broken; fix it." and not outcomes[3].internal
+    assert outcomes[4].internal and outcomes[4].error.startswith("internal error: ZeroDivisionError: boom")
+
+
+def test_pool_rejects_impossible_jobs_and_unreachable_scheduler(monkeypatch):
+    with pytest.raises(ParameterError, match="--jobs = 0"):
+        pool.run(square_or_fail, [1], jobs=0)
+    with pytest.raises(ParameterError, match="cannot be reached"):
+        pool.run(square_or_fail, [1, 2], scheduler="tcp://127.0.0.1:9")
+    monkeypatch.setenv(pool.SCHEDULER_ENV, " tcp://h:1 ")
+    assert pool.scheduler_address(None) == "tcp://h:1" and pool.scheduler_address("tcp://x:2") == "tcp://x:2"
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory) -> list[Path]:
+    """Four small logs (two formats, two regimes) and one broken one."""
+    folder = tmp_path_factory.mktemp("logs")
+    names = ["stick_slip.csv", "no_stick_slip.mcap", "mild_oscillation.csv", "lqg_suppressed.mcap"]
+    for name in names:
+        shutil.copy(SAMPLES / name, folder / name)
+    (folder / "broken.csv").write_text("TIME,RPM,TQ\n0,abc\n")
+    return [folder / n for n in names]
+
+
+def _summaries(out: Path, names: list[str]) -> dict[str, bytes]:
+    return {n: (out / Path(n).stem / "summary.json").read_bytes() for n in names}
+
+
+def test_fleet_local_pool_equals_serial_and_a_broken_log_is_reported(logs, tmp_path, capsys):
+    paths = [str(p) for p in logs]
+    common = ["--viewer", "none", "--no-report", "-q"]
+    assert main(["analyze", *paths, "--out", str(tmp_path / "serial"), "--jobs", "1", *common]) == 0
+    assert main(["analyze", *paths, "--out", str(tmp_path / "pool"), "--jobs", "2", *common]) == 0
+    names = [p.name for p in logs]
+    assert _summaries(tmp_path / "serial", names) == _summaries(tmp_path / "pool", names)
+    fleet = json.loads((tmp_path / "pool" / "fleet.json").read_text())
+    assert fleet["schema"] == "drillscope.fleet/1" and fleet["logs_total"] == 4 and fleet["logs_failed"] == 0
+    by_name = {Path(e["path"]).name: e for e in fleet["logs"]}
+    assert by_name["stick_slip.csv"]["worst"] in ("severe", "critical") and by_name["stick_slip.csv"]["worst_events"]
+    assert by_name["no_stick_slip.mcap"]["severity"] == "none" and by_name["no_stick_slip.mcap"]["events"] == 0
+    assert sum(by_name["stick_slip.csv"]["severity_fraction"].values()) == pytest.approx(1.0)
+
+    # a broken log among good ones, given as a quoted glob: reported, exit 2, the rest written
+    capsys.readouterr()
+    pattern = str(logs[0].parent / "*.csv")
+    assert main(["analyze", pattern, "--out", str(tmp_path / "mixed"), "--jobs", "2", *common]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "broken.csv" in err[0]
+    assert_one_sentence(err[0].removeprefix("drillscope: error: "), logs[0].parent / "broken.csv")
+    fleet = json.loads((tmp_path / "mixed" / "fleet.json").read_text())
+    assert [(Path(e["path"]).name, e["ok"]) for e in fleet["logs"]] == [
+        ("broken.csv", False), ("mild_oscillation.csv", True), ("stick_slip.csv", True)]
+    assert sorted(p.name for p in (tmp_path / "mixed").iterdir()) == ["fleet.json", "mild_oscillation", "stick_slip"]
+
+
+def test_fleet_on_a_dask_cluster_equals_the_local_pool(logs, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    paths = [str(p) for p in logs]
+    common = ["--viewer", "none", "--no-report", "-q"]
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, silence_logs=logging.ERROR,
+                                  dashboard_address=None) as cluster:
+        assert main(["analyze", *paths, "--out", str(tmp_path / "dask"), "--scheduler", cluster.scheduler_address,
+                     *common]) == 0
+    assert main(["analyze", *paths, "--out", str(tmp_path / "local"), "--jobs", "2", *common]) == 0
+    names = [p.name for p in logs]
+    assert _summaries(tmp_path / "dask", names) == _summaries(tmp_path / "local", names)
+
+
+def test_glob_without_match_and_viewer_limits(tmp_path, capsys, logs):
+    assert main(["analyze", str(tmp_path / "*.nothing"), "--out", str(tmp_path / "o")]) == 2
+    assert "no file matches" in capsys.readouterr().err
+    assert main(["analyze", *map(str, logs[:2]), "--out", str(tmp_path / "o"), "--viewer", "spawn"]) == 2
+    assert "takes one log" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
