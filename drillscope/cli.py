@@ -92,12 +92,11 @@ def simulate(
     from .scenario import load_preset, load_scenario
     from .simulate import simulate as run
 
-    from .viewer import SINKS
+    from .viewer import preflight
 
     if (scenario is None) == (preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME, not both or neither.")
-    if viewer not in SINKS:
-        raise ScenarioError(f"--viewer {viewer!r} is unknown; use one of {', '.join(SINKS)}.")
+    preflight(viewer, url)
     recording = out.with_suffix(".rrd")
     for target in (out, recording) if viewer in ("auto", "save") else (out,):
         if target.exists() and not force:
@@ -127,7 +126,8 @@ def simulate(
         late = t >= min(30.0, 0.5 * t[-1])
         typer.echo(f"wrote {out} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
         ssi = swing_index(wb[late])
-        period = f", period {crossing_period(t[late], wb[late]):.2f} s" if ssi >= 0.05 else ", no oscillation"
+        cycle = crossing_period(t[late], wb[late]) if ssi >= 0.05 else float("nan")
+        period = f", period {cycle:.2f} s" if cycle == cycle else ", no full oscillation period"
         typer.echo(
             f"bit speed after {t[late][0]:g} s: {wb[late].min():.2f} to {wb[late].max():.2f} rad/s, "
             f"swing index {ssi:.2f}{period}"
@@ -143,6 +143,7 @@ def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str])
     renamed into place when complete. Return the sentence saying where it went."""
     import tempfile
 
+    from .tomlio import shared_mode
     from .viewer import close_stream, log_simulation, open_stream
 
     if mode == "none":
@@ -157,9 +158,7 @@ def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str])
         finally:
             close_stream(rec, mode)
         if Path(tmp).stat().st_size:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private
+            os.chmod(tmp, shared_mode())  # mkstemp makes it private
             os.replace(tmp, recording)
             note = note.replace(tmp, str(recording))
     finally:
@@ -214,6 +213,13 @@ def simulate_sweep(
         counts = ", ".join(f"{k} {v}" for k, v in result.severity_count().items() if v)
         typer.echo(f"{spec.size} points in {result.elapsed_s:.1f} s ({result.workers}): {counts}")
         typer.echo(f"wrote {target}/: sweep.csv, sweep.json, map.png")
+    errors = result.table.loc[result.table["status"] == "failed", "error"]
+    for error in errors.iloc[:3]:
+        typer.echo(f"drillscope: error: a sweep point failed: {error}", err=True)
+    if len(errors) > 3:
+        typer.echo(f"drillscope: error: {len(errors) - 3} more points failed (sweep.csv lists them)", err=True)
+    if len(errors):
+        raise typer.Exit(1 if errors.str.startswith("internal error").any() else 2)
 
 
 @app.command()
@@ -336,22 +342,25 @@ def _channel_spec(mapping: Optional[list[str]], channel_map: Optional[Path]) -> 
     return spec or None
 
 
-def _expand(paths: list[Path]) -> list[Path]:
-    """Expand glob patterns the shell left alone (quoted, or on a Dask client)."""
+def _expand(paths: list[Path]) -> tuple[list[Path], bool]:
+    """Expand glob patterns the shell left alone (quoted, or for a Dask cluster); return
+    the paths and whether a pattern was given."""
     import glob
 
     from .errors import FormatError
 
     out: list[Path] = []
+    pattern = False
     for p in paths:
         if glob.has_magic(str(p)) and not p.exists():
+            pattern = True
             found = sorted(glob.glob(str(p), recursive=True))
             if not found:
                 raise FormatError(f"{p}: no file matches this pattern; check the path.")
             out.extend(Path(f) for f in found)
         else:
             out.append(p)
-    return out
+    return out, pattern
 
 
 def _summary_table(doc: dict[str, Any], out: Path) -> None:
@@ -427,26 +436,34 @@ def analyze(
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
     from .scenario import Noise
-    from .viewer import SINKS
+    from .viewer import SINKS, preflight
 
     if table_format not in TABLE_FORMATS:
         raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
-    if viewer not in SINKS:
+    if viewer not in SINKS:  # before the checks that depend on it
         raise ParameterError(f"--viewer {viewer!r} is unknown; use one of {', '.join(SINKS)}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
-    logs = _expand(logs)
+    logs, pattern = _expand(logs)
+    fleet_run = pattern or len(logs) > 1  # one folder per log under --out, and fleet.json
     stems = [p.stem for p in logs]
     if len(set(stems)) < len(stems):
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
     if len(logs) > 1 and viewer in ("spawn", "serve"):
         raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or none.")
-    base = Path("drillscope-out") if out is None or len(logs) > 1 else None
-    targets = [(out if base is None else (out or base) / p.stem) for p in logs]
+    if len(logs) > 1 and viewer == "auto":  # resolved once: workers must not race to open viewers
+        viewer = "connect" if url else "save"
+    preflight(viewer, url)
+    base = (out or Path("drillscope-out")) if fleet_run else None
+    # absolute: workers (a Dask cluster's too) resolve paths against their own working folder
+    targets = [(out or Path("drillscope-out") / p.stem if base is None else base / p.stem).absolute() for p in logs]
     for target in targets:  # checked before any work
         check_output_folder(target, force)
+    fleet_path = base / "fleet.json" if base is not None else None
+    if fleet_path is not None and (fleet_path.is_dir() or (fleet_path.exists() and not force)):
+        raise FormatError(f"{fleet_path}: already exists; pass --force to replace it, or choose another --out.")
     settings = load_detector_settings(detector)
     if window is not None:
         settings = replace(settings, window_s=window)
@@ -455,7 +472,7 @@ def analyze(
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
         table_format=table_format, force=force, report=report, viewer=viewer, url=url)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
-    batch = [AnalyzeJob(path, target, read, options) for path, target in zip(logs, targets)]
+    batch = [AnalyzeJob(path.absolute(), target, read, options, str(path)) for path, target in zip(logs, targets)]
     address = pool.scheduler_address(scheduler)
     progress = _progress(quiet or as_json, len(batch))
     with progress:
@@ -464,10 +481,10 @@ def analyze(
                             on_done=lambda o: progress.update(task, advance=1))
     docs = [(o.value["summary"], job.out) for o, job in zip(outcomes, batch) if o.ok]  # type: ignore[index]
     fleet = fleet_summary(batch, outcomes)
-    if len(batch) > 1:
-        write_json(fleet, (out or base) / "fleet.json")  # type: ignore[operator]
+    if fleet_path is not None:
+        write_json(fleet, fleet_path)
     if as_json:
-        payload = docs[0][0] if len(batch) == 1 and docs else fleet if len(batch) > 1 else None
+        payload = fleet if fleet_path is not None else docs[0][0] if docs else None
         if payload is not None:
             typer.echo(json.dumps(payload, indent=1, ensure_ascii=False))
     elif not quiet:
@@ -475,8 +492,8 @@ def analyze(
             _summary_table(doc, target)
             for note in o.value["notes"]:  # type: ignore[index]
                 typer.echo(note)
-        if len(batch) > 1:
-            _fleet_table(fleet, (out or base) / "fleet.json")  # type: ignore[operator]
+        if fleet_path is not None:
+            _fleet_table(fleet, fleet_path)
     failed = [(job, o) for job, o in zip(batch, outcomes) if not o.ok]
     for job, o in failed:
         typer.echo(f"drillscope: error: {o.error}", err=True)
@@ -601,17 +618,23 @@ def report(
     if out.exists() and not force:
         raise FormatError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
     found: list[Path] = []
+    skipped: list[Path] = []
     for folder in folders:
         if folder.is_dir() and not (folder / "summary.json").exists():
             inner = sorted(p.parent for p in folder.glob("*/summary.json"))
-            if inner:
+            if inner:  # a folder of analysis folders (drillscope-out): the others are named below
                 found.extend(inner)
+                skipped.extend(p for p in sorted(folder.iterdir()) if p.is_dir() and p not in inner
+                               and not p.name.startswith("."))
                 continue
         found.append(folder)
-    results = [load_result(folder) for folder in found]
+    unique = list({f.resolve(): f for f in found}.values())  # a folder given twice is one log
+    results = [load_result(folder) for folder in unique]
     write_report(render_report(results, title=title), out)
     if not quiet:
         typer.echo(f"wrote {out}: {len(results)} log{'s' if len(results) > 1 else ''}")
+        for folder in skipped:
+            typer.echo(f"left out {folder}: no summary.json in it (not an analysis folder)")
 
 
 @app.command("plugins")
@@ -645,6 +668,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     Measured in docs/performance.md.
     """
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+    if argv is None:  # the command line, not a test: a kill unwinds like Ctrl-C (temporary files removed)
+        import signal
+
+        signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     args = list(sys.argv[1:] if argv is None else argv)
     if args[:2] == ["simulate", "sweep"]:  # a sub-command of simulate, which also takes a file
         args[:2] = ["simulate-sweep"]

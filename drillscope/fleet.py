@@ -11,20 +11,22 @@ events and period, and is written atomically as ``fleet.json``.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from .detect import SEVERITIES, DetectorSettings
 from .params import PAPER_STRING, DrillString
 from .pool import Outcome
 from .scenario import Noise
+from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",
            "write_json", "FLEET_SCHEMA"]
+
+if TYPE_CHECKING:
+    from .log import Log
 
 FLEET_SCHEMA = "drillscope.fleet/1"
 
@@ -61,15 +63,20 @@ class AnalyzeOptions:
 
 @dataclass(frozen=True)
 class AnalyzeJob:
-    """One log to analyze into one output folder."""
+    """One log to analyze into one output folder.
+
+    ``path`` and ``out`` should be absolute (a worker's working folder is its own);
+    ``source`` is the path as the user gave it, for the summary (default ``path``).
+    """
 
     path: Path
     out: Path
     read: ReadOptions = ReadOptions()
     options: AnalyzeOptions = AnalyzeOptions()
+    source: str = ""
 
 
-def read_log(path: Path, read: ReadOptions):  # type: ignore[no-untyped-def]
+def read_log(path: Path, read: ReadOptions) -> "Log":
     """Read ``path`` into a canonical :class:`~drillscope.log.Log` through the installed readers."""
     from .formats import reader_for
 
@@ -91,6 +98,7 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
 
     opts = job.options
     log = read_log(job.path, job.read)
+    log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
                        detector=opts.detector, string_source=opts.string_source)
     notes: list[str] = []
@@ -130,7 +138,7 @@ def fleet_summary(jobs: Sequence[AnalyzeJob], outcomes: Sequence[Outcome[dict[st
 
     logs = []
     for job, outcome in zip(jobs, outcomes):
-        entry: dict[str, Any] = {"path": str(job.path), "out": str(job.out), "ok": outcome.ok}
+        entry: dict[str, Any] = {"path": job.source or str(job.path), "out": str(job.out), "ok": outcome.ok}
         if not outcome.ok:
             entry["error"] = outcome.error
             logs.append(entry)
@@ -151,16 +159,4 @@ def fleet_summary(jobs: Sequence[AnalyzeJob], outcomes: Sequence[Outcome[dict[st
 
 def write_json(doc: Any, path: Path) -> None:
     """Write ``doc`` as JSON atomically (a temporary file beside ``path``, then a rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(json.dumps(doc, indent=1, ensure_ascii=False) + "\n")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(path, (json.dumps(doc, indent=1, ensure_ascii=False) + "\n").encode("utf-8"))

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from .errors import FormatError
+from .tomlio import shared_mode
 
 __all__ = ["check_folder", "atomic_folder"]
 
@@ -52,9 +53,7 @@ def atomic_folder(out: Path) -> Iterator[Path]:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it private; results are for the team
+    os.chmod(tmp, shared_mode(0o777))  # mkdtemp makes it private
     try:
         yield tmp
         if out.exists():

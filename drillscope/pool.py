@@ -75,9 +75,24 @@ def default_jobs() -> int:
 
 
 def scheduler_address(option: str | None) -> str | None:
-    """The Dask scheduler address from the option, else from ``DRILLSCOPE_SCHEDULER``."""
-    address = option or os.environ.get(SCHEDULER_ENV) or None
-    return address.strip() if address else None
+    """The Dask scheduler address from the option, else from ``DRILLSCOPE_SCHEDULER``
+    (``tcp://host:port``, or ``host:port``).
+
+    Raises
+    ------
+    ParameterError
+        The address is malformed.
+    """
+    address = (option or os.environ.get(SCHEDULER_ENV) or "").strip()
+    if not address:
+        return None
+    scheme, sep, rest = address.rpartition("://")
+    host, colon, port = rest.rpartition(":")
+    if (sep and scheme not in ("tcp", "tls", "ws", "wss", "inproc", "ucx")) or not colon or not host \
+            or not port.isdigit():
+        raise ParameterError(f"the Dask scheduler address {address!r} is malformed; give one like "
+                             f"tcp://host:8786 with --scheduler or {SCHEDULER_ENV}.")
+    return address
 
 
 def run(func: Callable[[T], R], items: Sequence[T], *, jobs: int | None = None, scheduler: str | None = None,
@@ -124,11 +139,18 @@ def _run_local(func: Callable[[T], R], items: Sequence[T], workers: int, preload
     context = mp.get_context("forkserver")
     context.set_forkserver_preload(list(preload))
     outcomes = []
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    try:
         futures = {pool.submit(_call, func, item): i for i, item in enumerate(items)}
         for future in as_completed(futures):
             outcomes.append(Outcome(futures[future], *_result(future)))
             done(outcomes[-1])
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM): no worker goes on writing after we stop
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return outcomes
 
 
@@ -149,7 +171,7 @@ def _run_dask(func: Callable[[T], R], items: Sequence[T], address: str,
                              "'drillscope[dask]'.") from None
     try:
         client = Client(address, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:
         raise ParameterError(f"the Dask scheduler at {address} cannot be reached ({exc}); start it, or give the "
                              f"right address with --scheduler or {SCHEDULER_ENV}.") from None
     outcomes = []

@@ -67,6 +67,7 @@ from .integrate import initial_state
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString, Friction, string_from_tables
 from .pool import Outcome, default_jobs, run
+from .report import COLOURS
 from .scenario import Scenario, settle_controller, load_preset, load_scenario, preset_names, steady_state
 from .tomlio import read_toml
 
@@ -91,10 +92,11 @@ MAX_PANELS = 12
 MAX_AXES = 3
 #: Fewest samples after ``skip`` a point needs to be classified.
 MIN_SAMPLES = 16
-#: Class colours of the map, from green (none) to dark red (critical): the report's
-#: (drillscope.report.COLOURS; tests/test_sweep.py checks that they agree).
-SEVERITY_COLOURS = {"none": "#3b9c4f", "mild": "#f2c12e", "moderate": "#f07f1f", "severe": "#d7301f",
-                    "critical": "#6e0a0a"}
+#: Most output samples of one point (a day at 100 Hz is 8.64 million): every worker holds
+#: a point's whole trajectory.
+MAX_SAMPLES = 10_000_000
+#: Class colours of the map, from green (none) to dark red (critical): the report's.
+SEVERITY_COLOURS = {s: COLOURS[s] for s in SEVERITIES}  # the report's palette
 _FAILED_COLOUR = "#bdbdbd"
 #: Files :func:`write_sweep` writes.
 SWEEP_FILES = ("sweep.csv", "sweep.json", "map.png")
@@ -240,6 +242,11 @@ def _check_spec(spec: SweepSpec) -> None:
     if skip is not None and (isinstance(skip, bool) or not isinstance(skip, (int, float)) or not math.isfinite(skip)
                              or skip < 0):
         raise ScenarioError(f"{src}: skip = {skip!r} is impossible; give the wind-up to leave out as seconds >= 0.")
+    samples = spec.base.duration * spec.base.output_rate
+    if samples > MAX_SAMPLES:
+        raise ScenarioError(f"{src}: duration {spec.base.duration:g} s at {spec.base.output_rate:g} Hz makes "
+                            f"{samples:.3g} samples per point, more than {MAX_SAMPLES:.0e}; shorten the duration or "
+                            "lower output_rate.")
     skip = spec.skip_s
     left = spec.base.duration - skip
     if left * spec.base.output_rate < MIN_SAMPLES:

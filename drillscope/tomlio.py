@@ -49,6 +49,23 @@ def read_toml(path: str | os.PathLike[str], error: type[DrillscopeError]) -> dic
         raise error(f"{path}: not valid TOML ({exc}); fix the syntax there.") from None
 
 
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+#: The process's umask, read once at import: changing it to read it is not thread-safe (a
+#: Dask worker runs several tasks at once), so nothing reads it again.
+UMASK = _read_umask()
+
+
+def shared_mode(mode: int = 0o666) -> int:
+    """``mode`` with the process's umask applied: the permissions of a file made normally
+    (temporary files are made private; results are for the team)."""
+    return mode & ~UMASK
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and an atomic rename.
 
@@ -56,10 +73,8 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
     try:
-        os.fchmod(fd, 0o666 & ~umask)
+        os.fchmod(fd, shared_mode())
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()

@@ -116,6 +116,7 @@ import numpy as np
 
 from .errors import FormatError, ParameterError
 from .log import ROLES, TRUTH_PREFIX
+from .report import COLOURS
 
 if TYPE_CHECKING:
     import rerun as rr
@@ -125,7 +126,7 @@ if TYPE_CHECKING:
     from .log import Log
     from .simulate import Simulation
 
-__all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "log_analysis",
+__all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "preflight", "log_analysis",
            "log_simulation", "close_stream", "keep_serving", "has_display", "viewer_executable", "parse_url", "choose_sink",
            "series_rows", "plot_range", "truth_path", "wall_circle"]
 
@@ -171,8 +172,7 @@ TRUTH_GROUPS = {"rad/s": "speed", "N·m": "torque", "rad": "angle", "m": "positi
 _GREY, _BLUE, _PALE_BLUE, _ORANGE = 0x8C8C8CFF, 0x1F5FBFFF, 0x7FA7E6B4, 0xF28C28FF
 _RED, _PALE_RED, _TRUTH, _CYAN = 0xC0392BFF, 0xE6948CB4, 0x4CD964FF, 0x33BBCCFF  # truth: bright on rerun's dark theme
 #: Window labels (drillscope.detect.LABELS) and their colours.
-LABEL_COLORS = {"none": 0x2E8B57FF, "mild": 0x9ACD32FF, "moderate": 0xF2C12EFF, "severe": 0xF28C28FF,
-                "critical": 0xC0392BFF, "stopped": 0x8C8C8CFF, "gap": 0x505050FF, "unsettled": 0xB39DDBFF}
+LABEL_COLORS = {label: int(colour.lstrip("#"), 16) << 8 | 0xFF for label, colour in COLOURS.items()}
 
 
 def _rgba(colors: Sequence[int]) -> np.ndarray:
@@ -254,6 +254,42 @@ def choose_sink(mode: str, *, url: str | None, display: bool, executable: Path |
     return "save", "no display, so "
 
 
+def _check_spawn() -> Path:
+    """The viewer executable, when a viewer window can open."""
+    if not has_display():
+        raise ParameterError("no display (DISPLAY and WAYLAND_DISPLAY are unset), so no viewer window can "
+                             "open; use --viewer save and open the .rrd file later, or --viewer serve.")
+    exe = viewer_executable()
+    if exe is None:
+        raise ParameterError("the rerun viewer is not installed beside Python or on PATH; reinstall "
+                             "rerun-sdk, or use --viewer save.")
+    return exe
+
+
+def _check_connect(url: str) -> None:
+    host, port = parse_url(url)
+    if not _port_open(host, port):
+        raise ParameterError(f"no rerun viewer answers at {url}; start one with `rerun` there, or use "
+                             "--viewer save.")
+
+
+def preflight(mode: str, url: str | None = None) -> None:
+    """Fail before any work when the sink ``mode`` cannot work: an unknown mode, a malformed
+    URL, no viewer at the URL, ``spawn`` without a display or viewer.
+
+    Raises
+    ------
+    ParameterError
+    """
+    chosen, _ = choose_sink(mode, url=url, display=False, executable=None)
+    if mode == "spawn":
+        _check_spawn()
+    if chosen == "connect":
+        _check_connect(url or DEFAULT_URL)
+    if mode == "serve" and url:
+        parse_url(url)
+
+
 def _port_open(host: str, port: int, timeout: float = 2.0) -> bool:
     try:
         with socket.create_connection((host, port), timeout=timeout):
@@ -332,10 +368,7 @@ def open_stream(mode: str, *, application_id: str, recording_name: str, save_pat
                                  "give one, or use --viewer none.")
     if chosen == "connect":
         url = url or DEFAULT_URL
-        host, port = parse_url(url)
-        if not _port_open(host, port):
-            raise ParameterError(f"no rerun viewer answers at {url}; start one with `rerun` there, or use "
-                                 "--viewer save.")
+        _check_connect(url)
     serve_port = parse_url(url)[1] if chosen == "serve" and url else None
 
     import rerun as rr
@@ -353,7 +386,16 @@ def open_stream(mode: str, *, application_id: str, recording_name: str, save_pat
                               "folder.") from None
         where, sentence = str(save_path), f"{why}the rerun recording is saved to {save_path}"
     elif chosen == "spawn":
-        where, sentence, process = _spawn(rec, why)
+        try:
+            where, sentence, process = _spawn(rec, why)
+        except ParameterError as err:
+            if mode != "auto" or save_path is None:
+                raise
+            # auto must not lose the analysis to a display that cannot show the viewer
+            rec, _ = open_stream("save", application_id=application_id, recording_name=recording_name,
+                                 save_path=save_path)
+            reason = str(err).split(";")[0]
+            return rec, f"{reason}, so the rerun recording is saved to {save_path}"
     elif chosen == "connect":
         rec.connect_grpc(url)
         _confirm(rec, f"the rerun viewer at {url} does not accept the stream")
@@ -399,13 +441,7 @@ def _spawn(rec: "rr.RecordingStream", why: str) -> tuple[str, str, "subprocess.P
     The viewer is started here rather than by ``rr.spawn``, which hands the viewer this
     process's standard output and error (a pipe such as ``drillscope ... | tee`` then
     stays open until the viewer closes) and cannot tell a viewer that failed to start."""
-    if not has_display():
-        raise ParameterError("no display (DISPLAY and WAYLAND_DISPLAY are unset), so no viewer window can "
-                             "open; use --viewer save and open the .rrd file later, or --viewer serve.")
-    exe = viewer_executable()
-    if exe is None:
-        raise ParameterError("the rerun viewer is not installed beside Python or on PATH; reinstall "
-                             "rerun-sdk, or use --viewer save.")
+    exe = _check_spawn()
     url = DEFAULT_URL
     process = None
     if _port_open("127.0.0.1", DEFAULT_PORT, timeout=0.5):

@@ -107,3 +107,39 @@ def test_glob_without_match_and_viewer_limits(tmp_path, capsys, logs):
     assert main(["analyze", *map(str, logs[:2]), "--out", str(tmp_path / "o"), "--viewer", "spawn"]) == 2
     assert "takes one log" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_relative_paths_pattern_layout_defaults_and_fleet_json_guard(logs, tmp_path, monkeypatch, capsys):
+    # relative paths (resolved before the workers see them), a pattern matching one file
+    # still gives the fleet layout, and the default viewer (auto, no display) saves each
+    # recording beside its report in the worker
+    monkeypatch.chdir(logs[0].parent)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "fleet"
+    assert main(["analyze", "stick_*.csv", "no_stick_slip.mcap", "--out", str(out), "--jobs", "2", "-q"]) == 0
+    assert sorted(p.name for p in (out / "stick_slip").iterdir()) == [
+        "estimates.parquet", "report.html", "stick_slip.rrd", "summary.json"]
+    doc = json.loads((out / "stick_slip" / "summary.json").read_text())
+    assert doc["source"]["path"] == "stick_slip.csv"  # as given
+    assert main(["analyze", "mild_*.csv", "--out", str(tmp_path / "one"), "--viewer", "none", "-q"]) == 0
+    assert sorted(p.name for p in (tmp_path / "one").iterdir()) == ["fleet.json", "mild_oscillation"]
+    # a second fleet into the same folder must not overwrite fleet.json silently
+    assert main(["analyze", "lqg_suppressed.mcap", "broken.csv", "--out", str(out), "-q"]) == 2
+    assert "fleet.json: already exists" in capsys.readouterr().err
+    assert json.loads((out / "fleet.json").read_text())["logs_total"] == 2
+
+
+@pytest.mark.parametrize("address", ["nonsense", "http://localhost:8786", "tcp://host:port"])
+def test_malformed_scheduler_is_bad_input(logs, tmp_path, capsys, address):
+    assert main(["analyze", *map(str, logs[:2]), "--out", str(tmp_path / "o"), "--scheduler", address]) == 2
+    assert "is malformed; give one like tcp://host:8786" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_auto_viewer_falls_back_to_saving_when_the_display_fails(logs, tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DISPLAY", ":97")  # no X server there: the viewer cannot start
+    out = tmp_path / "o"
+    assert main(["analyze", str(logs[0]), "--out", str(out), "--no-report"]) == 0
+    assert "so the rerun recording is saved to" in capsys.readouterr().out
+    assert (out / "stick_slip.rrd").stat().st_size > 0

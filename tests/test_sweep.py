@@ -310,7 +310,3 @@ def test_map_panels_for_a_third_axis_and_a_single_axis():
     assert one.grid("severity").shape == (2,)
     map_figure(one).savefig(Path("/dev/null"), format="png")
 
-
-def test_map_colours_are_the_reports():
-    report = pytest.importorskip("drillscope.report")
-    assert sw.SEVERITY_COLOURS == {k: report.COLOURS[k] for k in sw.SEVERITY_COLOURS}

@@ -16,6 +16,7 @@ import numpy as np
 from drillscope import qc
 from drillscope.errors import FormatError
 from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
+from drillscope.tomlio import shared_mode
 
 from .scan import decompress, gather_float64, iter_chunks, scan_messages
 
@@ -70,9 +71,7 @@ def write_layout(log: Log, path: Path, chunk_size: int = 1 << 20) -> None:
             writer.finish()
             handle.flush()
             os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, shared_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -17,7 +17,7 @@ grouping of series per entity, so the only difference is ``rr.log`` per sample a
 sample for the first 20 000 samples into its own ``.rrd``, flushed, scaled per sample to
 the whole log.
 
-Run: ``python bench/rerun.py [HOURS]``. The last line is one JSON object.
+Run: ``python bench/rrd.py [HOURS]``. The last line is one JSON object.
 """
 
 from __future__ import annotations
@@ -32,11 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-# this file is named like the rerun package: look it up after the installed packages
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
-
-from _daylog import day_surface  # noqa: E402
+from _daylog import day_surface
 
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 RATE = 100.0
