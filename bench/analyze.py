@@ -4,7 +4,8 @@ The log is the pi preset run for 24 h at 100 Hz (8.64 million samples), written 
 vendor-style CSV and as MCAP (bench/_daylog.py). ``drillscope analyze`` runs as a user
 runs it, in its own process (``python -m drillscope.cli analyze FILE --out DIR --quiet``):
 read, units and quality control, sensor noise, filter and smoother, detection, and the
-summary and parquet table written. Its wall time is measured around the process (Python
+summary, parquet table, report and (no display: ``--viewer auto`` saves) rerun recording
+written; once more on the CSV with ``--viewer none --no-report`` (the analysis alone). Its wall time is measured around the process (Python
 start-up, imports and the numba cache load included) and its peak resident memory from
 the operating system (``ru_maxrss`` of the child). Baselines, each in its own process:
 plain ``pandas.read_csv`` of the CSV (default C engine; the pyarrow engine for
@@ -57,10 +58,10 @@ print(json.dumps({"seconds": seconds, "peak_mb": resource.getrusage(resource.RUS
 """
 
 
-def _analyze(path: Path, out: Path) -> dict[str, float]:
+def _analyze(path: Path, out: Path, *options: str) -> dict[str, float]:
     """Wall time and peak memory of one ``drillscope analyze`` process (measured by a small
     wrapper process, so that each run's peak is its own)."""
-    done = subprocess.run([sys.executable, "-c", _WRAP, str(path), "--out", str(out), "--quiet", "--force"],
+    done = subprocess.run([sys.executable, "-c", _WRAP, str(path), "--out", str(out), "--quiet", "--force", *options],
                           capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -83,6 +84,7 @@ def main() -> dict[str, object]:
             _analyze(small, folder / "warm")
         csv_run = _analyze(csv, folder / "out-csv")
         mcap_run = _analyze(mcap, folder / "out-mcap")
+        core_run = _analyze(csv, folder / "out-core", "--viewer", "none", "--no-report")
         pandas_c = _baseline("pandas-c", csv)
         pandas_pa = _baseline("pandas-pyarrow", csv)
         mcap_read = _baseline("mcap", mcap)
@@ -91,6 +93,7 @@ def main() -> dict[str, object]:
     rows = [
         ("drillscope analyze day.csv (end to end)", csv_run["seconds"], f"{csv_run['peak_mb']:.0f} MB"),
         ("drillscope analyze day.mcap (end to end)", mcap_run["seconds"], f"{mcap_run['peak_mb']:.0f} MB"),
+        ("drillscope analyze day.csv --viewer none --no-report", core_run["seconds"], f"{core_run['peak_mb']:.0f} MB"),
         ("pandas.read_csv, C engine (baseline)", pandas_c["seconds"], ""),
         ("pandas.read_csv, pyarrow engine", pandas_pa["seconds"], ""),
         (f"mcap iter_messages (baseline, first {MCAP_MESSAGES}, scaled)", mcap_scaled, ""),
@@ -108,6 +111,9 @@ def main() -> dict[str, object]:
         "csv_peak_mb": round(csv_run["peak_mb"]),
         "pandas_c_seconds": round(pandas_c["seconds"], 2),
         "pandas_pyarrow_seconds": round(pandas_pa["seconds"], 2),
+        "csv_core_seconds": round(core_run["seconds"], 2),
+        "csv_core_peak_mb": round(core_run["peak_mb"]),
+        "core_ratio": round(core_run["seconds"] / pandas_c["seconds"], 2),
         "mcap_seconds": round(mcap_run["seconds"], 2),
         "mcap_peak_mb": round(mcap_run["peak_mb"]),
         "mcap_read_seconds_scaled": round(mcap_scaled, 1),

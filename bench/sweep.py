@@ -12,14 +12,26 @@ the results (CSV, JSON, the map) is timed apart.
 
 Other work on the machine slows both runs: the load average before and after is printed.
 
-Run: ``python bench/sweep.py [POINTS_PER_AXIS]``. The last line is one JSON object.
+Options (docs/sweep.md's other maps and tables; the default run is the one above):
+``--start base|rest|steady`` (SweepSpec.start), ``--skip S`` (seconds left out of the
+classification) and ``--duration D`` (seconds per run; ``--skip`` defaults to 60 % of it).
+Every run also prints the map's figures (``map: {...}``, the line before the last): the
+classes, the points above ``none`` without a period, the lowest set-point at and above
+which a WOB column is all ``none`` (the boundary), the period and stick fraction of the
+oscillating cells just below it, the cells around the pi operating point, the slowest
+point's accepted and rejected steps (simulated again), and the swing index of the corner
+point (highest set-point and WOB) in successive 30 s windows of its whole run.
+
+Run: ``python bench/sweep.py [POINTS_PER_AXIS] [--start S] [--skip S] [--duration D]``.
+The last line is one JSON object.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import math
 import os
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,14 +42,83 @@ from drillscope.scenario import load_preset
 from drillscope.simulate import simulate
 from drillscope.sweep import SweepSpec, classify_bit_speed, point_scenario, run_sweep, write_sweep
 
-PER_AXIS = int(sys.argv[1]) if len(sys.argv) > 1 else 20
+_parser = argparse.ArgumentParser(description="Benchmark of a pi stick-slip map.")
+_parser.add_argument("per_axis", nargs="?", type=int, default=20)
+_parser.add_argument("--start", default="base", choices=("base", "rest", "steady"))
+_parser.add_argument("--skip", type=float, default=None)
+_parser.add_argument("--duration", type=float, default=None)
+ARGS = _parser.parse_args()
+PER_AXIS = ARGS.per_axis
+DEFAULT = ARGS.start == "base" and ARGS.skip is None and ARGS.duration is None
 JOBS = 2
 GOAL_S = 60.0
+WINDOW_S = 30.0  # the corner point's swing-index windows
 
 
 def _spec() -> SweepSpec:
-    return SweepSpec(load_preset("pi"), {"setpoint": np.linspace(4.0, 30.0, PER_AXIS),
-                                         "wob": np.linspace(1.0e5, 4.0e5, PER_AXIS)}, name="pi-envelope")
+    base = load_preset("pi")
+    if ARGS.duration is not None:
+        base = base.with_(duration=ARGS.duration)
+    return SweepSpec(base, {"setpoint": np.linspace(4.0, 30.0, PER_AXIS),
+                            "wob": np.linspace(1.0e5, 4.0e5, PER_AXIS)},
+                     skip=ARGS.skip, start=ARGS.start, name="pi-envelope")
+
+
+def _span(values) -> list[float] | None:  # type: ignore[no-untyped-def]
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    return [round(float(v.min()), 2), round(float(v.max()), 2)] if v.size else None
+
+
+def _map_figures(spec: SweepSpec, result) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    """The map's figures that docs/sweep.md quotes (module docstring)."""
+    sp, wob = spec.axes["setpoint"], spec.axes["wob"]
+    sev = result.grid("severity").astype(str)
+    period, stick = result.grid("period_s").astype(float), result.grid("stick_fraction").astype(float)
+    table = result.table
+    oscillating = (table["severity"] != "none") & (table["status"] == "ok")
+    boundary, below = [], []
+    for j in range(wob.size):
+        i = sp.size
+        while i > 0 and sev[i - 1, j] == "none":
+            i -= 1
+        boundary.append(None if i == sp.size else round(float(sp[i]), 2))
+        if 0 < i and sev[i - 1, j] != "none":
+            below.append((i - 1, j))
+    low = [(i, j) for i in range(min(2, sp.size)) for j in range(wob.size) if wob[j] > 2.5e5 and sev[i, j] != "none"]
+    op_sp, op_wob = spec.base.controller.setpoint, spec.base.string.wob
+    ia, ja = int(np.searchsorted(sp, op_sp)), int(np.searchsorted(wob, op_wob))
+    near = [(i, j) for i in (ia - 1, ia) for j in (ja - 1, ja) if 0 <= i < sp.size and 0 <= j < wob.size]
+    slowest = int(table["steps"].to_numpy().argmax())
+    tr = simulate(point_scenario(spec, slowest)).trajectory
+    corner = simulate(point_scenario(spec, spec.size - 1)).trajectory
+    ssi = []
+    for a in np.arange(0.0, corner.t[-1] - 1e-9, WINDOW_S):
+        keep = (corner.t >= a) & (corner.t < a + WINDOW_S)
+        value = classify_bit_speed(corner.t[keep], corner.states[keep, 7])["ssi"]
+        ssi.append(round(value, 2) if math.isfinite(value) else None)  # None: no positive mean speed
+    return {
+        "start": spec.start, "skip_s": spec.skip_s, "span_s": spec.base.duration - spec.skip_s,
+        "severity_count": result.severity_count(),
+        "no_period": int((oscillating & ~np.isfinite(table["period_s"].astype(float))).sum()),
+        "natural_period_s": round(float(table["natural_period_s"].iloc[0]), 2),
+        "wob_kn": [round(w / 1e3) for w in wob],
+        "boundary_setpoint": boundary,
+        "boundary_rpm": [None if b is None else round(b * 60 / (2 * math.pi)) for b in boundary],
+        "below_boundary_period_s": _span([period[c] for c in below]),
+        "below_boundary_stick_fraction": _span([stick[c] for c in below]),
+        "lowest_2_setpoints_wob_above_250kn_period_s": _span([period[c] for c in low]),
+        "corner_low_setpoint_high_wob_stick_fraction": round(float(stick[0, -1]), 2),
+        "period_s_all_oscillating": _span(table["period_s"][oscillating]),
+        "operating_point": [op_sp, op_wob],
+        "operating_neighbours": [[round(float(sp[i]), 2), round(float(wob[j]) / 1e3), sev[i, j],
+                                  None if not np.isfinite(period[i, j]) else round(float(period[i, j]), 2)]
+                                 for i, j in near],
+        "slowest_point": [round(float(table["setpoint"].iloc[slowest]), 2), round(float(table["wob"].iloc[slowest]) / 1e3),
+                          int(tr.steps), int(tr.rejected)],
+        "corner_ssi_windows": {"window_s": WINDOW_S, "setpoint": float(sp[-1]), "wob_kn": round(wob[-1] / 1e3),
+                               "ssi": ssi},
+    }
 
 
 def _serial(spec: SweepSpec) -> tuple[float, np.ndarray, object]:
@@ -68,7 +149,7 @@ def main() -> dict[str, object]:
     spec = _spec()
     cores = len(os.sched_getaffinity(0))
     # compile (or load) the kernels outside the timing
-    run_sweep(SweepSpec(spec.base.with_(duration=2.0), {"setpoint": [11.6]}, skip=1.0), jobs=1)
+    run_sweep(SweepSpec(spec.base.with_(duration=2.0), {"setpoint": [11.6]}, skip=1.0, start=spec.start), jobs=1)
     load_before = os.getloadavg()
 
     t0 = time.perf_counter()
@@ -84,11 +165,12 @@ def main() -> dict[str, object]:
         write_sweep(result, Path(tmp) / "sweep")
         write_s = time.perf_counter() - a
     same = serial.table.equals(result.table)
+    figures = _map_figures(spec, result)
 
     n = spec.size
     counts = result.severity_count()
     print(f"{n} points ({PER_AXIS} set-points 4-30 rad/s × {PER_AXIS} WOB 100-400 kN), {spec.base.duration:g} s "
-          f"runs at {spec.base.output_rate:g} Hz from rest, classified after {spec.skip_s:g} s; {cores} cores")
+          f"runs at {spec.base.output_rate:g} Hz, start {spec.start}, classified after {spec.skip_s:g} s; {cores} cores")
     print(f"load average before {load_before[0]:.2f}, after the parallel run {load_mid[0]:.2f}, "
           f"at the end {load_after[0]:.2f}")
     print(f"jobs={JOBS}: {wall:.2f} s wall, {n / wall:.1f} points/s ({1e3 * wall / n:.1f} ms per point)")
@@ -124,6 +206,9 @@ def main() -> dict[str, object]:
         "goal_s": GOAL_S,
         "meets_goal": wall < GOAL_S,
     }
+    if not DEFAULT:  # the default run's last line stays as it was
+        out.update({"start": spec.start, "skip_s": spec.skip_s})
+    print("map: " + json.dumps(figures))
     print(json.dumps(out))
     return out
 

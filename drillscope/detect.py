@@ -314,7 +314,7 @@ def _choose_window(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, settings:
     for a, b in zip(idx[:-1], idx[1:]):
         ok = usable[a:b]
         x = bit[a:b][ok]
-        if ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:
+        if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
             continue
         if (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
             periods.append(dominant_period(t[a:b][ok], x))
