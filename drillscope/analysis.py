@@ -62,7 +62,7 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     if np.nanmedian(surface[:: max(1, surface.size // 1_000_000)]) < 0:
         bit, surface, torque = -bit, -surface, -torque
     det = detect(log.time, bit, surface, torque,
-                 natural_period_s=natural_period(string), gaps=log.gaps,
+                 natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector)

@@ -160,39 +160,70 @@ def _hold(u, limit, err, aw):  # type: ignore[no-untyped-def]
 
 
 @njit_inline
-def controller(s, c, ds):  # type: ignore[no-untyped-def]
-    """Motor torque [N·m]; writes the controller-state derivatives into ``ds``.
+def _estimator_row(i, c, s, torque, inn0, inn1):  # type: ignore[no-untyped-def]
+    """Row ``i`` of the estimator (27): the derivative of ``s[14 + i]``."""
+    acc = c[_B0 + i] * torque
+    for j in range(5):
+        acc += c[_A0 + 5 * i + j] * s[14 + j]
+    acc += c[_L0 + 2 * i] * inn0 + c[_L0 + 2 * i + 1] * inn1
+    return acc
 
-    Controller states: ``s[12]`` surface integral, ``s[13]`` bit integral (LQG),
-    ``s[14:19]`` the estimate of ``[φr, φb, φ̇r, φ̇b, x_dm]`` (LQG).
-    """
-    kind = int(c[_KIND])
+
+@njit
+def _lqg(s, c):  # type: ignore[no-untyped-def]
+    """:func:`control` for the LQG loop. A called function, not inlined: its indexing of
+    the controller tuple at run time would otherwise be compiled into every stage of the
+    integrator (first compile 35 s instead of 14 s)."""
     limit = c[_LIMIT]
-    for i in range(12, 19):
-        ds[i] = 0.0
-    if kind == 0:
-        return _clamp(c[_TORQUE], limit)
     ref = c[_SETPOINT]
     err_r = ref - s[4]
-    if kind == 1:
-        u = c[_KP] * err_r + c[_KI] * s[12]
-        if not _hold(u, limit, err_r, c[_AW]):
-            ds[12] = err_r
-        return _clamp(u, limit)
     # LQG: control law (30) on the measured surface and estimated bit states
     err_b = ref - s[17]
     u = c[_K0] * s[12] + c[_K0 + 1] * s[13] + c[_K0 + 2] * err_r + c[_K0 + 3] * err_b
+    d12, d13 = 0.0, 0.0
     if not _hold(u, limit, c[_K0] * err_r + c[_K0 + 1] * err_b, c[_AW]):
-        ds[12] = err_r
-        ds[13] = err_b
+        d12, d13 = err_r, err_b
     torque = _clamp(u, limit)
     # estimator (27): y = [φr, φ̇r] measured at the surface
     inn0 = s[0] - s[14]
     inn1 = s[4] - s[16]
-    for i in range(5):
-        acc = c[_B0 + i] * torque
-        for j in range(5):
-            acc += c[_A0 + 5 * i + j] * s[14 + j]
-        acc += c[_L0 + 2 * i] * inn0 + c[_L0 + 2 * i + 1] * inn1
-        ds[14 + i] = acc
+    return torque, (
+        d12, d13,
+        _estimator_row(0, c, s, torque, inn0, inn1),
+        _estimator_row(1, c, s, torque, inn0, inn1),
+        _estimator_row(2, c, s, torque, inn0, inn1),
+        _estimator_row(3, c, s, torque, inn0, inn1),
+        _estimator_row(4, c, s, torque, inn0, inn1),
+    )
+
+
+@njit_inline
+def control(s, c):  # type: ignore[no-untyped-def]
+    """Motor torque [N·m] and the derivatives of the controller states ``s[12:19]``.
+
+    Controller states: ``s[12]`` surface integral, ``s[13]`` bit integral (LQG),
+    ``s[14:19]`` the estimate of ``[φr, φb, φ̇r, φ̇b, x_dm]`` (LQG). ``s`` and ``c`` may be
+    arrays or tuples; the derivatives come back as a tuple of seven, so that the compiled
+    integrator passes no arrays (and takes no reference counts) in its step loop.
+    """
+    kind = int(c[_KIND])
+    limit = c[_LIMIT]
+    if kind == 0:
+        return _clamp(c[_TORQUE], limit), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    ref = c[_SETPOINT]
+    err_r = ref - s[4]
+    if kind == 1:
+        u = c[_KP] * err_r + c[_KI] * s[12]
+        d12 = 0.0
+        if not _hold(u, limit, err_r, c[_AW]):
+            d12 = err_r
+        return _clamp(u, limit), (d12, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return _lqg(s, c)
+
+
+@njit_inline
+def controller(s, c, ds):  # type: ignore[no-untyped-def]
+    """Motor torque [N·m]; writes the controller-state derivatives into ``ds[12:19]``
+    (:func:`control` with an array for the derivatives)."""
+    torque, (ds[12], ds[13], ds[14], ds[15], ds[16], ds[17], ds[18]) = control(s, c)
     return torque

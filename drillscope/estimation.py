@@ -134,12 +134,18 @@ class Estimates:
         irregular steps, and samples whose covariance was propagated (not steady).
     warnings : list of str
         The counts above that are not zero, as sentences for the summary.
+    blind : list of (float, float)
+        Spans [s] (from the last measured sample before to the first after) of the runs
+        of samples without any measurement that last longer than the restart gap: the
+        estimates there are NaN and the filter restarts after each, as after a gap in
+        the time axis.
     """
 
     columns: dict[str, np.ndarray]
     settings: EstimatorSettings
     counts: dict[str, int]
     warnings: list[str] = field(default_factory=list)
+    blind: list[tuple[float, float]] = field(default_factory=list)
 
     units = COLUMNS
 
@@ -227,6 +233,18 @@ def _initial_cov(sm: StateModel, string: DrillString, noise: Noise) -> np.ndarra
     if "surface_angle" in sm.states:
         sd[sm.states.index("surface_angle")] = max(noise.angle, 1e-3) * 10
     return np.diag(sd**2)
+
+
+def _blind_runs(t: np.ndarray, measured: np.ndarray, limit: float) -> list[tuple[int, int]]:
+    """Index ranges ``[a, b)`` of the runs of samples without a measurement whose span,
+    from the last measured sample before to the first after (the log's ends where there is
+    none), is longer than ``limit`` [s]."""
+    edges = np.diff(np.concatenate([[1], measured.astype(np.int8), [1]]))
+    starts, stops = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
+    before = t[np.maximum(starts - 1, 0)]
+    after = t[np.minimum(stops, t.size - 1)]
+    long = after - before > limit
+    return [(int(a), int(b)) for a, b in zip(starts[long], stops[long])]
 
 
 def _first_finite(x: np.ndarray, start: int, stop: int) -> float:
@@ -359,6 +377,11 @@ def estimate(
         cols.append(_unwrap(np.asarray(log["surface_angle"], dtype=np.float64), speed, t))
     y = cols[0][:, None] if len(cols) == 1 else np.column_stack(cols)
 
+    # a long run without any measurement is a gap too: the filter restarts after it
+    blind = _blind_runs(t, np.isfinite(y).any(axis=1), restart_gap)
+    for _, b in blind:
+        if b < t.size:
+            classes[b] = -1
     starts = np.flatnonzero(classes < 0)
     stops = np.append(starts[1:], t.size)
     ref = speed if has_speed else np.gradient(y[:, 0], t)
@@ -382,20 +405,28 @@ def estimate(
         "twist": mean[2], "twist_std": var[2],
     }
     columns = {name: columns[name] for name in COLUMNS}
+    for a, b in blind:
+        for name in list(COLUMNS)[3:]:  # the estimates, not the logged channels
+            columns[name][a:b] = np.nan
 
-    no_speed = int(np.count_nonzero(~np.isfinite(speed))) if has_speed else 0
+    n_blind = sum(b - a for a, b in blind)  # without any measurement: not predicted through
+    no_speed = int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0
     counts = {
         "speed_missing_predicted": no_speed,
         "torque_held": n_held,
         "restarts": int(starts.size - 1),
         "irregular_steps": int(np.count_nonzero(classes > 0)),
         "covariance_propagated": n_propagated,
+        "samples_unestimated": n_blind,
     }
     warnings = []
     if no_speed:
         warnings.append(f"estimator: {no_speed} samples without surface speed predicted through")
     if n_held:
         warnings.append(f"estimator: {n_held} missing torque samples held at the previous value")
+    if blind:
+        warnings.append(f"estimator: {counts['samples_unestimated']} samples in {len(blind)} runs without a "
+                        f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")
     if counts["restarts"]:
         warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
     settings = EstimatorSettings(
@@ -412,4 +443,5 @@ def estimate(
         median_step=median,
         steady_bit_speed_std=float(np.sqrt(sm.bit_speed @ (steady.Ps if smoother else steady.Pf) @ sm.bit_speed)),
     )
-    return Estimates(columns, settings, counts, warnings)
+    spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
+    return Estimates(columns, settings, counts, warnings, spans)

@@ -25,10 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._numba import njit
-from .controllers import Controller
+from .controllers import N_CTL, Controller
 from .errors import ScenarioError
 from .friction import BAND_RULES
-from .model import COUPLINGS, N_AUX, N_STATE, outputs, pack_string, rhs
+from .model import (COUPLINGS, N_AUX, N_PAR, N_STATE, aux_outputs, derivatives, load_tuple, pack_string, rhs,
+                    store_tuple)
 from .params import DrillString
 
 __all__ = ["Trajectory", "integrate", "integrate_reference", "initial_state", "DEFAULT_RTOL"]
@@ -85,10 +86,17 @@ def initial_state(
 
 
 @njit
-def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  # type: ignore[no-untyped-def]
+def _dopri5(s0, p_arr, c_arr, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  # type: ignore[no-untyped-def]
     n = s0.shape[0]
+    if n != N_STATE or p_arr.shape[0] != N_PAR or c_arr.shape[0] != N_CTL:
+        raise ValueError("state or packed parameter vector of the wrong length")
+    # The step loop passes no arrays to the (inlined) model: parameters, controller and the
+    # stage state go in as tuples and the derivatives come back as tuples. An array passed
+    # to a function costs an atomic reference-count increment and decrement per call.
+    p = load_tuple(p_arr, N_PAR)
+    c = load_tuple(c_arr, N_CTL)
     states = np.empty((n_out, n))
-    aux_out = np.empty((n_out, 6))
+    aux_out = np.empty((n_out, N_AUX))
     # only the first n_active entries move (the controller's ``moving_states``; PI and open
     # loop leave the LQG states at their initial values); the error norm still divides by n
     y = s0.copy()
@@ -96,10 +104,11 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  
     tmp = s0.copy()
     k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     k5, k6, k7 = np.empty(n), np.empty(n), np.empty(n)
-    aux = np.empty(6)
-    rhs(y, p, c, rule, coupling, k1, aux)
-    states[0] = y
-    aux_out[0] = aux
+    d, aux = derivatives(load_tuple(y, N_STATE), p, c, rule, coupling)
+    store_tuple(k1, d)
+    for j in range(N_STATE):
+        states[0, j] = y[j]
+    aux_out[0, 0], aux_out[0, 1], aux_out[0, 2], aux_out[0, 3], aux_out[0, 4], aux_out[0, 5] = aux
     t, h, i_out, n_acc, n_rej = 0.0, min(1e-3, hmax), 1, 0, 0
     t_end = (n_out - 1) * dt
     while i_out < n_out:
@@ -108,30 +117,36 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  
             return states[:i_out], aux_out[:i_out], n_acc, n_rej
         for j in range(n_active):
             tmp[j] = y[j] + h * (0.2 * k1[j])
-        rhs(tmp, p, c, rule, coupling, k2, aux)
+        d, _ = derivatives(load_tuple(tmp, N_STATE), p, c, rule, coupling)
+        store_tuple(k2, d)
         for j in range(n_active):
             tmp[j] = y[j] + h * (3 / 40 * k1[j] + 9 / 40 * k2[j])
-        rhs(tmp, p, c, rule, coupling, k3, aux)
+        d, _ = derivatives(load_tuple(tmp, N_STATE), p, c, rule, coupling)
+        store_tuple(k3, d)
         for j in range(n_active):
             tmp[j] = y[j] + h * (44 / 45 * k1[j] - 56 / 15 * k2[j] + 32 / 9 * k3[j])
-        rhs(tmp, p, c, rule, coupling, k4, aux)
+        d, _ = derivatives(load_tuple(tmp, N_STATE), p, c, rule, coupling)
+        store_tuple(k4, d)
         for j in range(n_active):
             tmp[j] = y[j] + h * (
                 19372 / 6561 * k1[j] - 25360 / 2187 * k2[j] + 64448 / 6561 * k3[j] - 212 / 729 * k4[j]
             )
-        rhs(tmp, p, c, rule, coupling, k5, aux)
+        d, _ = derivatives(load_tuple(tmp, N_STATE), p, c, rule, coupling)
+        store_tuple(k5, d)
         for j in range(n_active):
             tmp[j] = y[j] + h * (
                 9017 / 3168 * k1[j] - 355 / 33 * k2[j] + 46732 / 5247 * k3[j] + 49 / 176 * k4[j]
                 - 5103 / 18656 * k5[j]
             )
-        rhs(tmp, p, c, rule, coupling, k6, aux)
+        d, _ = derivatives(load_tuple(tmp, N_STATE), p, c, rule, coupling)
+        store_tuple(k6, d)
         for j in range(n_active):
             ynew[j] = y[j] + h * (
                 35 / 384 * k1[j] + 500 / 1113 * k3[j] + 125 / 192 * k4[j] - 2187 / 6784 * k5[j]
                 + 11 / 84 * k6[j]
             )
-        rhs(ynew, p, c, rule, coupling, k7, aux)
+        d, _ = derivatives(load_tuple(ynew, N_STATE), p, c, rule, coupling)
+        store_tuple(k7, d)
         err = 0.0
         for j in range(n_active):
             e = h * (
@@ -151,9 +166,10 @@ def _dopri5(s0, p, c, rule, coupling, dt, n_out, rtol, scale, hmax, n_active):  
                 h11 = th * th * (th - 1.0)
                 for j in range(n_active):
                     tmp[j] = h00 * y[j] + h10 * h * k1[j] + h01 * ynew[j] + h11 * h * k7[j]
-                outputs(tmp, p, c, rule, k2, aux)
-                states[i_out] = tmp
-                aux_out[i_out] = aux
+                for j in range(N_STATE):
+                    states[i_out, j] = tmp[j]
+                (aux_out[i_out, 0], aux_out[i_out, 1], aux_out[i_out, 2], aux_out[i_out, 3], aux_out[i_out, 4],
+                 aux_out[i_out, 5]) = aux_outputs(load_tuple(tmp, N_STATE), p, c, rule)
                 i_out += 1
             t = t_new
             for j in range(n_active):

@@ -26,11 +26,15 @@ import math
 import numpy as np
 
 from ._numba import njit, njit_inline
-from .controllers import controller
+from .controllers import control
 from .friction import bit_torque
 from .params import DrillString
 
-__all__ = ["pack_string", "rhs", "outputs", "energy", "N_STATE", "N_AUX", "AUX_NAMES", "COUPLINGS"]
+from numba.core import cgutils, types  # noqa: E402  (after ._numba, which sets numba's cache folder)
+from numba.extending import intrinsic  # noqa: E402
+
+__all__ = ["pack_string", "rhs", "derivatives", "outputs", "aux_outputs", "energy", "N_STATE", "N_AUX", "AUX_NAMES",
+           "COUPLINGS"]
 
 N_STATE = 19
 #: Auxiliary outputs of :func:`rhs`, in order.
@@ -41,6 +45,49 @@ COUPLINGS = ("consistent", "paper")
 (_JR, _JP, _JC, _JB, _KP, _KC, _KB, _CR, _CP, _CC, _CB, _CM, _M, _K, _C, _KW, _CW, _R, _C0,
  _E0, _WR, _MUW) = range(22)
 N_PAR = 31  # then the nine friction constants, indices 22..30 (drillscope.friction)
+
+
+@intrinsic
+def load_tuple(typingctx, arr, length):  # type: ignore[no-untyped-def]
+    """``arr[:length]`` as a tuple (``length`` a constant; no bounds check).
+
+    Plain loads in place: unlike passing the array to a function, this takes no atomic
+    reference count, and unlike a loop it needs no indexing of the tuple at run time.
+    """
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(length, types.IntegerLiteral)):
+        return None
+    count = length.literal_value
+    sig = types.UniTuple(arr.dtype, count)(arr, length)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        values = [
+            builder.load(cgutils.get_item_pointer(context, builder, aryty, ary, [context.get_constant(types.intp, i)]))
+            for i in range(count)
+        ]
+        return context.make_tuple(builder, signature.return_type, values)
+
+    return sig, codegen
+
+
+@intrinsic
+def store_tuple(typingctx, arr, values):  # type: ignore[no-untyped-def]
+    """``arr[:len(values)] = values`` with plain stores (no bounds check); see :func:`load_tuple`."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and isinstance(values, types.UniTuple)
+            and values.dtype == arr.dtype):
+        return None
+    sig = types.none(arr, values)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        aryty = signature.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        for i in range(signature.args[1].count):
+            ptr = cgutils.get_item_pointer(context, builder, aryty, ary, [context.get_constant(types.intp, i)])
+            builder.store(builder.extract_value(args[1], i), ptr)
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 def pack_string(string: DrillString) -> np.ndarray:
@@ -77,37 +124,37 @@ def _wall(p, x, y, vx, vy, wc):  # type: ignore[no-untyped-def]
 
 
 @njit_inline
-def outputs(s, p, c, rule, scratch, aux):  # type: ignore[no-untyped-def]
-    """The auxiliary outputs of :func:`rhs` alone (same formulas, no accelerations)."""
-    torque = controller(s, c, scratch)
+def aux_outputs(s, p, c, rule):  # type: ignore[no-untyped-def]
+    """The auxiliary outputs of :func:`derivatives` alone (same formulas, no accelerations)."""
+    torque, _dc = control(s, c)
     t_drive = p[_KB] * (s[2] - s[3]) + p[_CB] * (s[6] - s[7]) - p[_CM] * s[7]
     _erx, _ery, _rdot, _rthdot, _v, f_r, f_th = _wall(p, s[8], s[9], s[10], s[11], s[6])
     t_b, t_f = bit_torque(s[7], t_drive, p[_WR], p[_JB], p, rule)
-    aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = torque, t_b, t_f, t_drive, f_r, f_th
+    return torque, t_b, t_f, t_drive, f_r, f_th
 
 
 @njit_inline
-def rhs(s, p, c, rule, coupling, ds, aux):  # type: ignore[no-untyped-def]
-    """Time derivative of the state ``s``, written into ``ds``; outputs into ``aux``.
+def outputs(s, p, c, rule, scratch, aux):  # type: ignore[no-untyped-def]
+    """The auxiliary outputs of :func:`rhs` alone, written into ``aux`` (``scratch`` is unused)."""
+    aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = aux_outputs(s, p, c, rule)
 
-    Parameters
-    ----------
-    s : ndarray, shape (19,)
-        State.
-    p : ndarray
-        Packed parameters (:func:`pack_string`).
-    c : ndarray
-        Packed controller (drillscope.controllers).
-    rule : int
-        Friction band rule (drillscope.friction.BAND_RULES).
-    coupling : int
-        Index into :data:`COUPLINGS`.
-    ds : ndarray, shape (19,)
-        Output derivative.
-    aux : ndarray, shape (6,)
-        Output: motor torque, T_b, T_f, T_d [N·m], wall normal force, wall friction [N].
+
+@njit_inline
+def derivatives(s, p, c, rule, coupling):  # type: ignore[no-untyped-def]
+    """Time derivative of the state ``s`` and the auxiliary outputs, as two tuples.
+
+    The form the compiled integrator calls: ``s``, ``p`` and ``c`` may be tuples (or
+    arrays), and nothing is written, so its step loop passes no arrays and takes no
+    reference counts. :func:`rhs` is the same with output arrays.
+
+    Returns
+    -------
+    ds : tuple of 19 float
+        Derivative of the state.
+    aux : tuple of 6 float
+        Motor torque, T_b, T_f, T_d [N·m], wall normal force, wall friction [N].
     """
-    torque = controller(s, c, ds)
+    torque, dc = control(s, c)
     wr, wp, wc, wb = s[4], s[5], s[6], s[7]
     x, y, vx, vy = s[8], s[9], s[10], s[11]
     t_pipe = p[_KP] * (s[0] - s[1]) + p[_CP] * (wr - wp)
@@ -132,15 +179,44 @@ def rhs(s, p, c, rule, coupling, ds, aux):  # type: ignore[no-untyped-def]
 
     t_b, t_f = bit_torque(wb, t_drive, p[_WR], p[_JB], p, rule)
 
-    ds[0], ds[1], ds[2], ds[3] = wr, wp, wc, wb
-    ds[4] = (torque - p[_CR] * wr - t_pipe) / p[_JR]
-    ds[5] = (t_pipe - t_coll) / p[_JP]
-    ds[6] = acc_c
-    ds[7] = (t_drive - t_b) / p[_JB]
-    ds[8], ds[9] = vx, vy
-    ds[10] = fx / p[_M] + e0 * (wc * wc * cphi + acc_c * sphi)
-    ds[11] = fy / p[_M] + e0 * (wc * wc * sphi - acc_c * cphi)
-    aux[0], aux[1], aux[2], aux[3], aux[4], aux[5] = torque, t_b, t_f, t_drive, f_r, f_th
+    ds = (
+        wr, wp, wc, wb,
+        (torque - p[_CR] * wr - t_pipe) / p[_JR],
+        (t_pipe - t_coll) / p[_JP],
+        acc_c,
+        (t_drive - t_b) / p[_JB],
+        vx, vy,
+        fx / p[_M] + e0 * (wc * wc * cphi + acc_c * sphi),
+        fy / p[_M] + e0 * (wc * wc * sphi - acc_c * cphi),
+        dc[0], dc[1], dc[2], dc[3], dc[4], dc[5], dc[6],
+    )
+    return ds, (torque, t_b, t_f, t_drive, f_r, f_th)
+
+
+@njit_inline
+def rhs(s, p, c, rule, coupling, ds, aux):  # type: ignore[no-untyped-def]
+    """Time derivative of the state ``s``, written into ``ds``; outputs into ``aux``.
+
+    Parameters
+    ----------
+    s : ndarray, shape (19,)
+        State.
+    p : ndarray
+        Packed parameters (:func:`pack_string`).
+    c : ndarray
+        Packed controller (drillscope.controllers).
+    rule : int
+        Friction band rule (drillscope.friction.BAND_RULES).
+    coupling : int
+        Index into :data:`COUPLINGS`.
+    ds : ndarray, shape (19,)
+        Output derivative.
+    aux : ndarray, shape (6,)
+        Output: motor torque, T_b, T_f, T_d [N·m], wall normal force, wall friction [N].
+    """
+    d, a = derivatives(s, p, c, rule, coupling)
+    store_tuple(ds, d)
+    store_tuple(aux, a)
 
 
 def energy(states: np.ndarray, string: DrillString) -> np.ndarray:

@@ -90,10 +90,13 @@ def test_real_pdc_rig_log_end_to_end(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     for role in ("surface_speed", "surface_torque"):
         assert f"{role}: 1458 null values (-999.25) set missing" in doc["warnings"]
-    assert "estimator: 1458 samples without surface speed predicted through" in doc["warnings"]
+    # the nulls come in two long runs: left unestimated, as gaps, not predicted through blind
+    assert ("estimator: 1458 samples in 2 runs without a measurement longer than 5 s left unestimated (NaN), "
+            "as gaps") in doc["warnings"]
     assert doc["estimator"]["counts"]["irregular_steps"] > 40_000  # jittered 1 Hz stamps
     labels = {w["severity"] for w in doc["windows"]}
-    assert "stopped" in labels and labels & set(SEVERITIES)  # rotating segments classified, stops labelled
+    assert {"stopped", "gap"} <= labels and labels & set(SEVERITIES)  # rotating segments classified, stops labelled
+    assert doc["depth_source"] == "bit_depth" and all("depth_m" in w for w in doc["windows"])
     # every classified window lies inside a rotating segment found by the reader
     rot = doc["rotating"]
     for w in doc["windows"]:
@@ -101,7 +104,7 @@ def test_real_pdc_rig_log_end_to_end(tmp_path, capsys):
             mid = 0.5 * (w["t_start"] + w["t_end"])
             assert any(a - w["t_end"] + w["t_start"] <= mid <= b + w["t_end"] - w["t_start"] for a, b in rot)
     est = pq.read_table(tmp_path / "pdc" / "estimates.parquet")
-    assert np.isfinite(est.column("bit_speed_std").to_numpy()).all()
+    assert np.count_nonzero(~np.isfinite(est.column("bit_speed_std").to_numpy())) == 1458
 
 
 @pytest.fixture(scope="module")

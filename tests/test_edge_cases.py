@@ -57,7 +57,7 @@ def test_a_channel_without_any_valid_sample_is_an_error(pi):  # type: ignore[no-
 
 def test_missing_speed_is_not_a_stop_and_short_dropouts_are_not_gaps(pi):  # type: ignore[no-untyped-def]
     speed = pi["surface_speed"].copy()
-    speed[8000:8500] = np.nan  # 5 s without speed: predicted through
+    speed[8000:8400] = np.nan  # 4 s without speed, under the 5 s restart gap: predicted through
     t = pi.time.copy()
     keep = np.ones(t.size, bool)
     keep[11000:11004] = False  # a 0.05 s dropout: a gap for the reader, predicted through
@@ -124,3 +124,26 @@ def test_slowly_sampled_log_gets_a_longer_restart_gap(pi):  # type: ignore[no-un
     est = estimate(_log({"surface_speed": pi["surface_speed"][::step], "surface_torque": pi["surface_torque"][::step]},
                         t=pi.time[::step]))
     assert est.settings.restart_gap == pytest.approx(20.0) and est.counts["restarts"] == 0
+
+
+def test_a_long_run_without_measurements_is_a_gap_not_a_prediction(pi):  # type: ignore[no-untyped-def]
+    # a recorder writing nulls for 20 s (speed and torque): the filter must not predict
+    # 20 s blind (its mean drifts to nonsense and its band explodes); the run is left
+    # unestimated, the filter restarts after it, and the detector calls it a gap
+    speed, torque = pi["surface_speed"].copy(), pi["surface_torque"].copy()
+    blind = (pi.time >= 80.0) & (pi.time < 100.0)
+    speed[blind] = np.nan
+    torque[blind] = np.nan
+    log = _log({"surface_speed": speed, "surface_torque": torque})
+    est = estimate(log)
+    assert np.isnan(est["bit_speed"][blind]).all() and np.isnan(est["friction_torque_std"][blind]).all()
+    assert np.isfinite(est["bit_speed"][~blind]).all()
+    assert est.counts["samples_unestimated"] == blind.sum() and est.counts["restarts"] == 1
+    assert est.counts["speed_missing_predicted"] == 0
+    assert est.blind == [(pytest.approx(79.99), pytest.approx(100.0))]
+    assert any("left unestimated" in w for w in est.warnings)
+    truth = pi["truth_bit_speed"]
+    after = pi.time >= 110.0  # settled again ten seconds after the restart
+    assert np.sqrt(np.mean((est["bit_speed"][after] - truth[after]) ** 2)) < 1.5
+    det = analyze(log).detection
+    assert any(w["severity"] == "gap" for w in det.windows if w["t_start"] < 100.0 and w["t_end"] > 80.0)

@@ -47,7 +47,7 @@ def headless(monkeypatch):  # type: ignore[no-untyped-def]
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if sys.platform == "darwin" or sys.platform.startswith("win"):  # a display is always assumed there
-        monkeypatch.setattr(viewer, "has_display", lambda *args, **kwargs: False)
+        monkeypatch.setattr(viewer.sinks, "has_display", lambda *args, **kwargs: False)
 
 
 def _free_port() -> int:
@@ -167,7 +167,7 @@ def test_saved_recording_holds_the_estimates_exactly(short, tmp_path, headless):
 
 def test_missing_samples_and_gaps_are_breaks_in_the_lines(short, tmp_path, headless, monkeypatch):  # type: ignore[no-untyped-def]
     _, log, _, _ = short
-    monkeypatch.setattr(viewer, "CHUNK_ROWS", 100)  # a chunk of NaN only; the gap at a chunk's first row
+    monkeypatch.setattr(viewer.entities, "CHUNK_ROWS", 100)  # a chunk of NaN only; the gap at a chunk's first row
     keep = np.ones(len(log), bool)
     keep[400:440] = False  # two seconds without samples
     time_s = log.time[keep]

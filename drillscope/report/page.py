@@ -1,0 +1,375 @@
+"""The report's HTML: the page, its style sheet and its sections (verdict, headline cards,
+tables, settings, history, the fleet overview), and :func:`render_report`.
+
+Every string taken from a summary is escaped (logs are untrusted); the figures are
+embedded, so the page references nothing outside itself.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..detect import LABELS, SEVERITIES
+from .figures import (_HALF_IN, _WIDTH_IN, _axis_for, _depth_png, _histogram_png, _img, _overview_png, _period_png,
+                      _signals_png, _timeline_png)
+from .results import Result, order_results
+from .values import (_DARK_TEXT, _STICK_SLIP, _clock, _colour, _duration, _e, _events, _get, _label, _list, _num, _pct,
+                     _real, _share, _start, _windows, _zone_name)
+
+# --------------------------------------------------------------------------- HTML
+
+_CSS = """
+*{box-sizing:border-box}
+body{margin:0;background:#f4f5f7;color:#1d1f23;font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",Arial,sans-serif}
+main{max-width:1240px;margin:0 auto;padding:14px 20px 40px}
+h1{font-size:21px;margin:4px 0 2px}
+h2{font-size:18px;margin:26px 0 6px;padding-top:10px;border-top:2px solid #d5d9de}
+h3{font-size:14.5px;margin:4px 2px 6px}
+.sub{color:#5b6270;margin:0 0 10px;font-size:13px}
+.verdict{font-size:15.5px;margin:6px 0 10px}
+.cards{display:flex;flex-wrap:wrap;gap:8px;margin:8px 0 6px}
+.card{flex:1 1 0;background:#fff;border:1px solid #dde0e5;border-radius:6px;padding:6px 12px;min-width:140px}
+.card .k{font-size:11.5px;color:#5b6270;text-transform:uppercase;letter-spacing:.03em}
+.card .v{font-size:20px;font-weight:650}
+.card .n{font-size:12px;color:#5b6270}
+.card.sev .v{font-size:21px;text-transform:uppercase}
+.card.sev .k,.card.sev .n{color:inherit;opacity:.85}
+.panel{background:#fff;border:1px solid #dde0e5;border-radius:6px;padding:8px;margin:8px 0}
+.fig{display:block;max-width:100%;height:auto}
+.legend{display:flex;flex-wrap:wrap;gap:4px 14px;font-size:12.5px;padding:2px 6px 2px}
+.legend span{white-space:nowrap}
+.sw{display:inline-block;width:12px;height:12px;border-radius:2px;vertical-align:-1px;margin-right:4px;border:1px solid rgba(0,0,0,.15)}
+.row{display:flex;flex-wrap:wrap;gap:12px}
+.row>.panel,.row>.col{flex:1 1 560px;min-width:0}
+.col>.panel:first-child{margin-top:8px}
+table{border-collapse:collapse;font-size:13px;width:100%}
+th,td{text-align:left;padding:3px 8px;border-bottom:1px solid #eceef1;vertical-align:top}
+th{color:#5b6270;font-weight:600}
+td.r,th.r{text-align:right;font-variant-numeric:tabular-nums}
+.kv td:first-child{color:#5b6270;width:42%}
+.chip{display:inline-block;padding:0 7px;border-radius:9px;font-size:12px;font-weight:600;line-height:18px}
+.nw{white-space:nowrap}
+.t{color:#5b6270;font-size:11.5px}
+.note{color:#5b6270;font-size:13px;margin:4px 2px}
+.scroll{max-height:460px;overflow:auto}
+ul.warn{margin:4px 0;padding-left:20px}
+ol.hist{margin:4px 0;padding-left:22px}
+code{font-family:"DejaVu Sans Mono",Menlo,Consolas,monospace;font-size:12.5px}
+a{color:#0b5cad}
+@media print{body{background:#fff}.panel{break-inside:avoid}.scroll{max-height:none;overflow:visible}}
+"""
+
+
+def _chip(label: Any) -> str:
+    if label is None:
+        return "—"
+    name = _label(label)
+    fg = "#222" if name in _DARK_TEXT or name == "unknown" else "#fff"
+    return f'<span class="chip" style="background:{_colour(name)};color:{fg}">{_e(label)}</span>'
+
+
+def _swatch(label: str) -> str:
+    return f'<span class="sw" style="background:{_colour(label)}"></span>'
+
+
+def _legend(doc: Mapping[str, Any]) -> str:
+    fractions = doc.get("severity_fraction") if isinstance(doc.get("severity_fraction"), Mapping) else {}
+    items = []
+    for label in LABELS:
+        share = _real(fractions.get(label))
+        if label in SEVERITIES or (share or 0) > 0:
+            items.append(f"<span>{_swatch(label)}{label} {_pct(share) if share is not None else '—'}</span>")
+    return f'<div class="legend">{"".join(items)}</div>'
+
+
+def _verdict(doc: Mapping[str, Any]) -> str:
+    """One sentence: how severe, for how long, when."""
+    overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
+    severity, worst = overall.get("severity"), overall.get("worst")
+    duration = _duration(doc.get("duration_s"))
+    if severity is None:
+        return (f"No window of this {duration} log could be classified (the rotary stopped, the log has gaps, "
+                "or the estimate never settled).")
+    share = _share(doc, _STICK_SLIP)
+    events = _events(doc)
+    start = _start(doc)
+    head = f"<b>{_e(str(severity).capitalize())}</b> overall (median window SSI {_num(overall.get('ssi'), '.2f')}), " \
+           f"worst window <b>{_e(worst)}</b>"
+    if not events:
+        tail = f"no stick-slip event; moderate or worse during {_pct(share)} of the {duration} log."
+        return f"{head}: {tail}"
+
+    def when(t: Any) -> str:
+        clock = _clock(start, t)
+        return _e(clock) if clock else _duration(t)
+
+    longest = max(events, key=lambda e: (_real(e.get("t_end")) or 0) - (_real(e.get("t_start")) or 0))
+    span = f"from {when(longest.get('t_start'))} to {when(longest.get('t_end'))}"
+    if len(events) == 1:
+        what = f"in one event {span}"
+    else:
+        length = _duration((_real(longest.get("t_end")) or 0) - (_real(longest.get("t_start")) or 0))
+        what = f"in {len(events)} events, the longest ({length}) {span}"
+    return f"{head}: stick-slip (moderate or worse) during {_pct(share)} of the {duration} log, {what}."
+
+
+def _card(key: str, value: str, note: str = "", cls: str = "", style: str = "") -> str:
+    attr = f' style="{style}"' if style else ""
+    return (f'<div class="card {cls}"{attr}><div class="k">{key}</div><div class="v">{value}</div>'
+            f'<div class="n">{note}</div></div>')
+
+
+def _cards(doc: Mapping[str, Any]) -> str:
+    overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
+
+    def severity_card(key: str, label: Any, note: str) -> str:
+        if label is None:
+            return _card(key, "—", note)
+        name = _label(label)
+        fg = "#222" if name in _DARK_TEXT or name == "unknown" else "#fff"
+        return _card(key, _e(label), note, "sev", f"background:{_colour(name)};color:{fg};border-color:{_colour(name)}")
+
+    events = _events(doc)
+    natural = doc.get("natural_period_s")
+    return "".join([
+        severity_card("overall severity", overall.get("severity"), f"median SSI {_num(overall.get('ssi'), '.2f')}"),
+        severity_card("worst window", overall.get("worst"), "highest window class"),
+        _card("stick-slip time", _pct(_share(doc, _STICK_SLIP)), "moderate or worse"),
+        _card("events", str(len(events)), "runs of windows above mild"),
+        _card("period", _num(doc.get("period_s"), ".3g", " s"),
+              f"torque {_num(doc.get('torque_period_s'), '.3g', ' s')} · natural {_num(natural, '.3g', ' s')}"),
+        _card("bit stuck", _pct(overall.get("stick_fraction")), "share of classified time"),
+        _card("warnings", str(len(_list(doc.get("warnings")))), "from reading and estimating"),
+    ])
+
+
+def _kv(rows: Iterable[tuple[str, str]]) -> str:
+    body = "".join(f"<tr><td>{k}</td><td>{v}</td></tr>" for k, v in rows)
+    return f'<table class="kv">{body}</table>'
+
+
+def _summary_table(doc: Mapping[str, Any]) -> str:
+    overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
+    start = _get(doc, "source", "start_time")
+    return _kv([
+        ("source", f"<code>{_e(_get(doc, 'source', 'path'))}</code>"),
+        ("reader", _e(_get(doc, "source", "reader"))),
+        ("start time", _e(start) if start else "— (not in the log)"),
+        ("duration", f"{_duration(doc.get('duration_s'))} ({_num(doc.get('duration_s'), '.6g', ' s')})"),
+        ("samples", _num(doc.get("samples"), ",.0f")),
+        ("sample rate", _num(doc.get("sample_rate_hz"), ".4g", " Hz")),
+        ("overall severity (median window)", _chip(overall.get("severity"))),
+        ("SSI (median window)", _num(overall.get("ssi"), ".3f")),
+        ("worst window", _chip(overall.get("worst"))),
+        ("period from bit speed", _num(doc.get("period_s"), ".4g", " s")),
+        ("period from surface torque", _num(doc.get("torque_period_s"), ".4g", " s")),
+        ("first natural period of the string", _num(doc.get("natural_period_s"), ".4g", " s")),
+        ("stick fraction", _pct(overall.get("stick_fraction"))),
+        ("events", str(len(_events(doc)))),
+        ("warnings", str(len(_list(doc.get("warnings"))))),
+        ("windows", f"{len(_list(doc.get('windows')))} of {_num(_get(doc, 'detector', 'window_s'), 'g', ' s')}"),
+        ("bit speed classified", _e(_get(doc, "detector", "bit_speed_source") or "—")),
+        ("written by", f"drillscope {_e(doc.get('drillscope_version'))}"),
+    ])
+
+
+def _events_table(doc: Mapping[str, Any]) -> str:
+    events = _events(doc)
+    if not events:
+        return '<p class="note">No stick-slip event (two or more consecutive windows above mild).</p>'
+    start = _start(doc)
+    unit = f" ({_zone_name(start.tzinfo, start)})" if start else " [s]"
+    head = (f"<tr><th class=r>#</th><th class=r>start{unit}</th><th class=r>end{unit}</th>"
+            "<th class=r>duration</th><th>worst class</th><th class=r>period [s]</th><th class=r>windows</th></tr>")
+
+    def when(t: Any) -> str:
+        clock = _clock(start, t)
+        if clock is None:
+            return _num(t, ".6g")
+        return f'<span class="nw">{_e(clock)}</span><br><span class="t">t = {_num(t, ".6g")} s</span>'
+
+    rows = []
+    for n, e in enumerate(events, start=1):
+        a, b = _real(e.get("t_start")), _real(e.get("t_end"))
+        rows.append(f"<tr><td class=r>{n}</td><td class=r>{when(e.get('t_start'))}</td>"
+                    f"<td class=r>{when(e.get('t_end'))}</td>"
+                    f"<td class='r nw'>{_duration(b - a) if a is not None and b is not None else '—'}</td>"
+                    f"<td>{_chip(e.get('worst'))}</td><td class=r>{_num(e.get('period_s'), '.4g')}</td>"
+                    f"<td class=r>{_num(e.get('windows'), 'g')}</td></tr>")
+    scroll = " scroll" if len(events) > 15 else ""
+    return f'<div class="tablewrap{scroll}"><table class="events">{head}{"".join(rows)}</table></div>'
+
+
+def _flatten(value: Any, prefix: str = "") -> list[tuple[str, str]]:
+    """Settings as (dotted key, escaped value) rows."""
+    if isinstance(value, Mapping):
+        rows: list[tuple[str, str]] = []
+        for key, item in value.items():
+            rows.extend(_flatten(item, f"{prefix}.{key}" if prefix else str(key)))
+        return rows
+    if isinstance(value, (list, tuple)):
+        shown = ", ".join(_num(v, ".6g") if _real(v) is not None else _e(v) for v in value)
+        return [(_e(prefix), shown or "—")]
+    if isinstance(value, bool):
+        return [(_e(prefix), "yes" if value else "no")]
+    return [(_e(prefix), _num(value, ".6g") if _real(value) is not None else ("—" if value is None else _e(value)))]
+
+
+def _warnings(doc: Mapping[str, Any]) -> str:
+    items = _list(doc.get("warnings"))
+    if not items:
+        return '<p class="note">None: the reader and the estimator repaired nothing.</p>'
+    body = "".join(f"<li>{_e(w)}</li>" for w in items)
+    return f'<ul class="warn">{body}</ul>'
+
+
+def _history(doc: Mapping[str, Any]) -> str:
+    items = _list(doc.get("history"))
+    if not items:
+        return '<p class="note">No history recorded.</p>'
+    return f'<ol class="hist">{"".join(f"<li>{_e(h)}</li>" for h in items)}</ol>'
+
+
+def _log_section(result: Result, anchor: str, heading: str | None) -> str:
+    """One log's part of the page; ``heading`` None when it is the page's only log."""
+    doc = result.summary
+    windows = _windows(doc)
+    start = _start(doc)
+    duration = _real(doc.get("duration_s"))
+    t = result.estimates.get("time_s") if isinstance(result.estimates, Mapping) else None
+    t_arr = np.asarray(t, dtype=float) if t is not None else np.empty(0)
+    lo = float(np.nanmin(t_arr)) if t_arr.size else (float(windows.t0[0]) if windows.t0.size else 0.0)
+    hi = float(np.nanmax(t_arr)) if t_arr.size else (float(windows.t1[-1]) if windows.t1.size else 1.0)
+    if windows.t1.size:
+        lo, hi = min(lo, float(windows.t0[0])), max(hi, float(windows.t1[-1]))
+    if not hi > lo:
+        hi = lo + 1.0
+    span = (lo, hi)
+    axis = _axis_for(duration if duration is not None else hi - lo, start)
+    parts = [f'<section id="{anchor}">']
+    if heading is not None:
+        parts.append(f"<h2>{heading}</h2>")
+    parts.append(f'<p class="verdict">{_verdict(doc)}</p>')
+    parts.append(f'<div class="cards">{_cards(doc)}</div>')
+    if windows.t0.size:
+        parts.append('<div class="panel"><h3>Severity over time (window SSI, coloured by class; events numbered as '
+                     f'in the table below)</h3>{_img(_timeline_png(doc, windows, axis, span), "severity timeline", _WIDTH_IN)}'
+                     f'{_legend(doc)}</div>')
+    else:
+        parts.append('<p class="note">The summary holds no windows: no severity timeline.</p>')
+    signals = _signals_png(result.estimates, windows, axis, span)
+    if signals is not None:
+        parts.append('<div class="panel"><h3>Surface speed and torque, with the estimated bit speed (±2σ band) and '
+                     f'friction torque</h3>{_img(signals, "surface speed and torque with estimates", _WIDTH_IN)}</div>')
+    else:
+        parts.append('<p class="note">The estimates table is empty: no speed and torque figure.</p>')
+    period = (_img(_period_png(doc, windows, axis), "period against the natural period", _HALF_IN)
+              if windows.t0.size else '<p class="note">No windows: no periods.</p>')
+    parts.append('<div class="row"><div class="col">'
+                 f'<div class="panel"><h3>Summary</h3>{_summary_table(doc)}</div>'
+                 f'<div class="panel"><h3>Events</h3>{_events_table(doc)}</div></div><div class="col">'
+                 f'<div class="panel"><h3>Time share per class</h3>'
+                 f'{_img(_histogram_png(doc), "time share per class", _HALF_IN)}</div>'
+                 f'<div class="panel"><h3>Stick-slip period against the natural period</h3>{period}</div>'
+                 '</div></div>')
+    warnings = f'<div class="panel"><h3>Warnings</h3>{_warnings(doc)}</div>'
+    if windows.depth is not None:
+        depth = _img(_depth_png(doc, windows), "severity over depth", _HALF_IN)
+        parts.append(f'<div class="row"><div class="panel"><h3>Severity over depth</h3>{depth}</div>{warnings}</div>')
+    else:
+        parts.append('<p class="note depth">Severity over depth: the windows carry no depth (<code>depth_m</code>), '
+                     'so that figure is left out.</p>')
+        parts.append(warnings)
+    estimator, detector = doc.get("estimator"), doc.get("detector")
+    parts.append('<div class="row">'
+                 f'<div class="panel"><h3>Estimator settings</h3>{_kv(_flatten(estimator)) if estimator else "—"}</div>'
+                 f'<div class="panel"><h3>Detector settings</h3>{_kv(_flatten(detector)) if detector else "—"}</div>'
+                 '</div>')
+    parts.append(f'<div class="panel"><h3>Processing history</h3>{_history(doc)}</div>')
+    parts.append("</section>")
+    return "".join(parts)
+
+
+def _overview(results: Sequence[Result]) -> str:
+    """The fleet overview: totals, one timeline across the logs, one table row per log."""
+    total = sum(_real(r.summary.get("duration_s")) or 0.0 for r in results)
+    events = sum(len(_events(r.summary)) for r in results)
+    worst = [(_get(r.summary, "overall", "worst")) for r in results]
+    ranked = [w for w in worst if w in SEVERITIES]
+    worst_all = max(ranked, key=SEVERITIES.index) if ranked else None
+    stick = sum(_share(r.summary, _STICK_SLIP) * (_real(r.summary.get("duration_s")) or 0.0) for r in results)
+    worst_logs = [r.name for r, w in zip(results, worst) if w == worst_all] if worst_all else []
+    shown = ", ".join(_e(n) for n in worst_logs[:3]) + (f" and {len(worst_logs) - 3} more" if len(worst_logs) > 3 else "")
+    verdict = (f"{len(results)} logs, {_duration(total)} in all: stick-slip (moderate or worse) during "
+               f"{_pct(stick / total) if total > 0 else '—'} of the time, {events} events; worst window "
+               f"<b>{_e(worst_all) if worst_all else '—'}</b>{f' (in {shown})' if worst_all else ''}.")
+    head = ("<tr><th>log</th><th>start</th><th class=r>duration</th><th>overall</th><th>worst</th>"
+            "<th class=r>SSI</th><th class=r>period [s]</th><th class=r>stick fraction</th>"
+            "<th class=r>stick-slip time</th><th class=r>events</th><th class=r>warnings</th></tr>")
+    rows = []
+    for i, r in enumerate(results, start=1):
+        doc = r.summary
+        start = _get(doc, "source", "start_time")
+        rows.append(f'<tr><td><a href="#log-{i}">{_e(r.name)}</a></td><td>{_e(start) if start else "—"}</td>'
+                    f"<td class=r>{_duration(doc.get('duration_s'))}</td><td>{_chip(_get(doc, 'overall', 'severity'))}</td>"
+                    f"<td>{_chip(_get(doc, 'overall', 'worst'))}</td><td class=r>{_num(_get(doc, 'overall', 'ssi'), '.2f')}</td>"
+                    f"<td class=r>{_num(doc.get('period_s'), '.4g')}</td>"
+                    f"<td class=r>{_pct(_get(doc, 'overall', 'stick_fraction'))}</td>"
+                    f"<td class=r>{_pct(_share(doc, _STICK_SLIP))}</td><td class=r>{len(_events(doc))}</td>"
+                    f"<td class=r>{len(_list(doc.get('warnings')))}</td></tr>")
+    legend = "".join(f"<span>{_swatch(k)}{k}</span>" for k in LABELS)
+    return ('<section id="overview">'
+            f'<p class="verdict">{verdict}</p>'
+            f'<div class="panel"><h3>Severity of every window, all logs</h3>'
+            f'{_img(_overview_png(results), "severity timeline of all logs", _WIDTH_IN)}'
+            f'<div class="legend">{legend}</div></div>'
+            f'<div class="panel"><h3>Logs</h3><div class="tablewrap"><table>{head}{"".join(rows)}</table></div></div>'
+            "</section>")
+
+
+def render_report(results: Sequence[Result], *, title: str | None = None) -> str:
+    """The post-well report as one self-contained HTML page.
+
+    Parameters
+    ----------
+    results : sequence of Result
+        One or more analysed logs. They are shown ordered by start time
+        (:func:`order_results`): logs with a start time first, earliest first; the others
+        after them, in the given order.
+    title : str, optional
+        The page title (default: ``Stick-slip report: <name>``, or ``... <n> logs``).
+
+    Returns
+    -------
+    str
+        The HTML, with every figure embedded as a base64 PNG and no external reference.
+    """
+    if not results:
+        raise ValueError("render_report needs at least one result")
+    ordered = order_results(results)
+    if title is None:
+        title = f"Stick-slip report: {ordered[0].name}" if len(ordered) == 1 else f"Stick-slip report: {len(ordered)} logs"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f'<meta name="generator" content="drillscope {_e(__version__)}">',
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body><main>",
+        f"<h1>{_e(title)}</h1>",
+    ]
+    if len(ordered) == 1:
+        doc = ordered[0].summary
+        parts.append(f'<p class="sub">{_e(_get(doc, "source", "path"))} · {_duration(doc.get("duration_s"))} · '
+                     f'{_num(doc.get("sample_rate_hz"), ".4g", " Hz")} · drillscope {_e(__version__)}</p>')
+        parts.append(_log_section(ordered[0], "log-1", None))
+    else:
+        links = " · ".join(f'<a href="#log-{i}">{_e(r.name)}</a>' for i, r in enumerate(ordered, start=1))
+        parts.append(f'<p class="sub">Logs, by start time: {links} · drillscope {_e(__version__)}</p>')
+        parts.append(_overview(ordered))
+        for i, r in enumerate(ordered, start=1):
+            parts.append(_log_section(r, f"log-{i}", f"{i}. {_e(r.name)}"))
+    parts.append("</main></body></html>\n")
+    return "\n".join(parts)

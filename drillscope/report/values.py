@@ -1,0 +1,182 @@
+"""Values of a summary as the report shows them: accessors that tolerate any malformed
+document (null, text, NaN or a missing level read as missing), number, share, duration and
+clock-time formatting, the window labels and their colours (:data:`COLOURS`), and the
+per-window arrays of one log.
+
+Every string taken from a summary is escaped (:func:`_e`; logs are untrusted).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from dataclasses import dataclass
+from datetime import datetime, timedelta, timezone, tzinfo
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from ..detect import SEVERITIES
+
+#: One colour per window label: the severity classes from green to dark red, the labels of
+#: unclassified windows in neutral greys.
+COLOURS: dict[str, str] = {
+    "none": "#3b9c4f",
+    "mild": "#f2c12e",
+    "moderate": "#f07f1f",
+    "severe": "#d7301f",
+    "critical": "#6e0a0a",
+    "stopped": "#8f969e",
+    "gap": "#d5d9de",
+    "unsettled": "#aebccb",
+}
+_UNKNOWN_COLOUR = "#eeeeee"
+_DARK_TEXT = {"mild", "moderate", "gap", "unsettled"}  # labels whose colour takes dark text
+_STICK_SLIP = SEVERITIES[2:]  # moderate or worse: what makes an event
+
+
+# --------------------------------------------------------------------------- values
+
+
+def _real(x: Any) -> float | None:
+    """A finite float, or None (for null, text, booleans, NaN and infinities)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _get(doc: Any, *keys: str) -> Any:
+    """``doc[k1][k2]...``, or None where a level is missing or not a mapping."""
+    for key in keys:
+        if not isinstance(doc, Mapping):
+            return None
+        doc = doc.get(key)
+    return doc
+
+
+def _list(x: Any) -> list[Any]:
+    return list(x) if isinstance(x, (list, tuple)) else []
+
+
+def _e(x: Any) -> str:
+    """Escaped text of any value from a summary."""
+    return html.escape(str(x), quote=True)
+
+
+def _num(x: Any, fmt: str = ".3g", unit: str = "") -> str:
+    """A number formatted and escaped; a dash for null; other values shown escaped."""
+    value = _real(x)
+    if value is not None:
+        return f"{value:{fmt}}{unit}"
+    return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else _e(x)
+
+
+def _pct(x: Any) -> str:
+    value = _real(x)
+    return "—" if value is None else f"{100 * value:.0f} %"
+
+
+def _duration(seconds: Any) -> str:
+    """A span for people: ``42.5 s``, ``12 min 05 s``, ``3 h 20 min``, ``2 d 04 h``."""
+    s = _real(seconds)
+    if s is None:
+        return "—"
+    if s < 0:
+        return "−" + _duration(-s)
+    if s < 100:
+        return f"{s:.3g} s"
+    if s < 3600:
+        m, r = divmod(int(round(s)), 60)
+        return f"{m} min {r:02d} s"
+    if s < 86400 * 2:
+        h, r = divmod(int(round(s / 60)), 60)
+        return f"{h} h {r:02d} min"
+    d, r = divmod(int(round(s / 3600)), 24)
+    return f"{d} d {r:02d} h"
+
+
+def _start(doc: Mapping[str, Any]) -> datetime | None:
+    """The log's start time (timezone-aware; naive ISO strings taken as UTC), or None when
+    it is null or not ISO 8601."""
+    text = _get(doc, "source", "start_time")
+    if not isinstance(text, str) or not text:
+        return None
+    try:
+        when = datetime.fromisoformat(text.strip().replace("Z", "+00:00"))
+    except ValueError:
+        return None
+    return when if when.tzinfo else when.replace(tzinfo=timezone.utc)
+
+
+def _zone_name(tz: tzinfo | None, when: datetime) -> str:
+    offset = when.utcoffset() if tz else None
+    if not offset:
+        return "UTC"
+    minutes = int(offset.total_seconds() // 60)
+    sign = "+" if minutes >= 0 else "−"
+    return f"UTC{sign}{abs(minutes) // 60:02d}:{abs(minutes) % 60:02d}"
+
+
+def _clock(start: datetime | None, t: Any) -> str | None:
+    s = _real(t)
+    if start is None or s is None:
+        return None
+    try:
+        return (start + timedelta(seconds=s)).strftime("%Y-%m-%d %H:%M:%S")
+    except OverflowError:
+        return None
+
+
+def _label(x: Any) -> str:
+    """A window label known to the report, or ``"unknown"``."""
+    return x if isinstance(x, str) and x in COLOURS else "unknown"
+
+
+def _colour(label: Any) -> str:
+    return COLOURS.get(label, _UNKNOWN_COLOUR) if isinstance(label, str) else _UNKNOWN_COLOUR
+
+
+def _thresholds(doc: Mapping[str, Any]) -> list[float]:
+    """The SSI lower bounds of mild ... critical from the detector settings (the defaults
+    where missing)."""
+    found = _get(doc, "detector", "thresholds")
+    default = (0.2, 0.5, 1.0, 1.5)
+    values = [_real(_get(found, k)) for k in SEVERITIES[1:]] if isinstance(found, Mapping) else []
+    return [v if v is not None else d for v, d in zip(values, default)] if values else list(default)
+
+
+@dataclass(frozen=True)
+class _Windows:
+    """Per-window arrays of one log (NaN where a value is null)."""
+
+    t0: np.ndarray
+    t1: np.ndarray
+    label: list[str]
+    ssi: np.ndarray
+    period: np.ndarray
+    torque_period: np.ndarray
+    depth: np.ndarray | None  # None when no window has a depth
+
+
+def _windows(doc: Mapping[str, Any]) -> _Windows:
+    rows = [w for w in _list(doc.get("windows")) if isinstance(w, Mapping)]
+    rows = [w for w in rows if _real(w.get("t_start")) is not None and _real(w.get("t_end")) is not None]
+
+    def col(key: str) -> np.ndarray:
+        return np.array([v if (v := _real(w.get(key))) is not None else np.nan for w in rows], dtype=float)
+
+    depth = col("depth_m")
+    return _Windows(col("t_start"), col("t_end"), [_label(w.get("severity")) for w in rows], col("ssi"),
+                    col("period_s"), col("torque_period_s"), depth if np.isfinite(depth).any() else None)
+
+
+def _events(doc: Mapping[str, Any]) -> list[Mapping[str, Any]]:
+    return [e for e in _list(doc.get("events")) if isinstance(e, Mapping)]
+
+
+def _share(doc: Mapping[str, Any], labels: Iterable[str]) -> float:
+    fractions = doc.get("severity_fraction")
+    if not isinstance(fractions, Mapping):
+        return 0.0
+    return float(sum(_real(fractions.get(k)) or 0.0 for k in labels))
