@@ -91,12 +91,12 @@ def window_depths(log: Log, windows: list[dict[str, Any]]) -> tuple[str | None, 
     role = next((r for r in DEPTH_ROLES if r in log), None)
     if role is None:
         return None, []
-    depth, t = log[role], log.time
+    depth = log[role]
     depths = []
-    for w in windows:
-        lo, hi = np.searchsorted(t, [w["t_start"], w["t_end"]])
+    for lo, hi in np.searchsorted(log.time, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
         part = depth[lo:hi]
-        depths.append(float(np.median(part[np.isfinite(part)])) if np.isfinite(part).any() else math.nan)
+        part = part[np.isfinite(part)]
+        depths.append(float(np.median(part)) if part.size else math.nan)
     return role, depths
 
 

@@ -436,12 +436,10 @@ def analyze(
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
     from .scenario import Noise
-    from .viewer import SINKS, preflight
+    from .viewer import preflight
 
     if table_format not in TABLE_FORMATS:
         raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
-    if viewer not in SINKS:  # before the checks that depend on it
-        raise ParameterError(f"--viewer {viewer!r} is unknown; use one of {', '.join(SINKS)}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")

@@ -3,8 +3,7 @@
 One function, :func:`run`, serves every fleet-sized job (many logs, simulator sweeps). A task
 that fails does not stop the others: each task's outcome carries its value or its error
 sentence. The local pool forks its workers from a forkserver that has already imported the
-modules named in ``preload`` (drillscope and its numba kernels), so a worker starts in
-milliseconds rather than re-importing everything. A Dask cluster is used when a scheduler
+modules named in ``preload``, so a worker does not import those again. A Dask cluster is used when a scheduler
 address is given (``--scheduler`` or the ``DRILLSCOPE_SCHEDULER`` environment variable);
 its workers and its scheduler must be able to import drillscope, and the files they read
 and write must be where they can see them (a shared file system, or the same machine).
