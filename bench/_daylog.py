@@ -36,20 +36,26 @@ def day_surface(hours: float, rate: float = 100.0, seed: int = 1) -> tuple[np.nd
     return np.arange(n) / rate, speed, torque
 
 
-def make_day_logs(folder: Path, hours: float, rate: float = 100.0) -> tuple[Path, Path, int]:
-    """``day.csv`` and ``day.mcap`` in ``folder`` (:func:`day_surface`)."""
+def write_vendor_csv(path: Path, t: np.ndarray, speed: np.ndarray, torque: np.ndarray) -> None:
+    """The vendor-style CSV export of a run (module notes)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    n = t.size
+    table = pa.table({"TIME (s)": t, "TD_RPM (rpm)": speed * 60 / (2 * np.pi), "TQ (kft.lbf)": torque / 1355.8179483314004,
+                      "HKLD (klbf)": np.full(n, 210.0) + 0.01 * (np.arange(n) % 100)})
+    pacsv.write_csv(table, path)
+
+
+def make_day_logs(folder: Path, hours: float, rate: float = 100.0) -> tuple[Path, Path, int]:
+    """``day.csv`` and ``day.mcap`` in ``folder`` (:func:`day_surface`)."""
     from drillscope.formats import writer_for
     from drillscope.log import Channel, Log
 
     t, speed, torque = day_surface(hours, rate)
     n = t.size
     csv = folder / "day.csv"
-    table = pa.table({"TIME (s)": t, "TD_RPM (rpm)": speed * 60 / (2 * np.pi), "TQ (kft.lbf)": torque / 1355.8179483314004,
-                      "HKLD (klbf)": np.full(n, 210.0) + 0.01 * (np.arange(n) % 100)})
-    pacsv.write_csv(table, csv)
+    write_vendor_csv(csv, t, speed, torque)
     mcap = folder / "day.mcap"
     log = Log(time=t, channels={"surface_speed": Channel(speed, "rad/s", "", "rad/s"),
                                 "surface_torque": Channel(torque, "N·m", "", "N·m")})

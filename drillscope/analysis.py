@@ -21,11 +21,12 @@ import numpy as np
 from . import __version__
 from .detect import Detection, DetectorSettings, detect, natural_period
 from .errors import FormatError
-from .estimation import Estimates, estimate
+from .estimation import Estimates, EstimatorSettings, estimate
 from .log import Log
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
 from .scenario import Noise
+from .strided import stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
 
@@ -59,7 +60,7 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     bit = log["downhole_speed"] if measured else est["bit_speed"]
     # a string turning the other way (negative speeds and torque) is classified as turning forwards
     surface, torque = est["surface_speed"], est["surface_torque"]
-    if np.nanmedian(surface[:: max(1, surface.size // 1_000_000)]) < 0:
+    if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
@@ -67,6 +68,18 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
+
+
+#: Surface-speed samples whose median tells the turning direction, at most.
+DIRECTION_POINTS = 1_000_000
+
+
+def turns_backwards(surface_speed: np.ndarray) -> bool:
+    """Whether the median surface speed (over every ``s``-th sample,
+    :func:`drillscope.strided.stride_for` with :data:`DIRECTION_POINTS`) is negative."""
+    s = stride_for(surface_speed.size, DIRECTION_POINTS)
+    with np.errstate(invalid="ignore"):
+        return bool(np.nanmedian(surface_speed[::s]) < 0) if np.isfinite(surface_speed[::s]).any() else False
 
 
 def _clean(value: Any) -> Any:
@@ -85,64 +98,85 @@ def _clean(value: Any) -> Any:
 DEPTH_ROLES = ("bit_depth", "hole_depth")
 
 
-def window_depths(log: Log, windows: list[dict[str, Any]]) -> tuple[str | None, list[float]]:
-    """The median depth [m] in each window, from ``bit_depth`` (else ``hole_depth``); the role
-    used, or None (and no depths) when the log has neither."""
-    role = next((r for r in DEPTH_ROLES if r in log), None)
-    if role is None:
-        return None, []
-    depth = log[role]
+def window_depths(t: np.ndarray, depth: np.ndarray, windows: list[dict[str, Any]]) -> list[float]:
+    """The median finite ``depth`` [m] over the samples ``t_start <= t < t_end`` of each
+    window (NaN where there is none)."""
     depths = []
-    for lo, hi in np.searchsorted(log.time, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
+    for lo, hi in np.searchsorted(t, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
         part = depth[lo:hi]
         part = part[np.isfinite(part)]
         depths.append(float(np.median(part)) if part.size else math.nan)
-    return role, depths
+    return depths
 
 
-def summary(analysis: Analysis) -> dict[str, Any]:
-    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
-    log, est, det = analysis.log, analysis.estimates, analysis.detection
-    t = log.time
-    duration = float(t[-1] - t[0]) if t.size else 0.0
-    step = est.settings.median_step
+def depth_role(log: Any) -> str | None:
+    """The channel window depths come from: ``bit_depth``, else ``hole_depth``, else None."""
+    return next((r for r in DEPTH_ROLES if r in log), None)
+
+
+def source_entry(log: Any) -> dict[str, Any]:
+    """The ``source`` entry of a summary, from a :class:`~drillscope.log.Log` or a
+    :class:`~drillscope.chunks.ChunkedLog`."""
+    return {
+        "path": log.source,
+        "reader": log.reader,
+        "start_time": log.start_time.isoformat() if log.start_time else None,
+        "channels": [{"role": role, "source_name": ch.source_name, "source_unit": ch.source_unit,
+                      "unit": ch.unit, "conversion": ch.conversion}
+                     for role, ch in log.channels.items()],
+    }
+
+
+def document(*, source: dict[str, Any], samples: int, duration: float, warnings: list[str], history: list[str],
+             gaps: list[tuple[float, float]], rotating: list[tuple[float, float]], settings: EstimatorSettings,
+             counts: dict[str, int], string_source: str, detection: Detection, bit_speed_source: str,
+             depth: tuple[str, list[float]] | None) -> dict[str, Any]:
+    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)
+    from its parts: ``warnings`` are the reader's and the estimator's, ``history`` the
+    reader's, ``depth`` the depth channel's role and each window's depth."""
+    det = detection
+    step = settings.median_step
     doc = {
         "schema": SCHEMA,
         "drillscope_version": __version__,
-        "source": {
-            "path": log.source,
-            "reader": log.reader,
-            "start_time": log.start_time.isoformat() if log.start_time else None,
-            "channels": [{"role": role, "source_name": ch.source_name, "source_unit": ch.source_unit,
-                          "unit": ch.unit, "conversion": ch.conversion}
-                         for role, ch in log.channels.items()],
-        },
-        "samples": len(log),
+        "source": source,
+        "samples": samples,
         "duration_s": duration,
         "sample_rate_hz": 1.0 / step if step > 0 else None,
-        "warnings": [*log.warnings, *est.warnings],
-        "history": [*log.history,
-                    f"estimated: {est.settings.model} model, {'RTS smoother' if est.settings.smoother else 'causal filter'}, "
-                    f"string {analysis.string_source}",
+        "warnings": warnings,
+        "history": [*history,
+                    f"estimated: {settings.model} model, {'RTS smoother' if settings.smoother else 'causal filter'}, "
+                    f"string {string_source}",
                     f"detected: {det.window_s:g} s windows"],
-        "estimator": {**est.settings.as_dict(), "string": analysis.string_source, "counts": est.counts},
-        "detector": {**det.settings.as_dict(), "window_s": det.window_s,
-                     "bit_speed_source": analysis.bit_speed_source},
+        "estimator": {**settings.as_dict(), "string": string_source, "counts": counts},
+        "detector": {**det.settings.as_dict(), "window_s": det.window_s, "bit_speed_source": bit_speed_source},
         "overall": det.overall,
         "period_s": det.period_s,
         "torque_period_s": det.torque_period_s,
         "natural_period_s": det.natural_period_s,
         "severity_fraction": det.severity_fraction,
         "events": det.events,
-        "gaps": [list(g) for g in log.gaps],
-        "rotating": [list(r) for r in log.rotating],
+        "gaps": [list(g) for g in gaps],
+        "rotating": [list(r) for r in rotating],
         "windows": det.windows,
     }
-    role, depths = window_depths(log, det.windows)
-    if role is not None:
-        doc["depth_source"] = role
-        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(det.windows, depths)]
+    if depth is not None:
+        doc["depth_source"] = depth[0]
+        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(det.windows, depth[1])]
     return _clean(doc)
+
+
+def summary(analysis: Analysis) -> dict[str, Any]:
+    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
+    log, est, det = analysis.log, analysis.estimates, analysis.detection
+    t = log.time
+    role = depth_role(log)
+    return document(
+        source=source_entry(log), samples=len(log), duration=float(t[-1] - t[0]) if t.size else 0.0,
+        warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
+        settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
+        bit_speed_source=analysis.bit_speed_source,
+        depth=None if role is None else (role, window_depths(t, log[role], det.windows)))
 
 
 def _write_table(est: Estimates, path: Path, fmt: str) -> None:

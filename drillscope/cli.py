@@ -9,6 +9,7 @@ the commands so that ``drillscope --help`` stays fast.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 from functools import wraps
@@ -418,6 +419,7 @@ def analyze(
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
+    chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
     force: bool = typer.Option(False, "--force", help="Replace existing output folders."),
@@ -443,6 +445,7 @@ def analyze(
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
+    chunk_s = _chunk_length(chunk)
     logs, pattern = _expand(logs)
     fleet_run = pattern or len(logs) > 1  # one folder per log under --out, and fleet.json
     stems = [p.stem for p in logs]
@@ -468,7 +471,7 @@ def analyze(
     options = AnalyzeOptions(
         string=load_string(string), string_source=str(string) if string else "paper", model=model,
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
-        table_format=table_format, force=force, report=report, viewer=viewer, url=url)
+        table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
     batch = [AnalyzeJob(path.absolute(), target, read, options, str(path)) for path, target in zip(logs, targets)]
     address = pool.scheduler_address(scheduler)
@@ -497,11 +500,28 @@ def analyze(
         typer.echo(f"drillscope: error: {o.error}", err=True)
     if failed:
         raise typer.Exit(1 if any(o.internal for _, o in failed) else 2)
-    if viewer == "serve":  # one log, analysed in this process
+    if viewer == "serve" and "analysis" in outcomes[0].value:  # type: ignore[operator]  # one whole log, analysed here
         from .viewer import log_analysis
 
         value = outcomes[0].value
         _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem)  # type: ignore[index]
+
+
+def _chunk_length(value: Optional[str]) -> Optional[float]:
+    """``--chunk``: None (by file size), 0 (off) or a length [s]."""
+    from .errors import ParameterError
+
+    if value is None or value == "auto":
+        return None
+    if value == "off":
+        return 0.0
+    try:
+        seconds = float(value)
+    except ValueError:
+        seconds = math.nan
+    if not 120 <= seconds < 1e9:
+        raise ParameterError(f"--chunk {value!r} is impossible; give a length of at least 120 s, auto or off.")
+    return seconds
 
 
 def _serve(send: Callable[[Any], None], name: str) -> None:

@@ -43,10 +43,12 @@ import numpy as np
 
 from .errors import ParameterError
 from .params import DrillString
+from .strided import median_step
 from .tomlio import read_toml
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
-           "natural_period", "severity_of", "dominant_period"]
+           "natural_period", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
+           "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise"]
 
 SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
 #: Every window label: a severity class, or why the window is not classified.
@@ -243,11 +245,15 @@ def _median(values: list[float | None]) -> float | None:
     return float(np.median(v)) if v else None
 
 
-def _block_index(t: np.ndarray, x: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
-    """(max − min) / mean of ``x`` in consecutive ``length`` blocks from ``t[0]``; the block
-    start times and the values (NaN where a block has fewer than two samples or a
-    non-positive mean). Missing samples are left out."""
-    starts = np.arange(t[0], t[-1], length)
+def _block_index(t: np.ndarray, x: np.ndarray, length: float, origin: float,
+                 start: float) -> tuple[np.ndarray, np.ndarray]:
+    """(max − min) / mean of ``x`` in the blocks ``[origin + k·length, origin + (k+1)·length)``
+    that start from ``start`` on and before ``t[-1]``; the block start times and the values
+    (NaN where a block has fewer than two samples or a non-positive mean). Missing samples
+    are left out."""
+    first = max(0, int(np.ceil((start - origin) / length - 1e-9)))
+    last = int(np.ceil((t[-1] - origin) / length - 1e-9))
+    starts = origin + length * np.arange(first, max(first + 1, last))
     idx = np.searchsorted(t, starts)
     ok = np.isfinite(x)
     hi = np.maximum.reduceat(np.where(ok, x, -np.inf), idx)
@@ -301,15 +307,19 @@ def _overlaps(a: float, b: float, spans: list[tuple[float, float]]) -> float:
     return float(sum(max(0.0, min(b, y) - max(a, x)) for x, y in spans))
 
 
-def _choose_window(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, settings: DetectorSettings,
-                   natural: float) -> tuple[float, float | None]:
-    """Window length: ``periods`` times the median period of the provisional windows that
-    are mostly usable (nine tenths rotating and settled; the rest is left out) and swing at
-    least as much as ``mild``."""
-    if settings.window_s is not None:
-        return settings.window_s, None
-    edges = _edges(t[0], t[-1], _PROVISIONAL_WINDOW)
+def provisional_edges(t0: float, t1: float) -> np.ndarray:
+    """Edges [s] of the provisional windows that choose the window length."""
+    return _edges(t0, t1, _PROVISIONAL_WINDOW)
+
+
+def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edges: np.ndarray,
+                        settings: DetectorSettings) -> list[float | None]:
+    """Periods [s] of the provisional windows between ``edges`` that are mostly usable (nine
+    tenths rotating and settled; the rest is left out) and swing at least as much as
+    ``mild`` (``None`` where such a window shows no period). The arrays cover the samples
+    from ``edges[0]`` on; the last window takes the rest."""
     idx = np.searchsorted(t, edges)
+    idx[-1] = t.size
     periods = []
     for a, b in zip(idx[:-1], idx[1:]):
         ok = usable[a:b]
@@ -318,8 +328,36 @@ def _choose_window(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, settings:
             continue
         if (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
             periods.append(dominant_period(t[a:b][ok], x))
+    return periods
+
+
+def window_length(periods: list[float | None], settings: DetectorSettings, natural: float) -> tuple[float, float | None]:
+    """Window length [s]: the configured one, else ``periods`` times the median of the
+    provisional windows' periods (the natural period when there is none); and that median."""
+    if settings.window_s is not None:
+        return settings.window_s, None
     period = _median(periods)
     return float(np.ceil(settings.periods * (period or natural))), period
+
+
+def sample_masks(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
+                 steady_std: float | None, settings: DetectorSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample: settled (a known bit speed, not unsettled) and stopped (the rotary below
+    ``rotating_speed``; a missing sample is not a stop)."""
+    with np.errstate(invalid="ignore"):
+        stopped = np.abs(surface_speed) < settings.rotating_speed
+    if bit_speed_std is None:
+        return np.isfinite(bit_speed), stopped
+    reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
+    return bit_speed_std <= UNSETTLED_STD * reference, stopped
+
+
+def check_lengths(window: float, settings: DetectorSettings, step: float) -> None:
+    """Refuse a window or short window shorter than two sample steps ``step`` [s]."""
+    for name, value in (("window", window), ("short window", settings.short_window_s)):
+        if not (np.isfinite(value) and value >= 2 * step):
+            raise ParameterError(f"the {name} of {value:g} s is impossible for this log (samples every {step:g} s); "
+                                 "give a finite length of at least two sample steps.")
 
 
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
@@ -352,26 +390,35 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     settings : DetectorSettings, optional
     """
     settings = settings or DetectorSettings()
-    gaps = gaps or []
-    with np.errstate(invalid="ignore"):
-        stopped = np.abs(surface_speed) < settings.rotating_speed  # a missing sample is not a stop
-    if bit_speed_std is None:
-        settled = np.isfinite(bit_speed)
-    else:
-        reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
-        settled = bit_speed_std <= UNSETTLED_STD * reference
-    window, _ = _choose_window(t, bit_speed, settled & ~stopped, settings, natural_period_s)
-    step = float(np.median(np.diff(t[:: max(1, t.size // 200_000)]))) if t.size > 1 else 1.0
-    for name, value in (("window", window), ("short window", settings.short_window_s)):
-        if not (np.isfinite(value) and value >= 2 * step):
-            raise ParameterError(f"the {name} of {value:g} s is impossible for this log (samples every {step:g} s); "
-                                 "give a finite length of at least two sample steps.")
-    edges = _edges(t[0], t[-1], window)
+    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    periods = ([] if settings.window_s is not None else
+               provisional_periods(t, bit_speed, settled & ~stopped, provisional_edges(t[0], t[-1]), settings))
+    window, _ = window_length(periods, settings, natural_period_s)
+    check_lengths(window, settings, median_step(t) if t.size > 1 else 1.0)
+    windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
+                               _edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
+                               restart_gap=restart_gap, settings=settings)
+    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]))
+
+
+def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
+    """Edges [s] of the detection windows of a log from ``t0`` to ``t1`` (the last window
+    takes the remainder)."""
+    return _edges(t0, t1, window)
+
+
+def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray,
+                     settled: np.ndarray, stopped: np.ndarray, edges: np.ndarray, *, origin: float,
+                     gaps: list[tuple[float, float]], restart_gap: float,
+                     settings: DetectorSettings) -> list[dict[str, Any]]:
+    """The windows between ``edges`` (keys as in docs/formats.md). The arrays cover the
+    samples from ``edges[0]`` on (the last window takes the rest); the surface-only indices'
+    blocks are counted from ``origin``, the log start [s]."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     blocks = settings.short_window_s
-    torque_blocks = _block_index(t, surface_torque, blocks)
-    rpm_blocks = _block_index(t, surface_speed, blocks)
+    torque_blocks = _block_index(t, surface_torque, blocks, origin, float(edges[0]))
+    rpm_blocks = _block_index(t, surface_speed, blocks, origin, float(edges[0]))
     stats = _window_stats(idx, bit_speed, surface_speed, settled, stopped, settings.stick_speed)
     windows: list[dict[str, Any]] = []
     for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
@@ -409,10 +456,10 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
                      bit_speed_mean=None, bit_speed_max=None, max_surface_ratio=None, torque_index=None,
                      rpm_index=None)
         windows.append(w)
-    return _summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]))
+    return windows
 
 
-def _summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
+def summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
                duration: float) -> Detection:
     classified = [w for w in windows if w["severity"] in SEVERITIES]
     lengths = np.array([w["t_end"] - w["t_start"] for w in classified])

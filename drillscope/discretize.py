@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._numba import njit
+from .strided import median_step
 
 __all__ = ["Discrete", "discretize", "step_classes", "STEP_RESOLUTION"]
 
@@ -100,7 +101,7 @@ def _classify(t, quantum, nominal, restart_gap):  # type: ignore[no-untyped-def]
     return classes, ticks
 
 
-def step_classes(t: np.ndarray, restart_gap: float) -> tuple[np.ndarray, np.ndarray, float]:
+def step_classes(t: np.ndarray, restart_gap: float, median: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Classify the steps of a time axis for discretisation.
 
     Parameters
@@ -109,6 +110,9 @@ def step_classes(t: np.ndarray, restart_gap: float) -> tuple[np.ndarray, np.ndar
         Sample times [s], increasing.
     restart_gap : float
         Steps longer than this [s] restart the filter.
+    median : float, optional
+        The median step [s] (:func:`drillscope.strided.median_step` of ``t`` by default;
+        a chunk of a log takes the whole log's).
 
     Returns
     -------
@@ -123,8 +127,8 @@ def step_classes(t: np.ndarray, restart_gap: float) -> tuple[np.ndarray, np.ndar
     t = np.ascontiguousarray(t, dtype=np.float64)
     if t.size < 2:
         return np.full(t.size, -1, dtype=np.int32), np.array([1.0]), 1.0
-    at = np.arange(1, t.size, max(1, t.size // 200_000))  # a median needs no more steps
-    median = float(np.median(t[at] - t[at - 1]))
+    if median is None:
+        median = median_step(t)
     quantum = median * STEP_RESOLUTION
     nominal = int(round(1.0 / STEP_RESOLUTION))
     classes, ticks = _classify(t, quantum, nominal, restart_gap)

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from . import strided
 from .discretize import discretize, step_classes
 from .errors import FormatError, ParameterError
 from .kalman import kalman_filter, rts_smoother, steady_state
@@ -40,7 +41,7 @@ from .scenario import Noise
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
+__all__ = ["estimate", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
 FRICTION_TIME = 400.0
@@ -139,6 +140,12 @@ class Estimates:
         of samples without any measurement that last longer than the restart gap: the
         estimates there are NaN and the filter restarts after each, as after a gap in
         the time axis.
+    starts : ndarray of int64
+        Samples where the filter (re)starts (the first sample, after gaps and blind runs).
+    propagated : ndarray of int64
+        Samples whose covariance was propagated (the filter not at its steady state).
+    irregular : ndarray of int64
+        Samples reached by a step other than the median one (and not a restart).
     """
 
     columns: dict[str, np.ndarray]
@@ -146,6 +153,9 @@ class Estimates:
     counts: dict[str, int]
     warnings: list[str] = field(default_factory=list)
     blind: list[tuple[float, float]] = field(default_factory=list)
+    starts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    propagated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     units = COLUMNS
 
@@ -253,6 +263,29 @@ def _first_finite(x: np.ndarray, start: int, stop: int) -> float:
     return float(seg[ok[0]]) if ok.size else 0.0
 
 
+def weights(string: DrillString, model: str, measured: tuple[str, ...], levels: Noise, median: float,
+            friction_q: float | None = None,
+            friction_rate_q: float | None = None) -> tuple[float, float, np.ndarray, float]:
+    """The estimator's weights (module notes): friction random-walk intensity [N²·m²/s], its
+    drift's [N²·m²/s³], the discrete measurement variances of the ``measured`` channels,
+    and the input (torque) noise standard deviation [N·m]; ``levels`` are the sensor-noise
+    levels and ``median`` the median step [s]."""
+    if model == "chain":
+        q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
+        q_rate = friction_rate_q if friction_rate_q is not None else (string.wob * string.R) ** 2 / FRICTION_RATE_TIME**3
+        sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
+        R = np.array([max(sd[r], NOISE_FLOOR[r]) ** 2 for r in measured])
+        return q, q_rate, R, max(levels.torque, NOISE_FLOOR["surface_torque"])
+    q = friction_q if friction_q is not None else PAPER_Q
+    return q, 0.0, np.full(len(measured), PAPER_R / median), 0.0
+
+
+def measured_roles(sm: StateModel, channels: Any) -> tuple[str, ...]:
+    """The channels the estimator measures of those in ``channels`` (a log): speed, and the
+    angle when the model has it; the angle alone without speed."""
+    return tuple(r for r in sm.measured if r in channels) if "surface_speed" in channels else ("surface_angle",)
+
+
 def estimate(
     log: Log,
     string: DrillString | None = None,
@@ -264,6 +297,7 @@ def estimate(
     friction_rate_q: float | None = None,
     restart_gap: float | None = None,
     use_angle: bool = True,
+    median_step: float | None = None,
 ) -> Estimates:
     """Estimate bit speed, bit-rock torque and twist from a log's surface channels.
 
@@ -290,6 +324,9 @@ def estimate(
         Default 5 s, or five median steps of a log sampled more slowly than every second.
     use_angle : bool
         Measure ``surface_angle`` when the log has it.
+    median_step : float, optional
+        The log's median step [s] (measured on ``log`` by default; a chunk of a long log
+        takes the whole log's, so that it is discretised alike).
 
     Returns
     -------
@@ -329,9 +366,7 @@ def estimate(
                               "null value, or map another one.")
 
     sm = state_model(string, model, angle=angle)
-    measured = tuple(r for r in sm.measured if r in log)
-    if not has_speed:  # angle only: drop the speed measurement row
-        measured = ("surface_angle",)
+    measured = measured_roles(sm, log)
     if modes := unobservable_modes(sm.A, np.stack([sm.row(r) for r in measured])):
         fix = ("check the string parameters (a near-zero stiffness or inertia hides modes)" if has_speed
                else "add the surface_speed channel")
@@ -339,30 +374,23 @@ def estimate(
                           f"({len(modes)} hidden modes); {fix}.")
     idx = np.array([sm.states.index(r) for r in measured], dtype=np.int64)
 
+    if median_step is None:
+        median_step = strided.median_step(t)
     if restart_gap is None:  # the default, and at least five steps of a slowly sampled log
-        at = np.arange(1, t.size, max(1, t.size // 200_000))
-        restart_gap = max(RESTART_GAP, 5.0 * float(np.median(t[at] - t[at - 1])))
-    classes, steps, median = step_classes(t, restart_gap)
+        restart_gap = max(RESTART_GAP, 5.0 * median_step)
+    classes, steps, median = step_classes(t, restart_gap, median_step)
     if restart_gap <= 2.0 * median:
         raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
                              f"({median:g} s each); give a longer one.")
 
-    measured_noise = sensor_noise(log)  # zero only for a constant channel: then the floor below
     given = noise or Noise()
+    wanted = (given.speed, given.torque, given.angle if angle else 1.0)
+    # zero only for a constant channel: then the floor below
+    measured_noise = sensor_noise(log) if min(wanted) <= 0 else given
     levels = Noise(*(g if g > 0 else m for g, m in
                      zip((given.speed, given.torque, given.angle),
                          (measured_noise.speed, measured_noise.torque, measured_noise.angle))))
-    if model == "chain":
-        q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
-        q_rate = friction_rate_q if friction_rate_q is not None else (string.wob * string.R) ** 2 / FRICTION_RATE_TIME**3
-        sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
-        R = np.array([max(sd[r], NOISE_FLOOR[r]) ** 2 for r in measured])
-        input_std = max(levels.torque, NOISE_FLOOR["surface_torque"])
-    else:
-        q = friction_q if friction_q is not None else PAPER_Q
-        q_rate = 0.0
-        R = np.full(len(measured), PAPER_R / median)
-        input_std = 0.0
+    q, q_rate, R, input_std = weights(string, model, measured, levels, median, friction_q, friction_rate_q)
     disc = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), steps, input_std)
     steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
 
@@ -391,7 +419,7 @@ def estimate(
     H = np.stack([sm.bit_speed, sm.friction, sm.twist])
 
     filtered = kalman_filter(y, u, classes, disc, idx, R, X0, P0, steady, H, variances=not smoother)
-    n_propagated = int(filtered.covariance.shape[0])
+    propagated = np.flatnonzero(filtered.slot >= 0)
     bit_filtered = filtered.mean[0].copy()
     mean, var = rts_smoother(filtered, classes, disc, steady, H) if smoother else (filtered.mean, filtered.var)
     np.sqrt(var, out=var)
@@ -410,25 +438,15 @@ def estimate(
             columns[name][a:b] = np.nan
 
     n_blind = sum(b - a for a, b in blind)  # without any measurement: not predicted through
-    no_speed = int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0
+    irregular = np.flatnonzero(classes > 0)
     counts = {
-        "speed_missing_predicted": no_speed,
+        "speed_missing_predicted": int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0,
         "torque_held": n_held,
         "restarts": int(starts.size - 1),
-        "irregular_steps": int(np.count_nonzero(classes > 0)),
-        "covariance_propagated": n_propagated,
+        "irregular_steps": int(irregular.size),
+        "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
     }
-    warnings = []
-    if no_speed:
-        warnings.append(f"estimator: {no_speed} samples without surface speed predicted through")
-    if n_held:
-        warnings.append(f"estimator: {n_held} missing torque samples held at the previous value")
-    if blind:
-        warnings.append(f"estimator: {counts['samples_unestimated']} samples in {len(blind)} runs without a "
-                        f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")
-    if counts["restarts"]:
-        warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
     settings = EstimatorSettings(
         model=model,
         smoother=smoother,
@@ -444,4 +462,23 @@ def estimate(
         steady_bit_speed_std=float(np.sqrt(sm.bit_speed @ (steady.Ps if smoother else steady.Pf) @ sm.bit_speed)),
     )
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
-    return Estimates(columns, settings, counts, warnings, spans)
+    return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
+                     propagated, irregular)
+
+
+def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) -> list[str]:
+    """The estimator's warnings: its counts (:attr:`Estimates.counts`) that are not zero,
+    as sentences; ``blind_runs`` is the number of runs without a measurement left
+    unestimated."""
+    warnings = []
+    if counts["speed_missing_predicted"]:
+        warnings.append(f"estimator: {counts['speed_missing_predicted']} samples without surface speed predicted "
+                        "through")
+    if counts["torque_held"]:
+        warnings.append(f"estimator: {counts['torque_held']} missing torque samples held at the previous value")
+    if blind_runs:
+        warnings.append(f"estimator: {counts['samples_unestimated']} samples in {blind_runs} runs without a "
+                        f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")
+    if counts["restarts"]:
+        warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
+    return warnings

@@ -26,9 +26,14 @@ __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_
            "write_json", "FLEET_SCHEMA"]
 
 if TYPE_CHECKING:
+    from .chunks import ChunkedLog
     from .log import Log
 
 FLEET_SCHEMA = "drillscope.fleet/1"
+#: Files larger than this [bytes] are analysed in chunks when the reader can stream them.
+AUTO_CHUNK_BYTES = 512 << 20
+#: Chunk length [s] of a long log by default.
+AUTO_CHUNK_S = 3600.0
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,9 @@ class AnalyzeOptions:
 
     ``viewer`` is a rerun sink of :data:`drillscope.viewer.SINKS` (``save`` writes
     ``<stem>.rrd`` into the output folder); ``url`` is the viewer address for ``connect``.
+    ``chunk`` is the chunk length [s] of a long log analysed in bounded memory
+    (drillscope.longlog), 0 for the whole log at once, ``None`` for whole logs unless the
+    file is larger than :data:`AUTO_CHUNK_BYTES`, then chunks of :data:`AUTO_CHUNK_S`.
     """
 
     string: DrillString = PAPER_STRING
@@ -59,6 +67,7 @@ class AnalyzeOptions:
     report: bool = True
     viewer: str = "none"
     url: str | None = None
+    chunk: float | None = None
 
 
 @dataclass(frozen=True)
@@ -89,6 +98,48 @@ def _report(analysis: Any, doc: dict[str, Any], folder: Path, *, name: str) -> N
     write_report(render_report([Result(doc, analysis.estimates.columns, name)]), folder / "report.html")
 
 
+def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
+    """The log in pieces and the chunk length [s] when ``job`` is analysed in chunks
+    (:attr:`AnalyzeOptions.chunk`), else ``None``."""
+    from .errors import FormatError
+    from .formats import reader_for
+
+    chunk = job.options.chunk
+    if chunk == 0 or (chunk is None and job.path.stat().st_size <= AUTO_CHUNK_BYTES):
+        return None
+    plugin = reader_for(job.path, job.read.reader)
+    pieces = getattr(plugin, "chunks", None)
+    log = pieces(job.path, channel_map=job.read.channel_map or None, policy=job.read.policy) if pieces else None
+    if log is None:
+        if chunk is None:
+            return None
+        raise FormatError(f"{job.path}: the {plugin.name} reader cannot read this file in chunks; analyze it whole "
+                          "with --chunk off (memory grows with the log).")
+    log.source = job.source or log.source
+    return log, chunk or AUTO_CHUNK_S
+
+
+def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
+    from .analysis import check_output_folder
+    from .longlog import analyze_chunked
+    from .outputs import atomic_folder
+    from .report import Result, load_result, render_report, write_report
+
+    opts = job.options
+    check_output_folder(job.out, opts.force)
+    with atomic_folder(job.out) as tmp:
+        doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
+                              smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
+                              string_source=opts.string_source, table_format=opts.table_format)
+        (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        if opts.report:
+            result = load_result(tmp)
+            write_report(render_report([Result(result.summary, result.estimates, job.path.stem)]), tmp / "report.html")
+    notes = ([f"no rerun recording: a log analysed in chunks is not streamed to rerun (--viewer {opts.viewer}); "
+              "open estimates.parquet, or analyze it whole with --chunk off."] if opts.viewer != "none" else [])
+    return {"summary": doc, "notes": notes}
+
+
 def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     """Read, analyze and write one log; return ``{"summary": ..., "notes": [...]}``.
 
@@ -97,6 +148,8 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     from .analysis import analyze, write_outputs
 
     opts = job.options
+    if (pieces := chunked_log(job)) is not None:
+        return _analyze_chunked(job, *pieces)
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,

@@ -2,7 +2,8 @@
 
 A format plugin is an object with ``name`` (str), ``version`` (str), ``suffixes`` (tuple of
 lower-case file suffixes), ``sniff(path) -> bool``, ``read(path) -> Log`` and optionally
-``write(log, path)``. Plugins are registered under the entry-point group
+``write(log, path)`` and ``chunks(path, channel_map, policy, rows) -> ChunkedLog | None``
+(the log in pieces, for long logs analysed in bounded memory: drillscope.chunks). Plugins are registered under the entry-point group
 :data:`ENTRY_POINT_GROUP` and discovered once per process; the core never imports one by
 name. A plugin that fails to load gives a warning and the others still work.
 """

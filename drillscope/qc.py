@@ -12,9 +12,11 @@ import numpy as np
 from ._numba import njit
 from .errors import FormatError
 from .log import Log
+from .strided import STEP_POINTS, median_step, stride_for
 
-__all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "find_gaps", "count_spikes",
-           "dead_channel", "rotating_segments", "step_stats", "convert_channel", "finish"]
+__all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
+           "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
+           "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
@@ -58,21 +60,60 @@ def clean_time(t: np.ndarray, policy: str, where: str, line_of: np.ndarray) -> t
     keep : ndarray of bool
     warnings : list of str
     """
-    warnings: list[str] = []
-    keep, missing, repeated, backward, first = _time_order(np.ascontiguousarray(t, dtype=np.float64))
-    if missing:
-        warnings.append(f"time: {missing} rows without a time stamp dropped")
-    if backward:
-        if policy == "strict":
-            before = np.nanmax(t[:first]) if first > 0 else float("nan")
+    order = TimeOrder(policy, where)
+    keep = order.add(t, line_of)
+    return keep, order.warnings()
+
+
+class TimeOrder:
+    """:func:`clean_time` over a time column read in consecutive pieces: the last kept time
+    is carried from one piece to the next, and the counts add up.
+
+    Parameters
+    ----------
+    policy : str
+        ``strict`` (a backward step is an error) or ``lenient`` (dropped and counted).
+    where : str
+        File name for messages.
+    """
+
+    def __init__(self, policy: str, where: str) -> None:
+        self.policy, self.where = policy, where
+        self.last = -np.inf
+        self.missing = self.repeated = self.backward = 0
+        self.first_line: int | None = None
+
+    def add(self, t: np.ndarray, line_of: "np.ndarray | range") -> np.ndarray:
+        """The rows of this piece to keep; ``line_of`` gives each row's file line."""
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        keep, missing, repeated, backward, first = _time_order(t, self.last)
+        if backward and self.policy == "strict":
+            before = max(self.last, np.nanmax(t[:first]) if first > 0 else -np.inf)
             raise FormatError(
-                f"{where}: line {line_of[first]}: time goes back ({t[first]:g} s after {before:g} s); "
+                f"{self.where}: line {line_of[first]}: time goes back ({t[first]:g} s after {before:g} s); "
                 "sort the file by time, or read it with policy lenient to drop such rows."
             )
-        warnings.append(f"time: {backward} rows with a backward time step dropped (first at line {line_of[first]})")
-    if repeated:
-        warnings.append(f"time: {repeated} rows with a repeated time stamp dropped (first kept)")
-    return keep, warnings
+        if backward and self.first_line is None:
+            self.first_line = int(line_of[first])
+        self.missing += missing
+        self.repeated += repeated
+        self.backward += backward
+        kept = np.flatnonzero(keep)
+        if kept.size:
+            self.last = float(t[kept[-1]])
+        return keep
+
+    def warnings(self) -> list[str]:
+        """The repairs, as sentences for the log's warnings."""
+        warnings = []
+        if self.missing:
+            warnings.append(f"time: {self.missing} rows without a time stamp dropped")
+        if self.backward:
+            warnings.append(f"time: {self.backward} rows with a backward time step dropped (first at line "
+                            f"{self.first_line})")
+        if self.repeated:
+            warnings.append(f"time: {self.repeated} rows with a repeated time stamp dropped (first kept)")
+        return warnings
 
 
 def step_stats(t: np.ndarray) -> dict[str, float]:
@@ -81,7 +122,7 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
         return {"median_step_s": float("nan"), "min_step_s": float("nan"), "max_step_s": float("nan"),
                 "sample_rate_hz": float("nan"), "jitter_s": float("nan")}
     dt = np.diff(t)
-    median = _median_step(t)
+    median = median_step(t)
     normal = dt[dt <= GAP_FACTOR * median]
     return {
         "median_step_s": median,
@@ -92,19 +133,11 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
     }
 
 
-def _median_step(t: np.ndarray) -> float:
-    """Median time step, from every ``step``-th step of long logs (a median needs no more):
-    the steps ``t[i + 1] - t[i]`` for ``i = 0, step, 2 step, ...``, without the full
-    difference array."""
-    step = max(1, (t.size - 1) // 200_000)
-    return float(np.median(t[1::step] - t[:-1:step]))
-
-
 def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> list[tuple[float, float]]:
     """Intervals ``(start, end)`` [s] where the step exceeds ``factor`` median steps."""
     if t.size < 3:
         return []
-    return [(float(t[i]), float(t[i + 1])) for i in _long_steps(t, factor * _median_step(t))]
+    return [(float(t[i]), float(t[i + 1])) for i in _long_steps(t, factor * median_step(t))]
 
 
 @njit
@@ -129,15 +162,26 @@ def _count_spikes(x: np.ndarray, n_finite: int, threshold: float) -> int:
     """:func:`count_spikes` for a channel known to hold ``n_finite`` finite samples."""
     if n_finite < 10:
         return 0
-    values = x if n_finite == x.size else x[np.isfinite(x)]
-    step = max(1, values.size // 200_000)  # the noise and range statistics from a subsample
-    diffs = np.abs(values[1::step] - values[:-1:step])
+    limit = spike_limit(x[:-1], x[1:], threshold)
+    return int(_count_med3_outliers(x, limit)) if limit > 0 else 0
+
+
+def spike_limit(first: np.ndarray, second: np.ndarray, threshold: float = SPIKE_THRESHOLD) -> float:
+    """Spike limit of a channel from its consecutive sample pairs ``(x[i], x[i + 1])``,
+    taken for ``i = 0, s, 2s, ...`` (:func:`drillscope.strided.stride_for` with
+    :data:`drillscope.strided.STEP_POINTS`, over the ``N − 1`` pairs; the arrays may hold
+    every pair or already the subsample): ``threshold`` robust noise deviations of the first
+    differences, or 5 % of the 1-99 % range of ``x[i]``, whichever is larger (0: no limit)."""
+    s = stride_for(first.size, STEP_POINTS) if first.size > STEP_POINTS else 1
+    a, b = first[::s], second[::s]
+    diffs = np.abs(b - a)
+    diffs = diffs[np.isfinite(diffs)]
+    a = a[np.isfinite(a)]
+    if not diffs.size or not a.size:
+        return 0.0
     sigma = 1.4826 * float(np.median(diffs)) / np.sqrt(2.0)
-    lo, hi = np.percentile(values[::step], [1, 99])
-    limit = max(threshold * sigma, 0.05 * (hi - lo))
-    if limit <= 0:
-        return 0
-    return int(_count_med3_outliers(x, limit))
+    lo, hi = np.percentile(a, [1, 99])
+    return max(threshold * sigma, 0.05 * float(hi - lo))
 
 
 @njit
@@ -231,11 +275,10 @@ def _convert_into(raw, sentinels, keep, factor, out, k, tally, bounds):  # type:
 
 
 @njit
-def _time_order(t):  # type: ignore[no-untyped-def]
-    """Keep mask (finite, strictly increasing), counts of missing, repeated and backward
-    stamps, and the index of the first backward one (-1 if none)."""
+def _time_order(t, last):  # type: ignore[no-untyped-def]
+    """Keep mask (finite, strictly increasing after ``last``), counts of missing, repeated
+    and backward stamps, and the index of the first backward one (-1 if none)."""
     keep = np.zeros(t.size, np.bool_)
-    last = -np.inf
     missing = repeated = backward = 0
     first_back = -1
     for i in range(t.size):
@@ -259,14 +302,32 @@ def dead_channel(x: np.ndarray) -> str | None:
     return _dead_reason(x, *_finite_range(x))
 
 
-def _dead_reason(x: np.ndarray, n_finite: int, lo: float, hi: float) -> str | None:
+def _dead_reason(x: np.ndarray | None, n_finite: int, lo: float, hi: float) -> str | None:
     """:func:`dead_channel` from the channel's count of finite samples and its range
-    (:func:`_finite_range`)."""
+    (:func:`_finite_range`); without ``x`` (a channel read in pieces) the constant is ``lo``."""
     if n_finite == 0:
         return "all values missing"
     if lo == hi and n_finite > 1:
-        return f"constant at {np.nanmin(x):g}"  # numpy's pick between 0.0 and -0.0
+        return f"constant at {np.nanmin(x) if x is not None else lo + 0.0:g}"  # numpy's pick between 0.0 and -0.0
     return None
+
+
+def dead_reason(n_finite: int, lo: float, hi: float) -> str | None:
+    """Why a channel with ``n_finite`` finite values between ``lo`` and ``hi`` carries no
+    information, or ``None`` (:func:`dead_channel` for a channel read in pieces)."""
+    return _dead_reason(None, n_finite, lo, hi)
+
+
+def finite_range(x: np.ndarray) -> tuple[int, float, float]:
+    """Count of finite samples of ``x``, and its minimum and maximum ignoring NaN."""
+    n, lo, hi = _finite_range(x)
+    return int(n), float(lo), float(hi)
+
+
+def count_outliers(x: np.ndarray, limit: float) -> int:
+    """Samples ``x[1:-1]`` farther than ``limit`` from the median of themselves and their
+    two neighbours (:func:`count_spikes` with its limit given)."""
+    return int(_count_med3_outliers(x, limit)) if limit > 0 and x.size > 2 else 0
 
 
 @njit
@@ -292,27 +353,68 @@ def rotating_segments(t: np.ndarray, speed: np.ndarray, threshold: float = ROTAT
     missing samples before the first known one count as stopped); segments shorter than
     ``min_duration`` are left out.
     """
-    return [(float(t[a]), float(t[b])) for a, b in _rotating_runs(t, speed, threshold, min_duration)]
+    runs = Rotating(threshold, min_duration)
+    runs.add(t, speed)
+    return runs.close()
+
+
+class Rotating:
+    """:func:`rotating_segments` over a log given in consecutive pieces."""
+
+    def __init__(self, threshold: float = ROTATING_SPEED, min_duration: float = MIN_SEGMENT) -> None:
+        self.threshold, self.min_duration = threshold, min_duration
+        self.state = np.array([0.0, 0.0, 0.0])  # rotating (0/1), first rotating time, last time
+        self.segments: list[tuple[float, float]] = []
+
+    def add(self, t: np.ndarray, speed: np.ndarray) -> None:
+        """The next samples: times [s] and surface speeds [rad/s]."""
+        if t.size:
+            self.segments.extend(_rotating_runs(t, speed, self.threshold, self.min_duration, self.state))
+
+    def close(self) -> list[tuple[float, float]]:
+        """The segments, the one still running at the end included if long enough."""
+        on, first, last = self.state
+        if on and last - first >= self.min_duration:
+            self.segments.append((float(first), float(last)))
+            self.state[0] = 0.0
+        return self.segments
 
 
 @njit
-def _rotating_runs(t, speed, threshold, min_duration):  # type: ignore[no-untyped-def]
-    """First and last index of each run of rotating samples lasting ``min_duration`` or
-    more, in one pass."""
-    runs = [(0, 0) for _ in range(0)]
-    on = False
-    first = 0
-    for i in range(speed.size + 1):
-        now = False
-        if i < speed.size:
-            v = speed[i]
-            now = abs(v) > threshold if abs(v) < np.inf else on  # not finite: keep the state
+def _rotating_runs(t, speed, threshold, min_duration, state):  # type: ignore[no-untyped-def]
+    """Start and end times of the runs of rotating samples that end in this piece and last
+    ``min_duration`` or more, in one pass; ``state`` (rotating, first time, last time)
+    carries a run from the piece before and on to the next."""
+    runs = [(0.0, 0.0) for _ in range(0)]
+    on = state[0] > 0
+    first, prev = state[1], state[2]
+    for i in range(speed.size):
+        v = speed[i]
+        now = abs(v) > threshold if abs(v) < np.inf else on  # not finite: keep the state
         if now and not on:
-            first = i
-        elif on and not now and t[i - 1] - t[first] >= min_duration:
-            runs.append((first, i - 1))
+            first = t[i]
+        elif on and not now and prev - first >= min_duration:
+            runs.append((first, prev))
         on = now
+        prev = t[i]
+    state[0], state[1], state[2] = 1.0 if on else 0.0, first, prev
     return runs
+
+
+def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
+                     gaps: list[tuple[float, float]]) -> list[str]:
+    """The warnings :func:`finish` adds: per channel (in the order of ``dead``) why it is
+    dead, else its count of ``spikes``; then the gaps."""
+    warnings = []
+    for role, reason in dead.items():
+        if reason:
+            warnings.append(f"{role}: dead channel ({reason})")
+        elif spikes.get(role):
+            warnings.append(f"{role}: {spikes[role]} spikes flagged (kept)")
+    if gaps:
+        warnings.append(f"time: {len(gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
+                        f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
+    return warnings
 
 
 def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
@@ -334,19 +436,16 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
     Log
         The same log.
     """
+    dead: dict[str, str | None] = {}
+    spikes: dict[str, int] = {}
     for role, ch in log.channels.items():
         if role.startswith("truth_"):
             continue
         n_finite, lo, hi = (ranges or {}).get(role) or _finite_range(ch.values)
-        reason = _dead_reason(ch.values, n_finite, lo, hi)
-        if reason:
-            log.warnings.append(f"{role}: dead channel ({reason})")
-        elif spikes := _count_spikes(ch.values, n_finite, SPIKE_THRESHOLD):
-            log.warnings.append(f"{role}: {spikes} spikes flagged (kept)")
+        dead[role] = _dead_reason(ch.values, n_finite, lo, hi)
+        spikes[role] = 0 if dead[role] else _count_spikes(ch.values, n_finite, SPIKE_THRESHOLD)
     log.gaps = find_gaps(log.time)
-    if log.gaps:
-        log.warnings.append(f"time: {len(log.gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
-                            f"{sum(b - a for a, b in log.gaps):g} s in all (kept as gaps)")
+    log.warnings.extend(channel_warnings(dead, spikes, log.gaps))
     if "surface_speed" in log:
         log.rotating = rotating_segments(log.time, log["surface_speed"])
     return log

@@ -72,30 +72,125 @@ def _read_summary(path: Path) -> dict[str, Any]:
     return doc
 
 
-def _read_estimates(folder: Path) -> dict[str, np.ndarray]:
+#: Estimates tables longer than this are read a row group at a time and thinned for plotting.
+THIN_ROWS = 4_000_000
+#: Time bins of a thinned table: ten times the envelope columns of the widest figure (1800),
+#: so that each of its columns holds whole bins.
+THIN_BINS = 18_000
+#: The columns the report draws; a thinned table keeps, per bin, the rows that hold their
+#: extremes (and those of the ±2σ band), its first row and its first missing value.
+DRAWN = ("bit_speed", "surface_speed", "surface_torque", "friction_torque")
+
+
+def _first_where(mask: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    """Per segment id (``segment``, non-decreasing), the first index where ``mask`` holds."""
+    hits = np.flatnonzero(mask)
+    _, first = np.unique(segment[hits], return_index=True)
+    return hits[first]
+
+
+def thin_rows(t: np.ndarray, columns: dict[str, np.ndarray], span: tuple[float, float],
+              bins: int = THIN_BINS) -> np.ndarray:
+    """Rows of a time-ordered piece of an estimates table to keep for plotting it over
+    ``span`` [s]: per time bin, its first row and, of each drawn series (:data:`DRAWN` and
+    the ±2σ band), the first rows holding its minimum, its maximum and a missing value. An
+    envelope (decimation.envelope) at a coarser resolution than the bins is the same from
+    these rows as from all."""
+    lo, hi = span
+    scale = bins / (hi - lo) if hi > lo else 0.0
+    b = np.clip(((t - lo) * scale).astype(np.int64), 0, bins - 1)
+    starts = np.flatnonzero(np.diff(b, prepend=-1))
+    segment = np.repeat(np.arange(starts.size), np.diff(np.append(starts, t.size)))
+    series = [columns[c] for c in DRAWN if c in columns]
+    if "bit_speed" in columns and "bit_speed_std" in columns:
+        with np.errstate(invalid="ignore"):
+            series += [columns["bit_speed"] - 2 * columns["bit_speed_std"],
+                       columns["bit_speed"] + 2 * columns["bit_speed_std"]]
+    keep = [starts]
+    for y in series:
+        missing = np.isnan(y)
+        if not missing.all():
+            low = np.fmin.reduceat(y, starts)
+            high = np.fmax.reduceat(y, starts)
+            keep += [_first_where(y == low[segment], segment), _first_where(y == high[segment], segment)]
+        if missing.any():
+            keep.append(_first_where(missing, segment))
+    return np.unique(np.concatenate(keep))
+
+
+def _batches(path: Path):  # type: ignore[no-untyped-def]
+    """The drawn columns of the table, a row group (or 16 MB of text) at a time (not
+    ``iter_batches``, which reads ahead: 350 MB for a day of 100 Hz)."""
+    wanted = ["time_s", *DRAWN, "bit_speed_std"]
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.ParquetFile(path)
+        columns = [c for c in wanted if c in table.schema_arrow.names]
+        for i in range(table.metadata.num_row_groups):
+            yield from table.read_row_group(i, columns=columns).to_batches()
+    else:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+
+        from ..chunks import text_blocks
+
+        with open(path, "rb") as handle:
+            names = pacsv.read_csv(pa.py_buffer(handle.readline())).column_names
+        options = {"read_options": pacsv.ReadOptions(column_names=names),
+                   "convert_options": pacsv.ConvertOptions(include_columns=[c for c in wanted if c in names])}
+        for text in text_blocks(path, 1, 16 << 20):
+            yield from pacsv.read_csv(pa.py_buffer(text), **options).to_batches()
+
+
+def _numeric(names: Sequence[str], column: Any) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for name in names:
+        try:
+            out[name] = column(name).to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+        except Exception:  # pyarrow's conversion errors: not a number column, not one the report draws
+            continue
+    return out
+
+
+def _rows(path: Path) -> int:
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return pq.ParquetFile(path).metadata.num_rows
+    return path.stat().st_size // 40  # text rows of an estimates table take 40 bytes or more
+
+
+def _read_estimates(folder: Path, span: tuple[float, float] | None) -> dict[str, np.ndarray]:
+    """The estimates table of ``folder``; longer than :data:`THIN_ROWS` (and with the log's
+    time ``span`` [s]), thinned (:func:`thin_rows`) a row group at a time."""
     parquet, csv = folder / "estimates.parquet", folder / "estimates.csv"
     path = parquet if parquet.is_file() else csv if csv.is_file() else None
     if path is None:
         raise FormatError(f"{folder}: holds no estimates.parquet or estimates.csv; rerun drillscope analyze into "
                           "this folder.")
     try:
-        if path is parquet:
+        if span is not None and _rows(path) > THIN_ROWS:
+            parts = []
+            for batch in _batches(path):
+                columns = _numeric(batch.schema.names, batch.column)
+                if "time_s" in columns:
+                    rows = thin_rows(columns["time_s"], columns, span)
+                    parts.append({name: v[rows] for name, v in columns.items()})
+            columns = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]} if parts else {}
+        elif path is parquet:
             import pyarrow.parquet as pq
 
             table = pq.read_table(path)
+            columns = _numeric(table.column_names, table.column)
         else:
             import pyarrow.csv as pacsv
 
             table = pacsv.read_csv(path)
+            columns = _numeric(table.column_names, table.column)
     except Exception as exc:  # pyarrow raises its own types for every kind of damage
         raise FormatError(f"{path}: cannot be read as an estimates table ({_first_line(exc)}); rerun drillscope "
                           "analyze to rewrite it.") from None
-    columns: dict[str, np.ndarray] = {}
-    for name in table.column_names:
-        try:
-            columns[name] = table.column(name).to_numpy().astype(np.float64, copy=False)
-        except Exception:  # pyarrow's conversion errors: not a number column, not one the report draws
-            continue
     if "time_s" not in columns:
         raise FormatError(f"{path}: has no numeric time_s column; rerun drillscope analyze to rewrite it.")
     return columns
@@ -131,7 +226,9 @@ def load_result(folder: Path) -> Result:
         raise FormatError(f"{folder}: holds no summary.json; give an output folder of drillscope analyze, or "
                           "rerun it into this one.")
     doc = _read_summary(path)
-    return Result(doc, _read_estimates(folder), folder.name or folder.resolve().name)
+    duration = doc.get("duration_s")
+    span = (0.0, float(duration)) if isinstance(duration, (int, float)) and duration > 0 else None
+    return Result(doc, _read_estimates(folder, span), folder.name or folder.resolve().name)
 
 
 # --------------------------------------------------------------------------- writing

@@ -16,11 +16,12 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+from drillscope.chunks import CHUNK_ROWS, ChunkedLog
 from drillscope.log import Log
 from drillscope.mnemonics import ChannelMap
 from drillscope.tomlio import atomic_write_bytes
 
-from .reader import read_csv_log
+from .reader import csv_chunks, read_csv_log
 
 __all__ = ["CsvFormat"]
 
@@ -57,3 +58,9 @@ class CsvFormat:
     def read(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict") -> Log:
         """Read a CSV log: drillscope's own layout or a field export (see ``reader``)."""
         return read_csv_log(path, channel_map, policy, reader=self.name, version=self.version)
+
+    def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+               rows: int = CHUNK_ROWS) -> ChunkedLog | None:
+        """The log in pieces of about ``rows`` rows (drillscope.chunks), or ``None`` for a
+        layout only :meth:`read` handles."""
+        return csv_chunks(path, channel_map, policy, rows, reader=self.name, version=self.version)

@@ -10,17 +10,20 @@ channels and rotating segments. Every repair is counted in the log's warnings.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from drillscope import qc
+from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
 from drillscope.errors import FormatError
 from drillscope.log import ROLES, Channel, Log
 from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_role, normalise_name
 from drillscope.units import si_factor
 
-__all__ = ["read_csv_log", "REQUIRED"]
+__all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
 
 REQUIRED = ("surface_speed", "surface_torque")
 _HEAD_BYTES = 1 << 16
@@ -185,29 +188,23 @@ def _scaled(chunks: list[np.ndarray], factor: float) -> np.ndarray:
     return out
 
 
-def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
-                 required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
-    """Read a CSV export into a :class:`~drillscope.log.Log` (SI units, quality-controlled).
+@dataclass(frozen=True)
+class _Layout:
+    """What the first lines of a CSV file say: text, delimiter, header, and each role's
+    column ``(index, unit, scale)``."""
 
-    Parameters
-    ----------
-    path : path-like
-        The file.
-    channel_map : dict of role to ColumnSpec, optional
-        Explicit columns and units; they take precedence over the mnemonic table.
-    policy : str
-        ``strict`` (default) or ``lenient`` (drillscope.qc.POLICIES).
-    required : tuple of str
-        Roles that must be found.
+    lines: list[str]
+    encoding: str
+    sep: str
+    decimal: str
+    header_rows: int
+    width: int
+    names: list[str] | None
+    specs: dict[str, tuple[int, str | None, float]]
 
-    Raises
-    ------
-    FormatError
-        One sentence with the file, the line or column, and the fix.
-    """
-    import pandas as pd
 
-    path = Path(path)
+def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: tuple[str, ...]) -> _Layout:
+    """Sniff the file and resolve every role to a column (one sentence on failure)."""
     qc.check_policy(policy, str(path))
     if not path.is_file():
         raise FormatError(f"{path}: no such file; check the path.")
@@ -265,6 +262,50 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
             raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
                               "or a channel-map file.")
 
+    return _Layout(lines, encoding, sep, decimal, header_rows, width, names, specs)
+
+
+def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, str]]:
+    """Per channel role: its column, unit, factor to SI and label."""
+    names = layout.names
+    out = []
+    for role, (j, unit, scale) in layout.specs.items():
+        if role in ("time", "date") or role not in ROLES:
+            continue
+        label = _column_label(j, names)
+        if unit is None:
+            raise FormatError(f"{path}: {label} ({role}) has no unit; give it in the header, e.g. "
+                              f"'{names[j] if names else role} [{ROLES[role][0]}]', or map it with --map {role}={j + 1}:UNIT.")
+        out.append((role, j, unit, si_factor(unit, ROLES[role][0], f"{path}: {label}") * scale, label))
+    return out
+
+
+def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+                 required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
+    """Read a CSV export into a :class:`~drillscope.log.Log` (SI units, quality-controlled).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    channel_map : dict of role to ColumnSpec, optional
+        Explicit columns and units; they take precedence over the mnemonic table.
+    policy : str
+        ``strict`` (default) or ``lenient`` (drillscope.qc.POLICIES).
+    required : tuple of str
+        Roles that must be found.
+
+    Raises
+    ------
+    FormatError
+        One sentence with the file, the line or column, and the fix.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    layout = _layout(path, channel_map, policy, required)
+    lines, encoding, sep, decimal = layout.lines, layout.encoding, layout.sep, layout.decimal
+    header_rows, width, names, specs = layout.header_rows, layout.width, layout.names, layout.specs
     needed = sorted({j for j, _, _ in specs.values()})
     frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding, lines[header_rows:])
     n_rows = _row_count(next(iter(frame.values())))
@@ -323,24 +364,12 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
 
     channels: dict[str, Channel] = {}
     ranges: dict[str, tuple[int, float, float]] = {}
-    for role, (j, unit, scale) in specs.items():
-        if role in ("time", "date") or role not in ROLES:
-            continue
-        label = _column_label(j, names)
+    for role, j, unit, factor, label in _factors(path, layout):
         si = ROLES[role][0]
-        if unit is None:
-            raise FormatError(f"{path}: {label} ({role}) has no unit; give it in the header, e.g. "
-                              f"'{names[j] if names else role} [{si}]', or map it with --map {role}={j + 1}:UNIT.")
-        factor = si_factor(unit, si, f"{path}: {label}") * scale
         raw = numeric(j, label)
         values, n_empty, hits, ranges[role] = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
-        if n_empty:
-            warnings.append(f"{role}: {n_empty} empty cells left missing")
-        if hits.sum():
-            found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
-            warnings.append(f"{role}: {hits.sum()} null values ({found}) set missing")
-        conversion = "none" if factor == 1.0 else f"× {factor:.10g}"
-        channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, conversion)
+        warnings.extend(_missing_warnings(role, n_empty, hits))
+        channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, _conversion(factor))
 
     return qc.finish(Log(
         time=t,
@@ -349,6 +378,99 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         source=str(path),
         reader=reader,
         warnings=warnings,
-        history=[f"read by {reader} {version}: {keep.sum()} of {n_rows} rows, delimiter {sep!r}, decimal "
-                 f"{decimal!r}, {header_rows} header lines, policy {policy}" + (f", time offset {offset:g} s removed" if offset else "")],
+        history=[_history(reader, version, int(keep.sum()), n_rows, layout, policy, offset)],
     ), ranges)
+
+
+def _missing_warnings(role: str, n_empty: int, hits: np.ndarray) -> list[str]:
+    out = [f"{role}: {n_empty} empty cells left missing"] if n_empty else []
+    if hits.sum():
+        found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
+        out.append(f"{role}: {hits.sum()} null values ({found}) set missing")
+    return out
+
+
+def _conversion(factor: float) -> str:
+    return "none" if factor == 1.0 else f"× {factor:.10g}"
+
+
+def _history(reader: str, version: str, kept: int, rows: int, layout: _Layout, policy: str, offset: float) -> str:
+    return (f"read by {reader} {version}: {kept} of {rows} rows, delimiter {layout.sep!r}, decimal "
+            f"{layout.decimal!r}, {layout.header_rows} header lines, policy {policy}"
+            + (f", time offset {offset:g} s removed" if offset else ""))
+
+
+def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+               rows: int = CHUNK_ROWS, required: tuple[str, ...] = REQUIRED, reader: str = "csv",
+               version: str = "") -> ChunkedLog | None:
+    """:func:`read_csv_log` in pieces of about ``rows`` rows (drillscope.chunks), or
+    ``None`` for a layout only the whole-file reader handles: white-space delimiters,
+    decimal commas, and time stamps that are not elapsed numbers. Cells must be numbers
+    (or empty, or null words pyarrow knows): a text cell is an error here under either
+    policy, where the whole-file reader sets it missing under ``lenient``."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    path = Path(path)
+    layout = _layout(path, channel_map, policy, required)
+    if layout.sep == r"\s+" or len(layout.sep) != 1 or layout.decimal != "." or "date" in layout.specs:
+        return None
+    tj, tunit, _ = layout.specs["time"]
+    sample = [_split(line, layout.sep) for line in layout.lines[layout.header_rows:]]
+    if not all(_is_number(row[tj]) for row in sample if tj < len(row) and row[tj]):
+        return None  # time stamps: the whole-file reader parses them
+    tfactor = si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, layout.names)}")
+    factors = _factors(path, layout)
+    names = [f"c{i}" for i in range(layout.width)]
+    needed = sorted({j for j, _, _ in layout.specs.values()})
+    channels = {role: Channel(np.empty(0), ROLES[role][0], layout.names[j] if layout.names else f"column {j + 1}",
+                              unit, _conversion(factor)) for role, j, unit, factor, _ in factors}
+    sentinels = np.asarray(qc.NULL_SENTINELS)
+    line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])
+    block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
+
+    def pieces(log: ChunkedLog) -> Iterator[Chunk]:
+        options = {"read_options": pacsv.ReadOptions(column_names=names,
+                                                     encoding="utf8" if layout.encoding == "utf-8" else layout.encoding),
+                   "parse_options": pacsv.ParseOptions(delimiter=layout.sep),
+                   "convert_options": pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
+                                                           column_types={names[j]: pa.float64() for j in needed})}
+        order = qc.TimeOrder(policy, str(path))
+        empty = {role: 0 for role, *_ in factors}
+        hits = {role: np.zeros(len(sentinels), np.int64) for role, *_ in factors}
+        row = kept = 0
+        offset = None
+        try:
+            for text in text_blocks(path, layout.header_rows, block):
+                batch = pacsv.read_csv(pa.py_buffer(text), **options)
+                columns = {j: batch.column(names[j]).to_numpy() for j in needed}
+                line0 = layout.header_rows + 1 + row
+                row += batch.num_rows
+                t = columns[tj] * tfactor
+                keep = order.add(t, range(line0, line0 + t.size))
+                t = t[keep]
+                if not t.size:
+                    continue
+                if offset is None:
+                    offset = float(t[0])
+                t -= offset
+                kept += t.size
+                values = {}
+                for role, j, _unit, factor, _label in factors:
+                    values[role], n_empty, found, _ = qc.convert_channel([columns[j]], sentinels, keep, factor)
+                    empty[role] += n_empty
+                    hits[role] += found
+                yield Chunk(t, values)
+        except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
+            detail = str(exc).strip().splitlines()[0]
+            raise FormatError(f"{path}: after line {layout.header_rows + row}, a cell is not a number ({detail}); "
+                              "fix the cell, or analyze with --chunk off to read text cells (as missing under "
+                              "policy lenient).") from None
+        if not kept:
+            raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
+        log.warnings = order.warnings() + [w for role, *_ in factors for w in _missing_warnings(role, empty[role],
+                                                                                               hits[role])]
+        log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
+                       + f", in pieces of about {rows} rows"]
+
+    return ChunkedLog(channels, pieces, source=str(path), reader=reader)

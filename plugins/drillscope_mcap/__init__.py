@@ -17,12 +17,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from drillscope import qc
+from drillscope.chunks import CHUNK_ROWS, ChunkedLog
 from drillscope.errors import FormatError
 from drillscope.log import Log
 from drillscope.mnemonics import ChannelMap
 
 from .generic import read_generic
-from .layout import is_drillscope_layout, read_layout, read_metadata, write_layout
+from .layout import is_drillscope_layout, layout_chunks, read_layout, read_metadata, write_layout
 
 __all__ = ["McapFormat"]
 
@@ -55,6 +56,17 @@ class McapFormat:
             if is_drillscope_layout(meta):
                 return read_layout(path, meta, policy, version=self.version)
         return read_generic(path, channel_map or {}, policy, version=self.version)
+
+    def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+               rows: int = CHUNK_ROWS) -> ChunkedLog | None:
+        """drillscope's layout in pieces of about ``rows`` messages (drillscope.chunks);
+        ``None`` for other recordings (and with a channel map), which :meth:`read` reads."""
+        path = Path(path)
+        qc.check_policy(policy, str(path))
+        if channel_map or not self.sniff(path):
+            return None
+        meta = read_metadata(path)
+        return layout_chunks(path, meta, policy, self.version, rows) if is_drillscope_layout(meta) else None
 
     def write(self, log: Log, path: Path) -> None:
         """Write ``log`` in drillscope's layout, atomically."""

@@ -10,17 +10,20 @@ import tempfile
 import zlib
 from datetime import datetime
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from drillscope import qc
+from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog
 from drillscope.errors import FormatError
 from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
 from drillscope.tomlio import shared_mode
 
 from .scan import decompress, gather_float64, iter_chunks, scan_messages
 
-__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout", "LAYOUT"]
+__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout", "LAYOUT",
+           "layout_chunks"]
 
 LAYOUT = "drillscope/1"
 SURFACE_TOPIC = "/drillscope/surface"
@@ -120,34 +123,45 @@ def is_drillscope_layout(meta: dict[str, str] | None) -> bool:
     return bool(meta and meta.get("layout") == LAYOUT)
 
 
-def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", version: str = "") -> Log:
-    """Bulk-read a recording in drillscope's layout (``meta`` from :func:`read_metadata`);
-    damaged chunks are skipped and counted."""
-    warnings: list[str] = []
-    units = _meta_json(meta, "units", {}, warnings)
+class _Scan:
+    """What a pass over a recording found besides the messages: chunk counts, each topic's
+    roles, and the damage met."""
+
+    def __init__(self) -> None:
+        self.chunks = self.bad = 0
+        self.roles: dict[str, list[str]] = {}
+        self.warnings: list[str] = []
+
+    def damage(self) -> list[str]:
+        extra = [f"mcap: {self.bad} of {self.chunks} chunks failed their CRC or decompression and were skipped"]
+        return self.warnings + (extra if self.bad else [])
+
+
+def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
+    """``(topic, log times [ns], values (k, roles))`` for each topic of each whole chunk of
+    a recording in drillscope's layout, in file order; damaged chunks are skipped and
+    counted in ``scan``."""
     fields: dict[int, list[str]] = {}  # channel id -> roles
     topic_of: dict[int, str] = {}
     schema_fields: dict[int, list[str]] = {}
-    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
-    chunks = bad = 0
     with open(path, "rb") as handle:
         size = path.stat().st_size
         view = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
         try:
             for item in iter_chunks(view):
                 if item[0] == "truncated":
-                    warnings.append(f"mcap: the file is damaged after {chunks} chunks (a record is cut at byte "
-                                    f"{item[1]}); the rest of {size - item[1]} bytes is lost")
+                    scan.warnings.append(f"mcap: the file is damaged after {scan.chunks} chunks (a record is cut at "
+                                         f"byte {item[1]}); the rest of {size - item[1]} bytes is lost")
                     break
                 compression, raw, usize, crc = item
-                chunks += 1
+                scan.chunks += 1
                 try:
                     data = decompress(compression, raw, usize)
                 except Exception:
-                    bad += 1
+                    scan.bad += 1
                     continue
                 if crc and zlib.crc32(data) != crc:
-                    bad += 1
+                    scan.bad += 1
                     continue
                 channel, log_time, start, msize, schemas, chans, buf, _ = scan_messages(data)
                 for sid, _name, _enc, text in schemas:
@@ -157,28 +171,150 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
                     fields[cid], topic_of[cid] = schema_fields.get(sid, []), topic
                 for cid, roles in fields.items():
                     pick = channel == cid
-                    if not roles or not pick.any() or topic_of[cid] not in parts:
+                    if not roles or not pick.any() or topic_of[cid] not in (SURFACE_TOPIC, TRUTH_TOPIC):
                         continue
                     width = 8 * len(roles)
                     if np.any(msize[pick] != 4 + width):
                         raise FormatError(f"{path}: topic {topic_of[cid]}: a message is not {4 + width} bytes; the "
                                           "file does not follow drillscope's layout, read it with a channel map.")
-                    values = gather_float64(buf, start[pick] + 4, len(roles))
-                    parts[topic_of[cid]].append((log_time[pick], values))
+                    scan.roles[topic_of[cid]] = roles
+                    yield topic_of[cid], log_time[pick], gather_float64(buf, start[pick] + 4, len(roles))
         except (struct.error, ValueError, IndexError) as exc:
-            warnings.append(f"mcap: the file is damaged after {chunks} chunks ({type(exc).__name__}); the rest is lost")
+            scan.warnings.append(f"mcap: the file is damaged after {scan.chunks} chunks ({type(exc).__name__}); "
+                                 "the rest is lost")
         finally:
             if size:
                 view.close()
-    if bad:
-        warnings.append(f"mcap: {bad} of {chunks} chunks failed their CRC or decompression and were skipped")
+
+
+def _sorted(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    t = np.concatenate([p[0] for p in parts])
+    v = np.concatenate([p[1] for p in parts])
+    order = np.argsort(t, kind="stable")
+    return t[order], v[order]
+
+
+def _truth_on(t_ns: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray]], count: int) -> np.ndarray:
+    """Truth values at the surface times ``t_ns`` (interpolated where their times differ),
+    shape (len(t_ns), count); NaN without truth messages."""
+    if not parts:
+        return np.full((t_ns.size, count), np.nan)
+    tt, truth = _sorted(parts)
+    if tt.size == t_ns.size and np.array_equal(tt, t_ns):
+        return truth
+    return np.column_stack([np.interp(t_ns, tt, truth[:, k], left=np.nan, right=np.nan) for k in range(count)])
+
+
+def _start_time(meta: dict[str, str], warnings: list[str]) -> datetime | None:
+    try:
+        return datetime.fromisoformat(meta["start_time"]) if meta.get("start_time") else None
+    except ValueError:
+        warnings.append("mcap: the start time in drillscope's metadata is damaged and was ignored")
+        return None
+
+
+def _missing_warnings(missing: dict[str, int]) -> list[str]:
+    return [f"{role}: {n} missing values" for role, n in missing.items() if n and not role.startswith(TRUTH_PREFIX)]
+
+
+def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", version: str = "",
+                  rows: int = CHUNK_ROWS) -> ChunkedLog:
+    """:func:`read_layout` in pieces of at least ``rows`` messages (drillscope.chunks). The
+    messages of each piece are put in time order; pieces must follow each other in time (a
+    message older than the piece before it is a backward time step, where the whole-file
+    reader sorts it in)."""
+    head: list[str] = []
+    units = _meta_json(meta, "units", {}, head)
+    first = _Scan()
+    for topic, _t, _v in _messages(path, first):  # the roles, from the first chunks that hold them
+        if SURFACE_TOPIC in first.roles and (TRUTH_TOPIC in first.roles or first.chunks > 2):
+            break
+    if SURFACE_TOPIC not in first.roles:
+        raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or damaged.")
+    roles = {topic: first.roles.get(topic, []) for topic in (SURFACE_TOPIC, TRUTH_TOPIC)}
+    channels = {role: Channel(np.empty(0), units.get(role, ROLES.get(role, ("", ""))[0]), f"{topic}.{role}",
+                              units.get(role, ROLES.get(role, ("", ""))[0]))
+                for topic in (SURFACE_TOPIC, TRUTH_TOPIC) for role in roles[topic]}
+
+    def pieces(log: ChunkedLog) -> Iterator[Chunk]:
+        scan = _Scan()
+        order = qc.TimeOrder(policy, str(path))
+        parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
+        missing = {role: 0 for role in channels}
+        t0: list[int] = []
+        seen = kept = 0
+
+        def emit(final: bool = False) -> Chunk | None:
+            nonlocal seen, kept
+            t_ns, surface = _sorted(parts[SURFACE_TOPIC])
+            parts[SURFACE_TOPIC] = []
+            truth_parts = parts[TRUTH_TOPIC]
+            if roles[TRUTH_TOPIC] and not final:  # hold back the samples whose truth is still to come
+                tt, tv = _sorted(truth_parts) if truth_parts else (np.empty(0, np.int64), np.empty((0, 0)))
+                n = int(np.searchsorted(t_ns, tt[-1], "right")) if tt.size else 0
+                m = int(np.searchsorted(tt, t_ns[n - 1], "right")) if n else 0
+                parts[SURFACE_TOPIC] = [(t_ns[n:], surface[n:])] if n < t_ns.size else []
+                parts[TRUTH_TOPIC] = [(tt[m:], tv[m:])] if m < tt.size else []
+                t_ns, surface, truth_parts = t_ns[:n], surface[:n], [(tt[:m], tv[:m])] if m else []
+                if not n:
+                    return None
+            else:
+                parts[TRUTH_TOPIC] = []
+            truth = _truth_on(t_ns, truth_parts, len(roles[TRUTH_TOPIC]))
+            if not t0:
+                t0.append(int(t_ns[0]))
+            t = (t_ns - t0[0]) / 1e9
+            keep = order.add(t, np.arange(seen, seen + t.size) + 1)
+            seen += t.size
+            kept += int(keep.sum())
+            values = {role: np.ascontiguousarray(surface[keep, k]) for k, role in enumerate(roles[SURFACE_TOPIC])}
+            values.update({role: np.ascontiguousarray(truth[keep, k]) for k, role in enumerate(roles[TRUTH_TOPIC])})
+            for role, v in values.items():
+                missing[role] += int(np.isnan(v).sum())
+            return Chunk(t[keep], values) if keep.any() else None
+
+        pending = current = 0
+        for topic, t_ns, values in _messages(path, scan):
+            if scan.roles.get(topic) != roles[topic]:
+                raise FormatError(f"{path}: topic {topic} changes its fields part way; analyze with --chunk off.")
+            if scan.chunks != current and pending >= rows:  # a piece ends with a whole MCAP chunk
+                pending = 0
+                if (chunk := emit()) is not None:
+                    yield chunk
+            current = scan.chunks
+            parts[topic].append((t_ns, values))
+            pending += t_ns.size if topic == SURFACE_TOPIC else 0
+        if parts[SURFACE_TOPIC] and (chunk := emit(final=True)) is not None:
+            yield chunk
+        if not kept:
+            raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or "
+                              "damaged.")
+        warnings = head + scan.damage() + order.warnings() + _missing_warnings(missing)
+        log.start_time = _start_time(meta, warnings)
+        log.history = _meta_json(meta, "history", [], warnings) + [
+            f"read by mcap {version} (bulk path): {kept} samples from {scan.chunks} chunks of {path}, in pieces of "
+            f"about {rows} messages"]
+        log.warnings = _meta_json(meta, "warnings", [], warnings) + warnings
+
+    return ChunkedLog(channels, pieces, source=str(path), reader="mcap", start_time=_start_time(meta, []),
+                      metadata={"mcap_layout": LAYOUT})
+
+
+def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", version: str = "") -> Log:
+    """Bulk-read a recording in drillscope's layout (``meta`` from :func:`read_metadata`);
+    damaged chunks are skipped and counted."""
+    warnings: list[str] = []
+    units = _meta_json(meta, "units", {}, warnings)
+    scan = _Scan()
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
+    for topic, t_ns, values in _messages(path, scan):
+        parts[topic].append((t_ns, values))
+    warnings.extend(scan.damage())
+    chunks = scan.chunks
     if not parts[SURFACE_TOPIC]:
         raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or damaged.")
-    roles_of = {topic_of[c]: fields[c] for c in fields}
-    t_ns = np.concatenate([p[0] for p in parts[SURFACE_TOPIC]])
-    surface = np.concatenate([p[1] for p in parts[SURFACE_TOPIC]])
-    order = np.argsort(t_ns, kind="stable")
-    t_ns, surface = t_ns[order], surface[order]
+    roles_of = scan.roles
+    t_ns, surface = _sorted(parts[SURFACE_TOPIC])
     t = (t_ns - t_ns[0]) / 1e9
     keep, time_warnings = qc.clean_time(t, policy, str(path), np.arange(t.size) + 1)
     warnings.extend(time_warnings)
@@ -187,25 +323,13 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
         unit = units.get(role, ROLES.get(role, ("", ""))[0])
         channels[role] = Channel(np.ascontiguousarray(surface[keep, k]), unit, f"{SURFACE_TOPIC}.{role}", unit)
     if parts[TRUTH_TOPIC]:
-        tt = np.concatenate([p[0] for p in parts[TRUTH_TOPIC]])
-        truth = np.concatenate([p[1] for p in parts[TRUTH_TOPIC]])
-        o = np.argsort(tt, kind="stable")
-        tt, truth = tt[o], truth[o]
-        same = tt.size == t_ns.size and np.array_equal(tt, t_ns)
+        truth = _truth_on(t_ns, parts[TRUTH_TOPIC], len(roles_of[TRUTH_TOPIC]))
         for k, role in enumerate(roles_of[TRUTH_TOPIC]):
-            values = truth[:, k] if same else np.interp(t_ns, tt, truth[:, k], left=np.nan, right=np.nan)
             unit = units.get(role, ROLES.get(role, ("", ""))[0])
-            channels[role] = Channel(np.ascontiguousarray(values[keep]), unit, f"{TRUTH_TOPIC}.{role}", unit)
+            channels[role] = Channel(np.ascontiguousarray(truth[keep, k]), unit, f"{TRUTH_TOPIC}.{role}", unit)
     t = t[keep]
-    for role, ch in channels.items():
-        missing = int(np.isnan(ch.values).sum())
-        if missing and not role.startswith(TRUTH_PREFIX):
-            warnings.append(f"{role}: {missing} missing values")
-    try:
-        start_time = datetime.fromisoformat(meta["start_time"]) if meta.get("start_time") else None
-    except ValueError:
-        start_time = None
-        warnings.append("mcap: the start time in drillscope's metadata is damaged and was ignored")
+    warnings.extend(_missing_warnings({role: int(np.isnan(ch.values).sum()) for role, ch in channels.items()}))
+    start_time = _start_time(meta, warnings)
     history = _meta_json(meta, "history", [], warnings) + [
         f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {path}"]
     return qc.finish(Log(

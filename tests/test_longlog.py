@@ -1,0 +1,236 @@
+"""Long logs analysed in chunks (drillscope.longlog) give the whole-log analysis.
+
+The chunked path must reproduce, on the same file: the quality-control warnings and
+counts, the estimator's counts, every window's label and figures, the events, and the
+estimates table. Its only intended difference is one line of history.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from conftest import assert_cli_error
+from drillscope import fleet
+from drillscope.cli import main
+from drillscope.integrate import initial_state, integrate
+from drillscope.log import Channel, Log
+from drillscope.report import envelope
+from drillscope.report.results import THIN_BINS, thin_rows
+from drillscope.scenario import load_preset
+from drillscope.strided import Strided, stride_for
+
+# Estimates of a chunk and of the whole log may differ by the start of the chunk's filter
+# (wide prior, one overlap of 50 filter time constants before the chunk: e^-50 of the start
+# error) and by the smoother's end (the same after the chunk), i.e. rounding only. Measured
+# at 1e-11 to 2e-9 relative (also on the real 1 Hz rig log); 1e-6 is the issue's bound.
+ESTIMATE_RTOL = 1e-6
+# Window figures come from the same samples in both paths; only the estimates' rounding
+# reaches them (SSI, means): 1e-8 relative leaves room for that and nothing else.
+FIGURE_RTOL = 1e-8
+
+
+def _run(rate: float, seconds: float, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    sc = load_preset("pi")
+    tr = integrate(sc.string, sc.controller, seconds, rate, state0=initial_state())
+    rng = np.random.default_rng(seed)
+    n = tr.t.size
+    return (tr.t, tr.states[:, 4] + rng.normal(0.0, sc.noise.speed, n),
+            tr.aux[:, 0] + rng.normal(0.0, sc.noise.torque, n))
+
+
+@pytest.fixture(scope="module")
+def damaged_csv(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """40 minutes at 50 Hz with what field logs carry: a 30 s gap, a 20 s run with no
+    measurement at all, null sentinels, empty cells, spikes, a 2 s gap (predicted through),
+    a depth channel, and a stop of the rotary."""
+    t, speed, torque = _run(50.0, 2400.0, 3)
+    rng = np.random.default_rng(4)
+    speed[1500 * 50: 1560 * 50] = 0.0  # the rotary stopped for a minute
+    keep = ~(((t > 700) & (t < 730)) | ((t > 1900) & (t < 1902)))  # a gap, and a short one
+    rpm = speed * 60 / (2 * np.pi)
+    cells_speed = np.array([f"{v:.6f}" for v in rpm], dtype=object)
+    cells_torque = np.array([f"{v / 1355.8179483314004:.6f}" for v in torque], dtype=object)
+    blind = (t > 1200) & (t < 1220)
+    cells_speed[blind] = "-999.25"
+    cells_torque[blind] = "-999.25"
+    for k in rng.choice(t.size, 40, replace=False):
+        cells_speed[k] = ""
+    for k in rng.choice(t.size, 25, replace=False):
+        cells_torque[k] = "-999.25"
+    for k in rng.choice(t.size, 12, replace=False):
+        cells_speed[k] = f"{rpm[k] + 400:.6f}"  # spikes
+    depth = 3000.0 + t * 0.004
+    path = tmp_path_factory.mktemp("long") / "well.csv"
+    lines = ["TIME (s),TD_RPM (rpm),TQ (kft.lbf),DBTM (m)"]
+    lines += [f"{a:.2f},{b},{c},{d:.3f}" for a, b, c, d, k in zip(t, cells_speed, cells_torque, depth, keep) if k]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _close(a: object, b: object, rtol: float) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=rtol, abs_tol=rtol)
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rtol) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_close(x, y, rtol) for x, y in zip(a, b))
+    return a == b
+
+
+def _both(path: Path, tmp: Path, chunk: str, *extra: str) -> tuple[dict, dict, Path, Path]:
+    whole, chunked = tmp / "whole", tmp / "chunked"
+    base = ["analyze", str(path), "--viewer", "none", "--quiet", *extra]
+    assert main([*base, "--out", str(whole), "--chunk", "off"]) == 0
+    assert main([*base, "--out", str(chunked), "--chunk", chunk]) == 0
+    return (json.loads((whole / "summary.json").read_text()), json.loads((chunked / "summary.json").read_text()),
+            whole, chunked)
+
+
+def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path) -> None:
+    # the history says the log was read in pieces and analysed in chunks; nothing else differs
+    plain = [h.split(", in pieces of")[0] for h in b["history"] if not h.startswith("analysed in ")]
+    assert plain == a["history"] and len(plain) == len(b["history"]) - 1, b["history"]
+    for key in a:
+        if key not in ("history", "windows"):
+            assert _close(a[key], b[key], FIGURE_RTOL), (key, a[key], b[key])
+    assert [w["severity"] for w in a["windows"]] == [w["severity"] for w in b["windows"]]
+    assert _close(a["windows"], b["windows"], FIGURE_RTOL)
+    ta, tb = pq.read_table(whole / "estimates.parquet"), pq.read_table(chunked / "estimates.parquet")
+    assert ta.column_names == tb.column_names and ta.num_rows == tb.num_rows
+    for name in ta.column_names:
+        x, y = ta[name].to_numpy(), tb[name].to_numpy()
+        assert np.array_equal(np.isnan(x), np.isnan(y)), name
+        scale = np.maximum(np.abs(x), 1e-3 * np.nanmax(np.abs(x)))
+        assert np.nanmax(np.abs(x - y) / scale) <= ESTIMATE_RTOL, name
+    assert sorted(p.name for p in chunked.iterdir()) == ["estimates.parquet", "report.html", "summary.json"]
+
+
+def test_chunked_csv_equals_the_whole_log(damaged_csv: Path, tmp_path: Path) -> None:
+    a, b, whole, chunked = _both(damaged_csv, tmp_path, "240")
+    _assert_same_analysis(a, b, whole, chunked)
+    assert "analysed in 10 chunks of up to 240 s" in b["history"][-3]
+    # what the log carries reached both summaries alike
+    warnings = " ".join(b["warnings"])
+    for fragment in ("null values (-999.25) set missing", "empty cells left missing", "spikes flagged",
+                     "gaps longer than", "runs without a measurement", "restarted after"):
+        assert fragment in warnings, fragment
+    labels = {w["severity"] for w in b["windows"]}
+    assert {"gap", "stopped"} <= labels and b["depth_source"] == "bit_depth"
+
+
+def test_chunked_mcap_equals_the_whole_log(tmp_path: Path) -> None:
+    """drillscope's MCAP layout, surface and truth messages in MCAP chunks that end apart."""
+    from drillscope_mcap.layout import write_layout
+
+    t, speed, torque = _run(100.0, 900.0, 5)
+    log = Log(time=t, channels={"surface_speed": Channel(speed, "rad/s", "", "rad/s"),
+                                "surface_torque": Channel(torque, "N·m", "", "N·m"),
+                                "truth_bit_speed": Channel(speed * 0.9, "rad/s", "", "rad/s")})
+    path = tmp_path / "run.mcap"
+    write_layout(log, path, chunk_size=50_000)
+    a, b, whole, chunked = _both(path, tmp_path, "120")
+    _assert_same_analysis(a, b, whole, chunked)
+
+
+def test_reader_pieces_equal_the_whole_read(tmp_path: Path) -> None:
+    """Backward and repeated time stamps (lenient), sentinels and empty cells: the pieces
+    join to the whole read, with the same warnings."""
+    from drillscope_csv import CsvFormat
+
+    rows = ["time [s],surface_speed [rad/s],surface_torque [N·m]"]
+    for k in range(3000):
+        speed = "" if k % 97 == 0 else "-999.25" if k % 89 == 0 else f"{10 + np.sin(k / 30):.5f}"
+        rows.append(f"{k * 0.1 if k % 500 != 7 else (k - 3) * 0.1:.1f},{speed},{20000 + k}")
+    rows.insert(1200, rows[1200])  # a repeated stamp
+    path = tmp_path / "odd.csv"
+    path.write_text("\n".join(rows) + "\n")
+    plugin = CsvFormat()
+    whole = plugin.read(path, policy="lenient")
+    pieces = plugin.chunks(path, policy="lenient", rows=700)
+    parts = list(pieces)
+    assert len(parts) > 3
+    assert np.array_equal(np.concatenate([p.time for p in parts]), whole.time)
+    for role in whole.channels:
+        assert np.array_equal(np.concatenate([p.values[role] for p in parts]), whole[role], equal_nan=True)
+    qc_warnings = [w for w in whole.warnings if w not in pieces.warnings]
+    assert all("spikes" in w or "gaps" in w for w in qc_warnings), qc_warnings  # the core's, not the reader's
+    assert any("backward" in w for w in pieces.warnings) and any("repeated" in w for w in pieces.warnings)
+
+
+@pytest.mark.parametrize("sizes", [[1], [5, 0, 7, 300], [1000, 1, 1], [64] * 40])
+def test_strided_keeps_the_whole_logs_items(sizes: list[int]) -> None:
+    items = np.arange(sum(sizes) * 37, dtype=float)
+    kept = Strided(100)
+    start = 0
+    for size in (s * 37 for s in sizes):
+        kept.add(size, lambda p, s=start: items[s + p])
+        start += size
+    assert np.array_equal(kept.values(), items[::stride_for(items.size, 100)])
+
+
+def test_thinned_table_draws_the_same_envelope() -> None:
+    rng = np.random.default_rng(7)
+    t = np.sort(rng.uniform(0.0, 5000.0, 1_000_000))
+    columns = {"time_s": t, "bit_speed": rng.normal(10, 3, t.size), "bit_speed_std": rng.uniform(0, 1, t.size),
+               "surface_speed": rng.normal(12, 1, t.size)}
+    columns["surface_speed"][rng.choice(t.size, 50, replace=False)] = np.nan
+    rows = thin_rows(t, columns, (0.0, 5000.0))
+    assert rows.size < t.size / 4  # at most ten rows of 55 per bin: a bin's first, the lowest and highest of four series, a NaN
+    for name in ("bit_speed", "surface_speed"):
+        full = envelope(t, columns[name], THIN_BINS // 10, (0.0, 5000.0))
+        thin = envelope(t[rows], columns[name][rows], THIN_BINS // 10, (0.0, 5000.0))
+        assert all(np.array_equal(x, y, equal_nan=True) for x, y in zip(full, thin)), name
+
+
+def test_auto_chunks_a_large_file(damaged_csv: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(fleet, "AUTO_CHUNK_BYTES", 1000)
+    monkeypatch.setattr(fleet, "AUTO_CHUNK_S", 600.0)
+    assert main(["analyze", str(damaged_csv), "--out", str(tmp_path / "o"), "--viewer", "none", "--quiet",
+                 "--no-report"]) == 0
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert any(h.startswith("analysed in 4 chunks of up to 600 s") for h in doc["history"])
+
+
+@pytest.mark.parametrize("chunk", ["60", "lots", "-5"])
+def test_impossible_chunk_length(damaged_csv: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                 chunk: str) -> None:
+    assert main(["analyze", str(damaged_csv), "--out", str(tmp_path / "o"), "--chunk", chunk]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err)
+    assert "--chunk" in err and not (tmp_path / "o").exists()
+
+
+def test_a_layout_that_cannot_be_streamed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Time stamps (not elapsed seconds) are parsed by the whole-file reader only."""
+    path = tmp_path / "stamps.csv"
+    rows = ["TIME,TD_RPM (rpm),TQ (N·m)"] + [f"2024-05-01T12:{k // 60:02d}:{k % 60:02d}Z,100,20000" for k in range(600)]
+    path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "o"
+    assert main(["analyze", str(path), "--out", str(out), "--chunk", "600", "--viewer", "none"]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, path)
+    assert "--chunk off" in err and not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["stamps.csv"]
+
+
+def test_a_chunk_without_any_measurement_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A chunk and its overlaps with no valid sample at all cannot be estimated on its own;
+    the command says so and points at the whole-log path, which leaves such a run NaN."""
+    t, speed, torque = _run(20.0, 1200.0, 6)
+    rows = ["time [s],surface_speed [rad/s],surface_torque [N·m]"]
+    rows += [f"{a:.2f},{'' if 300 < a < 800 else f'{b:.5f}'},{'' if 300 < a < 800 else f'{c:.3f}'}"
+             for a, b, c in zip(t, speed, torque)]
+    path = tmp_path / "dark.csv"
+    path.write_text("\n".join(rows) + "\n")
+    assert main(["analyze", str(path), "--out", str(tmp_path / "o"), "--chunk", "120", "--viewer", "none"]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, path)
+    assert "--chunk off" in err and not (tmp_path / "o").exists()
+    assert main(["analyze", str(path), "--out", str(tmp_path / "w"), "--chunk", "off", "--viewer", "none",
+                 "--quiet"]) == 0
