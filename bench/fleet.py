@@ -9,7 +9,9 @@ the Dask run uses a ``distributed.LocalCluster`` of two single-threaded worker p
 started beforehand (its start-up is not timed, as a cluster that already exists), through
 ``--scheduler``.
 
-Run: ``python bench/fleet.py [LOGS] [MINUTES]``. The last line is one JSON object.
+Run: ``python bench/fleet.py [LOGS] [MINUTES] [OPTION...]``, the options passed on to
+every ``drillscope analyze`` (e.g. ``--viewer none``: no recording). The last line is one
+JSON object.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from _daylog import day_surface
 LOGS = int(sys.argv[1]) if len(sys.argv) > 1 else 32
 MINUTES = float(sys.argv[2]) if len(sys.argv) > 2 else 30.0
 RATE = 100.0
+OPTIONS = sys.argv[3:]
 
 
 def make_logs(folder: Path) -> list[Path]:
@@ -49,7 +52,7 @@ def make_logs(folder: Path) -> list[Path]:
 
 def timed(args: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "drillscope.cli", "analyze", *args, "--quiet"], check=True)
+    subprocess.run([sys.executable, "-m", "drillscope.cli", "analyze", *args, *OPTIONS, "--quiet"], check=True)
     return time.perf_counter() - t0
 
 
@@ -77,7 +80,7 @@ def main() -> dict[str, object]:
         "bench": "fleet", "baseline": "drillscope analyze --jobs 1 (same logs, same run)",
         "ratio": round(serial / local, 3), "dask_over_local": round(dask / local, 3),
         "jobs1_s": round(serial, 2), "jobs2_s": round(local, 2), "dask_s": round(dask, 2),
-        "logs": LOGS, "samples": int(samples), "identical": same, "goal_ratio": 1.7, "goal_dask_over_local": 1.2,
+        "logs": LOGS, "samples": int(samples), "options": OPTIONS, "identical": same, "goal_ratio": 1.7, "goal_dask_over_local": 1.2,
     }
     print(json.dumps(result))
     return result

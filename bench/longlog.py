@@ -2,8 +2,8 @@
 
 Each log is the pi preset run without a break (bench/_daylog.py), written as the
 vendor-style CSV. ``drillscope analyze LOG --chunk 3600`` runs as a user runs it, in its
-own process, with the default outputs (summary, parquet table, report; a chunked analysis
-saves no rerun recording), and its peak resident memory is taken from the operating system
+own process, with the summary, parquet table and report (``--viewer none``: the rerun
+recording, sent chunk by chunk, is bench/rrd.py's subject), and its peak resident memory is taken from the operating system
 (``ru_maxrss`` of the child), its CPU time from ``getrusage``. Baseline, same run: the same
 command on the 24 h log; the ratio is the 7-day peak over the 24 h peak (goal: at most 1.2,
 flat). For comparison the 24 h log is also analysed whole (``--chunk off``).
@@ -50,12 +50,12 @@ def main() -> dict[str, object]:
         folder = Path(tmp)
         warm = folder / "warm.csv"  # compile (or load) every kernel outside the timing
         write_vendor_csv(warm, *day_surface(0.1, RATE))
-        _analyze(warm, folder / "out-warm", "--chunk", "120")
+        _analyze(warm, folder / "out-warm", "--chunk", "120", "--viewer", "none")
         for hours in HOURS:
             log = folder / f"log-{hours:g}h.csv"
             write_vendor_csv(log, *day_surface(hours, RATE))
             size = log.stat().st_size
-            run = _analyze(log, folder / f"out-{hours:g}h", "--chunk", CHUNK)
+            run = _analyze(log, folder / f"out-{hours:g}h", "--chunk", CHUNK, "--viewer", "none")
             samples = json.loads((folder / f"out-{hours:g}h" / "summary.json").read_text())["samples"]
             run.update(samples=samples, csv_mb=size / 1e6)
             runs[hours] = run
@@ -63,7 +63,7 @@ def main() -> dict[str, object]:
                   f"peak {run['peak_mb']:6.0f} MB, {samples / run['cpu_seconds'] / 1e6:.2f} M samples per CPU second",
                   flush=True)
             if hours == 24:
-                whole = _analyze(log, folder / "out-whole", "--chunk", "off")
+                whole = _analyze(log, folder / "out-whole", "--chunk", "off", "--viewer", "none")
                 print(f"  the same log whole (--chunk off): {whole['seconds']:.1f} s, peak {whole['peak_mb']:.0f} MB",
                       flush=True)
             for path in folder.glob(f"out-{hours:g}h/*"):
@@ -72,7 +72,7 @@ def main() -> dict[str, object]:
     longest, base = runs[max(HOURS)], runs.get(24.0, runs[min(HOURS)])
     result = {
         "bench": "longlog",
-        "baseline": f"drillscope analyze --chunk {CHUNK} of the {24 if 24.0 in runs else min(HOURS):g} h log, same run",
+        "baseline": f"drillscope analyze --chunk {CHUNK} --viewer none of the {24 if 24.0 in runs else min(HOURS):g} h log, same run",
         "ratio": round(longest["peak_mb"] / base["peak_mb"], 3),
         "chunk_s": float(CHUNK),
         "runs": [{"hours": h, "samples": r["samples"], "csv_mb": round(r["csv_mb"]), "seconds": round(r["seconds"], 1),

@@ -105,7 +105,9 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
     from .formats import reader_for
 
     chunk = job.options.chunk
-    if chunk == 0 or (chunk is None and job.path.stat().st_size <= AUTO_CHUNK_BYTES):
+    if chunk == 0 or not job.path.is_file():  # a missing file: the reader says so
+        return None
+    if chunk is None and job.path.stat().st_size <= AUTO_CHUNK_BYTES:
         return None
     plugin = reader_for(job.path, job.read.reader)
     pieces = getattr(plugin, "chunks", None)
@@ -120,23 +122,36 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 
 
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
+    """:func:`analyze_file` for a log read in pieces (drillscope.longlog); a served
+    recording is not offered (it would hold the whole log in memory)."""
     from .analysis import check_output_folder
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
     from .report import Result, load_result, render_report, write_report
+    from .viewer import close_stream, open_stream
 
     opts = job.options
     check_output_folder(job.out, opts.force)
+    notes = []
     with atomic_folder(job.out) as tmp:
-        doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
-                              smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
-                              string_source=opts.string_source, table_format=opts.table_format)
+        mode = "none" if opts.viewer == "serve" else opts.viewer
+        rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
+                                    save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
+        try:
+            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
+                                  smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
+                                  string_source=opts.string_source, table_format=opts.table_format, recording=rec)
+        finally:
+            close_stream(rec, mode)
+        if mode != "none":
+            notes.append(sentence.replace(str(tmp), str(job.out)))
         (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
         if opts.report:
             result = load_result(tmp)
             write_report(render_report([Result(result.summary, result.estimates, job.path.stem)]), tmp / "report.html")
-    notes = ([f"no rerun recording: a log analysed in chunks is not streamed to rerun (--viewer {opts.viewer}); "
-              "open estimates.parquet, or analyze it whole with --chunk off."] if opts.viewer != "none" else [])
+    if opts.viewer == "serve":
+        notes.append("not served: a log analysed in chunks is too long to hold for a viewer; use --viewer save or "
+                     "connect, or analyze it whole with --chunk off.")
     return {"summary": doc, "notes": notes}
 
 

@@ -221,7 +221,8 @@ def _table_writer(path: Path, fmt: str):  # type: ignore[no-untyped-def]
 def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | None = None,
                     model: str = "chain", smoother: bool = True, noise: Noise | None = None,
                     detector: DetectorSettings | None = None, use_downhole: bool = True,
-                    string_source: str = "paper", table_format: str = "parquet") -> dict[str, Any]:
+                    string_source: str = "paper", table_format: str = "parquet",
+                    recording: Any = None) -> dict[str, Any]:
     """Analyze a log chunk by chunk into ``folder`` (``summary.json`` and the estimates
     table); return the summary. See the module notes.
 
@@ -237,7 +238,12 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         As :func:`drillscope.analysis.analyze`.
     table_format : str
         ``parquet`` or ``csv``.
+    recording : rerun.RecordingStream, optional
+        Where to stream the log and its estimates chunk by chunk, then the results
+        (drillscope.viewer; ``None``: nowhere).
     """
+    from .viewer import log_estimates, log_results
+
     string = string or PAPER_STRING
     settings = detector or DetectorSettings()
     where = log.source or "the log"
@@ -278,28 +284,36 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     totals = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
                             "covariance_propagated", "samples_unestimated"), 0)
     periods: list[float | None] = []
-    first_settings = None
+    settings_seen: list[Any] = []  # the estimator settings (the same for every chunk)
     buffer = _Buffer()
     tail: dict[str, np.ndarray] = {}
     k = 0
 
     def run(k: int, last: bool) -> None:
-        nonlocal first_settings
         cols = buffer.columns()
-        t = cols["time"]
+        t = cols.get("time", np.empty(0))
         lo, hi = int(np.searchsorted(t, bounds[k] - overlap)), t.size if last else int(
             np.searchsorted(t, bounds[k + 1] + overlap))
         a = int(np.searchsorted(t, bounds[k])) - lo
         b = (t.size if last else int(np.searchsorted(t, bounds[k + 1]))) - lo
+        buffer.drop_before(bounds[k + 1] - overlap if not last else math.inf)
+        if b <= a:  # the chunk lies in a gap
+            return
         sub = Log(time=t[lo:hi], channels={role: replace(log.channels[role], values=v[lo:hi])
                                            for role, v in cols.items() if role != "time"}, source=where)
-        est = _estimate_span(sub, string, model, smoother, levels, restart_gap, step, a, b)
-        if first_settings is None:
-            first_settings = est.settings
-        _tally(totals, est, sub, a, b, first=k == 0)
-        blind.extend(est.blind)
-        interior = {name: v[a:b] for name, v in est.columns.items()}
+        if hi - lo < 2:  # one sample between gaps longer than the overlap: nothing to estimate it from
+            interior = _unestimated(sub)
+            totals["samples_unestimated"] += 1
+        else:
+            est = _estimate_span(sub, string, model, smoother, levels, restart_gap, step, a, b)
+            settings_seen[:] = settings_seen or [est.settings]
+            _tally(totals, est, sub, a, b, first=k == 0)
+            blind.extend(est.blind)
+            interior = {name: v[a:b] for name, v in est.columns.items()}
         writer.write_table(_arrow(interior))
+        piece = Log(time=interior["time_s"], channels={role: replace(ch, values=ch.values[a:b])
+                                                         for role, ch in sub.channels.items()})
+        log_estimates(recording, piece, interior, gaps, more=True)
         sign = -1.0 if backwards else 1.0
         bit = sub["downhole_speed"][a:b] if measured_bit else interior["bit_speed"]
         det = {"time": interior["time_s"], "bit": sign * bit, "surface": sign * interior["surface_speed"],
@@ -308,12 +322,11 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         if depth is not None:
             det["depth"] = sub[depth][a:b]
         np.savez(spill / f"{k:06d}.npz", **det)
-        if settings.window_s is None:
+        if settings.window_s is None and settings_seen:
             settled, stopped = sample_masks(det["bit"], det["surface"], None if measured_bit else det["std"],
-                                            est.settings.steady_bit_speed_std, settings)
+                                            settings_seen[0].steady_bit_speed_std, settings)
             edges = prov[k * per: min((k + 1) * per, prov.size - 1) + 1]
             periods.extend(provisional_periods(det["time"], det["bit"], settled & ~stopped, edges, settings))
-        buffer.drop_before(bounds[k + 1] - overlap if not last else math.inf)
 
     try:
         for chunk in log:
@@ -328,8 +341,10 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     finally:
         writer.close()
     blind = _merge(blind)
-    assert first_settings is not None
-    est_settings = replace(first_settings, noise={
+    if not settings_seen:
+        raise FormatError(f"{where}: no two samples lie within {overlap:.4g} s of each other; there is nothing to "
+                          "estimate.")
+    est_settings = replace(settings_seen[0], noise={
         "speed": levels.speed, "torque": levels.torque, "angle": levels.angle,
         "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
     natural = natural_period(string)
@@ -344,13 +359,15 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     length = per * (prov[1] - prov[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.longlog)")
-    return document(
+    doc = document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last, warnings=warnings
         + count_warnings(totals, len(blind), restart_gap), history=history, gaps=gaps,
         rotating=scan.rotating.close() if "surface_speed" in log else [], settings=est_settings, counts=totals,
         string_source=string_source, detection=detection,
         bit_speed_source="downhole_speed" if measured_bit else "estimate",
         depth=None if depth is None else (depth, depths))
+    log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
+    return doc
 
 
 def _fields(noise: Noise) -> tuple[float, float, float]:
@@ -368,6 +385,17 @@ def _estimate_span(sub: Log, string: DrillString, model: str, smoother: bool, le
     raise FormatError(f"{sub.source}: the chunk from {sub.time[a]:g} s to {sub.time[b - 1]:g} s holds no valid "
                       "surface_torque or surface_speed sample; analyze the log whole (--chunk off), which leaves "
                       "such runs unestimated.")
+
+
+def _unestimated(sub: Log) -> dict[str, np.ndarray]:
+    """The estimates table of a lone sample: the logged channels, NaN estimates."""
+    n = sub.time.size
+    columns = {name: np.full(n, np.nan) for name in COLUMNS}
+    columns["time_s"] = sub.time
+    for name in ("surface_speed", "surface_torque"):
+        if name in sub:
+            columns[name] = sub[name]
+    return columns
 
 
 def _tally(totals: dict[str, int], est: Estimates, sub: Log, a: int, b: int, first: bool) -> None:

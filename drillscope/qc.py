@@ -172,7 +172,7 @@ def spike_limit(first: np.ndarray, second: np.ndarray, threshold: float = SPIKE_
     :data:`drillscope.strided.STEP_POINTS`, over the ``N − 1`` pairs; the arrays may hold
     every pair or already the subsample): ``threshold`` robust noise deviations of the first
     differences, or 5 % of the 1-99 % range of ``x[i]``, whichever is larger (0: no limit)."""
-    s = stride_for(first.size, STEP_POINTS) if first.size > STEP_POINTS else 1
+    s = stride_for(first.size, STEP_POINTS)
     a, b = first[::s], second[::s]
     diffs = np.abs(b - a)
     diffs = diffs[np.isfinite(diffs)]

@@ -138,6 +138,20 @@ def test_chunked_mcap_equals_the_whole_log(tmp_path: Path) -> None:
     _assert_same_analysis(a, b, whole, chunked)
 
 
+def test_chunks_inside_a_long_gap(tmp_path: Path) -> None:
+    """The rig off for 12 minutes: whole chunks with no sample at all, and one chunk that
+    ends in the gap."""
+    t, speed, torque = _run(20.0, 1800.0, 8)
+    keep = (t < 500) | (t > 1220)
+    rows = ["time [s],surface_speed [rad/s],surface_torque [N·m]"]
+    rows += [f"{a:.2f},{b:.5f},{c:.3f}" for a, b, c in zip(t[keep], speed[keep], torque[keep])]
+    path = tmp_path / "off.csv"
+    path.write_text("\n".join(rows) + "\n")
+    a, b, whole, chunked = _both(path, tmp_path, "120")
+    _assert_same_analysis(a, b, whole, chunked)
+    assert b["gaps"] == [[499.95, 1220.05]]
+
+
 def test_reader_pieces_equal_the_whole_read(tmp_path: Path) -> None:
     """Backward and repeated time stamps (lenient), sentinels and empty cells: the pieces
     join to the whole read, with the same warnings."""

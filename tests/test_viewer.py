@@ -113,6 +113,39 @@ def _values(batches: list[pa.RecordBatch], series: int) -> tuple[np.ndarray, np.
 
 # --------------------------------------------------------------------------- save
 
+def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type: ignore[no-untyped-def]
+    """drillscope.longlog sends each chunk's estimates as it goes, then the results: the
+    recording holds every sample of the table once, in order."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from drillscope.cli import main
+
+    from drillscope.formats import writer_for
+    from drillscope.integrate import initial_state, integrate
+
+    sc = load_preset("pi")
+    run = integrate(sc.string, sc.controller, 400.0, 20.0, state0=initial_state())
+    log = tmp_path / "run.mcap"
+    writer_for(log).write(Log(time=run.t, channels={
+        "surface_speed": Channel(run.states[:, 4] + 0.05 * np.sin(run.t * 7.0), "rad/s", "", "rad/s"),
+        "surface_torque": Channel(run.aux[:, 0], "N·m", "", "N·m"),
+        "truth_bit_speed": Channel(run.states[:, 7], "rad/s", "", "rad/s")}), log)
+    out = tmp_path / "out"
+    assert main(["analyze", str(log), "--out", str(out), "--chunk", "120", "--viewer", "save", "--quiet",
+                 "--no-report"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert any(h.startswith("analysed in 3 chunks") for h in doc["history"])
+    temporal, _ = _read(out / "run.rrd")
+    table = pq.read_table(out / "estimates.parquet")
+    t, bit = _values(temporal["speed/bit"], 4)
+    assert np.array_equal(t, np.round(table["time_s"].to_numpy() * 1e9).astype(np.int64))
+    assert np.array_equal(bit[:, 0], table["bit_speed"].to_numpy())
+    assert "severity/class" in temporal and "truth/speed/bit_speed" in temporal
+
+
+
 def test_saved_recording_holds_the_estimates_exactly(short, tmp_path, headless):  # type: ignore[no-untyped-def]
     sim, log, analysis, doc = short
     path = tmp_path / "pi.rrd"

@@ -137,12 +137,14 @@ def _band(mean: np.ndarray, std: np.ndarray, sigmas: float) -> Column:
 
 
 def _send_series(rec: "rr.RecordingStream", stream: _Stream, t: np.ndarray, gaps: Sequence[tuple[float, float]],
-                 entities: Sequence[_Series]) -> None:
+                 entities: Sequence[_Series], more: bool = False) -> None:
     """Send entities of one time axis chunk by chunk (all entities of a chunk, then the
-    next chunk, so that a live viewer fills every plot from the start); style each once."""
+    next chunk, so that a live viewer fills every plot from the start); style each once.
+    An entity already sent is skipped, unless ``more`` (the next piece of a log sent in
+    pieces)."""
     import rerun as rr
 
-    entities = [e for e in entities if e.path not in stream.sent]
+    entities = [e for e in entities if more or e.path not in stream.sent]
     if not entities:
         return
     for e in entities:
@@ -165,7 +167,8 @@ def _send_series(rec: "rr.RecordingStream", stream: _Stream, t: np.ndarray, gaps
                 scalars = scalars.partition(np.full(times.size, len(e.columns), np.int32))
             rec.send_columns(e.path, indexes=[rr.TimeColumn(TIMELINE, duration=times.view("timedelta64[ns]"))],
                              columns=scalars)
-        if (a // CHUNK_ROWS) % _FLUSH_EVERY == _FLUSH_EVERY - 1:
+        stream.chunks += 1
+        if stream.chunks % _FLUSH_EVERY == 0:
             _flush(rec, stream)  # bounds what waits in memory: 0.17 GB instead of 0.64 GB for a day
     stream.sent.update(e.path for e in entities)
 
@@ -210,11 +213,19 @@ def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: di
     """
     if rec is None:
         return
-    import rerun as rr
-
-    stream = _stream(rec)
     log, est = analysis.log, analysis.estimates
-    t = est["time_s"]
+    log_estimates(rec, log, est.columns, log.gaps)
+    log_results(rec, doc, float(est["time_s"][0]), float(est["time_s"][-1]), log.start_time, log.source)
+
+
+def log_estimates(rec: "rr.RecordingStream | None", log: "Log", est: dict[str, np.ndarray],
+                  gaps: Sequence[tuple[float, float]], more: bool = False) -> None:
+    """Send a log's channels and its estimates (columns of drillscope.estimation.COLUMNS, the
+    same samples), breaking the lines at ``gaps`` [s]; with ``more``, the next piece of a
+    log sent in pieces (drillscope.longlog)."""
+    if rec is None:
+        return
+    stream = _stream(rec)
     bit, bit_std = est["bit_speed"], est["bit_speed_std"]
     fr, fr_std = est["friction_torque"], est["friction_torque_std"]
     entities = [
@@ -227,17 +238,29 @@ def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: di
                 (_RED, _PALE_RED, _PALE_RED), (1.5, 0.75, 0.75)),
         *_truth(log),
     ]
-    _send_series(rec, stream, t, log.gaps, entities)
+    _send_series(rec, stream, est["time_s"], gaps, entities, more)
     for plot, arrays in (("speed", (est["surface_speed"], bit)), ("torque", (est["surface_torque"], fr))):
         span = plot_range(arrays)
         if span is not None:
             stream.ranges.setdefault(plot, span)
-    _log_severity(rec, stream, doc, float(t[0]), float(t[-1]))
+
+
+def log_results(rec: "rr.RecordingStream | None", doc: dict[str, Any], t0: float, t1: float,
+                start: datetime | None, source: str) -> None:
+    """Send what the summary ``doc`` says (window severities, events, gaps, headline
+    figures) for a log from ``t0`` to ``t1`` [s] that started at ``start``, then the default
+    blueprint."""
+    if rec is None:
+        return
+    import rerun as rr
+
+    stream = _stream(rec)
+    _log_severity(rec, stream, doc, t0, t1)
     _log_events(rec, stream, doc)
-    _send_start_time(rec, log.start_time)
+    _send_start_time(rec, start)
     overall = doc.get("overall") or {}
     rec.send_property("drillscope", rr.AnyValues(
-        source=doc.get("source", {}).get("path") or log.source, samples=doc.get("samples"),
+        source=doc.get("source", {}).get("path") or source, samples=doc.get("samples"),
         duration_s=doc.get("duration_s"), severity=overall.get("severity"), worst=overall.get("worst"),
         ssi=overall.get("ssi"), period_s=doc.get("period_s"), natural_period_s=doc.get("natural_period_s"),
         drillscope_version=doc.get("drillscope_version")))

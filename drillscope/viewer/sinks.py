@@ -200,6 +200,8 @@ class _Stream:
     process: "subprocess.Popen[bytes] | None" = None
     #: Initial y range of a plot (``speed``, ``torque``), set by :func:`log_analysis`.
     ranges: dict[str, tuple[float, float]] = field(default_factory=dict)
+    #: Column chunks sent so far (a flush every few bounds what waits in memory).
+    chunks: int = 0
 
 
 _STREAMS: "weakref.WeakKeyDictionary[Any, _Stream]" = weakref.WeakKeyDictionary()
