@@ -253,7 +253,9 @@ def _block_index(t: np.ndarray, x: np.ndarray, length: float, origin: float,
     are left out."""
     first = max(0, int(np.ceil((start - origin) / length - 1e-9)))
     last = int(np.ceil((t[-1] - origin) / length - 1e-9))
-    starts = origin + length * np.arange(first, max(first + 1, last))
+    starts = origin + length * np.arange(first, last)
+    if not starts.size:  # the samples end before the first block starts
+        return starts, starts.copy()
     idx = np.searchsorted(t, starts)
     ok = np.isfinite(x)
     hi = np.maximum.reduceat(np.where(ok, x, -np.inf), idx)

@@ -94,6 +94,9 @@ class Scan:
         tail = self._tail.get("time", np.empty(0))
         ext = np.concatenate([tail[-1:], t])
         self.steps.add(ext.size - 1, lambda p: ext[p + 1] - ext[p])
+        if "surface_speed" not in chunk.values and "surface_angle" in chunk.values:  # the direction from the angle
+            angle = np.concatenate([self._tail.get("surface_angle", np.empty(0))[-1:], chunk.values["surface_angle"]])
+            self.direction.add(angle.size - 1, lambda p: _wrapped(angle[p + 1] - angle[p]) / (ext[p + 1] - ext[p]))
         for role in self.roles:
             x = chunk.values[role]
             old = self._tail.get(role, np.empty(0))
@@ -139,10 +142,16 @@ class Scan:
         return out
 
     def backwards(self) -> bool:
-        """Whether the median surface speed is negative (analysis.turns_backwards)."""
+        """Whether the median surface speed is negative (analysis.turns_backwards; for a log
+        with an angle and no speed, the median of its wrapped steps over their time)."""
         v = self.direction.values()
         with np.errstate(invalid="ignore"):
             return bool(v.size and np.isfinite(v).any() and np.nanmedian(v) < 0)
+
+
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    """Angle steps [rad] wrapped into [−π, π)."""
+    return np.mod(d + np.pi, 2 * np.pi) - np.pi
 
 
 def overlap_for(string: DrillString, model: str, step: float, noise: Noise, channels: Any) -> float:
@@ -287,29 +296,43 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     settings_seen: list[Any] = []  # the estimator settings (the same for every chunk)
     buffer = _Buffer()
     tail: dict[str, np.ndarray] = {}
+    held = [math.nan]  # the last finite torque before the current chunk's data
+    measured_roles_ = [r for r in ("surface_speed", "surface_angle") if r in log]
+    need = int(math.ceil(overlap / step))  # samples of every measured channel in a left overlap
     k = 0
+
+    def _ready(buffer: _Buffer, edge: float) -> bool:
+        """Whether the buffer holds all that the chunk ending at ``edge`` needs after it."""
+        if buffer.last_time() < edge + overlap:
+            return False
+        cols = buffer.columns()
+        t = cols["time"]
+        return _right_end(t, _complete(cols, measured_roles_), edge, overlap, need, restart_gap, False) < t.size
 
     def run(k: int, last: bool) -> None:
         cols = buffer.columns()
         t = cols.get("time", np.empty(0))
-        lo, hi = int(np.searchsorted(t, bounds[k] - overlap)), t.size if last else int(
-            np.searchsorted(t, bounds[k + 1] + overlap))
+        complete = _complete(cols, measured_roles_)
+        lo = int(np.searchsorted(t, _left_start(t, complete, bounds[k], overlap, need, restart_gap)))
+        hi = t.size if last else _right_end(t, complete, bounds[k + 1], overlap, need, restart_gap, True)
         a = int(np.searchsorted(t, bounds[k])) - lo
         b = (t.size if last else int(np.searchsorted(t, bounds[k + 1]))) - lo
-        buffer.drop_before(bounds[k + 1] - overlap if not last else math.inf)
-        if b <= a:  # the chunk lies in a gap
-            return
         sub = Log(time=t[lo:hi], channels={role: replace(log.channels[role], values=v[lo:hi])
                                            for role, v in cols.items() if role != "time"}, source=where)
-        if hi - lo < 2:  # one sample between gaps longer than the overlap: nothing to estimate it from
-            interior = _unestimated(sub)
-            totals["samples_unestimated"] += 1
-        else:
-            est = _estimate_span(sub, string, model, smoother, levels, restart_gap, step, a, b)
-            settings_seen[:] = settings_seen or [est.settings]
-            _tally(totals, est, sub, a, b, first=k == 0)
-            blind.extend(est.blind)
-            interior = {name: v[a:b] for name, v in est.columns.items()}
+        raw_torque = sub["surface_torque"] if "surface_torque" in sub else None
+        sub = _held(sub, held[0])
+        following = math.inf if last else _left_start(t, complete, bounds[k + 1], overlap, need, restart_gap)
+        cut = int(np.searchsorted(t, following))  # what the next chunk does not need
+        if raw_torque is not None and (finite := np.flatnonzero(np.isfinite(cols["surface_torque"][:cut]))).size:
+            held[0] = float(cols["surface_torque"][finite[-1]])
+        buffer.drop_before(following)
+        if b <= a:  # the chunk lies in a gap
+            return
+        est = _estimate_span(_padded(sub, restart_gap), string, model, smoother, levels, restart_gap, step, a, b)
+        settings_seen[:] = settings_seen or [est.settings]
+        _tally(totals, est, sub, raw_torque, a, b, first=k == 0)
+        blind.extend(span for span in est.blind if span[0] < sub.time[-1])  # not the padding's
+        interior = {name: v[a:b] for name, v in est.columns.items()}
         writer.write_table(_arrow(interior))
         piece = Log(time=interior["time_s"], channels={role: replace(ch, values=ch.values[a:b])
                                                          for role, ch in sub.channels.items()})
@@ -332,7 +355,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         for chunk in log:
             _gaps_and_spikes(chunk, tail, gap_limit, spike_limits, gaps, spikes)
             buffer.append({"time": chunk.time, **chunk.values})
-            while k < bounds.size - 2 and buffer.last_time() >= bounds[k + 1] + overlap:
+            while k < bounds.size - 2 and _ready(buffer, bounds[k + 1]):
                 run(k, last=False)
                 k += 1
         while k < bounds.size - 1:
@@ -387,25 +410,92 @@ def _estimate_span(sub: Log, string: DrillString, model: str, smoother: bool, le
                       "such runs unestimated.")
 
 
-def _unestimated(sub: Log) -> dict[str, np.ndarray]:
-    """The estimates table of a lone sample: the logged channels, NaN estimates."""
-    n = sub.time.size
-    columns = {name: np.full(n, np.nan) for name in COLUMNS}
-    columns["time_s"] = sub.time
-    for name in ("surface_speed", "surface_torque"):
-        if name in sub:
-            columns[name] = sub[name]
-    return columns
+def _complete(cols: dict[str, np.ndarray], roles: list[str]) -> np.ndarray:
+    """Samples where every measured channel (``roles``) is present."""
+    ok = np.ones(cols["time"].size, bool) if "time" in cols else np.ones(0, bool)
+    for role in roles:
+        ok &= np.isfinite(cols[role])
+    return ok
 
 
-def _tally(totals: dict[str, int], est: Estimates, sub: Log, a: int, b: int, first: bool) -> None:
-    """Add the counts of samples ``a:b`` of a chunk's estimate (the overlaps not counted)."""
+def _left_start(t: np.ndarray, complete: np.ndarray, edge: float, overlap: float, need: int,
+                restart_gap: float) -> float:
+    """Where the estimate of the chunk that starts at ``edge`` [s] starts: ``overlap``
+    before it, or earlier, so that ``need`` samples with every measured channel precede
+    the chunk (a channel missing for longer than the overlap leaves a state, the angle,
+    that only its own samples fix), but not before the filter's last restart (a step
+    longer than ``restart_gap``), where the whole log's filter starts afresh too."""
+    j = int(np.searchsorted(t, edge))
+    start = int(np.searchsorted(t, edge - overlap))
+    have = np.flatnonzero(complete[:j])
+    if have.size and have.size >= need:
+        start = min(start, int(have[-need]))
+    elif j:
+        start = 0
+    steps = np.flatnonzero(np.diff(t[start:j]) > restart_gap)
+    if steps.size:
+        start = max(start, start + int(steps[-1]) + 1)
+    return float(t[start]) if start < t.size else edge
+
+
+def _right_end(t: np.ndarray, complete: np.ndarray, edge: float, overlap: float, need: int, restart_gap: float,
+               ended: bool) -> int:
+    """Where the estimate of the chunk that ends at ``edge`` [s] ends (an index of ``t``,
+    exclusive): ``overlap`` after it, or later, so that ``need`` samples with every
+    measured channel follow the chunk (the smoother learns about a channel's missing
+    stretch from its return), but not after the filter's next restart. ``t.size`` when
+    ``t`` does not reach so far (and the log goes on, unless ``ended``)."""
+    j = int(np.searchsorted(t, edge))
+    end = int(np.searchsorted(t, edge + overlap))
+    have = np.flatnonzero(complete[j:])
+    if have.size >= need:
+        end = max(end, j + int(have[need - 1]) + 1)
+    elif not ended:
+        end = t.size
+    steps = np.flatnonzero(np.diff(t[max(j - 1, 0):end]) > restart_gap)
+    if steps.size:
+        end = min(end, max(j - 1, 0) + int(steps[0]) + 1)
+    return min(end, t.size)
+
+
+def _held(sub: Log, held: float) -> Log:
+    """``sub`` with its leading missing torque samples set to ``held``, the last finite
+    torque before it (the whole log holds the previous sample; a chunk alone would take the
+    next one)."""
+    if "surface_torque" not in sub or not math.isfinite(held):
+        return sub
+    torque = sub["surface_torque"]
+    finite = np.flatnonzero(np.isfinite(torque))
+    first = int(finite[0]) if finite.size else torque.size
+    if not first:
+        return sub
+    torque = torque.copy()
+    torque[:first] = held
+    return replace(sub, channels={**sub.channels, "surface_torque": replace(sub.channels["surface_torque"],
+                                                                            values=torque)})
+
+
+def _padded(sub: Log, restart_gap: float) -> Log:
+    """A lone sample (between gaps longer than the overlap) with an empty sample after it
+    beyond the restart gap, so that the estimator restarts on it as the whole log's does;
+    any other chunk as it is."""
+    if sub.time.size != 1:
+        return sub
+    return replace(sub, time=np.append(sub.time, sub.time[0] + 3.0 * restart_gap),
+                   channels={role: replace(ch, values=np.append(ch.values, np.nan)) for role, ch in sub.channels.items()})
+
+
+def _tally(totals: dict[str, int], est: Estimates, sub: Log, raw_torque: np.ndarray | None, a: int, b: int,
+           first: bool) -> None:
+    """Add the counts of samples ``a:b`` of a chunk's estimate (the overlaps not counted);
+    ``raw_torque`` is the chunk's torque as read (before :func:`_held`)."""
     n_blind = int(np.count_nonzero(np.isnan(est["bit_speed"][a:b])))
     inside = (lambda idx: int(np.count_nonzero((idx >= a) & (idx < b))))
     totals["samples_unestimated"] += n_blind
     if "surface_speed" in sub:
         totals["speed_missing_predicted"] += int(np.count_nonzero(~np.isfinite(sub["surface_speed"][a:b]))) - n_blind
-    totals["torque_held"] += int(np.count_nonzero(~np.isfinite(sub["surface_torque"][a:b])))
+    if raw_torque is not None:
+        totals["torque_held"] += int(np.count_nonzero(~np.isfinite(raw_torque[a:b])))
     totals["restarts"] += inside(est.starts) - (1 if first and a == 0 else 0)
     totals["irregular_steps"] += inside(est.irregular)
     totals["covariance_propagated"] += inside(est.propagated)
@@ -432,11 +522,12 @@ def _gaps_and_spikes(chunk: Chunk, tail: dict[str, np.ndarray], gap_limit: float
 
 
 def _merge(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Spans sorted, with those that overlap or touch (the same run seen by two chunks)
-    joined."""
+    """Spans sorted, the same run seen by two chunks once: equal spans, and a span cut by
+    a chunk's end with the whole one, are joined (two runs that only share the measured
+    sample between them are not)."""
     out: list[tuple[float, float]] = []
-    for a, b in sorted(spans):
-        if out and a <= out[-1][1]:
+    for a, b in sorted(set(spans)):
+        if out and a < out[-1][1]:
             out[-1] = (out[-1][0], max(out[-1][1], b))
         else:
             out.append((a, b))

@@ -92,7 +92,9 @@ def _both(path: Path, tmp: Path, chunk: str, *extra: str) -> tuple[dict, dict, P
             whole, chunked)
 
 
-def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path) -> None:
+def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path,
+                          files: tuple[str, ...] | list[str] = ("estimates.parquet", "report.html", "summary.json")
+                          ) -> None:
     # the history says the log was read in pieces and analysed in chunks; nothing else differs
     plain = [h.split(", in pieces of")[0] for h in b["history"] if not h.startswith("analysed in ")]
     assert plain == a["history"] and len(plain) == len(b["history"]) - 1, b["history"]
@@ -108,7 +110,7 @@ def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path) -> None:
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         scale = np.maximum(np.abs(x), 1e-3 * np.nanmax(np.abs(x)))
         assert np.nanmax(np.abs(x - y) / scale) <= ESTIMATE_RTOL, name
-    assert sorted(p.name for p in chunked.iterdir()) == ["estimates.parquet", "report.html", "summary.json"]
+    assert sorted(p.name for p in chunked.iterdir()) == sorted(files)
 
 
 def test_chunked_csv_equals_the_whole_log(damaged_csv: Path, tmp_path: Path) -> None:
@@ -150,6 +152,48 @@ def test_chunks_inside_a_long_gap(tmp_path: Path) -> None:
     a, b, whole, chunked = _both(path, tmp_path, "120")
     _assert_same_analysis(a, b, whole, chunked)
     assert b["gaps"] == [[499.95, 1220.05]]
+
+
+def _edge_case(name: str, t: np.ndarray, speed: np.ndarray, torque: np.ndarray) -> dict[str, np.ndarray]:
+    """Columns of one of the logs that broke an earlier version of the chunked path."""
+    angle = np.mod(np.concatenate([[0.0], np.cumsum(speed[:-1] * np.diff(t))]), 2 * np.pi)
+    cols = {"time [s]": t, "surface_speed [rad/s]": speed.copy(), "surface_torque [N·m]": torque.copy()}
+    if name == "burst_at_the_end":  # the last chunk's samples start inside one 3 s block of a window
+        keep = (t <= 200.5) | (t >= 575)
+        return {k: v[keep] for k, v in cols.items()}
+    if name == "lone_sample_at_the_end":  # one sample after a gap longer than the overlap
+        keep = (t <= 210) | (t == t[-1])
+        return {k: v[keep] for k, v in cols.items()}
+    if name == "torque_dropout":  # longer than the overlap, across a chunk boundary: held from before
+        cols["surface_torque [N·m]"][(t > 200) & (t < 400)] = np.nan
+    elif name == "two_runs_without_measurement":  # they share the one measured sample between them
+        cols["surface_speed [rad/s]"][((t > 100) & (t < 110)) | ((t > 110) & (t < 120))] = np.nan
+    elif name == "angle_only_turning_backwards":
+        return {"time [s]": t, "surface_angle [rad]": np.mod(-angle, 2 * np.pi), "surface_torque [N·m]": -torque}
+    elif name == "angle_dropout":  # longer than the overlap, across a chunk boundary
+        cols["surface_angle [rad]"] = np.where((t > 200) & (t < 450), np.nan, angle)
+    return cols
+
+
+@pytest.mark.parametrize("name", ["burst_at_the_end", "lone_sample_at_the_end", "torque_dropout",
+                                  "two_runs_without_measurement", "angle_only_turning_backwards", "angle_dropout"])
+def test_edge_cases_equal_the_whole_log(name: str, tmp_path: Path) -> None:
+    t, speed, torque = _run(50.0, 600.0, 9)
+    cols = _edge_case(name, t, speed, torque)
+    if "surface_speed [rad/s]" in cols:
+        path = tmp_path / f"{name}.csv"
+        np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="",
+                   fmt="%.10g")
+    else:  # the CSV reader wants a speed column; drillscope's MCAP layout takes the angle alone
+        from drillscope.formats import writer_for
+
+        path = tmp_path / f"{name}.mcap"
+        writer_for(path).write(Log(time=cols.pop("time [s]"), channels={
+            k.split()[0]: Channel(v, k.split()[1][1:-1], "", k.split()[1][1:-1]) for k, v in cols.items()}), path)
+    a, b, whole, chunked = _both(path, tmp_path, "120", "--no-report")
+    _assert_same_analysis(a, b, whole, chunked, files=["estimates.parquet", "summary.json"])
+    if name == "two_runs_without_measurement":
+        assert any("in 2 runs without a measurement" in w for w in b["warnings"])
 
 
 def test_reader_pieces_equal_the_whole_read(tmp_path: Path) -> None:
@@ -233,18 +277,16 @@ def test_a_layout_that_cannot_be_streamed(tmp_path: Path, capsys: pytest.Capture
     assert [p.name for p in tmp_path.iterdir()] == ["stamps.csv"]
 
 
-def test_a_chunk_without_any_measurement_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """A chunk and its overlaps with no valid sample at all cannot be estimated on its own;
-    the command says so and points at the whole-log path, which leaves such a run NaN."""
+def test_chunks_without_any_measurement(tmp_path: Path) -> None:
+    """500 s without speed or torque: whole chunks and their overlaps hold no measurement.
+    Their estimates reach back and ahead to measured samples, as the whole log's do, and the
+    run is left unestimated in both."""
     t, speed, torque = _run(20.0, 1200.0, 6)
     rows = ["time [s],surface_speed [rad/s],surface_torque [N·m]"]
     rows += [f"{a:.2f},{'' if 300 < a < 800 else f'{b:.5f}'},{'' if 300 < a < 800 else f'{c:.3f}'}"
              for a, b, c in zip(t, speed, torque)]
     path = tmp_path / "dark.csv"
     path.write_text("\n".join(rows) + "\n")
-    assert main(["analyze", str(path), "--out", str(tmp_path / "o"), "--chunk", "120", "--viewer", "none"]) == 2
-    err = capsys.readouterr().err
-    assert_cli_error(err, path)
-    assert "--chunk off" in err and not (tmp_path / "o").exists()
-    assert main(["analyze", str(path), "--out", str(tmp_path / "w"), "--chunk", "off", "--viewer", "none",
-                 "--quiet"]) == 0
+    a, b, whole, chunked = _both(path, tmp_path, "120")
+    _assert_same_analysis(a, b, whole, chunked)
+    assert b["estimator"]["counts"]["samples_unestimated"] == 9999

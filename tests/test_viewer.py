@@ -349,7 +349,11 @@ def test_a_viewer_that_goes_away_is_reported(short, tmp_path):  # type: ignore[n
         rec, _ = viewer.open_stream("connect", application_id="drillscope-test", recording_name="gone",
                                     save_path=None, url=f"rerun+http://127.0.0.1:{port}/proxy")
         receiver.send_signal(signal.SIGINT)
-        receiver.wait(timeout=20)
+        try:
+            receiver.wait(timeout=20)
+        except subprocess.TimeoutExpired:  # a loaded machine can keep rerun's shutdown busy: it goes all the same
+            receiver.kill()
+            receiver.wait(timeout=20)
         viewer.log_analysis(rec, analysis, doc)
         with pytest.raises(ParameterError, match="stopped receiving before the recording was complete"):
             viewer.close_stream(rec, "connect")

@@ -48,6 +48,8 @@ class McapFormat:
         """Read a recording: the bulk path for drillscope's layout, else mcap's decoders."""
         path = Path(path)
         qc.check_policy(policy, str(path))
+        if not path.is_file():
+            raise FormatError(f"{path}: no such file; check the path.")
         if not self.sniff(path):
             raise FormatError(f"{path}: does not start with the MCAP magic bytes: it is empty or not an MCAP file; "
                               "check that the right file was given.")
