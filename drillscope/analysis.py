@@ -21,7 +21,7 @@ import numpy as np
 from . import __version__
 from .detect import Detection, DetectorSettings, detect, natural_period
 from .errors import FormatError
-from .estimation import Estimates, EstimatorSettings, estimate
+from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
 from .log import Log
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
@@ -179,21 +179,42 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         depth=None if role is None else (role, window_depths(t, log[role], det.windows)))
 
 
-def _write_table(est: Estimates, path: Path, fmt: str) -> None:
+def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]
+    """The estimates table (:data:`drillscope.estimation.COLUMNS`, float64, units in the
+    schema's metadata) as a pyarrow table."""
     import pyarrow as pa
 
-    table = pa.table(est.columns)
-    table = table.replace_schema_metadata({"units": json.dumps(est.units, ensure_ascii=False)})
+    schema = pa.schema([(name, pa.float64()) for name in COLUMNS],
+                       metadata={"units": json.dumps(COLUMNS, ensure_ascii=False)})
+    return pa.table({name: columns[name] for name in COLUMNS}, schema=schema)
+
+
+def table_writer(path: Path, fmt: str):  # type: ignore[no-untyped-def]
+    """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
+    time (``write_table``, then ``close``)."""
+    schema = table({name: np.empty(0) for name in COLUMNS}).schema
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
         # lz4 without dictionary pages: float channels do not repeat, and this is the fastest
         # writer that still compresses (24 h at 100 Hz: 1.0 s and 431 MB, against 2.0 s for zstd)
-        pq.write_table(table, path, compression="lz4", use_dictionary=False)
-    else:
-        import pyarrow.csv as pacsv
+        return pq.ParquetWriter(path, schema, compression="lz4", use_dictionary=False)
+    import pyarrow.csv as pacsv
 
-        pacsv.write_csv(table, path)
+    return pacsv.CSVWriter(path, schema)
+
+
+def write_summary(doc: dict[str, Any], folder: Path) -> None:
+    """``summary.json`` into ``folder`` (one space of indent, UTF-8, a final newline)."""
+    (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def _write_table(est: Estimates, path: Path, fmt: str) -> None:
+    writer = table_writer(path, fmt)
+    try:
+        writer.write_table(table(est.columns))
+    finally:
+        writer.close()
 
 
 _RESULT_FILES = ("summary.json", "report.html", *(f"estimates.{f}" for f in TABLE_FORMATS))
@@ -225,7 +246,7 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
     check_output_folder(out, force)
     doc = summary(analysis)
     with atomic_folder(out) as tmp:
-        (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        write_summary(doc, tmp)
         _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)
         for extra in extras:
             extra(analysis, doc, tmp)

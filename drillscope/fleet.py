@@ -93,9 +93,14 @@ def read_log(path: Path, read: ReadOptions) -> "Log":
 
 
 def _report(analysis: Any, doc: dict[str, Any], folder: Path, *, name: str) -> None:
+    _write_report(doc, analysis.estimates.columns, folder, name)
+
+
+def _write_report(doc: dict[str, Any], estimates: Any, folder: Path, name: str) -> None:
+    """``report.html`` of one analysis into ``folder``."""
     from .report import Result, render_report, write_report
 
-    write_report(render_report([Result(doc, analysis.estimates.columns, name)]), folder / "report.html")
+    write_report(render_report([Result(doc, estimates, name)]), folder / "report.html")
 
 
 def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
@@ -124,10 +129,10 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
     """:func:`analyze_file` for a log read in pieces (drillscope.longlog); a served
     recording is not offered (it would hold the whole log in memory)."""
-    from .analysis import check_output_folder
+    from .analysis import check_output_folder, write_summary
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
-    from .report import Result, load_result, render_report, write_report
+    from .report import load_result
     from .viewer import close_stream, open_stream
 
     opts = job.options
@@ -145,10 +150,10 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
             close_stream(rec, mode)
         if mode != "none":
             notes.append(sentence.replace(str(tmp), str(job.out)))
-        (tmp / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
-        if opts.report:
+        write_summary(doc, tmp)
+        if opts.report:  # from the table read back, thinned: the estimates were never all in memory
             result = load_result(tmp)
-            write_report(render_report([Result(result.summary, result.estimates, job.path.stem)]), tmp / "report.html")
+            _write_report(result.summary, result.estimates, tmp, job.path.stem)
     if opts.viewer == "serve":
         notes.append("not served: a log analysed in chunks is too long to hold for a viewer; use --viewer save or "
                      "connect, or analyze it whole with --chunk off.")

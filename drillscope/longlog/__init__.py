@@ -25,7 +25,6 @@ the samples kept meanwhile, what is carried across).
 
 from __future__ import annotations
 
-import json
 import math
 import shutil
 from dataclasses import dataclass, replace
@@ -35,12 +34,12 @@ from typing import Any, Iterator
 import numpy as np
 
 from .. import qc
-from ..analysis import depth_role, document, source_entry, window_depths
+from ..analysis import depth_role, document, source_entry, table, table_writer, window_depths
 from ..chunks import ChunkedLog
 from ..detect import (DetectorSettings, check_lengths, classify_windows, natural_period, provisional_edges,
                       provisional_periods, sample_masks, summarise, window_edges, window_length)
 from ..errors import FormatError
-from ..estimation import COLUMNS, RESTART_GAP, Estimates, count_warnings, estimate
+from ..estimation import RESTART_GAP, Estimates, count_warnings, estimate
 from ..log import Log
 from ..params import PAPER_STRING, DrillString
 from ..scenario import Noise
@@ -66,24 +65,6 @@ def _fixed_mmap_threshold(size: int = 128 << 10) -> None:
         libc.mallopt(-3, size)  # M_MMAP_THRESHOLD
     except (OSError, AttributeError):
         pass
-
-
-def _schema():  # type: ignore[no-untyped-def]
-    import pyarrow as pa
-
-    return pa.schema([(name, pa.float64()) for name in COLUMNS], metadata={"units": json.dumps(COLUMNS, ensure_ascii=False)})
-
-
-def _table_writer(path: Path, fmt: str):  # type: ignore[no-untyped-def]
-    """A writer of the estimates table a chunk at a time (lz4 parquet as the whole-log
-    writer, or CSV)."""
-    if fmt == "parquet":
-        import pyarrow.parquet as pq
-
-        return pq.ParquetWriter(path, _schema(), compression="lz4", use_dictionary=False)
-    import pyarrow.csv as pacsv
-
-    return pacsv.CSVWriter(path, _schema())
 
 
 @dataclass
@@ -124,7 +105,7 @@ class _Estimation:
         self.s, self.recording = s, recording
         self.spill = folder / ".spill"
         self.spill.mkdir()
-        self.writer = _table_writer(folder / f"estimates.{table_format}", table_format)
+        self.writer = table_writer(folder / f"estimates.{table_format}", table_format)
         self.buffer = Buffer()
         self.held = math.nan  # the last finite torque before the buffer's samples
         self.gaps: list[tuple[float, float]] = []
@@ -190,7 +171,7 @@ class _Estimation:
         _tally(self.totals, est, sub, raw_torque, a, b, first=k == 0)
         self.blind.extend(span for span in est.blind if span[0] < sub.time[-1])  # not the padding's
         interior = {name: v[a:b] for name, v in est.columns.items()}
-        self.writer.write_table(_arrow(interior))
+        self.writer.write_table(table(interior))
         from ..viewer import log_estimates
 
         log_estimates(self.recording, Log(time=interior["time_s"], channels={
@@ -322,12 +303,6 @@ def _tally(totals: dict[str, int], est: Estimates, sub: Log, raw_torque: np.ndar
     totals["restarts"] += inside(est.starts) - (1 if first and a == 0 else 0)
     totals["irregular_steps"] += inside(est.irregular)
     totals["covariance_propagated"] += inside(est.propagated)
-
-
-def _arrow(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]
-    import pyarrow as pa
-
-    return pa.table({name: columns[name] for name in COLUMNS}, schema=_schema())
 
 
 def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from .. import qc
-from ..analysis import DIRECTION_POINTS
+from ..analysis import DIRECTION_POINTS, turns_backwards
 from ..chunks import Chunk, ChunkedLog
 from ..scenario import Noise
 from ..sensornoise import MAX_POINTS, NOISE_PERIODS, noise_of_triples
@@ -88,9 +88,7 @@ class Scan:
     def backwards(self) -> bool:
         """Whether the median surface speed is negative (analysis.turns_backwards; for a log
         with an angle and no speed, the median of its wrapped steps over their time)."""
-        v = self.direction.values()
-        with np.errstate(invalid="ignore"):
-            return bool(v.size and np.isfinite(v).any() and np.nanmedian(v) < 0)
+        return turns_backwards(self.direction.values())  # at most its cap: every item counts
 
 
 def wrapped(d: np.ndarray) -> np.ndarray:

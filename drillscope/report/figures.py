@@ -148,6 +148,16 @@ def _strip(ax, windows: _Windows, axis: _Axis, offset: float = 0.0, y: float = 0
            [_colour(k) for k in windows.label])
 
 
+def _label_row(ax, name: str) -> None:  # type: ignore[no-untyped-def]
+    """A thin row above a figure's plots (the class strip, the event lane): one label, no
+    frame, no ticks."""
+    ax.set_ylim(0, 1)
+    ax.set_yticks([0.5], [name], fontsize=8)
+    ax.tick_params(bottom=False, labelbottom=False, left=False, labelsize=8)
+    for side in ax.spines.values():
+        side.set_visible(False)
+
+
 def _timeline_png(doc: Mapping[str, Any], windows: _Windows, axis: _Axis, span: tuple[float, float]) -> str:
     """Class strip, numbered events and the window SSI bars over time."""
     from matplotlib.transforms import blended_transform_factory
@@ -162,14 +172,8 @@ def _timeline_png(doc: Mapping[str, Any], windows: _Windows, axis: _Axis, span: 
     main = fig.add_subplot(grid[2], sharex=strip)
     xa, xb = axis.x(span[0]), axis.x(span[1])
     _strip(strip, windows, axis)
-    strip.set_ylim(0, 1)
-    strip.set_yticks([0.5], ["class"], fontsize=8)
-    lane.set_ylim(0, 1)
-    lane.set_yticks([0.5], ["events"], fontsize=8)
-    for ax in (strip, lane):
-        ax.tick_params(bottom=False, labelbottom=False, left=False, labelsize=8)
-        for side in ax.spines.values():
-            side.set_visible(False)
+    _label_row(strip, "class")
+    _label_row(lane, "events")
     for n, event in enumerate(events, start=1):
         a, b = _real(event.get("t_start")), _real(event.get("t_end"))
         if a is None or b is None:
@@ -263,11 +267,7 @@ def _signals_png(est: Mapping[str, np.ndarray], windows: _Windows, axis: _Axis,
     speed = fig.add_subplot(grid[1], sharex=strip)
     torque = fig.add_subplot(grid[2], sharex=strip)
     _strip(strip, windows, axis)
-    strip.set_ylim(0, 1)
-    strip.set_yticks([0.5], ["class"], fontsize=8)
-    strip.tick_params(bottom=False, labelbottom=False, left=False)
-    for side in strip.spines.values():
-        side.set_visible(False)
+    _label_row(strip, "class")
     handles = []
     bit, std = series("bit_speed"), series("bit_speed_std")
     if bit is not None and std is not None:

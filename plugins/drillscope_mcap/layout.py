@@ -205,6 +205,11 @@ def _truth_on(t_ns: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray]], coun
     return np.column_stack([np.interp(t_ns, tt, truth[:, k], left=np.nan, right=np.nan) for k in range(count)])
 
 
+def _unit(units: dict[str, str], role: str) -> str:
+    """A role's unit: from drillscope's metadata, else the role's SI unit."""
+    return units.get(role, ROLES.get(role, ("", ""))[0])
+
+
 def _start_time(meta: dict[str, str], warnings: list[str]) -> datetime | None:
     try:
         return datetime.fromisoformat(meta["start_time"]) if meta.get("start_time") else None
@@ -232,8 +237,7 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
     if SURFACE_TOPIC not in first.roles:
         raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or damaged.")
     roles = {topic: first.roles.get(topic, []) for topic in (SURFACE_TOPIC, TRUTH_TOPIC)}
-    channels = {role: Channel(np.empty(0), units.get(role, ROLES.get(role, ("", ""))[0]), f"{topic}.{role}",
-                              units.get(role, ROLES.get(role, ("", ""))[0]))
+    channels = {role: Channel(np.empty(0), _unit(units, role), f"{topic}.{role}", _unit(units, role))
                 for topic in (SURFACE_TOPIC, TRUTH_TOPIC) for role in roles[topic]}
 
     def pieces(log: ChunkedLog) -> Iterator[Chunk]:
@@ -320,12 +324,12 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
     warnings.extend(time_warnings)
     channels: dict[str, Channel] = {}
     for k, role in enumerate(roles_of[SURFACE_TOPIC]):
-        unit = units.get(role, ROLES.get(role, ("", ""))[0])
+        unit = _unit(units, role)
         channels[role] = Channel(np.ascontiguousarray(surface[keep, k]), unit, f"{SURFACE_TOPIC}.{role}", unit)
     if parts[TRUTH_TOPIC]:
         truth = _truth_on(t_ns, parts[TRUTH_TOPIC], len(roles_of[TRUTH_TOPIC]))
         for k, role in enumerate(roles_of[TRUTH_TOPIC]):
-            unit = units.get(role, ROLES.get(role, ("", ""))[0])
+            unit = _unit(units, role)
             channels[role] = Channel(np.ascontiguousarray(truth[keep, k]), unit, f"{TRUTH_TOPIC}.{role}", unit)
     t = t[keep]
     warnings.extend(_missing_warnings({role: int(np.isnan(ch.values).sum()) for role, ch in channels.items()}))
