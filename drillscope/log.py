@@ -14,7 +14,7 @@ from datetime import datetime
 
 import numpy as np
 
-__all__ = ["Channel", "Log", "ROLES", "TRUTH_PREFIX"]
+__all__ = ["Channel", "Log", "ROLES", "TRUTH_PREFIX", "SHARE_ROLES", "role_unit"]
 
 TRUTH_PREFIX = "truth_"
 
@@ -28,6 +28,13 @@ ROLES: dict[str, tuple[str, str]] = {
     "hook_load": ("N", "hook load"),
     "wob": ("N", "weight on bit"),
     "downhole_speed": ("rad/s", "measured downhole (bit or BHA) rotary speed"),
+    "block_height": ("m", "travelling-block (top-drive) height above the rig floor"),
+    "flow_in": ("m³/s", "mud flow rate into the well (% where a paddle sensor gives only a share)"),
+    "flow_out": ("m³/s", "mud flow rate out of the well (% where a paddle sensor gives only a share)"),
+    "pump_strokes": ("1/s", "mud-pump stroke rate, all pumps"),
+    "standpipe_pressure": ("Pa", "standpipe pressure"),
+    "rop": ("m/s", "rate of penetration"),
+    "rig_activity": ("-", "the contractor's rig-activity code (WITS0 activity, Volve RigActivityCode)"),
     # ground truth written by the simulator
     "truth_surface_speed": ("rad/s", "true top-drive speed φ̇r"),
     "truth_motor_torque": ("N·m", "true motor torque T"),
@@ -48,6 +55,18 @@ ROLES: dict[str, tuple[str, str]] = {
     "truth_wall_force": ("N", "wall normal contact force F_r (negative in contact)"),
     "truth_wall_friction": ("N", "wall tangential friction force F_θ"),
 }
+
+
+#: Roles whose sensor may give a share [%] instead of the SI quantity (paddle flow sensors).
+SHARE_ROLES = ("flow_in", "flow_out")
+
+
+def role_unit(role: str, source_unit: str | None = None) -> str:
+    """The unit a channel of ``role`` is held in: the role's SI unit, or ``%`` for a role of
+    :data:`SHARE_ROLES` whose source unit is a percentage."""
+    if role in SHARE_ROLES and source_unit is not None and source_unit.strip().lower() in ("%", "percent", "pct"):
+        return "%"
+    return ROLES[role][0]
 
 
 @dataclass

@@ -39,6 +39,13 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "bit_depth": ("BITDEPTH", "DBTM", "BDEP", "BITPOSITION", "BITDEPTHMD"),
     "hole_depth": ("HOLEDEPTH", "DMEA", "DEPTH", "DEPT", "HDEP", "HOLEDEPTHMD"),
     "downhole_speed": ("DHRPM", "BITRPM", "DOWNHOLERPM", "BHARPM", "MWDRPM"),
+    "block_height": ("BLKPOS", "BPOS", "BLOCKHEIGHT", "BLOCKPOSITION", "BHT", "HKHT"),
+    "flow_in": ("FLOWIN", "MFI", "MFIA", "TFLO", "FLWI"),
+    "flow_out": ("FLOWOUT", "MFO", "MFOA", "FLWO", "FLOWOUTPCT"),
+    "pump_strokes": ("SPM", "SPMT", "TSPM", "PUMPSTROKES", "STROKERATE"),
+    "standpipe_pressure": ("SPP", "SPPA", "STANDPIPEPRESSURE", "PUMPPRESSURE"),
+    "rop": ("ROP", "ROPA", "RATEOFPENETRATION"),
+    "rig_activity": ("RIGACTIVITY", "RIGACTIVITYCODE", "ACTC", "RIGSTATE", "ACTIVITYCODE"),
 }
 # canonical role names (as drillscope itself writes them) always match
 for _role in ROLES:

@@ -17,7 +17,8 @@ from .errors import FormatError
 __all__ = ["si_factor", "QUANTITY_OF_UNIT"]
 
 #: SI unit of each canonical role unit, with its pint expression.
-_SI = {"rad/s": "radian/second", "N·m": "newton*meter", "rad": "radian", "m": "meter", "N": "newton", "s": "second"}
+_SI = {"rad/s": "radian/second", "N·m": "newton*meter", "rad": "radian", "m": "meter", "N": "newton", "s": "second",
+       "m³/s": "meter**3/second", "1/s": "1/second", "Pa": "pascal", "m/s": "meter/second"}
 
 #: Normalised vendor spelling -> pint expression.
 _SPELLINGS = {
@@ -35,10 +36,25 @@ _SPELLINGS = {
     "tonf": "metric_ton_force", "t": "metric_ton_force",
     "rad": "radian", "deg": "degree", "rev": "revolution",
     "s": "second", "sec": "second", "ms": "millisecond", "min": "minute", "h": "hour",
+    "m3/s": "meter**3/second", "m^3/s": "meter**3/second", "m3/min": "meter**3/minute", "m3/h": "meter**3/hour",
+    "l/s": "liter/second", "l/min": "liter/minute", "lpm": "liter/minute", "gpm": "gallon/minute",
+    "galus/min": "gallon/minute", "usgal/min": "gallon/minute", "bbl/min": "oil_barrel/minute",
+    "pa": "pascal", "kpa": "kilopascal", "mpa": "megapascal", "bar": "bar", "psi": "psi", "kpsi": "kilopsi",
+    "m/h": "meter/hour", "m/hr": "meter/hour", "ft/h": "foot/hour", "ft/hr": "foot/hour", "m/min": "meter/minute",
+    "ft/min": "foot/minute",
 }
 
+#: Spellings whose meaning depends on the quantity: a per-minute count is revolutions for a
+#: speed and strokes for a stroke rate.
+_RATE_SPELLINGS = {"1/min": "1/minute", "spm": "1/minute", "stk/min": "1/minute", "strokes/min": "1/minute",
+                   "/min": "1/minute", "1/s": "1/second", "hz": "1/second", "c/s": "1/second", "spm/min": "1/minute"}
+#: Spellings of a plain number (codes, shares): SI unit ``-``.
+_PLAIN = ("", "-", "none", "unitless", "dimensionless", "code", "n/a", "1")
+
 #: SI unit implied by each normalised spelling's dimension (for messages and tests).
-QUANTITY_OF_UNIT = {"rad/s": "speed", "N·m": "torque", "rad": "angle", "m": "length", "N": "force", "s": "time"}
+QUANTITY_OF_UNIT = {"rad/s": "speed", "N·m": "torque", "rad": "angle", "m": "length", "N": "force", "s": "time",
+                    "m³/s": "flow rate", "1/s": "rate", "Pa": "pressure", "m/s": "velocity", "%": "share",
+                    "-": "plain-number"}
 
 
 def _normalise(unit: str) -> str:
@@ -73,7 +89,9 @@ def si_factor(unit: str, si: str, where: str) -> float:
     unit : str
         The unit as the file spells it (``"kft.lbf"``, ``"RPM"``, ``"kN·m"`` ...).
     si : str
-        The role's SI unit, one of ``rad/s``, ``N·m``, ``rad``, ``m``, ``N``, ``s``.
+        The role's SI unit (:data:`QUANTITY_OF_UNIT`): ``rad/s``, ``N·m``, ``rad``, ``m``, ``N``,
+        ``s``, ``m³/s``, ``1/s``, ``Pa``, ``m/s``, or ``%`` and ``-`` (shares and codes, never
+        converted).
     where : str
         File and column, for the error message.
 
@@ -85,8 +103,15 @@ def si_factor(unit: str, si: str, where: str) -> float:
     key = _normalise(unit)
     if key == _normalise(si):
         return 1.0
+    if si in ("-", "%"):  # codes and shares are not converted
+        if (si == "-" and key in _PLAIN) or (si == "%" and key in ("%", "percent", "pct")):
+            return 1.0
+        raise FormatError(f"{where}: unit {unit!r} is not a {QUANTITY_OF_UNIT[si]} unit; give the column's unit "
+                          f"explicitly in a channel map (e.g. unit = \"{si}\").")
     factor = None
-    if key in _SPELLINGS:
+    if si == "1/s" and key in _RATE_SPELLINGS:
+        factor = _factor(_RATE_SPELLINGS[key], si)
+    elif key in _SPELLINGS:
         factor = _factor(_SPELLINGS[key], si)
     elif re.fullmatch(r"[a-z_0-9*/. ]+", unit.strip().lower()):
         factor = _factor(unit.strip(), si)

@@ -19,7 +19,7 @@ import numpy as np
 from drillscope import qc
 from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, Channel, Log
+from drillscope.log import ROLES, Channel, Log, role_unit
 from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_role, normalise_name
 from drillscope.units import si_factor
 
@@ -276,7 +276,7 @@ def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, st
         if unit is None:
             raise FormatError(f"{path}: {label} ({role}) has no unit; give it in the header, e.g. "
                               f"'{names[j] if names else role} [{ROLES[role][0]}]', or map it with --map {role}={j + 1}:UNIT.")
-        out.append((role, j, unit, si_factor(unit, ROLES[role][0], f"{path}: {label}") * scale, label))
+        out.append((role, j, unit, si_factor(unit, role_unit(role, unit), f"{path}: {label}") * scale, label))
     return out
 
 
@@ -365,7 +365,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     channels: dict[str, Channel] = {}
     ranges: dict[str, tuple[int, float, float]] = {}
     for role, j, unit, factor, label in _factors(path, layout):
-        si = ROLES[role][0]
+        si = role_unit(role, unit)
         raw = numeric(j, label)
         values, n_empty, hits, ranges[role] = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
         warnings.extend(_missing_warnings(role, n_empty, hits))
@@ -423,7 +423,7 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
     factors = _factors(path, layout)
     names = [f"c{i}" for i in range(layout.width)]
     needed = sorted({j for j, _, _ in layout.specs.values()})
-    channels = {role: Channel(np.empty(0), ROLES[role][0], layout.names[j] if layout.names else f"column {j + 1}",
+    channels = {role: Channel(np.empty(0), role_unit(role, unit), layout.names[j] if layout.names else f"column {j + 1}",
                               unit, _conversion(factor)) for role, j, unit, factor, _ in factors}
     sentinels = np.asarray(qc.NULL_SENTINELS)
     line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])

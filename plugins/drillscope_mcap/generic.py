@@ -22,7 +22,7 @@ import numpy as np
 
 from drillscope import qc
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, Channel, Log
+from drillscope.log import Channel, Log, role_unit
 from drillscope.mnemonics import ChannelMap, ColumnSpec
 from drillscope.units import si_factor
 
@@ -170,7 +170,7 @@ def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", ve
     channels: dict[str, Channel] = {}
     for role, (times, values) in series.items():
         spec = channel_map[role]
-        si = ROLES[role][0]
+        si = role_unit(role, spec.unit)
         unit = spec.unit or si
         if spec.unit is None:
             warnings.append(f"{role}: no unit given in the map; taken as {si}")
