@@ -301,6 +301,15 @@ def estimate(
 ) -> Estimates:
     """Estimate bit speed, bit-rock torque and twist from a log's surface channels.
 
+    The steps, each a function of this module: check the log and the settings
+    (:func:`_check_inputs`); build the estimator model and check that the measured channels
+    observe it (:func:`_observable_model`); classify the log's steps and choose the restart
+    gap (:func:`_time_base`); take the sensor-noise levels (:func:`_noise_levels`) and the
+    weights (:func:`weights`); discretise and solve the steady state; read the input torque
+    (:func:`_input`) and the measurements (:func:`_measurements`); find the restarts
+    (:func:`_restarts`) and the prior at each (:func:`_prior`); run the Kalman filter and the
+    RTS smoother; and assemble the table (:func:`_table`), the counts and the settings.
+
     Parameters
     ----------
     log : Log
@@ -341,101 +350,26 @@ def estimate(
     """
     string = string or PAPER_STRING
     where = log.source or "the log"
-    if model not in MODELS:
-        raise ParameterError(f"unknown estimator model {model!r}; use one of {', '.join(MODELS)}.")
-    if "surface_torque" not in log:
-        raise FormatError(f"{where}: no surface_torque channel, the estimator's input; map the top-drive "
-                          "torque with --map surface_torque=COLUMN:UNIT.")
-    has_speed = "surface_speed" in log
-    angle = use_angle and "surface_angle" in log
-    if not has_speed and not angle:
-        raise FormatError(f"{where}: no surface_speed channel (and no surface_angle): the bit is not observable "
-                          "from torque alone; map the top-drive speed with --map surface_speed=COLUMN:UNIT.")
-    if restart_gap is not None and not (np.isfinite(restart_gap) and restart_gap > 0):
-        raise ParameterError(f"restart gap {restart_gap!r} s is impossible; give a positive number of seconds.")
-    for name, value, unit in (("friction random-walk intensity", friction_q, "N²·m²/s"),
-                              ("friction drift intensity", friction_rate_q, "N²·m²/s³")):
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise ParameterError(f"{name} {value!r} is impossible; give a positive number in {unit}.")
+    has_speed, angle = _check_inputs(log, where, model, use_angle, restart_gap, friction_q, friction_rate_q)
     t = np.asarray(log.time, dtype=np.float64)
-    if t.size < 2:
-        raise FormatError(f"{where}: {t.size} sample; the estimator needs at least two.")
-    for role in ("surface_torque", *(("surface_speed",) if has_speed else ()), *(("surface_angle",) if angle else ())):
-        if not np.isfinite(log[role]).any():
-            raise FormatError(f"{where}: the {role} channel has no valid sample; check its column or field and its "
-                              "null value, or map another one.")
-
-    sm = state_model(string, model, angle=angle)
-    measured = measured_roles(sm, log)
-    if modes := unobservable_modes(sm.A, np.stack([sm.row(r) for r in measured])):
-        fix = ("check the string parameters (a near-zero stiffness or inertia hides modes)" if has_speed
-               else "add the surface_speed channel")
-        raise FormatError(f"{where}: the {model} model is not observable from {', '.join(measured)} "
-                          f"({len(modes)} hidden modes); {fix}.")
-    idx = np.array([sm.states.index(r) for r in measured], dtype=np.int64)
-
-    if median_step is None:
-        median_step = strided.median_step(t)
-    if restart_gap is None:  # the default, and at least five steps of a slowly sampled log
-        restart_gap = max(RESTART_GAP, 5.0 * median_step)
-    classes, steps, median = step_classes(t, restart_gap, median_step)
-    if restart_gap <= 2.0 * median:
-        raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
-                             f"({median:g} s each); give a longer one.")
-
-    given = noise or Noise()
-    wanted = (given.speed, given.torque, given.angle if angle else 1.0)
-    # zero only for a constant channel: then the floor below
-    measured_noise = sensor_noise(log) if min(wanted) <= 0 else given
-    levels = Noise(*(g if g > 0 else m for g, m in
-                     zip((given.speed, given.torque, given.angle),
-                         (measured_noise.speed, measured_noise.torque, measured_noise.angle))))
+    sm, measured, idx = _observable_model(log, string, model, angle, has_speed, where)
+    classes, steps, median, restart_gap = _time_base(t, median_step, restart_gap)
+    given, levels = _noise_levels(log, noise, angle)
     q, q_rate, R, input_std = weights(string, model, measured, levels, median, friction_q, friction_rate_q)
     disc = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), steps, input_std)
     steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
-
-    torque, n_held = _hold(np.asarray(log["surface_torque"], dtype=np.float64))
-    u = np.empty_like(torque)  # held over the step from k to k + 1
-    np.add(torque[:-1], torque[1:], out=u[:-1])
-    u[:-1] *= 0.5
-    u[-1] = torque[-1]
-    speed = np.asarray(log["surface_speed"], dtype=np.float64) if has_speed else None
-    cols = [speed] if has_speed else []
-    if angle:
-        cols.append(_unwrap(np.asarray(log["surface_angle"], dtype=np.float64), speed, t))
-    y = cols[0][:, None] if len(cols) == 1 else np.column_stack(cols)
-
-    # a long run without any measurement is a gap too: the filter restarts after it
-    blind = _blind_runs(t, np.isfinite(y).any(axis=1), restart_gap)
-    for _, b in blind:
-        if b < t.size:
-            classes[b] = -1
-    starts = np.flatnonzero(classes < 0)
-    stops = np.append(starts[1:], t.size)
-    ref = speed if has_speed else np.gradient(y[:, 0], t)
-    X0 = np.stack([_initial_mean(sm, string, _first_finite(ref, a, b), float(torque[a]),
-                                 _first_finite(y[:, -1], a, b)) for a, b in zip(starts, stops)])
-    P0 = _initial_cov(sm, string, levels)
+    torque, n_held, u = _input(log)
+    speed, y = _measurements(log, t, has_speed, angle)
+    blind, starts = _restarts(t, y, classes, restart_gap)
+    ref = speed if speed is not None else np.gradient(y[:, 0], t)
+    X0, P0 = _prior(sm, string, levels, ref, torque, y, starts)
     H = np.stack([sm.bit_speed, sm.friction, sm.twist])
 
     filtered = kalman_filter(y, u, classes, disc, idx, R, X0, P0, steady, H, variances=not smoother)
     propagated = np.flatnonzero(filtered.slot >= 0)
     bit_filtered = filtered.mean[0].copy()
     mean, var = rts_smoother(filtered, classes, disc, steady, H) if smoother else (filtered.mean, filtered.var)
-    np.sqrt(var, out=var)
-    columns = {
-        "time_s": t,
-        "surface_speed": speed if has_speed else ref,
-        "surface_torque": torque,
-        "bit_speed": mean[0], "bit_speed_std": var[0],
-        "bit_speed_filtered": bit_filtered,
-        "friction_torque": mean[1], "friction_torque_std": var[1],
-        "twist": mean[2], "twist_std": var[2],
-    }
-    columns = {name: columns[name] for name in COLUMNS}
-    for a, b in blind:
-        for name in list(COLUMNS)[3:]:  # the estimates, not the logged channels
-            columns[name][a:b] = np.nan
+    columns = _table(t, ref, torque, mean, var, bit_filtered, blind)
 
     n_blind = sum(b - a for a, b in blind)  # without any measurement: not predicted through
     irregular = np.flatnonzero(classes > 0)
@@ -464,6 +398,141 @@ def estimate(
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
                      propagated, irregular)
+
+
+def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,
+                  friction_q: float | None, friction_rate_q: float | None) -> tuple[bool, bool]:
+    """Refuse a log or a setting the estimator cannot use; return whether the log has the
+    surface speed and whether its surface angle is measured."""
+    if model not in MODELS:
+        raise ParameterError(f"unknown estimator model {model!r}; use one of {', '.join(MODELS)}.")
+    if "surface_torque" not in log:
+        raise FormatError(f"{where}: no surface_torque channel, the estimator's input; map the top-drive "
+                          "torque with --map surface_torque=COLUMN:UNIT.")
+    has_speed = "surface_speed" in log
+    angle = use_angle and "surface_angle" in log
+    if not has_speed and not angle:
+        raise FormatError(f"{where}: no surface_speed channel (and no surface_angle): the bit is not observable "
+                          "from torque alone; map the top-drive speed with --map surface_speed=COLUMN:UNIT.")
+    if restart_gap is not None and not (np.isfinite(restart_gap) and restart_gap > 0):
+        raise ParameterError(f"restart gap {restart_gap!r} s is impossible; give a positive number of seconds.")
+    for name, value, unit in (("friction random-walk intensity", friction_q, "N²·m²/s"),
+                              ("friction drift intensity", friction_rate_q, "N²·m²/s³")):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"{name} {value!r} is impossible; give a positive number in {unit}.")
+    if len(log) < 2:
+        raise FormatError(f"{where}: {len(log)} sample; the estimator needs at least two.")
+    for role in ("surface_torque", *(("surface_speed",) if has_speed else ()), *(("surface_angle",) if angle else ())):
+        if not np.isfinite(log[role]).any():
+            raise FormatError(f"{where}: the {role} channel has no valid sample; check its column or field and its "
+                              "null value, or map another one.")
+    return has_speed, angle
+
+
+def _observable_model(log: Log, string: DrillString, model: str, angle: bool, has_speed: bool,
+                      where: str) -> tuple[StateModel, tuple[str, ...], np.ndarray]:
+    """The estimator model, its measured channels and their state indices; refuse a model
+    that the measured channels do not observe."""
+    sm = state_model(string, model, angle=angle)
+    measured = measured_roles(sm, log)
+    if modes := unobservable_modes(sm.A, np.stack([sm.row(r) for r in measured])):
+        fix = ("check the string parameters (a near-zero stiffness or inertia hides modes)" if has_speed
+               else "add the surface_speed channel")
+        raise FormatError(f"{where}: the {model} model is not observable from {', '.join(measured)} "
+                          f"({len(modes)} hidden modes); {fix}.")
+    return sm, measured, np.array([sm.states.index(r) for r in measured], dtype=np.int64)
+
+
+def _time_base(t: np.ndarray, median_step: float | None,
+               restart_gap: float | None) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Step classes, the distinct steps [s], the median step [s] and the restart gap [s]
+    (by default 5 s, and at least five steps of a slowly sampled log)."""
+    if median_step is None:
+        median_step = strided.median_step(t)
+    if restart_gap is None:
+        restart_gap = max(RESTART_GAP, 5.0 * median_step)
+    classes, steps, median = step_classes(t, restart_gap, median_step)
+    if restart_gap <= 2.0 * median:
+        raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
+                             f"({median:g} s each); give a longer one.")
+    return classes, steps, median, restart_gap
+
+
+def _noise_levels(log: Log, noise: Noise | None, angle: bool) -> tuple[Noise, Noise]:
+    """The noise levels asked for and those used: each level not given (zero) is measured on
+    the log (zero only for a constant channel: then the floor of :func:`weights`)."""
+    given = noise or Noise()
+    wanted = (given.speed, given.torque, given.angle if angle else 1.0)
+    measured_noise = sensor_noise(log) if min(wanted) <= 0 else given
+    levels = Noise(*(g if g > 0 else m for g, m in
+                     zip((given.speed, given.torque, given.angle),
+                         (measured_noise.speed, measured_noise.torque, measured_noise.angle))))
+    return given, levels
+
+
+def _input(log: Log) -> tuple[np.ndarray, int, np.ndarray]:
+    """The logged torque with missing samples held, how many were held, and the input held
+    over each step from k to k + 1 (the mean of the two samples that bound it)."""
+    torque, n_held = _hold(np.asarray(log["surface_torque"], dtype=np.float64))
+    u = np.empty_like(torque)
+    np.add(torque[:-1], torque[1:], out=u[:-1])
+    u[:-1] *= 0.5
+    u[-1] = torque[-1]
+    return torque, n_held, u
+
+
+def _measurements(log: Log, t: np.ndarray, has_speed: bool,
+                  angle: bool) -> tuple[np.ndarray | None, np.ndarray]:
+    """The surface speed (None without it) and the measurement matrix, one column per
+    measured channel (the angle unwrapped)."""
+    speed = np.asarray(log["surface_speed"], dtype=np.float64) if has_speed else None
+    cols = [speed] if speed is not None else []
+    if angle:
+        cols.append(_unwrap(np.asarray(log["surface_angle"], dtype=np.float64), speed, t))
+    return speed, cols[0][:, None] if len(cols) == 1 else np.column_stack(cols)
+
+
+def _restarts(t: np.ndarray, y: np.ndarray, classes: np.ndarray,
+              restart_gap: float) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """The runs without any measurement longer than the restart gap (gaps too: the filter
+    restarts after each, marked in ``classes`` in place) and every sample where the filter
+    (re)starts."""
+    blind = _blind_runs(t, np.isfinite(y).any(axis=1), restart_gap)
+    for _, b in blind:
+        if b < t.size:
+            classes[b] = -1
+    return blind, np.flatnonzero(classes < 0)
+
+
+def _prior(sm: StateModel, string: DrillString, levels: Noise, ref: np.ndarray, torque: np.ndarray,
+           y: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The prior mean at each (re)start and the one prior covariance."""
+    stops = np.append(starts[1:], ref.size)
+    X0 = np.stack([_initial_mean(sm, string, _first_finite(ref, a, b), float(torque[a]),
+                                 _first_finite(y[:, -1], a, b)) for a, b in zip(starts, stops)])
+    return X0, _initial_cov(sm, string, levels)
+
+
+def _table(t: np.ndarray, surface_speed: np.ndarray, torque: np.ndarray, mean: np.ndarray, var: np.ndarray,
+           bit_filtered: np.ndarray, blind: list[tuple[int, int]]) -> dict[str, np.ndarray]:
+    """The estimates table (:data:`COLUMNS`) from the estimated rows (bit speed, friction,
+    twist) and their variances (turned into standard deviations in place); NaN over the runs
+    without measurements."""
+    np.sqrt(var, out=var)
+    columns = {
+        "time_s": t,
+        "surface_speed": surface_speed,
+        "surface_torque": torque,
+        "bit_speed": mean[0], "bit_speed_std": var[0],
+        "bit_speed_filtered": bit_filtered,
+        "friction_torque": mean[1], "friction_torque_std": var[1],
+        "twist": mean[2], "twist_std": var[2],
+    }
+    columns = {name: columns[name] for name in COLUMNS}
+    for a, b in blind:
+        for name in list(COLUMNS)[3:]:  # the estimates, not the logged channels
+            columns[name][a:b] = np.nan
+    return columns
 
 
 def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) -> list[str]:
