@@ -40,7 +40,9 @@ import numpy as np
 
 from drillscope.scenario import load_preset
 from drillscope.simulate import simulate
-from drillscope.sweep import SweepSpec, classify_bit_speed, point_scenario, run_sweep, write_sweep
+from drillscope.metrics import classify_bit_speed
+from drillscope.sweep import SweepSpec, point_scenario
+from drillscope.sweeprun import run_sweep, write_sweep
 
 _parser = argparse.ArgumentParser(description="Benchmark of a pi stick-slip map.")
 _parser.add_argument("per_axis", nargs="?", type=int, default=20)

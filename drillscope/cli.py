@@ -189,7 +189,8 @@ def simulate_sweep(
     from .detect import load_detector_settings
     from .errors import ScenarioError
     from .params import load_string
-    from .sweep import check_sweep_folder, load_sweep, run_sweep, write_sweep
+    from .sweep import load_sweep
+    from .sweeprun import check_sweep_folder, run_sweep, write_sweep
 
     for name, value in (("duration", duration), ("rate", rate)):
         if value is not None and not (0 < value < 1e9):

@@ -1,10 +1,16 @@
-"""Small measurements on simulated or estimated signals."""
+"""Small measurements on simulated or estimated signals, and a record classified as one
+detector window."""
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
-__all__ = ["crossing_period", "swing_index"]
+from .detect import DetectorSettings, dominant_period, severity_of
+
+__all__ = ["crossing_period", "swing_index", "classify_bit_speed"]
 
 
 def crossing_period(t: np.ndarray, x: np.ndarray, hysteresis: float = 0.1) -> float:
@@ -48,3 +54,44 @@ def swing_index(x: np.ndarray) -> float:
     """Stick-slip severity index ``(max - min) / (2·mean)`` of a speed signal [-]."""
     x = np.asarray(x, dtype=float)
     return float((x.max() - x.min()) / (2.0 * x.mean()))
+
+
+def classify_bit_speed(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray | None = None, *,
+                       settings: DetectorSettings | None = None) -> dict[str, Any]:
+    """Classify a bit-speed record as one detector window.
+
+    Parameters
+    ----------
+    t : ndarray
+        Time [s].
+    bit_speed : ndarray
+        Bit speed [rad/s].
+    surface_speed : ndarray, optional
+        Top-drive speed [rad/s], for the ratio of the bit's peak to the mean surface speed.
+    settings : DetectorSettings, optional
+        Thresholds and stick speed (default the detector's).
+
+    Returns
+    -------
+    dict
+        ``severity``, ``ssi`` [-] (infinite when the mean bit speed is not positive),
+        ``period_s`` [s] (None for ``none`` or no clear oscillation), ``stick_fraction``
+        [-], ``bit_speed_min``, ``bit_speed_mean``, ``bit_speed_max`` [rad/s] and
+        ``max_surface_ratio`` [-] (None without a positive surface speed).
+    """
+    settings = settings or DetectorSettings()
+    x = np.asarray(bit_speed, dtype=float)
+    lo, mean, hi = float(x.min()), float(x.mean()), float(x.max())
+    ssi = (hi - lo) / (2.0 * mean) if mean > 0 else math.inf
+    severity = severity_of(ssi, settings.thresholds)
+    surface = float(np.mean(surface_speed)) if surface_speed is not None else math.nan
+    return {
+        "severity": severity,
+        "ssi": ssi,
+        "period_s": dominant_period(np.asarray(t, dtype=float), x) if severity != "none" else None,
+        "stick_fraction": float(np.mean(x < settings.stick_speed)),
+        "bit_speed_min": lo,
+        "bit_speed_mean": mean,
+        "bit_speed_max": hi,
+        "max_surface_ratio": hi / surface if surface > 0 else None,
+    }

@@ -14,14 +14,16 @@ import pandas as pd
 import pytest
 
 from conftest import assert_one_sentence
-from drillscope import sweep as sw
+from drillscope import sweepmap, sweeprun
 from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of
 from drillscope.errors import FormatError, ScenarioError
 from drillscope.integrate import initial_state
 from drillscope.scenario import load_preset
 from drillscope.simulate import simulate
-from drillscope.sweep import (SweepSpec, classify_bit_speed, load_sweep, map_figure, point_scenario, run_sweep,
-                              write_sweep)
+from drillscope.metrics import classify_bit_speed
+from drillscope.sweep import SweepSpec, load_sweep, point_scenario
+from drillscope.sweepmap import map_figure
+from drillscope.sweeprun import run_sweep, write_sweep
 
 #: the small map: 150 s runs from rest (as the pi preset), classified over the last 60 s
 SETPOINTS = [5.0, 12.0, 30.0]  # rad/s
@@ -227,7 +229,7 @@ def test_failed_point_is_reported_and_counted(tmp_path):
     assert result.failed == 1 and result.severity_count()["failed"] == 1
     assert bad.status == "failed" and pd.isna(bad.severity) and math.isnan(bad.ssi) and bad.steps == -1
     assert "point 0 (Rh=0.1)" in bad.error and "not larger than the collar radius" in bad.error
-    assert good.status == "ok" and good.error == "" and good.severity in sw.SEVERITY_COLOURS
+    assert good.status == "ok" and good.error == "" and good.severity in sweepmap.SEVERITY_COLOURS
     doc = result.summary()
     assert doc["failed"] == 1 and doc["rows"][0]["ssi"] is None and doc["rows"][0]["status"] == "failed"
     write_sweep(result, tmp_path / "out")  # the map draws the failed cell
@@ -257,7 +259,7 @@ def test_simulation_error_is_a_failed_point(monkeypatch):
 
 def test_write_sweep_files(small_serial, tmp_path):
     out = write_sweep(small_serial, tmp_path / "map")
-    assert sorted(p.name for p in out.iterdir()) == sorted(sw.SWEEP_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(sweeprun.SWEEP_FILES)
     back = pd.read_csv(out / "sweep.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_allclose(back.ssi, small_serial.table.ssi)
     assert list(back.severity) == list(small_serial.table.severity)
@@ -279,7 +281,7 @@ def test_write_sweep_is_atomic(small_serial, tmp_path, monkeypatch):
     def broken(result):
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(sw, "map_figure", broken)
+    monkeypatch.setattr(sweeprun, "map_figure", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         write_sweep(small_serial, out, force=True)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the old results, whole
