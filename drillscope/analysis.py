@@ -25,7 +25,7 @@ from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
 from .log import Log
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
-from .scenario import Noise
+from .noise import Noise
 from .strided import stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]

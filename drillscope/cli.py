@@ -438,7 +438,7 @@ def analyze(
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
-    from .scenario import Noise
+    from .noise import Noise
     from .viewer import preflight
 
     if table_format not in TABLE_FORMATS:

@@ -37,7 +37,7 @@ from .errors import FormatError, ParameterError
 from .kalman import kalman_filter, rts_smoother, steady_state
 from .log import Log
 from .params import PAPER_STRING, DrillString
-from .scenario import Noise
+from .noise import Noise
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 

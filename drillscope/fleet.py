@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 from .detect import SEVERITIES, DetectorSettings
 from .params import PAPER_STRING, DrillString
 from .pool import Outcome
-from .scenario import Noise
+from .noise import Noise
 from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",

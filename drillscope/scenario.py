@@ -53,29 +53,11 @@ from .errors import ParameterError, ScenarioError
 from .friction import BAND_RULES
 from .integrate import DEFAULT_RTOL, initial_state
 from .model import COUPLINGS
+from .noise import Noise
 from .params import PAPER_STRING, DrillString, string_from_tables
 from .tomlio import read_toml
 
 __all__ = ["Noise", "Scenario", "load_scenario", "load_preset", "preset_names", "scenario_from_dict"]
-
-
-@dataclass(frozen=True)
-class Noise:
-    """Standard deviations of white sensor noise on the logged surface channels.
-
-    Attributes
-    ----------
-    speed : float
-        Top-drive speed [rad/s].
-    torque : float
-        Motor torque [N·m].
-    angle : float
-        Top-drive angle [rad].
-    """
-
-    speed: float = 0.0
-    torque: float = 0.0
-    angle: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from .log import Log
-from .scenario import Noise
+from .noise import Noise
 from .strided import stride_for
 
 __all__ = ["sensor_noise", "noise_std", "noise_of_triples", "NOISE_PERIODS", "MAX_POINTS"]

@@ -17,7 +17,7 @@ from drillscope.estimation import COLUMNS, estimate
 from drillscope.log import Channel, Log
 from drillscope.metrics import crossing_period, swing_index
 from drillscope.params import PAPER_STRING
-from drillscope.scenario import Noise
+from drillscope.noise import Noise
 from drillscope.sensornoise import sensor_noise
 
 STICK = 1.0  # rad/s

@@ -42,7 +42,7 @@ from ..errors import FormatError
 from ..estimation import RESTART_GAP, Estimates, count_warnings, estimate
 from ..log import Log
 from ..params import PAPER_STRING, DrillString
-from ..scenario import Noise
+from ..noise import Noise
 from .scan import Scan
 from .spans import (MIN_OVERLAP, OVERLAP_TIME_CONSTANTS, Buffer, chunk_bounds, complete_samples, gaps_and_spikes,
                     held_torque, left_start, merge_spans, overlap_for, padded, right_end)

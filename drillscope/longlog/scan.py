@@ -10,7 +10,7 @@ import numpy as np
 from .. import qc
 from ..analysis import DIRECTION_POINTS, turns_backwards
 from ..chunks import Chunk, ChunkedLog
-from ..scenario import Noise
+from ..noise import Noise
 from ..sensornoise import MAX_POINTS, NOISE_PERIODS, noise_of_triples
 from ..strided import STEP_POINTS, Strided
 

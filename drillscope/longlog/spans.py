@@ -17,7 +17,7 @@ from ..estimation import measured_roles, weights
 from ..kalman import steady_state
 from ..log import Log
 from ..params import DrillString
-from ..scenario import Noise
+from ..noise import Noise
 from ..statespace import state_model
 
 __all__ = ["OVERLAP_TIME_CONSTANTS", "MIN_OVERLAP", "overlap_for", "Buffer", "chunk_bounds", "complete_samples",
