@@ -1,11 +1,17 @@
-"""Regenerate the bundled sample logs exactly: ``python sample_logs/make_samples.py [DIR]``.
+"""Regenerate the bundled sample logs: ``python sample_logs/make_samples.py [DIR]``.
 
-Every log comes from the simulator with a fixed seed; see sample_logs/README.md.
+Every log comes from the simulator with a fixed seed; see sample_logs/README.md. The output
+is bit-identical only with the same numerical libraries on the same kind of processor
+(``made_with.json`` records them): the stick-slip trajectories are chaotic, and another
+compiler's last bit grows into a different trajectory after some seconds.
 """
 
 from __future__ import annotations
 
+import json
+import platform
 import sys
+from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +55,18 @@ def recorder_1hz(seed: int = 11) -> str:
     return "\n".join(rows) + "\n"
 
 
+#: the packages whose arithmetic the simulated values depend on
+NUMERICAL = ("numpy", "scipy", "numba", "llvmlite", "control")
+
+
+def made_with() -> dict[str, str]:
+    """The Python, numerical package versions and processor that make the samples."""
+    import llvmlite.binding
+
+    return {"python": platform.python_version(), **{name: version(name) for name in NUMERICAL},
+            "cpu": f"{platform.machine()} {llvmlite.binding.get_host_cpu_name()}"}
+
+
 def main(folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     for stem, (preset, rate) in SIMULATED.items():
@@ -57,6 +75,7 @@ def main(folder: Path) -> None:
             path = folder / f"{stem}{suffix}"
             writer_for(path).write(log, path)
     atomic_write_bytes(folder / "recorder_1hz.csv", recorder_1hz().encode())
+    atomic_write_bytes(folder / "made_with.json", (json.dumps(made_with(), indent=1) + "\n").encode())
 
 
 if __name__ == "__main__":

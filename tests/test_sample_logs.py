@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import runpy
 from pathlib import Path
 
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from drillscope.formats import reader_for
+from drillscope.metrics import crossing_period, swing_index
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 FILES = sorted(p for p in SAMPLES.iterdir() if p.suffix in (".csv", ".mcap"))
@@ -37,13 +39,73 @@ def test_recorder_sample_repairs_are_counted():
     assert steps.min() < 0.8 and steps.max() > 1.2  # jitter kept as recorded
 
 
-def test_script_regenerates_the_samples(tmp_path):
-    """Same seeds, same values (compared to 1e-12: exact on this machine, room for another
-    compiler's last bit)."""
-    runpy.run_path(str(SAMPLES / "make_samples.py"), run_name="not_main")["main"](tmp_path)
+@pytest.fixture(scope="module")
+def regenerated(tmp_path_factory) -> tuple[Path, dict]:  # type: ignore[type-arg]
+    """The samples made again by their script (once per module), and its namespace."""
+    folder = tmp_path_factory.mktemp("samples")
+    script = runpy.run_path(str(SAMPLES / "make_samples.py"), run_name="not_main")
+    script["main"](folder)
+    return folder, script
+
+
+def _pair(path: Path, folder: Path):  # type: ignore[no-untyped-def]
+    new = folder / path.name
+    a, b = reader_for(path).read(path), reader_for(new).read(new)
+    assert set(a.channels) == set(b.channels) and a.time.shape == b.time.shape, path.name
+    return a, b
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_regenerated_samples_agree_exactly_before_the_trajectories_part(path, regenerated):
+    """Same seeds, same model: the first 10 s agree to 1e-9 (relative to 1 + |value|) with any
+    library versions. Measured: 1.5e-12 between numpy 2.4/numba 0.68 and the versions the
+    samples were first made with; a stick-slip trajectory is chaotic, and such a last-bit
+    difference grew to 7 N·m of bit torque by 15.85 s in the LQG case, so later samples are
+    compared by their statistics below, not value by value."""
+    a, b = _pair(path, regenerated[0])
+    early = a.time < 10.0
+    assert np.array_equal(a.time, b.time)
+    for role in a.channels:
+        x, y = a[role][early], b[role][early]
+        assert np.allclose(x, y, rtol=0, atol=1e-9 * (1 + np.nanmax(np.abs(x))), equal_nan=True), (path.name, role)
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: p.name)
+def test_regenerated_samples_keep_what_the_model_promises(path, regenerated):
+    """After the start the model promises the character of the motion, not the trajectory:
+    the true bit speed's minimum, maximum and mean within 0.3 rad/s, its swing index within
+    0.03, its period within 3 % and the stick fraction within 3 points. Measured between
+    library versions: 0.007 rad/s and 2e-4 in the SSI (LQG case, the only one that
+    diverged); the bounds are 40 times that and still far below what tells the cases apart
+    (a stick-slip swing of 26 rad/s, SSI 1.2 against 0 for steady drilling)."""
+    a, b = _pair(path, regenerated[0])
+    settle = 80.0 if path.stem == "lqg_suppressed" else 30.0  # the LQG loop breaks free at 44.6 s
+    stats = []
+    for log in (a, b):
+        m = log.time >= settle
+        t, w = log.time[m], log["truth_bit_speed"][m]
+        w_ok = np.isfinite(w)
+        t, w = t[w_ok], w[w_ok]
+        ssi = swing_index(w)
+        stats.append({"min": w.min(), "max": w.max(), "mean": w.mean(), "ssi": ssi,
+                      "period": crossing_period(t, w) if ssi >= 0.05 else np.nan, "stick": np.mean(w < 1.0)})
+    old, new = stats
+    for key in ("min", "max", "mean"):
+        assert abs(old[key] - new[key]) <= 0.3, (path.name, key, old[key], new[key])
+    assert abs(old["ssi"] - new["ssi"]) <= 0.03, (path.name, old["ssi"], new["ssi"])
+    assert np.isnan(old["period"]) == np.isnan(new["period"]), (path.name, old["period"], new["period"])
+    if not np.isnan(old["period"]):
+        assert abs(new["period"] / old["period"] - 1) <= 0.03, (path.name, old["period"], new["period"])
+    assert abs(old["stick"] - new["stick"]) <= 0.03, (path.name, old["stick"], new["stick"])
+
+
+def test_regenerated_samples_are_bit_identical_with_the_same_libraries(regenerated):
+    """Bit-exact only where it is promised: with the Python, numerical packages and kind of
+    processor recorded in made_with.json (there, every file is byte for byte the same)."""
+    folder, script = regenerated
+    recorded = json.loads((SAMPLES / "made_with.json").read_text(encoding="utf-8"))
+    here = script["made_with"]()
+    if here != recorded:
+        pytest.skip(f"samples made with {recorded}, this machine has {here}: compared by statistics only")
     for path in FILES:
-        new = tmp_path / path.name
-        a, b = reader_for(path).read(path), reader_for(new).read(new)
-        assert set(a.channels) == set(b.channels)
-        for role in a.channels:
-            assert np.allclose(a[role], b[role], rtol=1e-12, atol=1e-12, equal_nan=True), (path.name, role)
+        assert path.read_bytes() == (folder / path.name).read_bytes(), path.name
