@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 from functools import lru_cache
 
 import numpy as np
@@ -45,3 +46,10 @@ def assert_cli_error(err: str, path=None) -> None:  # type: ignore[no-untyped-de
     assert err.startswith("drillscope: error: ") and "\n" not in err and "Traceback" not in err, err
     if path is not None:
         assert str(path) in err, err
+
+
+def free_port() -> int:
+    """A TCP port nothing listens on now (the system's pick): tests never assume one is free."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])

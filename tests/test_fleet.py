@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import assert_one_sentence
+from conftest import assert_one_sentence, free_port
 from drillscope import pool
+from drillscope.viewer import sinks as viewer_sinks
 from drillscope.cli import main
 from drillscope.errors import FormatError, ParameterError
 
@@ -139,6 +140,11 @@ def test_malformed_scheduler_is_bad_input(logs, tmp_path, capsys, address):
 
 def test_auto_viewer_falls_back_to_saving_when_the_display_fails(logs, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", ":97")  # no X server there: the viewer cannot start
+    # the viewer's port is one nothing listens on: a viewer another program has open on
+    # rerun's default port 9876 would otherwise be reused and the fallback never tried
+    port = free_port()
+    monkeypatch.setattr(viewer_sinks, "DEFAULT_PORT", port)
+    monkeypatch.setattr(viewer_sinks, "DEFAULT_URL", f"rerun+http://127.0.0.1:{port}/proxy")
     out = tmp_path / "o"
     assert main(["analyze", str(logs[0]), "--out", str(out), "--no-report"]) == 0
     assert "so the rerun recording is saved to" in capsys.readouterr().out

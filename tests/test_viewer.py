@@ -24,6 +24,7 @@ import pytest
 
 rr = pytest.importorskip("rerun")
 
+from conftest import free_port  # noqa: E402
 from drillscope import viewer  # noqa: E402
 from drillscope.analysis import analyze, summary  # noqa: E402
 from drillscope.errors import FormatError, ParameterError  # noqa: E402
@@ -48,12 +49,6 @@ def headless(monkeypatch):  # type: ignore[no-untyped-def]
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if sys.platform == "darwin" or sys.platform.startswith("win"):  # a display is always assumed there
         monkeypatch.setattr(viewer.sinks, "has_display", lambda *args, **kwargs: False)
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _wait_listening(port: int, process: subprocess.Popen, timeout: float = 20.0) -> None:  # type: ignore[type-arg]
@@ -292,7 +287,7 @@ def test_url_parts():
 
 
 def test_no_viewer_at_the_url_is_an_error_not_a_silent_loss():
-    url = f"rerun+http://127.0.0.1:{_free_port()}/proxy"
+    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
     start = time.monotonic()
     with pytest.raises(ParameterError, match=f"no rerun viewer answers at {re.escape(url)}.*--viewer save"):
         viewer.open_stream("connect", application_id="x", recording_name="x", save_path=None, url=url)
@@ -318,7 +313,7 @@ def test_stream_to_a_receiver_over_loopback(short):  # type: ignore[no-untyped-d
     _, _, analysis, doc = short
     exe = viewer.viewer_executable()
     assert exe is not None
-    port = _free_port()
+    port = free_port()
     receiver = subprocess.Popen([str(exe), "--test-receive", "--port", str(port)], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, env={**os.environ, "RERUN_APP_ONLY": "true"})
     try:
@@ -341,7 +336,7 @@ def test_stream_to_a_receiver_over_loopback(short):  # type: ignore[no-untyped-d
 def test_a_viewer_that_goes_away_is_reported(short, tmp_path):  # type: ignore[no-untyped-def]
     _, _, analysis, doc = short
     exe = viewer.viewer_executable()
-    port = _free_port()
+    port = free_port()
     receiver = subprocess.Popen([str(exe), "--save", str(tmp_path / "got.rrd"), "--port", str(port)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -364,7 +359,7 @@ def test_a_viewer_that_goes_away_is_reported(short, tmp_path):  # type: ignore[n
 
 def test_serve_gives_the_url_and_stops_on_close(short):  # type: ignore[no-untyped-def]
     _, _, analysis, doc = short
-    port = _free_port()
+    port = free_port()
     rec, sentence = viewer.open_stream("serve", application_id="drillscope-test", recording_name="served",
                                        save_path=None, url=f"rerun+http://127.0.0.1:{port}/proxy")
     assert f"rerun --connect rerun+http://127.0.0.1:{port}/proxy" in sentence
