@@ -27,6 +27,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help text is plain: "[rad/s]", "drillscope[dask]" shown as written
 )
 
 
@@ -170,7 +171,7 @@ def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str])
 @app.command("simulate-sweep", hidden=True)
 @_guarded
 def simulate_sweep(
-    spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Sweep file: base scenario and \\[sweep] axes (docs/sweep.md)."),
+    spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Sweep file: base scenario and [sweep] axes (docs/sweep.md)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default sweep-out/<spec stem>)."),
     string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML under the base scenario."),
     detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, stick speed)."),
@@ -285,7 +286,7 @@ def inspect(
     mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
     policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
-    fmt: Optional[str] = typer.Option(None, "--format", help="Reader plugin name (default: by suffix, then sniffing)."),
+    reader_name: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
 ) -> None:
     """Show what a reader found in a log: channels, units, time base, gaps, warnings."""
@@ -294,7 +295,7 @@ def inspect(
     from .formats import reader_for
     from .qc import step_stats
 
-    reader = reader_for(log_path, fmt)
+    reader = reader_for(log_path, reader_name)
     log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
     steps = step_stats(log.time)
     doc = {
@@ -413,7 +414,8 @@ def analyze(
     torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log)."),
     detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
     window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
-    table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default) or csv."),
+    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default) or csv."),
+    old_table_format: Optional[str] = typer.Option(None, "--format", hidden=True),  # the old spelling of --table-format
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
@@ -440,8 +442,9 @@ def analyze(
     from .scenario import Noise
     from .viewer import preflight
 
+    table_format = old_table_format or table_format
     if table_format not in TABLE_FORMATS:
-        raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+        raise ParameterError(f"--table-format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
@@ -629,7 +632,7 @@ def report(
     force: bool = typer.Option(False, "--force", help="Replace an existing report."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
 ) -> None:
-    """Combine analysis folders (e.g. all logs of one well) into one report, ordered by start time."""
+    """Combine analysis folders (all logs of one well, say) into one report, ordered by start time."""
     from .errors import FormatError
     from .report import load_result, render_report, write_report
 
@@ -691,10 +694,12 @@ def main(argv: Optional[list[str]] = None) -> int:
 
         signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
     args = list(sys.argv[1:] if argv is None else argv)
-    if args[:2] == ["simulate", "sweep"]:  # a sub-command of simulate, which also takes a file
-        args[:2] = ["simulate-sweep"]
     try:
-        app(args=args, prog_name="drillscope")
+        if args[:2] == ["simulate", "sweep"]:  # a sub-command of simulate, which also takes a file
+            sweep = typer.main.get_command(app).commands["simulate-sweep"]  # type: ignore[attr-defined]
+            sweep.main(args=args[2:], prog_name="drillscope simulate sweep")
+        else:
+            app(args=args, prog_name="drillscope")
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return 0

@@ -46,7 +46,7 @@ def test_analyze_writes_summary_and_table(tmp_path, capsys):
 def test_same_input_same_summary_bytes_and_csv_format(tmp_path, capsys):
     log = str(SAMPLES / "stick_slip.csv")
     assert main(["analyze", log, "--out", str(tmp_path / "a"), "-q"]) == 0
-    assert main(["analyze", log, "--out", str(tmp_path / "b"), "-q", "--format", "csv"]) == 0
+    assert main(["analyze", log, "--out", str(tmp_path / "b"), "-q", "--table-format", "csv"]) == 0
     assert (tmp_path / "a" / "summary.json").read_bytes() == (tmp_path / "b" / "summary.json").read_bytes()
     assert (tmp_path / "b" / "estimates.csv").read_text().splitlines()[0].split(",") == [f'"{c}"' for c in COLUMNS]
     assert main(["analyze", log, "--out", str(tmp_path / "a"), "--json"]) == 2  # exists, no --force
@@ -65,7 +65,8 @@ def test_terminal_summary(tmp_path, capsys):
     (["{bad}"], "{bad}"),
     (["{good}", "--model", "kalman"], None),
     (["{good}", "--window", "-3"], None),
-    (["{good}", "--format", "xlsx"], None),
+    (["{good}", "--table-format", "xlsx"], None),
+    (["{good}", "--format", "xlsx"], None),  # the old spelling, hidden
     (["{good}", "--string", "{badstring}"], "{badstring}"),
     (["{good}", "--map", "surface_torque=9:parsec"], None),
 ])
