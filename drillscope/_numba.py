@@ -16,7 +16,9 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["njit", "cache_dir"]
+import numpy as np
+
+__all__ = ["njit", "cache_dir", "kernel_input"]
 
 _HERE = Path(__file__).resolve().parent
 
@@ -88,3 +90,17 @@ def njit(func):  # type: ignore[no-untyped-def]
 def njit_inline(func):  # type: ignore[no-untyped-def]
     """:func:`njit`, inlined into its callers at numba's IR level (hot-loop helpers)."""
     return numba.njit(cache=True, error_model="numpy", inline="always")(func)
+
+
+def kernel_input(values: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    """``values`` as a kernel's read-only input: C-ordered, of ``dtype``, not writeable.
+
+    numba compiles one specialisation per argument type, and layout, dtype and the
+    writeable flag are part of it: an array from pyarrow or ``np.frombuffer`` is
+    read-only, one from numpy writeable, so the same kernel would compile twice (seconds
+    each) on a user's first run of each kind of log. A view marked read-only costs
+    nothing; a copy is made only when the layout or dtype differ.
+    """
+    view = np.ascontiguousarray(values, dtype=dtype).view()
+    view.flags.writeable = False
+    return view

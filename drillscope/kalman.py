@@ -88,7 +88,9 @@ def steady_state(Ad: np.ndarray, Qd: np.ndarray, idx: np.ndarray, R: np.ndarray)
         Ps = 0.5 * (new + new.T)
         if done:
             break
-    return Steady(Pp=Pp, Pf=Pf, Ps=Ps, K=K, G=G)
+    # C order whatever the solves returned (K is F-ordered unless one channel is measured):
+    # the kernels are compiled once, for C-ordered arrays, not once per layout
+    return Steady(*(np.ascontiguousarray(a) for a in (Pp, Pf, Ps, K, G)))
 
 
 def _stein(G: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -228,7 +230,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
     kv = np.empty(n)
     steady = False  # the current posterior covariance is Pf_ss
     seg = 0
-    k = 0
+    k = np.int64(0)  # not the literal 0: one compile of _forward_steady, not two
     while k < N:
         if steady:
             k = _forward_steady(k, y, u, classes, AT0, B0, idx, KT, hcols, hw, hn, x, xp, hf, nu)

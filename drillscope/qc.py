@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import kernel_input, njit
 from .errors import FormatError
 from .log import Log
 from .strided import STEP_POINTS, median_step, stride_for
@@ -107,13 +107,18 @@ class TimeOrder:
         """The repairs, as sentences for the log's warnings."""
         warnings = []
         if self.missing:
-            warnings.append(f"time: {self.missing} rows without a time stamp dropped")
+            warnings.append(f"time: {counted(self.missing, 'row')} without a time stamp dropped")
         if self.backward:
-            warnings.append(f"time: {self.backward} rows with a backward time step dropped (first at line "
+            warnings.append(f"time: {counted(self.backward, 'row')} with a backward time step dropped (first at line "
                             f"{self.first_line})")
         if self.repeated:
-            warnings.append(f"time: {self.repeated} rows with a repeated time stamp dropped (first kept)")
+            warnings.append(f"time: {counted(self.repeated, 'row')} with a repeated time stamp dropped (first kept)")
         return warnings
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """``n`` and the noun, singular for one: ``counted(1, "row")`` is "1 row"."""
+    return f"{n} {noun if n == 1 else plural or noun + 's'}"
 
 
 def step_stats(t: np.ndarray) -> dict[str, float]:
@@ -227,7 +232,7 @@ def convert_channel(chunks: "list[np.ndarray]", sentinels: np.ndarray, keep: np.
     bounds = np.array([np.inf, -np.inf])
     k = start = 0
     for chunk in chunks:
-        k = _convert_into(chunk, sentinels, keep[start:start + chunk.size], factor, out, k, tally, bounds)
+        k = _convert_into(kernel_input(chunk), sentinels, keep[start:start + chunk.size], factor, out, k, tally, bounds)
         start += chunk.size
     return out[:k], int(tally[0]), tally[1:5], (int(tally[5]), float(bounds[0]), float(bounds[1]))
 
@@ -410,9 +415,9 @@ def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
         if reason:
             warnings.append(f"{role}: dead channel ({reason})")
         elif spikes.get(role):
-            warnings.append(f"{role}: {spikes[role]} spikes flagged (kept)")
+            warnings.append(f"{role}: {counted(spikes[role], 'spike')} flagged (kept)")
     if gaps:
-        warnings.append(f"time: {len(gaps)} gaps longer than {GAP_FACTOR:g} median steps, "
+        warnings.append(f"time: {counted(len(gaps), 'gap')} longer than {GAP_FACTOR:g} median steps, "
                         f"{sum(b - a for a, b in gaps):g} s in all (kept as gaps)")
     return warnings
 

@@ -18,7 +18,7 @@ from drillscope.validation import validate_scenario
 from sweep import sweep
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
-PDC = Path(__file__).resolve().parents[2] / "shared" / "data" / "pdc" / "SampleData1.csv"
+PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc" / "SampleData1.csv"  # the real rig export, bundled
 WINDOW_KEYS = {"t_start", "t_end", "ssi", "severity", "period_s", "stick_fraction", "bit_speed_min",
                "bit_speed_mean", "bit_speed_max"}
 
@@ -83,7 +83,6 @@ def test_bad_input_exit_2_and_no_output(tmp_path, capsys, args, where):
     assert not out.exists() and [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
-@pytest.mark.skipif(not PDC.exists(), reason="../shared/data/pdc is absent: the real rig log cannot be tested")
 def test_real_pdc_rig_log_end_to_end(tmp_path, capsys):
     args = ["analyze", str(PDC), "--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map", "surface_torque=9:ft.lbf",
             "--map", "hook_load=4:klbf", "--map", "bit_depth=2:ft", "--out", str(tmp_path / "pdc"), "--json"]

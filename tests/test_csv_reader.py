@@ -17,7 +17,7 @@ from drillscope.formats import reader_for
 from drillscope.mnemonics import ColumnSpec, load_channel_map, parse_map_option
 
 BAD = Path(__file__).parent / "data" / "bad_csv"
-PDC = Path(__file__).resolve().parents[2] / "shared" / "data" / "pdc" / "SampleData1.csv"
+PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc" / "SampleData1.csv"  # the real rig export, bundled
 RPM = 2 * math.pi / 60
 FTLBF = 1.3558179483314004
 
@@ -120,7 +120,7 @@ def test_nulls_duplicates_gaps_counted(tmp_path):
     text = " | ".join(log.warnings)
     assert "surface_speed: 2 null values (-999.25) set missing" in text
     assert "surface_torque: 1 empty cells left missing" in text
-    assert "time: 1 rows with a repeated time stamp dropped" in text
+    assert "time: 1 row with a repeated time stamp dropped" in text
     assert log.gaps == [(19.0, 40.0)] and "1 gaps" in text
     assert len(log) == 30 and np.isnan(log["surface_speed"]).sum() == 2
 
@@ -131,7 +131,7 @@ def test_backward_time_strict_and_lenient():
         read(path)
     log = read(path, policy="lenient")
     assert len(log) == 2
-    assert any("1 rows with a backward time step dropped (first at line 4)" in w for w in log.warnings)
+    assert any("1 row with a backward time step dropped (first at line 4)" in w for w in log.warnings)
 
 
 def test_non_numeric_lenient():
@@ -184,7 +184,6 @@ def test_latin1_lenient():
     assert len(log) == 2
 
 
-@pytest.mark.skipif(not PDC.exists(), reason="../shared/data/pdc is absent: the real rig log cannot be tested")
 def test_real_pdc_rig_log(capsys):
     """The real 1 Hz rig export (headerless) through an explicit channel map: its 1,458 null
     rows and its repeated time stamps are counted, its rotating segments found."""

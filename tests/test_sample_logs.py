@@ -11,6 +11,7 @@ import pytest
 
 from drillscope.formats import reader_for
 from drillscope.metrics import crossing_period, swing_index
+from drillscope.mnemonics import parse_map_option
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 FILES = sorted(p for p in SAMPLES.iterdir() if p.suffix in (".csv", ".mcap"))
@@ -34,7 +35,7 @@ def test_recorder_sample_repairs_are_counted():
     log = reader_for(SAMPLES / "recorder_1hz.csv").read(SAMPLES / "recorder_1hz.csv")
     text = " | ".join(log.warnings)
     assert "surface_speed: 3 null values (-999.25) set missing" in text
-    assert "1 rows with a repeated time stamp dropped" in text
+    assert "1 row with a repeated time stamp dropped" in text
     steps = np.diff(log.time)
     assert steps.min() < 0.8 and steps.max() > 1.2  # jitter kept as recorded
 
@@ -109,3 +110,16 @@ def test_regenerated_samples_are_bit_identical_with_the_same_libraries(regenerat
         pytest.skip(f"samples made with {recorded}, this machine has {here}: compared by statistics only")
     for path in FILES:
         assert path.read_bytes() == (folder / path.name).read_bytes(), path.name
+
+
+def test_the_real_rig_export_is_bundled_with_its_license_and_provenance():
+    """The Project Data Clarity files (Apache-2.0) travel with their LICENSE and README, so
+    the README's real-rig commands work in a user's clone."""
+    pdc = SAMPLES / "pdc"
+    assert "Apache License" in (pdc / "LICENSE").read_text(encoding="utf-8")
+    provenance = (pdc / "README.md").read_text(encoding="utf-8")
+    assert "ProjectDataClarity/SurfaceDerivedData" in provenance and "Unmodified copies" in provenance
+    assert (pdc / "RigStatesForSampleData1.txt").stat().st_size > 0
+    mapping = parse_map_option(["time=1:s", "surface_speed=5:rpm", "surface_torque=9:ft.lbf"])
+    log = reader_for(pdc / "SampleData1.csv").read(pdc / "SampleData1.csv", channel_map=mapping)
+    assert len(log) > 49_000 and {"surface_speed", "surface_torque"} <= set(log.channels)

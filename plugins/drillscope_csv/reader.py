@@ -327,7 +327,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
             if policy == "strict":
                 raise FormatError(f"{path}: line {line_of[k]}, {label}: {text.iloc[k]!r} is not a number; fix the "
                                   "cell, or read with policy lenient to treat such cells as missing.")
-            warnings.append(f"{label}: {bad.sum()} non-numeric cells set missing (first at line {line_of[k]})")
+            warnings.append(f"{label}: {qc.counted(int(bad.sum()), 'non-numeric cell')} set missing (first at line {line_of[k]})")
         return [values]
 
     # time axis
@@ -386,7 +386,7 @@ def _missing_warnings(role: str, n_empty: int, hits: np.ndarray) -> list[str]:
     out = [f"{role}: {n_empty} empty cells left missing"] if n_empty else []
     if hits.sum():
         found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
-        out.append(f"{role}: {hits.sum()} null values ({found}) set missing")
+        out.append(f"{role}: {qc.counted(int(hits.sum()), 'null value')} ({found}) set missing")
     return out
 
 
