@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import njit, njit_inline
 from .discretize import Discrete
 
 __all__ = ["Steady", "steady_state", "FilterResult", "kalman_filter", "rts_smoother", "STEADY_TOL"]
@@ -110,6 +110,16 @@ def _stein(G: np.ndarray, W: np.ndarray) -> np.ndarray:
 def _close(P: np.ndarray, Q: np.ndarray, tol: float) -> bool:
     d = np.sqrt(np.abs(np.outer(np.diag(Q), np.diag(Q))))
     return bool(np.all(np.abs(P - Q) <= tol * d))
+
+
+@njit_inline
+def _copy(dst, src):  # type: ignore[no-untyped-def]
+    """``dst[:, :] = src`` (2-D, one shape) as a loop: numba compiles a slice assignment from
+    an array with its shape-mismatch error, whose message formatting (str, join) took 9 s
+    of CPU, a third of a first run's compile time (bench/startup.py --kernels)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[i, j] = src[i, j]
 
 
 @njit
@@ -260,7 +270,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
                 xp[i] = acc
         if c >= 0 and not (steady and c == 0):
             if steady:
-                P[:, :] = Pf_ss
+                _copy(P, Pf_ss)
             _predict_cov(Ad[c], P, Qd[c], P, tmp)  # reads P into tmp before writing it
             steady = False
         complete = True
@@ -280,7 +290,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
                 x[i] += acc
         else:
             if steady:  # prior is Pp_ss, materialise it
-                P[:, :] = Pp_ss
+                _copy(P, Pp_ss)
                 steady = False
             for r in range(m):
                 if np.isnan(y[k, r]):
@@ -304,9 +314,11 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
                 if n_store == cap:
                     cap *= 2
                     grown_p, grown_d = np.empty((cap, n, n)), np.empty((cap, n))
-                    grown_p[:n_store], grown_d[:n_store] = p_store[:n_store], d_store[:n_store]
+                    for s_ in range(n_store):
+                        _copy(grown_p[s_], p_store[s_])
+                    _copy(grown_d[:n_store], d_store[:n_store])
                     p_store, d_store = grown_p, grown_d
-                p_store[n_store] = P
+                _copy(p_store[n_store], P)
                 for i in range(n):
                     d_store[n_store, i] = x[i] - xp[i]
                 slot[k] = n_store
@@ -387,7 +399,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
         if k == N - 1 or classes[k + 1] < 0:  # last sample of a segment
             lam[:] = 0.0
             ps_steady = False
-            Ps[:, :] = p_store[slot[k]] if slot[k] >= 0 else Pf_ss
+            _copy(Ps, p_store[slot[k]] if slot[k] >= 0 else Pf_ss)
         else:
             c = classes[k + 1]
             if slot[k + 1] >= 0:
@@ -402,8 +414,8 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
             gain_ss = slot[k] < 0 and c == 0
             Pf = p_store[slot[k]] if slot[k] >= 0 else Pf_ss
             if gain_ss:
-                G[:, :] = G_ss
-                Pp[:, :] = Pp_ss
+                _copy(G, G_ss)
+                _copy(Pp, Pp_ss)
             else:
                 _predict_cov(Ad[c], Pf, Qd[c], Pp, tmp)
                 for i in range(n):  # Gᵀ = Pp⁻¹ (Ad Pf)
@@ -412,7 +424,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
                         for q in range(n):
                             acc += Ad[c, i, q] * Pf[q, j]
                         tmp[i, j] = acc
-                G[:, :] = np.linalg.solve(Pp, tmp).T
+                _copy(G, np.linalg.solve(Pp, tmp).T)
             for i in range(n):
                 acc = 0.0
                 for j in range(n):
@@ -420,7 +432,7 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
                 lam[i] = acc
             if not (gain_ss and ps_steady):
                 if ps_steady:
-                    Ps[:, :] = Ps_ss
+                    _copy(Ps, Ps_ss)
                     ps_steady = False
                 # Ps_k = Pf_k + G (Ps_{k+1} − Pp) Gᵀ in Joseph form, a sum of covariances (stays
                 # positive where the plain form loses it on ill-conditioned logs):

@@ -65,7 +65,9 @@ def gather_float64(buf, start, nf):  # type: ignore[no-untyped-def]
     out = np.empty((start.size, nf))
     for i in range(start.size):
         p = start[i]
-        out[i, :] = buf[p:p + 8 * nf].view(np.float64)
+        row = buf[p:p + 8 * nf].view(np.float64)
+        for j in range(nf):  # not out[i, :] = row: that compiles numba's shape-error message (5 s)
+            out[i, j] = row[j]
     return out
 
 
