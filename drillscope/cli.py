@@ -32,8 +32,34 @@ app = typer.Typer(
 
 
 def _fail(message: str, code: int) -> None:
-    typer.echo(f"drillscope: error: {message}", err=True)
+    typer.echo(f"drillscope: error: {_shown(message)}", err=True)
     raise typer.Exit(code)
+
+
+def _shown(text: object) -> str:
+    """Text from a file, or a file name, for the console: unprintable characters (an escape
+    sequence or a newline in a name) written as Python escapes, everything else as is."""
+    s = str(text)
+    return s if s.isprintable() else "".join(
+        c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in s)
+
+
+def _console(stderr: bool = False):  # type: ignore[no-untyped-def]
+    """The rich console for tables: no markup (a file named "[/bold]x.csv" prints as it is
+    named), and no wrapping at 80 columns when the output is not a terminal."""
+    from rich.console import Console
+
+    plain = {"stderr": stderr, "markup": False, "highlight": False, "emoji": False}
+    console = Console(**plain)
+    return console if console.is_terminal else Console(**plain, width=1 << 16, soft_wrap=True)
+
+
+def _listed(lines: list[str], noun: str, shown: int = 5) -> list[str]:
+    """The first ``shown`` of ``lines``, indented, and how many more there are."""
+    from .qc import counted
+
+    more = [f"  and {counted(len(lines) - shown, 'more ' + noun)} (summary.json lists them all)"] if len(lines) > shown else []
+    return [f"  {_shown(line)}" for line in lines[:shown]] + more
 
 
 def _guarded(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -123,10 +149,10 @@ def simulate(
     note = _stream_simulation(sim, viewer, recording, url) if viewer != "serve" else None
     if not quiet:
         if note:
-            typer.echo(note)
+            typer.echo(_shown(note))
         t, wb = log.time, log["truth_bit_speed"]
         late = t >= min(30.0, 0.5 * t[-1])
-        typer.echo(f"wrote {out} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
+        typer.echo(f"wrote {_shown(out)} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
         ssi = swing_index(wb[late])
         cycle = crossing_period(t[late], wb[late]) if ssi >= 0.05 else float("nan")
         period = f", period {cycle:.2f} s" if cycle == cycle else ", no full oscillation period"
@@ -214,10 +240,10 @@ def simulate_sweep(
     elif not quiet:
         counts = ", ".join(f"{k} {v}" for k, v in result.severity_count().items() if v)
         typer.echo(f"{spec.size} points in {result.elapsed_s:.1f} s ({result.workers}): {counts}")
-        typer.echo(f"wrote {target}/: sweep.csv, sweep.json, map.png")
+        typer.echo(f"wrote {_shown(target)}/: sweep.csv, sweep.json, map.png")
     errors = result.table.loc[result.table["status"] == "failed", "error"]
     for error in errors.iloc[:3]:
-        typer.echo(f"drillscope: error: a sweep point failed: {error}", err=True)
+        typer.echo(f"drillscope: error: a sweep point failed: {_shown(error)}", err=True)
     if len(errors) > 3:
         typer.echo(f"drillscope: error: {len(errors) - 3} more points failed (sweep.csv lists them)", err=True)
     if len(errors):
@@ -292,12 +318,17 @@ def inspect(
     """Show what a reader found in a log: channels, units, time base, gaps, warnings."""
     import numpy as np
 
+    from .estimation import RESTART_GAP, _blind_runs
     from .formats import reader_for
-    from .qc import step_stats
+    from .qc import GAP_FACTOR, counted, step_stats
 
     reader = reader_for(log_path, reader_name)
     log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
     steps = step_stats(log.time)
+    # the runs the estimator leaves unestimated, as analyze does: its "gap" windows
+    restart = max(RESTART_GAP, 5.0 * steps["median_step_s"]) if len(log) > 1 else RESTART_GAP
+    speed = log["surface_speed"] if "surface_speed" in log else log["surface_angle"] if "surface_angle" in log else None
+    blind = [] if speed is None else _blind_runs(log.time, np.isfinite(speed), restart)
     doc = {
         "source": log.source,
         "reader": f"{reader.name} {reader.version}",
@@ -311,6 +342,7 @@ def inspect(
             for role, ch in log.channels.items()
         ],
         "gaps": [list(g) for g in log.gaps],
+        "unmeasured_runs": [[float(log.time[a]), float(log.time[b - 1])] for a, b in blind],
         "rotating": [list(r) for r in log.rotating],
         "warnings": log.warnings,
         "history": log.history,
@@ -319,20 +351,25 @@ def inspect(
         typer.echo(json.dumps(doc, indent=2))
         return
     lines = [
-        f"{log.source}: read by {doc['reader']}, {doc['samples']} samples over {doc['duration_s']:g} s"
+        f"{_shown(log.source)}: read by {doc['reader']}, {counted(doc['samples'], 'sample')} over {doc['duration_s']:g} s"
         + (f" from {doc['start_time']}" if doc["start_time"] else ""),
         f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
         f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)",
         f"{'role':24s} {'source name':24s} {'source unit':12s} {'SI unit':8s} {'conversion':18s} valid",
     ]
     for ch in doc["channels"]:
-        lines.append(f"{ch['role']:24s} {ch['source_name']:24s} {ch['source_unit']:12s} {ch['unit']:8s} "
+        lines.append(f"{ch['role']:24s} {_shown(ch['source_name']):24s} {_shown(ch['source_unit']):12s} {ch['unit']:8s} "
                      f"{ch['conversion']:18s} {ch['valid']}")
-    lines.append(f"gaps: {len(log.gaps)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.gaps[:20])
+    lines.append(f"gaps in time (steps over {GAP_FACTOR:g} median steps): {len(log.gaps)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.gaps[:20])
                  + (f"\n  ... {len(log.gaps) - 20} more" if len(log.gaps) > 20 else ""))
+    unmeasured = sum(b - a for a, b in blind)
+    lines.append(f"runs without a speed measurement over {restart:g} s (analyze's gap windows): {len(blind)}"
+                 + (f", {counted(unmeasured, 'sample')} ({unmeasured / len(log):.0%} of the log)" if blind else "")
+                 + "".join(f"\n  {log.time[a]:g} s to {log.time[b - 1]:g} s" for a, b in blind[:20])
+                 + (f"\n  ... {len(blind) - 20} more" if len(blind) > 20 else ""))
     lines.append(f"rotating segments: {len(log.rotating)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.rotating[:20])
                  + (f"\n  ... {len(log.rotating) - 20} more" if len(log.rotating) > 20 else ""))
-    lines.append(f"warnings: {len(log.warnings)}" + "".join(f"\n  {w}" for w in log.warnings))
+    lines.append(f"warnings: {len(log.warnings)}" + "".join(f"\n  {_shown(w)}" for w in log.warnings))
     typer.echo("\n".join(lines))
 
 
@@ -366,7 +403,6 @@ def _expand(paths: list[Path]) -> tuple[list[Path], bool]:
 
 
 def _summary_table(doc: dict[str, Any], out: Path) -> None:
-    from rich.console import Console
     from rich.table import Table
 
     def num(x: Any, fmt: str = ".3g", unit: str = "") -> str:
@@ -375,8 +411,12 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     def word(x: Any) -> str:
         return "—" if x is None else str(x)
 
+    from .qc import counted
+
     o = doc["overall"]
-    table = Table(title=f"{doc['source']['path']}: {doc['samples']} samples, {doc['duration_s']:.6g} s", title_justify="left")
+    console = _console()
+    console.print(f"{_shown(doc['source']['path'])}: {counted(doc['samples'], 'sample')}, {doc['duration_s']:.6g} s")
+    table = Table()
     table.add_column("overall")
     table.add_column("value", justify="right")
     table.add_row("severity (median window)", word(o["severity"]))
@@ -386,16 +426,17 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
     table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
-    table.add_row("windows", f"{len(doc['windows'])} of {num(doc['detector']['window_s'], 'g', ' s')}")
+    table.add_row("windows", f"{counted(len(doc['windows']), 'window')} of {num(doc['detector']['window_s'], 'g', ' s')}")
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))
     table.add_row("warnings", str(len(doc["warnings"])))
-    console = Console(stderr=False)
     console.print(table)
-    for e in doc["events"][:10]:
-        console.print(f"  event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}")
-    console.print(f"wrote {out}/: {', '.join(sorted(p.name for p in out.iterdir()))}")
+    events = [f"event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}"
+              for e in doc["events"]]
+    for line in _listed(events, "event", 10) + (["warnings:"] if doc["warnings"] else []) + _listed(doc["warnings"], "warning"):
+        console.print(line)
+    console.print(f"wrote {_shown(out)}/: {', '.join(sorted(_shown(p.name) for p in out.iterdir()))}")
 
 
 @app.command()
@@ -495,7 +536,7 @@ def analyze(
         for (doc, target), o in zip(docs, (o for o in outcomes if o.ok)):
             _summary_table(doc, target)
             for note in o.value["notes"]:  # type: ignore[index]
-                typer.echo(note)
+                typer.echo(_shown(note))
         if fleet_path is not None:
             _fleet_table(fleet, fleet_path)
     failed = [(job, o) for job, o in zip(batch, outcomes) if not o.ok]
@@ -543,21 +584,25 @@ def _serve(send: Callable[[Any], None], name: str) -> None:
 
 
 def _fleet_table(fleet: dict[str, Any], path: Path) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{fleet['logs_total']} logs, {fleet['logs_failed']} failed", title_justify="left")
-    for name in ("log", "severity", "worst", "period", "time share (moderate and worse)", "events"):
+    from .qc import counted
+
+    console = _console()
+    console.print(f"{counted(fleet['logs_total'], 'log')}, {fleet['logs_failed']} failed")
+    table = Table()
+    table.add_column("log", no_wrap=True, min_width=max((len(_shown(Path(e["path"]).name)) for e in fleet["logs"]), default=3))
+    for name in ("severity", "worst", "period", "time share (moderate and worse)", "events"):
         table.add_column(name)
     for e in fleet["logs"]:
         if not e["ok"]:
-            table.add_row(Path(e["path"]).name, "failed", "—", "—", "—", "—")
+            table.add_row(_shown(Path(e["path"]).name), "failed", "—", "—", "—", "—")
             continue
         share = sum(v for k, v in e["severity_fraction"].items() if k in ("moderate", "severe", "critical"))
         period = "—" if e["period_s"] is None else f"{e['period_s']:.2f} s"
-        table.add_row(Path(e["path"]).name, str(e["severity"]), str(e["worst"]), period, f"{share:.0%}", str(e["events"]))
-    Console().print(table)
-    Console().print(f"wrote {path}")
+        table.add_row(_shown(Path(e["path"]).name), str(e["severity"]), str(e["worst"]), period, f"{share:.0%}", str(e["events"]))
+    console.print(table)
+    console.print(f"wrote {_shown(path)}")
 
 
 @app.command()
@@ -592,13 +637,14 @@ def validate(
            "ok": all(r["ok"] for r in results), "scenarios": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
     atomic_write_bytes(out, (json.dumps(doc, indent=1) + "\n").encode())
     if not quiet:
-        from rich.console import Console
         from rich.table import Table
 
         def f(x: Any, fmt: str) -> str:
             return "—" if x is None else format(x, fmt)
 
-        table = Table(title=f"validation against ground truth (from {skip:g} s); written to {out}", title_justify="left")
+        console = _console()
+        console.print(f"validation against ground truth (from {skip:g} s); written to {_shown(out)}")
+        table = Table()
         for col in ("scenario", "Hz", "filter RMS", "smoother RMS", "SSI rel err", "SSI abs err", "period err",
                     "class agreement", "severity", ""):
             table.add_column(col, justify="left" if col in ("scenario", "severity") else "right")
@@ -608,7 +654,7 @@ def validate(
                           f(r["ssi_abs_error"], ".3f"), f(r["period_error"], ".2%"),
                           f"{f(r['class_agreement'], '.0%')} of {r['eligible_windows']}", str(r["overall_severity"]),
                           "ok" if r["ok"] else "MISSED: " + ", ".join(k for k, v in r["passed"].items() if not v))
-        Console().print(table)
+        console.print(table)
     if not doc["ok"]:
         raise typer.Exit(1)
 
@@ -653,9 +699,9 @@ def report(
     results = [load_result(folder) for folder in unique]
     write_report(render_report(results, title=title), out)
     if not quiet:
-        typer.echo(f"wrote {out}: {len(results)} log{'s' if len(results) > 1 else ''}")
+        typer.echo(f"wrote {_shown(out)}: {len(results)} log{'s' if len(results) != 1 else ''}")
         for folder in skipped:
-            typer.echo(f"left out {folder}: no summary.json in it (not an analysis folder)")
+            typer.echo(f"left out {_shown(folder)}: no summary.json in it (not an analysis folder)")
 
 
 @app.command("plugins")

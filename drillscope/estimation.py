@@ -37,6 +37,7 @@ from .errors import FormatError, ParameterError
 from .kalman import kalman_filter, rts_smoother, steady_state
 from .log import Log
 from .params import PAPER_STRING, DrillString
+from .qc import counted
 from .scenario import Noise
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
@@ -472,13 +473,13 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
     unestimated."""
     warnings = []
     if counts["speed_missing_predicted"]:
-        warnings.append(f"estimator: {counts['speed_missing_predicted']} samples without surface speed predicted "
+        warnings.append(f"estimator: {counted(counts['speed_missing_predicted'], 'sample')} without surface speed predicted "
                         "through")
     if counts["torque_held"]:
-        warnings.append(f"estimator: {counts['torque_held']} missing torque samples held at the previous value")
+        warnings.append(f"estimator: {counted(counts['torque_held'], 'missing torque sample')} held at the previous value")
     if blind_runs:
-        warnings.append(f"estimator: {counts['samples_unestimated']} samples in {blind_runs} runs without a "
+        warnings.append(f"estimator: {counted(counts['samples_unestimated'], 'sample')} in {counted(blind_runs, 'run')} without a "
                         f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")
     if counts["restarts"]:
-        warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
+        warnings.append(f"estimator: restarted after {counted(counts['restarts'], 'gap')} longer than {restart_gap:g} s")
     return warnings

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import shutil
+from pathlib import Path
+
 import pytest
 
 from drillscope.cli import main
@@ -32,3 +36,63 @@ def test_one_name_per_idea_and_sweep_names_itself(capsys):
 def test_no_markup_residue_in_help(capsys, command):
     text = _help(capsys, command)
     assert "<bool>" not in text and "\\[" not in text and "[/" not in text
+
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
+PDC_MAP = ["--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map", "surface_torque=9:ft.lbf"]
+
+
+def _analyze(capsys, *args: str) -> str:  # type: ignore[no-untyped-def]
+    assert main(["analyze", *args, "--viewer", "none", "--no-report"]) == 0
+    return capsys.readouterr().out
+
+
+def test_summary_lists_the_warnings_counts_right_and_does_not_wrap(tmp_path, capsys):
+    out = _analyze(capsys, str(SAMPLES / "recorder_1hz.csv"), "--out", str(tmp_path / "r"))
+    lines = out.splitlines()
+    assert "  time: 1 row with a repeated time stamp dropped (first kept)" in lines
+    assert "  surface_speed: 3 null values (-999.25) set missing" in lines
+    assert any("2 windows of 50 s" in line for line in lines)
+    assert f"wrote {tmp_path / 'r'}/: estimates.parquet, summary.json" in lines  # one line, piped
+
+
+def test_many_warnings_are_cut_with_how_many_more(tmp_path, capsys):
+    out = _analyze(capsys, str(SAMPLES / "pdc" / "SampleData1.csv"), *PDC_MAP, "--out", str(tmp_path / "p"))
+    doc = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert len(doc["warnings"]) > 5
+    assert f"  and {len(doc['warnings']) - 5} more warnings (summary.json lists them all)" in out.splitlines()
+    assert sum(line.startswith("  ") and line.strip() in doc["warnings"] for line in out.splitlines()) == 5
+
+
+def test_inspect_names_the_unmeasured_runs_analyze_calls_gaps(capsys):
+    assert main(["inspect", str(SAMPLES / "pdc" / "SampleData1.csv"), *PDC_MAP]) == 0
+    out = capsys.readouterr().out
+    assert "gaps in time (steps over 3 median steps): 0" in out
+    assert "runs without a speed measurement over 5 s (analyze's gap windows): 2, 1458 samples (3% of the log)" in out
+
+
+def test_file_names_are_printed_literally_not_as_markup(tmp_path, capsys):
+    """A name with rich markup ("[/bold]", a closing tag with nothing open, was an internal
+    error) or an escape sequence (which would recolour the terminal) prints as it is named,
+    the escape written out."""
+    folder = tmp_path / "["
+    folder.mkdir()
+    marked = folder / "bold]x.csv"  # the path ends in "[/bold]x.csv"
+    shutil.copy(SAMPLES / "no_stick_slip.csv", marked)
+    out = _analyze(capsys, str(marked), "--out", str(tmp_path / "a"))
+    assert out.startswith(f"{marked}: 3001 samples, 150 s") and "[/bold]x.csv" in out
+    escaped = tmp_path / "red\x1b[31m.csv"
+    shutil.copy(SAMPLES / "no_stick_slip.csv", escaped)
+    out = _analyze(capsys, str(escaped), "--out", str(tmp_path / "b"))
+    assert "\x1b" not in out and "red\\x1b[31m.csv: 3001 samples" in out
+    assert main(["inspect", str(escaped)]) == 0
+    assert "\x1b" not in capsys.readouterr().out
+
+
+def test_fleet_table_keeps_whole_log_names(tmp_path, capsys):
+    long = tmp_path / "logs" / ("a_long_log_name_that_a_narrow_table_would_cut_" + "x" * 40 + ".mcap")
+    long.parent.mkdir()
+    shutil.copy(SAMPLES / "no_stick_slip.mcap", long)
+    shutil.copy(SAMPLES / "mild_oscillation.csv", long.parent / "short.csv")
+    out = _analyze(capsys, str(long.parent / "*"), "--out", str(tmp_path / "f"), "-j", "1")
+    assert long.name in out and "2 logs, 0 failed" in out

@@ -136,7 +136,7 @@ def test_backward_time_strict_and_lenient():
 
 def test_non_numeric_lenient():
     log = read(BAD / "non_numeric_cell.csv", policy="lenient")
-    assert any("1 non-numeric cells set missing (first at line 3)" in w for w in log.warnings)
+    assert any("1 non-numeric cell set missing (first at line 3)" in w for w in log.warnings)
 
 
 def test_rotating_segments_and_dead_channel(tmp_path):

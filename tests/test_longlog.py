@@ -217,7 +217,7 @@ def test_reader_pieces_equal_the_whole_read(tmp_path: Path) -> None:
     for role in whole.channels:
         assert np.array_equal(np.concatenate([p.values[role] for p in parts]), whole[role], equal_nan=True)
     qc_warnings = [w for w in whole.warnings if w not in pieces.warnings]
-    assert all("spikes" in w or "gaps" in w for w in qc_warnings), qc_warnings  # the core's, not the reader's
+    assert all("spike" in w or "gap" in w for w in qc_warnings), qc_warnings  # the core's, not the reader's
     assert any("backward" in w for w in pieces.warnings) and any("repeated" in w for w in pieces.warnings)
 
 

@@ -383,7 +383,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
 
 
 def _missing_warnings(role: str, n_empty: int, hits: np.ndarray) -> list[str]:
-    out = [f"{role}: {n_empty} empty cells left missing"] if n_empty else []
+    out = [f"{role}: {qc.counted(n_empty, 'empty cell')} left missing"] if n_empty else []
     if hits.sum():
         found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
         out.append(f"{role}: {qc.counted(int(hits.sum()), 'null value')} ({found}) set missing")
