@@ -25,7 +25,9 @@ from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
 from .log import Log
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
+from .rigstate import DRILLING, STATES, RigStates, RigStateSettings, agreement, classify_rig_states
 from .scenario import Noise
+from .stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
 from .strided import stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
@@ -43,16 +45,26 @@ class Analysis:
     detection: Detection
     string_source: str
     bit_speed_source: str = "estimate"
+    rig: RigStates | None = None
+    states: tuple[str, ...] = DRILLING
+    depth_step: float = 10.0
+    bit_diameter: float = 2 * PAPER_STRING.Rh
+    start_depth: float | None = None
 
 
 def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
             noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
-            string_source: str = "paper") -> Analysis:
-    """Estimate and detect.
+            string_source: str = "paper", rig_state: RigStateSettings | None = None,
+            start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
+            depth_step: float = 10.0) -> Analysis:
+    """Estimate, detect and tell the rig states.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed. A string that turns backwards (negative
-    median surface speed) is classified with every sign flipped.
+    median surface speed) is classified with every sign flipped. Rig states and depths
+    (:mod:`drillscope.rigstate`, ``start_depth`` [m] the bit depth at the first sample when
+    depth comes from the block) label each window; ``states`` are the ones the summary's
+    stick-slip statistics cover, ``depth_step`` [m] the depth intervals' length.
     """
     string = string or PAPER_STRING
     est = estimate(log, string, model, smoother=smoother, noise=noise)
@@ -67,7 +79,13 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector)
-    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
+    rig = classify_rig_states(log, rig_state, start_depth=start_depth)
+    if rig.available:
+        for w, (state, share) in zip(det.windows, window_states(log.time, rig.codes, det.windows)):
+            w.update(rig_state=state, drilling_share=share)
+    diameter = rig.settings.bit_diameter or 2 * string.Rh
+    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig, tuple(states),
+                    depth_step, diameter, start_depth)
 
 
 #: Surface-speed samples whose median tells the turning direction, at most.
@@ -166,39 +184,87 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
     return _clean(doc)
 
 
+def rig_sections(analysis: Analysis) -> dict[str, Any]:
+    """The summary's rig-state keys (docs/formats.md): ``rig_state``, ``by_state``,
+    ``off_bottom``, ``stands``, ``intervals``; empty when the log has no channels for rig
+    states."""
+    log, rig, det = analysis.log, analysis.rig, analysis.detection
+    if rig is None or not rig.available:
+        return {}
+    dt = sample_steps(log.time, log.gaps)
+    total = float(dt.sum())
+    counts = np.bincount(rig.codes, weights=dt, minlength=len(STATES))
+    entry: dict[str, Any] = {
+        "settings": rig.settings.as_dict(), "thresholds": rig.thresholds, "depth_source": rig.depth_source,
+        "start_depth_m": analysis.start_depth if rig.depth_source == "block" else None,
+        "bit_diameter_m": analysis.bit_diameter,
+        "time_s": {s: float(c) for s, c in zip(STATES, counts)},
+        "time_fraction": {s: float(c / total) if total > 0 else 0.0 for s, c in zip(STATES, counts)},
+        "connections": [[float(log.time[a]), float(log.time[min(b, len(log) - 1)])] for a, b in rig.connections()],
+        "activity": agreement(rig, log["rig_activity"]) if "rig_activity" in log else None,
+    }
+    if rig.depths is not None:
+        entry.update(bit_depth_end_m=float(rig.depths.bit_depth[-1]), hole_depth_end_m=float(rig.depths.hole_depth[-1]))
+    thresholds = det.settings.thresholds
+    off = ("rotating_off_bottom", "reaming")
+    return {
+        "rig_state": entry,
+        "by_state": state_statistics(det.windows, analysis.states, thresholds, det.events),
+        "off_bottom": state_statistics(det.windows, off, thresholds, det.events),
+        "stands": stands(log, rig, det.windows, analysis.bit_diameter),
+        "intervals": intervals(log, rig, det.windows, analysis.bit_diameter, analysis.depth_step),
+        "depth_step_m": analysis.depth_step,
+    }
+
+
 def summary(analysis: Analysis) -> dict[str, Any]:
     """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
     log, est, det = analysis.log, analysis.estimates, analysis.detection
     t = log.time
     role = depth_role(log)
-    return document(
+    rig = analysis.rig
+    block = role is None and rig is not None and rig.depth_source == "block"
+    doc = document(
         source=source_entry(log), samples=len(log), duration=float(t[-1] - t[0]) if t.size else 0.0,
         warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
         settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
-        depth=None if role is None else (role, window_depths(t, log[role], det.windows)))
+        depth=(("block", window_depths(t, rig.depths.bit_depth, det.windows)) if block  # type: ignore[union-attr]
+               else None if role is None else (role, window_depths(t, log[role], det.windows))))
+    doc.update(_clean(rig_sections(analysis)))
+    return doc
 
 
-def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]
+#: Columns the estimates table gains when the log has rig states, and their units: the state
+#: name (:data:`drillscope.rigstate.STATES`) and the bit and hole depth.
+RIG_COLUMNS = {"rig_state": "-", "bit_depth": "m", "hole_depth": "m"}
+
+
+def table(columns: dict[str, np.ndarray], rig: bool = False):  # type: ignore[no-untyped-def]
     """The estimates table (:data:`drillscope.estimation.COLUMNS`, float64, units in the
-    schema's metadata) as a pyarrow table."""
+    schema's metadata) as a pyarrow table; with ``rig``, then :data:`RIG_COLUMNS` too
+    (``rig_state`` a string, the depths float64, NaN where unknown)."""
     import pyarrow as pa
 
-    schema = pa.schema([(name, pa.float64()) for name in COLUMNS],
-                       metadata={"units": json.dumps(COLUMNS, ensure_ascii=False)})
-    return pa.table({name: columns[name] for name in COLUMNS}, schema=schema)
+    units = {**COLUMNS, **(RIG_COLUMNS if rig else {})}
+    schema = pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
+                       metadata={"units": json.dumps(units, ensure_ascii=False)})
+    return pa.table({name: columns[name] for name in units}, schema=schema)
 
 
-def table_writer(path: Path, fmt: str):  # type: ignore[no-untyped-def]
+def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-untyped-def]
     """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
     time (``write_table``, then ``close``)."""
-    schema = table({name: np.empty(0) for name in COLUMNS}).schema
+    empty = {name: np.empty(0, dtype=object if name == "rig_state" else np.float64)
+             for name in (*COLUMNS, *(RIG_COLUMNS if rig else ()))}
+    schema = table(empty, rig).schema
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
         # lz4 without dictionary pages: float channels do not repeat, and this is the fastest
-        # writer that still compresses (24 h at 100 Hz: 1.0 s and 431 MB, against 2.0 s for zstd)
-        return pq.ParquetWriter(path, schema, compression="lz4", use_dictionary=False)
+        # writer that still compresses (24 h at 100 Hz: 1.0 s and 431 MB, against 2.0 s for zstd);
+        # the rig-state names repeat and take a dictionary
+        return pq.ParquetWriter(path, schema, compression="lz4", use_dictionary=["rig_state"] if rig else False)
     import pyarrow.csv as pacsv
 
     return pacsv.CSVWriter(path, schema)
@@ -209,15 +275,31 @@ def write_summary(doc: dict[str, Any], folder: Path) -> None:
     (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
-def _write_table(est: Estimates, path: Path, fmt: str) -> None:
-    writer = table_writer(path, fmt)
+def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
+    rig = analysis.rig if analysis.rig is not None and analysis.rig.available else None
+    columns = dict(analysis.estimates.columns)
+    if rig is not None:
+        nan = np.full(len(analysis.log), np.nan)
+        columns.update(rig_state=rig.names(), bit_depth=rig.depths.bit_depth if rig.depths else nan,
+                       hole_depth=rig.depths.hole_depth if rig.depths else nan)
+    writer = table_writer(path, fmt, rig is not None)
     try:
-        writer.write_table(table(est.columns))
+        writer.write_table(table(columns, rig is not None))
     finally:
         writer.close()
 
 
-_RESULT_FILES = ("summary.json", "report.html", *(f"estimates.{f}" for f in TABLE_FORMATS))
+def _write_rig_tables(doc: dict[str, Any], folder: Path) -> None:
+    """``stands.csv`` and ``intervals.csv`` (:func:`drillscope.stands.to_csv`) when the
+    summary has them."""
+    if "stands" in doc:
+        (folder / "stands.csv").write_text(to_csv(doc["stands"], ("stand",)), encoding="utf-8")
+        (folder / "intervals.csv").write_text(to_csv(doc["intervals"], ("depth_from_m", "depth_to_m")),
+                                              encoding="utf-8")
+
+
+_RESULT_FILES = ("summary.json", "report.html", "stands.csv", "intervals.csv",
+                 *(f"estimates.{f}" for f in TABLE_FORMATS))
 
 
 def _is_result(name: str) -> bool:
@@ -247,7 +329,8 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
     doc = summary(analysis)
     with atomic_folder(out) as tmp:
         write_summary(doc, tmp)
-        _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)
+        _write_table(analysis, tmp / f"estimates.{fmt}", fmt)
+        _write_rig_tables(doc, tmp)
         for extra in extras:
             extra(analysis, doc, tmp)
     return doc

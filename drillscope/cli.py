@@ -389,6 +389,15 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))
+    if "by_state" in doc:
+        b, rig = doc["by_state"], doc["rig_state"]
+        table.add_row(f"severity in {'+'.join(b['states'])}", f"{word(b['severity'])} (SSI {num(b['ssi'], '.2f')}, "
+                      f"worst {word(b['worst'])})")
+        table.add_row("rig states", ", ".join(f"{k} {v:.0%}" for k, v in rig["time_fraction"].items() if v >= 0.005))
+        table.add_row("stands, connections", f"{len(doc['stands'])}, {len(rig['connections'])}")
+        if rig.get("activity") and rig["activity"]["agreement"] is not None:
+            table.add_row("agreement with rig_activity", f"{rig['activity']['agreement']:.1%} of "
+                          f"{rig['activity']['labelled']} labelled samples")
     table.add_row("warnings", str(len(doc["warnings"])))
     console = Console(stderr=False)
     console.print(table)
@@ -413,6 +422,9 @@ def analyze(
     torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log)."),
     detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
     window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
+    start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there)."),
+    states: str = typer.Option("drilling,sliding", "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding)."),
+    depth_step: float = typer.Option(10.0, "--depth-step", help="Depth interval of the per-depth results [m]."),
     table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default) or csv."),
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
@@ -437,6 +449,7 @@ def analyze(
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
+    from .rigstate import STATES, load_rig_state_settings
     from .scenario import Noise
     from .viewer import preflight
 
@@ -468,10 +481,20 @@ def analyze(
     settings = load_detector_settings(detector)
     if window is not None:
         settings = replace(settings, window_s=window)
+    chosen = tuple(x.strip() for x in states.split(",") if x.strip())
+    unknown = [x for x in chosen if x not in STATES]
+    if unknown or not chosen:
+        raise ParameterError(f"--states {states!r}: {unknown[0] + ' is not a rig state' if unknown else 'names none'}; "
+                             f"give some of {', '.join(STATES)}, comma-separated.")
+    if not (0 < depth_step < 1e6):
+        raise ParameterError(f"--depth-step = {depth_step:g} is impossible; give a positive number of metres.")
+    if start_depth is not None and not (-1e5 < start_depth < 1e5):
+        raise ParameterError(f"--start-depth = {start_depth:g} is impossible; give the bit depth in metres.")
     options = AnalyzeOptions(
         string=load_string(string), string_source=str(string) if string else "paper", model=model,
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
-        table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s)
+        table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s,
+        rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
     batch = [AnalyzeJob(path.absolute(), target, read, options, str(path)) for path, target in zip(logs, targets)]
     address = pool.scheduler_address(scheduler)

@@ -111,9 +111,9 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
     if path is None:
         return settings
     doc = read_toml(path, ParameterError)
-    unknown = set(doc) - {"severity", "detector"}
+    unknown = set(doc) - {"severity", "detector", "rig_state"}  # [rig_state]: drillscope.rigstate
     if unknown:
-        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity] and [detector].")
+        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity], [detector] and [rig_state].")
     sev = doc.get("severity", {})
     bad = set(sev) - set(SEVERITIES[1:])
     if bad:

@@ -19,11 +19,12 @@ from typing import TYPE_CHECKING, Any, Sequence
 from .detect import SEVERITIES, DetectorSettings
 from .params import PAPER_STRING, DrillString
 from .pool import Outcome
+from .rigstate import DRILLING, RigStateSettings
 from .scenario import Noise
 from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",
-           "write_json", "FLEET_SCHEMA"]
+           "write_json", "FLEET_SCHEMA", "worst_stands"]
 
 if TYPE_CHECKING:
     from .chunks import ChunkedLog
@@ -54,6 +55,8 @@ class AnalyzeOptions:
     ``chunk`` is the chunk length [s] of a long log analysed in bounded memory
     (drillscope.longlog), 0 for the whole log at once, ``None`` for whole logs unless the
     file is larger than :data:`AUTO_CHUNK_BYTES`, then chunks of :data:`AUTO_CHUNK_S`.
+    ``rig_state``, ``start_depth`` [m], ``states`` and ``depth_step`` [m] go to
+    :func:`drillscope.analysis.analyze` (rig states, depth, stands and depth intervals).
     """
 
     string: DrillString = PAPER_STRING
@@ -68,6 +71,10 @@ class AnalyzeOptions:
     viewer: str = "none"
     url: str | None = None
     chunk: float | None = None
+    rig_state: RigStateSettings = field(default_factory=RigStateSettings)
+    start_depth: float | None = None
+    states: tuple[str, ...] = DRILLING
+    depth_step: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -173,7 +180,8 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
-                       detector=opts.detector, string_source=opts.string_source)
+                       detector=opts.detector, string_source=opts.string_source, rig_state=opts.rig_state,
+                       start_depth=opts.start_depth, states=opts.states, depth_step=opts.depth_step)
     notes: list[str] = []
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis
@@ -225,9 +233,25 @@ def fleet_summary(jobs: Sequence[AnalyzeJob], outcomes: Sequence[Outcome[dict[st
             "stick_fraction": doc["overall"]["stick_fraction"], "severity_fraction": doc["severity_fraction"],
             "events": len(doc["events"]), "worst_events": worst, "warnings": len(doc["warnings"]),
         })
+        if "stands" in doc:
+            entry["stands"] = len(doc["stands"])
+            entry["worst_stands"] = worst_stands(doc["stands"])
         logs.append(entry)
     return {"schema": FLEET_SCHEMA, "drillscope_version": __version__, "logs_total": len(logs),
             "logs_failed": sum(not e["ok"] for e in logs), "logs": logs}
+
+
+#: Stands a fleet entry lists, the worst first.
+WORST_STANDS = 3
+
+
+def worst_stands(stands: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The :data:`WORST_STANDS` stands with the highest 90th-percentile SSI (those without
+    one left out): number, time, depth, SSI median and p90, period, mean RPM and MSE."""
+    keys = ("stand", "t_start", "t_end", "depth_start_m", "depth_end_m", "ssi_median", "ssi_p90", "period_s",
+            "rpm_mean", "mse_pa")
+    ranked = sorted((s for s in stands if s.get("ssi_p90") is not None), key=lambda s: -s["ssi_p90"])
+    return [{k: s.get(k) for k in keys} for s in ranked[:WORST_STANDS]]
 
 
 def write_json(doc: Any, path: Path) -> None:

@@ -145,6 +145,12 @@ class RigStates:
     available : bool
         Whether the log has the channels for rig states at all (hook load or depths); when
         it has not, every sample is ``unknown``.
+    min_drilling_samples : int
+        ``min_drilling_s`` in samples (:func:`connections`).
+    wob : ndarray or None
+        Weight on bit [N] on bottom, NaN elsewhere: the log's ``wob``, else the hook load's
+        drop below its last off-bottom value while the string hung (the driller's zeroing of
+        the weight indicator off bottom); None without either.
     """
 
     codes: np.ndarray
@@ -159,6 +165,7 @@ class RigStates:
         return np.asarray(STATES, dtype=object)[self.codes]
 
     min_drilling_samples: int = 1
+    wob: np.ndarray | None = None
 
     def connections(self) -> np.ndarray:
         """The connections (:func:`connections`) as ``(start, stop)`` sample indices."""
@@ -269,8 +276,21 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
     ]
     for where, name in rules:
         code[where] = STATES.index(name)
+    drilling = np.isin(code, [STATES.index(x) for x in DRILLING])
+    if "wob" in log:
+        wob = np.where(drilling, log["wob"], np.nan)
+    elif "hook_load" in log:
+        off_bottom = np.isin(code, [STATES.index(x) for x in ("reaming", "rotating_off_bottom", "circulating",
+                                                              "tripping_in", "tripping_out", "static")])
+        idx = np.where(off_bottom & known, np.arange(n), -1)
+        np.maximum.accumulate(idx, out=idx)
+        with np.errstate(invalid="ignore"):
+            wob = np.where(drilling & (idx >= 0), np.maximum(log["hook_load"][np.maximum(idx, 0)] - log["hook_load"], 0.0),
+                           np.nan)
+    else:
+        wob = None
     return RigStates(code, depths, source, thresholds, s, True,
-                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1)
+                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob)
 
 
 def runs(mask: np.ndarray) -> np.ndarray:
