@@ -182,8 +182,12 @@ def stands(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diameter
         if not m.any():
             continue
         idx = np.flatnonzero(m)
-        d0, d1 = ((float(ctx.hole[idx[0]]), float(ctx.hole[idx[-1]])) if ctx.hole is not None else (math.nan, math.nan))
-        out.append({"stand": len(out) + 1, **ctx.entry(m, d0, d1, d1 - d0)})
+        if ctx.hole is None:
+            d0 = d1 = drilled = math.nan
+        else:  # the hole depth before the first drilling sample deepened it, and after the last
+            d0, d1 = float(ctx.hole[idx[0]] - ctx.gain[idx[0]]), float(ctx.hole[idx[-1]])
+            drilled = float(ctx.gain[m].sum())
+        out.append({"stand": len(out) + 1, **ctx.entry(m, d0, d1, drilled)})
     return out
 
 
@@ -198,10 +202,8 @@ def intervals(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diame
     out = []
     for k in np.unique(cell[ctx.drilling & np.isfinite(cell)]):
         m = ctx.drilling & (cell == k)
-        hole = ctx.hole[m]
-        drilled = float(min(hole.max(), (k + 1) * depth_step) - max(hole.min(), k * depth_step))
         out.append({"depth_from_m": float(k * depth_step), "depth_to_m": float((k + 1) * depth_step),
-                    **ctx.entry(m, float(k * depth_step), float((k + 1) * depth_step), max(drilled, 0.0))})
+                    **ctx.entry(m, float(k * depth_step), float((k + 1) * depth_step), float(ctx.gain[m].sum()))})
     return out
 
 

@@ -1,0 +1,149 @@
+"""Stands, depth intervals, MSE and stick-slip per rig state, on a synthetic log with a depth
+schedule (block saw-tooth, hook load, rotation, pumps, connections between stands)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+import pytest
+
+from drillscope.analysis import analyze, summary, write_outputs
+from drillscope.log import Channel, Log
+from drillscope.rigstate import DRILLING
+from drillscope.stands import PSI, mse, to_csv
+
+STANDS = 4
+HOLE0 = 1500.0  # [m] hole depth at the start; the bit starts on bottom
+STRING_WEIGHT, BLOCK_WEIGHT, WOB = 500e3, 150e3, 60e3  # [N]
+ROP = 0.05  # [m/s]
+TOP, BOTTOM = 29.0, 1.5  # [m] block height at the start and the end of a stand's drilling
+
+
+def _schedule() -> tuple[dict[str, np.ndarray], list[tuple[float, float, float, float]]]:
+    """1 Hz channels of :data:`STANDS` stands and the true (start time, end time, start depth,
+    end depth) of each one's drilling."""
+    block, hook, speed, pumps = [], [], [], []
+    truth = []
+    hole = HOLE0
+
+    def phase(n: int, b0: float, b1: float, h: float, w: float, p: float) -> None:
+        block.extend(np.linspace(b0, b1, n))
+        hook.extend(np.full(n, h))
+        speed.extend(np.full(n, w))
+        pumps.extend(np.full(n, p))
+
+    for k in range(STANDS):
+        n = int(round((TOP - BOTTOM) / ROP))
+        t0 = len(block)
+        phase(n, TOP, BOTTOM + ROP, STRING_WEIGHT - WOB, 12.0, 1.5)  # drilling: the block falls at ROP
+        truth.append((float(t0), float(t0 + n), hole, hole + (TOP - BOTTOM - ROP) + ROP))
+        hole += TOP - BOTTOM
+        phase(10, BOTTOM, BOTTOM + 1.0, STRING_WEIGHT, 12.0, 1.5)  # pick up off bottom, rotating (reaming)
+        phase(30, BOTTOM + 1.0, BOTTOM + 1.0, STRING_WEIGHT, 0.0, 1.5)  # circulate off bottom
+        phase(20, BOTTOM + 1.0, BOTTOM + 1.0, STRING_WEIGHT, 0.0, 0.0)  # pumps off
+        if k == STANDS - 1:
+            break
+        phase(60, BOTTOM + 1.0, TOP + 1.0, BLOCK_WEIGHT, 0.0, 0.0)  # in slips: the empty block goes up
+        phase(30, TOP + 1.0, TOP + 1.0, BLOCK_WEIGHT, 2.0, 0.0)  # make-up: the top drive spins in slips
+        phase(30, TOP + 1.0, TOP + 1.0, STRING_WEIGHT, 0.0, 1.5)  # slips out, pumps on
+        phase(30, TOP + 1.0, TOP + 1.0, STRING_WEIGHT, 12.0, 1.5)  # rotation starts off bottom (wind-up)
+        phase(10, TOP + 1.0, TOP, STRING_WEIGHT, 12.0, 1.5)  # lowered back to bottom, rotating
+    return {"block_height": np.array(block), "hook_load": np.array(hook), "surface_speed": np.array(speed),
+            "pump_strokes": np.array(pumps)}, truth
+
+
+def _log() -> tuple[Log, list[tuple[float, float, float, float]]]:
+    ch, truth = _schedule()
+    n = ch["block_height"].size
+    t = np.arange(n, dtype=float)
+    rng = np.random.default_rng(17)
+    speed = ch["surface_speed"]
+    rotating = speed > 1
+    # torque oscillates with a 6 s period while drilling on bottom (stick-slip seen at the surface)
+    torque = np.where(rotating, 8000.0 + 3000.0 * np.sin(2 * np.pi * t / 6.0), 0.0) + rng.normal(0, 50, n)
+    channels = {
+        "surface_speed": Channel(speed + rng.normal(0, 0.05, n) * rotating, "rad/s", "RPM", "rad/s"),
+        "surface_torque": Channel(torque, "N·m", "TQ", "N·m"),
+        "block_height": Channel(ch["block_height"], "m", "BPOS", "m"),
+        "hook_load": Channel(ch["hook_load"] + rng.normal(0, 2e3, n), "N", "HKLD", "N"),
+        "pump_strokes": Channel(ch["pump_strokes"], "1/s", "SPM", "1/s"),
+    }
+    return Log(t, channels, source="synthetic", reader="test"), truth
+
+
+@pytest.fixture(scope="module")
+def synthetic():  # type: ignore[no-untyped-def]
+    log, truth = _log()
+    analysis = analyze(log, start_depth=HOLE0, depth_step=10.0)
+    return analysis, summary(analysis), truth
+
+
+def test_every_stand_found_with_its_depth(synthetic):
+    _, doc, truth = synthetic
+    stands = doc["stands"]
+    assert len(stands) == STANDS and len(doc["rig_state"]["connections"]) == STANDS - 1
+    for s, (t0, t1, d0, d1) in zip(stands, truth):
+        # the depth is tracked from the block to within the 1 s sample's block travel (0.05 m)
+        # plus the hook-load noise's flicker at the slips edges: 0.5 m is the issue's bound
+        assert s["depth_start_m"] == pytest.approx(d0, abs=0.5)
+        assert s["depth_end_m"] == pytest.approx(d1, abs=0.5)
+        assert s["t_start"] == pytest.approx(t0, abs=3) and s["t_end"] == pytest.approx(t1, abs=3)
+    assert doc["rig_state"]["hole_depth_end_m"] == pytest.approx(HOLE0 + STANDS * (TOP - BOTTOM), abs=0.5)
+
+
+def test_stands_sum_to_the_drilling_time(synthetic):
+    analysis, doc, _ = synthetic
+    drilling = sum(doc["rig_state"]["time_s"][s] for s in DRILLING)
+    assert sum(s["drilling_s"] for s in doc["stands"]) == pytest.approx(drilling, rel=1e-12)
+    assert sum(i["drilling_s"] for i in doc["intervals"]) == pytest.approx(drilling, rel=1e-12)
+    # 1 Hz samples: each drilling sample stands for one second
+    assert drilling == pytest.approx(np.count_nonzero(analysis.rig.mask(DRILLING)), rel=1e-12)
+
+
+def test_no_connection_or_start_up_counted_as_drilling_stick_slip(synthetic):
+    analysis, doc, _ = synthetic
+    connections = doc["rig_state"]["connections"]
+    chosen = [w for w in doc["windows"] if w["rig_state"] in doc["by_state"]["states"]]
+    assert chosen and doc["by_state"]["states"] == list(DRILLING)
+    for w in chosen:
+        inside = sum(max(0.0, min(b, w["t_end"]) - max(a, w["t_start"])) for a, b in connections)
+        assert inside <= 0.5 * (w["t_end"] - w["t_start"])  # a drilling window is mostly outside every connection
+    # the start-ups (rotation off bottom) are states of their own, reported apart
+    started = [w for w in doc["windows"] if w["rig_state"] in ("rotating_off_bottom", "reaming")]
+    assert started and doc["off_bottom"]["windows"] == len(started)
+    assert doc["by_state"]["windows"] == len(chosen)
+
+
+def test_depth_intervals_cover_the_drilled_hole(synthetic):
+    _, doc, _ = synthetic
+    steps = [(i["depth_from_m"], i["depth_to_m"]) for i in doc["intervals"]]
+    assert steps[0][0] == pytest.approx(HOLE0) and all(b - a == pytest.approx(10.0) for a, b in steps)
+    assert sum(i["drilled_m"] for i in doc["intervals"]) == pytest.approx(STANDS * (TOP - BOTTOM), abs=0.5)
+
+
+def test_csv_tables_written(synthetic, tmp_path):
+    analysis, doc, _ = synthetic
+    write_outputs(analysis, tmp_path / "out")
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "out" / "stands.csv").read_text())))
+    assert [int(r["stand"]) for r in rows] == list(range(1, STANDS + 1))
+    assert float(rows[0]["mse_pa"]) == pytest.approx(doc["stands"][0]["mse_pa"], rel=1e-12)
+    assert (tmp_path / "out" / "intervals.csv").read_text().startswith("depth_from_m,depth_to_m,")
+    assert to_csv([], ("stand",)).count("\n") == 1  # a header without rows
+
+
+def test_mse_against_a_hand_computation():
+    # Teale in field units: MSE [psi] = 4·WOB/(π·D²) + 480·N·T/(D²·ROP), WOB [lbf], D [in],
+    # T [ft·lbf], N [rpm], ROP [ft/h]; an 8.5 in bit, 100 kN, 10 kN·m, 95.49 rpm, 36 m/h
+    wob_n, torque_nm, omega, rop, d_m = 100e3, 10e3, 10.0, 0.01, 8.5 * 0.0254
+    wob_lbf, torque_ftlbf = wob_n / 4.4482216152605, torque_nm / 1.3558179483314004
+    rpm, rop_fth, d_in = omega * 30 / math.pi, rop * 3600 / 0.3048, 8.5
+    field = 4 * wob_lbf / (math.pi * d_in ** 2) + 480 * rpm * torque_ftlbf / (d_in ** 2 * rop_fth)
+    # by hand: 4·22 481/(π·72.25) = 396.2 psi; 480·95.49·7 375.6/(72.25·118.1) = 39 617 psi
+    assert field == pytest.approx(396.2 + 39617, rel=1e-4)
+    # 480 = 2π·60·4/π exactly and every conversion constant is exact: equal to rounding
+    assert mse(wob_n, omega, torque_nm, rop, d_m) / PSI == pytest.approx(field, rel=1e-12)
+    assert math.isnan(mse(wob_n, omega, torque_nm, 0.0, d_m))  # no penetration, no MSE
+    assert mse(math.nan, omega, torque_nm, rop, d_m) / PSI == pytest.approx(39617.39, rel=1e-6)  # no WOB: torque term
