@@ -17,7 +17,7 @@ be overridden in the ``[rig_state]`` table of the detector TOML (:class:`RigStat
 
 * slips: the hook load splits at ``empty + slips_fraction·(string − empty)``, ``empty``
   the 5th and ``string`` the 95th percentile of the finite hook load (the block's own
-  weight and the string weight off bottom);
+  weight and the string weight off bottom), with a hysteresis ``slips_band`` wide;
 * circulation: any flow channel (``flow_in``, ``flow_out``, ``pump_strokes``,
   ``standpipe_pressure``) above ``circulation_fraction`` of its own 95th percentile;
 * rotation: surface speed above ``rotating_speed`` (the detector's 0.5 rad/s, 4.8 rpm);
@@ -70,6 +70,11 @@ class RigStateSettings:
     ----------
     slips_fraction : float
         Where between the empty-hook and the string weight the slips threshold lies [-].
+    slips_band : float
+        Width of the hysteresis around it, as a share of the same span [-]: the string
+        hangs once the hook load rises above ``slips_fraction + slips_band/2`` and sits in
+        the slips once it falls below ``slips_fraction − slips_band/2`` (a stand picked up
+        in the elevator, or weight on bit, moves the hook load inside the band).
     circulation_fraction : float
         Share of a flow channel's 95th percentile above which the well circulates [-].
     wob_fraction : float
@@ -90,6 +95,7 @@ class RigStateSettings:
     """
 
     slips_fraction: float = 0.2
+    slips_band: float = 0.1
     circulation_fraction: float = 0.2
     wob_fraction: float = 0.1
     rotating_speed: float = 0.5
@@ -241,9 +247,14 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             hook = log["hook_load"]
             known = np.isfinite(hook)
             empty, string = (np.percentile(hook[known], [5, 95]) if known.any() else (np.nan, np.nan))
+            span = string - empty
             thresholds.update(empty_hook_load=float(empty), string_weight=float(string),
-                              slips_hook_load=float(empty + s.slips_fraction * (string - empty)))
-            hanging = hook >= thresholds["slips_hook_load"]
+                              slips_hook_load=float(empty + s.slips_fraction * span),
+                              hanging_on=float(empty + (s.slips_fraction + s.slips_band / 2) * span),
+                              hanging_off=float(empty + (s.slips_fraction - s.slips_band / 2) * span))
+            # a Schmitt trigger: the string hangs from above hanging_on until below hanging_off
+            decided = (hook >= thresholds["hanging_on"]) | (hook < thresholds["hanging_off"])
+            hanging = _forward_fill(hook >= thresholds["hanging_on"], decided)
         else:  # depth channels only: the string counts as hanging throughout
             known, hanging = np.ones(n, bool), np.ones(n, bool)
         cutting = circulating | wob_on
@@ -253,7 +264,7 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             source = "channels"
             speed = _speed(t, block, s.smoothing_s) if "block_height" in log else -_speed(t, bit, s.smoothing_s)
         elif "block_height" in log:
-            depths = track_depth(block, _forward_fill(hanging, known), cutting, start_depth=start_depth or 0.0,
+            depths = track_depth(block, hanging, cutting, start_depth=start_depth or 0.0,
                                  on_bottom_m=s.on_bottom_m)
             source = "block"
             speed = _speed(t, block, s.smoothing_s)

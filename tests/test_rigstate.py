@@ -1,0 +1,129 @@
+"""Rig states: thresholds and settings, logs without the channels, and the PDC rig export
+against its contractor's WITS0 activity codes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import assert_one_sentence
+from drillscope.detect import load_detector_settings
+from drillscope.errors import ParameterError
+from drillscope.fleet import ReadOptions, read_log
+from drillscope.log import Channel, Log
+from drillscope.mnemonics import parse_map_option
+from drillscope.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,
+                                 load_rig_state_settings)
+
+PDC = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pdc"
+PDC_MAP = ["time=1:s", "block_height=2:ft", "flow_out=3:%", "hook_load=4:klbf", "surface_speed=5:rpm",
+           "pump_strokes=6:1/min", "standpipe_pressure=8:psi", "surface_torque=9:ft.lbf", "rig_activity=13:-"]
+
+
+def test_rig_state_table_in_the_detector_toml(tmp_path):
+    path = tmp_path / "det.toml"
+    path.write_text("[severity]\nmild = 0.3\nmoderate = 0.6\nsevere = 1.0\ncritical = 1.5\n"
+                    "[rig_state]\nslips_fraction = 0.3\ntrip_speed = 0.05\n")
+    assert load_detector_settings(path).thresholds[0] == 0.3  # the detector reads past the table
+    s = load_rig_state_settings(path)
+    assert (s.slips_fraction, s.trip_speed, s.on_bottom_m) == (0.3, 0.05, RigStateSettings().on_bottom_m)
+    assert load_rig_state_settings(None) == RigStateSettings()
+    for body, word in (("[rig_state]\nslip_fraction = 0.3\n", "unknown key"),
+                       ("[rig_state]\ntrip_speed = -1\n", "impossible"),
+                       ("[rig_state]\nslips_fraction = 1.5\n", "between 0 and 1"),
+                       ("rig_state = 3\n", "must be a table")):
+        path.write_text(body)
+        with pytest.raises(ParameterError, match=word) as err:
+            load_rig_state_settings(path)
+        assert_one_sentence(str(err.value), path)
+
+
+def _log(**channels: np.ndarray) -> Log:
+    n = next(iter(channels.values())).size
+    return Log(np.arange(n, dtype=float), {k: Channel(v, "-", k, "-") for k, v in channels.items()})
+
+
+def test_without_hook_load_or_depth_every_sample_is_unknown():
+    rs = classify_rig_states(_log(surface_speed=np.full(50, 10.0), surface_torque=np.full(50, 1e4)))
+    assert not rs.available and set(rs.names()) == {"unknown"} and rs.depths is None
+
+
+def test_states_from_hook_load_block_and_flow():
+    # 100 s hanging and circulating on bottom, the block falling at 1 cm/s with rotation; then
+    # 50 s in slips; then 50 s lifting the string at 0.5 m/s without rotation or pumps
+    n1, n2, n3 = 100, 50, 50
+    block = np.concatenate([20 - 0.01 * np.arange(n1), np.full(n2, 19.0), 19 + 0.5 * np.arange(1, n3 + 1)])
+    hook = np.concatenate([np.full(n1, 400e3), np.full(n2, 150e3), np.full(n3, 420e3)])
+    speed = np.concatenate([np.full(n1, 10.0), np.zeros(n2 + n3)])
+    pumps = np.concatenate([np.full(n1, 1.5), np.zeros(n2 + n3)])
+    rs = classify_rig_states(_log(block_height=block, hook_load=hook, surface_speed=speed, pump_strokes=pumps),
+                             start_depth=1000.0)
+    names = rs.names()
+    assert set(names[5:n1 - 5]) == {"drilling"} and set(names[n1 + 5:n1 + n2 - 5]) == {"in_slips"}
+    assert set(names[n1 + n2 + 5:]) == {"tripping_out"}
+    # the bit went down with the block while hanging, held in slips, came up 25 m
+    assert rs.depths.hole_depth[n1 + n2 - 1] == pytest.approx(1000.99, abs=1e-9)
+    assert rs.depths.bit_depth[-1] == pytest.approx(1000.99 - 0.5 * n3, abs=1e-9)
+    assert rs.thresholds["slips_hook_load"] == pytest.approx(150e3 + 0.2 * (420e3 - 150e3), rel=0.02)
+    assert len(connections(rs.mask(("drilling",)), rs.mask(("in_slips",)))) == 0  # one drilling run only
+
+
+@pytest.fixture(scope="module")
+def pdc(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The PDC export with its WITS0 codes appended as a 13th column, read as in the README."""
+    data, codes = PDC / "SampleData1.csv", PDC / "RigStatesForSampleData1.txt"
+    if not (data.is_file() and codes.is_file()):
+        pytest.skip("the PDC sample is not beside the project")
+    labels = codes.read_text().split()
+    rows = data.read_text().splitlines()
+    assert len(labels) == len(rows)  # one code per row
+    path = tmp_path_factory.mktemp("pdc") / "pdc_with_codes.csv"
+    path.write_text("\n".join(f"{r},{c}" for r, c in zip(rows, labels)) + "\n")
+    log = read_log(path, ReadOptions(parse_map_option(PDC_MAP), "lenient"))
+    return log, classify_rig_states(log, start_depth=914.4)
+
+
+def test_pdc_states_against_the_contractors_codes(pdc):
+    log, rs = pdc
+    a = agreement(rs, log["rig_activity"])
+    assert a["labelled"] == 42_653  # the 42 655 coded rows less the two repeated time stamps dropped
+    # measured 81.5 %: drilling 94 %, connections 99.7 %, reaming 84 %, circulating 81 %; the
+    # contractor's "tripping in" is mostly slow lowering with pumps on and the weight on bit of
+    # sliding (a wash-down the block and hook load cannot tell from drilling) and its "tripping
+    # out" mostly the string standing still at the top of a stand: 7 % and 12 %. The issue
+    # asks for 90 %: not met (docs/model.md, rig states)
+    assert a["agreement"] == pytest.approx(0.815, abs=0.01)
+    per = {int(c): v["agreement"] for c, v in a["per_code"].items()}
+    assert per[2] > 0.92 and per[3] > 0.97 and per[4] > 0.8 and per[7] > 0.78
+    assert a["connections"] == a["connections_activity"] == 15
+
+
+def test_pdc_bit_depth_tracks_the_block(pdc):
+    """Against a driller's depth tracking written here independently: the bit follows the block
+    while the string hangs, which it starts to once the hook load rises above 44 klbf and
+    stops once it falls below 39 klbf (hand-picked around the 31 klbf empty hook, the 38-43
+    klbf of a stand picked up in the elevator and the 45 klbf lightest string weight), and
+    holds in the slips."""
+    log, rs = pdc
+    block, hook = log["block_height"], log["hook_load"] / 4448.2216152605
+    ref = np.empty(len(log))
+    bit, last, hanging = 914.4, np.nan, False
+    for i in range(len(log)):
+        if hook[i] >= 44:
+            hanging = True
+        elif hook[i] < 39:
+            hanging = False
+        if np.isfinite(block[i]):
+            if hanging and np.isfinite(last):
+                bit += last - block[i]
+            last = block[i]
+        ref[i] = bit
+    # drillscope's band is 38.9 to 44.3 klbf (relative to the log's hook load); twice, at
+    # 660 s and 8 100 s, the hook load stops between 44.0 and 44.3 klbf while the block moves:
+    # measured 1.29 m apart at the end, the depths agree to that everywhere
+    assert np.max(np.abs(rs.depths.bit_depth - ref)) < 1.35
+    assert rs.thresholds["hanging_on"] / 4448.2216152605 == pytest.approx(44.3, abs=0.05)
+    assert rs.depths.hole_depth[-1] == pytest.approx(1112.75, abs=0.1)  # measured: 3 651 ft
+    assert "unknown" in set(rs.names()) and STATES.index("unknown") == len(STATES) - 1
