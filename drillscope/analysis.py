@@ -81,8 +81,9 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
                  settings=detector)
     rig = classify_rig_states(log, rig_state, start_depth=start_depth)
     if rig.available:
-        for w, (state, share) in zip(det.windows, window_states(log.time, rig.codes, det.windows)):
-            w.update(rig_state=state, drilling_share=share)
+        speed = log["surface_speed"] if "surface_speed" in log else None
+        for w, extra in zip(det.windows, window_states(log.time, rig.codes, det.windows, speed, rig.wob)):
+            w.update(extra)
     diameter = rig.settings.bit_diameter or 2 * string.Rh
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig, tuple(states),
                     depth_step, diameter, start_depth)

@@ -79,17 +79,24 @@ def sample_steps(t: np.ndarray, gaps: Sequence[tuple[float, float]] = ()) -> np.
     return out
 
 
-def window_states(t: np.ndarray, codes: np.ndarray, windows: list[dict[str, Any]]) -> list[tuple[str, float]]:
-    """Per window: the rig state most of its samples are in and the share of its samples in
-    drilling states."""
+def window_states(t: np.ndarray, codes: np.ndarray, windows: list[dict[str, Any]], surface_speed: np.ndarray | None,
+                  wob: np.ndarray | None) -> list[dict[str, Any]]:
+    """Per window: ``rig_state``, the state most of its samples are in; ``drilling_share``,
+    the share of its samples in drilling states; ``surface_speed_mean`` [rad/s] and
+    ``wob_mean`` [N] over those drilling samples (None without)."""
     out = []
     drilling = np.isin(codes, [STATES.index(s) for s in DRILLING])
     for lo, hi in np.searchsorted(t, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
         part = codes[lo:hi]
-        if not part.size:
-            out.append(("unknown", 0.0))
-            continue
-        out.append((STATES[int(np.bincount(part, minlength=len(STATES)).argmax())], float(drilling[lo:hi].mean())))
+        m = drilling[lo:hi]
+        speed = _mean(np.abs(surface_speed[lo:hi]), m) if surface_speed is not None and m.any() else math.nan
+        weight = _mean(wob[lo:hi], m) if wob is not None and m.any() else math.nan
+        out.append({
+            "rig_state": STATES[int(np.bincount(part, minlength=len(STATES)).argmax())] if part.size else "unknown",
+            "drilling_share": float(m.mean()) if part.size else 0.0,
+            "surface_speed_mean": speed if math.isfinite(speed) else None,
+            "wob_mean": weight if math.isfinite(weight) else None,
+        })
     return out
 
 

@@ -16,6 +16,7 @@ from ..detect import LABELS, SEVERITIES
 from .figures import (_HALF_IN, _WIDTH_IN, _axis_for, _depth_png, _histogram_png, _img, _overview_png, _period_png,
                       _signals_png, _timeline_png)
 from .results import Result, order_results
+from .wells import rig_strip_png, well_section
 from .values import (_DARK_TEXT, _STICK_SLIP, _clock, _colour, _duration, _e, _events, _get, _label, _list, _num, _pct,
                      _real, _share, _start, _windows, _zone_name)
 
@@ -255,8 +256,10 @@ def _log_section(result: Result, anchor: str, heading: str | None) -> str:
     parts.append(f'<p class="verdict">{_verdict(doc)}</p>')
     parts.append(f'<div class="cards">{_cards(doc)}</div>')
     if windows.t0.size:
+        strip = rig_strip_png(doc, axis, span)
+        rig = _img(strip, "rig state over time", _WIDTH_IN) if strip is not None else ""
         parts.append('<div class="panel"><h3>Severity over time (window SSI, coloured by class; events numbered as '
-                     f'in the table below)</h3>{_img(_timeline_png(doc, windows, axis, span), "severity timeline", _WIDTH_IN)}'
+                     f'in the table below)</h3>{rig}{_img(_timeline_png(doc, windows, axis, span), "severity timeline", _WIDTH_IN)}'
                      f'{_legend(doc)}</div>')
     else:
         parts.append('<p class="note">The summary holds no windows: no severity timeline.</p>')
@@ -266,6 +269,7 @@ def _log_section(result: Result, anchor: str, heading: str | None) -> str:
                      f'friction torque</h3>{_img(signals, "surface speed and torque with estimates", _WIDTH_IN)}</div>')
     else:
         parts.append('<p class="note">The estimates table is empty: no speed and torque figure.</p>')
+    parts.append(well_section(doc))
     period = (_img(_period_png(doc, windows, axis), "period against the natural period", _HALF_IN)
               if windows.t0.size else '<p class="note">No windows: no periods.</p>')
     parts.append('<div class="row"><div class="col">'
