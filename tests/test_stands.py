@@ -147,3 +147,22 @@ def test_mse_against_a_hand_computation():
     assert mse(wob_n, omega, torque_nm, rop, d_m) / PSI == pytest.approx(field, rel=1e-12)
     assert math.isnan(mse(wob_n, omega, torque_nm, 0.0, d_m))  # no penetration, no MSE
     assert mse(math.nan, omega, torque_nm, rop, d_m) / PSI == pytest.approx(39617.39, rel=1e-6)  # no WOB: torque term
+
+
+def test_rig_state_and_depth_in_the_recording(synthetic, tmp_path):
+    pytest.importorskip("rerun")
+    from test_viewer import _read, _rows, _save, _values
+
+    analysis, doc, _ = synthetic
+    path = tmp_path / "rig.rrd"
+    _save(path, analysis, doc)
+    temporal, static = _read(path)
+    times, _, states = _rows(temporal["rig/state"], "StateChange:state")
+    names = analysis.rig.names()
+    changes = np.flatnonzero(np.r_[True, names[1:] != names[:-1]])
+    assert states.to_pylist() == [*names[changes], ""]  # a change where the state changes, a reset at the end
+    assert np.array_equal(times[:-1], np.round(analysis.log.time[changes] * 1e9).astype(np.int64))
+    assert "drilling" in static["rig/state"]["StateConfiguration:values"][0]
+    _, depth = _values(temporal["rig/depth"], 2)
+    assert np.array_equal(depth[:, 0], analysis.rig.depths.bit_depth)
+    assert np.array_equal(depth[:, 1], analysis.rig.depths.hole_depth)

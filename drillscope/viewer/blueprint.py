@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, SEVERITY_CLASS, SEVERITY_SSI, SEVERITY_THRESHOLDS, TRUTH_GROUPS,
+from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, RIG_DEPTH, RIG_STATE, SEVERITY_CLASS, SEVERITY_SSI, SEVERITY_THRESHOLDS, TRUTH_GROUPS,
                     truth_path)
 
 if TYPE_CHECKING:
@@ -71,7 +71,13 @@ def _blueprint(stream: _Stream) -> "rrb.Blueprint":
         rows.append(rrb.StateTimelineView(name="Severity", origin="/", contents=[f"+ /{SEVERITY_CLASS}"],
                                           time_view=link))
         shares.append(1)
+    if RIG_STATE in sent:
+        rows.append(rrb.StateTimelineView(name="Rig state", origin="/", contents=[f"+ /{RIG_STATE}"],
+                                          time_view=link))
+        shares.append(1)
     tabs: list[Any] = []
+    if RIG_DEPTH in sent:
+        tabs.append(series("Depth [m]", [f"+ /{RIG_DEPTH}"]))
     if SEVERITY_SSI in sent:
         tabs.append(series("Swing index SSI", [f"+ /{SEVERITY_SSI}", *extra(SEVERITY_THRESHOLDS)]))
     if ANGLE_SURFACE in sent:

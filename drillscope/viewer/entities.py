@@ -24,8 +24,10 @@ import numpy as np
 
 from ..log import TRUTH_PREFIX
 from ..report import COLOURS
+from ..report.wells import STATE_COLOURS
 from .blueprint import _blueprint, plot_range
-from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, COLLAR_PATH, COLLAR_WALL, EVENTS, GAPS, SEVERITY_CLASS,
+from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, COLLAR_PATH, COLLAR_WALL, EVENTS, GAPS, RIG_DEPTH, RIG_STATE,
+                    SEVERITY_CLASS,
                     SEVERITY_SSI, SEVERITY_THRESHOLDS, SPEED_BIT, SPEED_DOWNHOLE, SPEED_SURFACE, TIMELINE,
                     TORQUE_FRICTION, TORQUE_SURFACE, truth_path)
 from .sinks import _Stream, _flush, _stream
@@ -215,7 +217,35 @@ def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: di
         return
     log, est = analysis.log, analysis.estimates
     log_estimates(rec, log, est.columns, log.gaps)
+    log_rig_states(rec, analysis)
     log_results(rec, doc, float(est["time_s"][0]), float(est["time_s"][-1]), log.start_time, log.source)
+
+
+def log_rig_states(rec: "rr.RecordingStream | None", analysis: "Analysis") -> None:
+    """Send the rig state of every sample (a state timeline, a change where it changes) and
+    the bit and hole depth, when the analysis has them (drillscope.rigstate)."""
+    rig = analysis.rig
+    if rec is None or rig is None or not rig.available:
+        return
+    import rerun as rr
+
+    from ..rigstate import STATES
+
+    stream = _stream(rec)
+    t = analysis.log.time
+    if RIG_STATE not in stream.sent and t.size:
+        names = list(STATES)
+        colours = [int(STATE_COLOURS[n].lstrip("#"), 16) << 8 | 0xFF for n in names]
+        rec.log(RIG_STATE, rr.StateConfiguration(values=names, colors=_rgba(colours)), static=True)
+        at = np.flatnonzero(np.diff(rig.codes, prepend=np.int16(-1)))  # where the state changes
+        starts = _nanos(np.append(t[at], t[-1]))
+        rec.send_columns(RIG_STATE, indexes=[rr.TimeColumn(TIMELINE, duration=starts.view("timedelta64[ns]"))],
+                         columns=rr.StateChange.columns(state=[*(names[c] for c in rig.codes[at]), ""]))
+        stream.sent.add(RIG_STATE)
+    if rig.depths is not None:
+        depths = _Series(RIG_DEPTH, (_col(rig.depths.bit_depth), _col(rig.depths.hole_depth)),
+                         ("bit depth", "hole depth"), (_BLUE, _GREY), (1.5, 1.0))
+        _send_series(rec, stream, t, analysis.log.gaps, [depths])
 
 
 def log_estimates(rec: "rr.RecordingStream | None", log: "Log", est: dict[str, np.ndarray],

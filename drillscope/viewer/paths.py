@@ -31,6 +31,9 @@ entity                          content
 ``severity/thresholds``         the SSI lower bounds of mild, moderate, severe, critical
 ``events/stick_slip``           one ``rr.TextLog`` per stick-slip event at its start
 ``events/gaps``                 one ``rr.TextLog`` per gap in the log at its start
+``rig/state``                   the rig state of each sample as a state timeline
+                                (``rr.StateChange`` where it changes; drillscope.rigstate)
+``rig/depth``                   two series: bit depth and hole depth [m], when known
 ``collar/wall``                 simulations: the circle of radius ``Rh − R`` [m] where
                                 the collar centre touches the borehole wall (static)
 ``collar/path``                 simulations: the whole collar-centre path [m] (static)
@@ -54,6 +57,8 @@ ANGLE_SURFACE = "angle/surface"
 SEVERITY_CLASS = "severity/class"
 SEVERITY_SSI = "severity/ssi"
 SEVERITY_THRESHOLDS = "severity/thresholds"
+RIG_STATE = "rig/state"
+RIG_DEPTH = "rig/depth"
 EVENTS = "events/stick_slip"
 GAPS = "events/gaps"
 COLLAR_WALL = "collar/wall"
