@@ -166,3 +166,48 @@ def test_rig_state_and_depth_in_the_recording(synthetic, tmp_path):
     _, depth = _values(temporal["rig/depth"], 2)
     assert np.array_equal(depth[:, 0], analysis.rig.depths.bit_depth)
     assert np.array_equal(depth[:, 1], analysis.rig.depths.hole_depth)
+
+
+def _text_boxes(fig):  # type: ignore[no-untyped-def]
+    """Window extents of the drawn, non-empty texts of a figure: the tick labels matplotlib
+    draws (those inside the view, ``Axis._update_ticks``), axis labels, titles and figure
+    texts, secondary axes and colour bars included."""
+    from matplotlib.axis import Axis
+
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    texts = list(fig.texts)
+    for axis in fig.findobj(Axis):
+        if not axis.get_visible():
+            continue
+        texts.append(axis.label)
+        for tick in axis._update_ticks():
+            texts += [tick.label1, tick.label2]
+    for ax in fig.findobj(lambda o: hasattr(o, "title") and hasattr(o, "_left_title")):
+        texts += [ax.title, ax._left_title, ax._right_title]
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def _overlaps(boxes):  # type: ignore[no-untyped-def]
+    return [(a, b) for i, (a, p) in enumerate(boxes) for b, q in boxes[i + 1:]
+            if p.x0 < q.x1 - 1 and q.x0 < p.x1 - 1 and p.y0 < q.y1 - 1 and q.y0 < p.y1 - 1]
+
+
+@pytest.mark.parametrize("which", ["depth_track", "operating_map"])
+def test_review_figures_have_no_overlapping_labels(synthetic, which):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from drillscope.report import wells
+
+    _, doc, _ = synthetic
+    fig = getattr(wells, f"{which}_figure")(doc)
+    FigureCanvasAgg(fig)
+    boxes = _text_boxes(fig)
+    assert len(boxes) > 20 and _overlaps(boxes) == []
+    from matplotlib.figure import Figure  # the check finds an overlap where there is one
+
+    control = Figure()
+    control.text(0.5, 0.5, "one label")
+    control.text(0.52, 0.5, "over another")
+    FigureCanvasAgg(control)
+    assert _overlaps(_text_boxes(control))

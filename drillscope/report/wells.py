@@ -19,7 +19,8 @@ from ..rigstate import STATES
 from .figures import _WIDTH_IN, _Axis, _figure, _img, _label_row, _png, _rects, _style
 from .values import COLOURS, _STICK_SLIP, _clock, _duration, _e, _get, _list, _num, _pct, _real, _start
 
-__all__ = ["STATE_COLOURS", "well_section", "rig_strip_png", "depth_track_png", "operating_map_png"]
+__all__ = ["STATE_COLOURS", "well_section", "rig_strip_png", "depth_track_png", "depth_track_figure",
+           "operating_map_png", "operating_map_figure"]
 
 #: One colour per rig state (drilling in blues, off-bottom work in greens and browns, the
 #: slips and standing still in greys).
@@ -76,6 +77,12 @@ def _top(ax, scale: float, label: str):  # type: ignore[no-untyped-def]
 
 
 def depth_track_png(doc: Mapping[str, Any]) -> str | None:
+    """:func:`depth_track_figure` as a base64 PNG."""
+    fig = depth_track_figure(doc)
+    return None if fig is None else _png(fig)
+
+
+def depth_track_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     """Per depth interval (``intervals``), depth down: class shares of the drilling time,
     SSI (median, and p90 as a bar), period, RPM, WOB, ROP and MSE; None without intervals."""
     from matplotlib.ticker import MaxNLocator
@@ -124,7 +131,7 @@ def depth_track_png(doc: Mapping[str, Any]) -> str | None:
     axes[0].set_ylabel("bit depth [m]", fontsize=9)
     fig.text(0.06, 0.975, f"per {_num(doc.get('depth_step_m'), 'g', ' m')} of drilled depth, over its drilling time "
              "(MSE and the drilling parameters over rotary drilling)", fontsize=8.5, color="#555555", va="top")
-    return _png(fig)
+    return fig
 
 
 def _real_thresholds(doc: Mapping[str, Any]) -> list[float]:
@@ -134,6 +141,12 @@ def _real_thresholds(doc: Mapping[str, Any]) -> list[float]:
 
 
 def operating_map_png(doc: Mapping[str, Any]) -> str | None:
+    """:func:`operating_map_figure` as a base64 PNG."""
+    fig = operating_map_figure(doc)
+    return None if fig is None else _png(fig)
+
+
+def operating_map_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     """WOB against RPM of the drilling windows, each coloured by its SSI class: where this
     string drills without stick-slip. None without drilling windows that have both."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
@@ -159,7 +172,7 @@ def operating_map_png(doc: Mapping[str, Any]) -> str | None:
     right.tick_params(labelsize=8, colors="#555555")
     right.set_ylabel("[klbf]", fontsize=8, color="#555555")
     _style(ax)
-    return _png(fig)
+    return fig
 
 
 def _when(start: Any, t: Any) -> str:
