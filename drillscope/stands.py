@@ -11,7 +11,8 @@ time in each detector label (a sample takes its window's label), the median and 
 percentile SSI and the median period of the drilling windows whose middle lies in it (a
 window's state is the state most of its samples are in), the means of surface speed, WOB
 and surface torque over its rotary drilling samples (``drilling``; sliding turns the bit by a
-mud motor, whose torque the surface does not see), the rate of penetration (the ``rop``
+mud motor, whose torque the surface does not see), the WOB over all its drilling samples, the
+rate of penetration (the ``rop``
 channel's mean, else the depth drilled over the drilling time) and the mechanical specific
 energy after Teale (1965):
 
@@ -155,13 +156,13 @@ class _Context:
         if not math.isfinite(rop):
             rop = drilled / drilling_s if drilling_s > 0 and math.isfinite(drilled) else math.nan
         r = m & self.rotary
-        omega, torque, wob = _mean(self.speed, r), _mean(self.torque, r), _mean(self.wob, r)
+        omega, torque, wob = _mean(self.speed, r), _mean(self.torque, r), _mean(self.wob, m)
         power = _mean(self.speed * self.torque, r) if self.speed is not None and self.torque is not None else math.nan
         rotary_s = float(self.dt[r].sum())
         rotary_rop = _mean(self.rop, r)
         if not math.isfinite(rotary_rop) and self.gain is not None and rotary_s > 0:
             rotary_rop = float(self.gain[r].sum()) / rotary_s
-        energy = mse(wob, omega, torque, rotary_rop, self.bit_diameter, power)
+        energy = mse(_mean(self.wob, r), omega, torque, rotary_rop, self.bit_diameter, power)
         return {
             "t_start": t0, "t_end": t1, "depth_start_m": depth_start, "depth_end_m": depth_end, "drilled_m": drilled,
             "duration_s": t1 - t0, "drilling_s": drilling_s, "sliding_s": float(self.dt[m & ~self.rotary].sum()),

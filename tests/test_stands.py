@@ -211,3 +211,42 @@ def test_review_figures_have_no_overlapping_labels(synthetic, which):
     control.text(0.52, 0.5, "over another")
     FigureCanvasAgg(control)
     assert _overlaps(_text_boxes(control))
+
+
+def test_report_review_in_chromium_at_1400_px(synthetic, tmp_path):
+    """The review (depth track, operating map, rig states, stands) as a browser draws it
+    1400 px wide: both figures there in their colours, nothing wider than the window."""
+    import shutil
+    import subprocess
+
+    import matplotlib.image as mpimg
+
+    from drillscope.report import Result, render_report, write_report
+    from drillscope.report.values import COLOURS
+
+    chromium = shutil.which("/usr/bin/chromium") or shutil.which("chromium")
+    if chromium is None:
+        pytest.skip("chromium is not installed (apt-get install -y chromium): the screenshot test needs it")
+    analysis, doc, _ = synthetic
+    html = render_report([Result(doc, analysis.estimates.columns, "synthetic")])
+    assert 'alt="depth track"' in html and 'alt="WOB-RPM operating map"' in html and "<table class=\"stands\">" in html
+    page = tmp_path / "review.html"  # the review alone, as docs/make_review_png.py shows it
+    write_report(html.replace("</style>", "section>*:not(.review),.sub{display:none}</style>", 1), page)
+    png = tmp_path / "shot.png"
+    subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                    "--hide-scrollbars", "--force-device-scale-factor=1", f"--user-data-dir={tmp_path / 'profile'}",
+                    f"--screenshot={png}", "--window-size=1400,1400", page.as_uri()],
+                   check=True, capture_output=True, timeout=180)
+    shot = (mpimg.imread(png)[..., :3] * 255).round().astype(np.int32)
+    assert shot.shape[:2] == (1400, 1400)
+
+    def count(colour: str) -> int:
+        rgb = np.array([int(colour[i:i + 2], 16) for i in (1, 3, 5)])
+        return int((np.abs(shot - rgb).max(axis=2) <= 8).sum())
+
+    # the depth track's class bars and the map's colour bar hold every class colour
+    for label in ("none", "mild", "moderate", "severe", "critical"):
+        assert count(COLOURS[label]) > 200, label
+    background = shot[0, 0]
+    assert (np.abs(shot[:, -40:] - background).max() <= 8)  # the right margin is empty: nothing overflows

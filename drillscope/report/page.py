@@ -269,7 +269,7 @@ def _log_section(result: Result, anchor: str, heading: str | None) -> str:
                      f'friction torque</h3>{_img(signals, "surface speed and torque with estimates", _WIDTH_IN)}</div>')
     else:
         parts.append('<p class="note">The estimates table is empty: no speed and torque figure.</p>')
-    parts.append(well_section(doc))
+    parts.append(well_section(doc, anchor))
     period = (_img(_period_png(doc, windows, axis), "period against the natural period", _HALF_IN)
               if windows.t0.size else '<p class="note">No windows: no periods.</p>')
     parts.append('<div class="row"><div class="col">'

@@ -242,8 +242,9 @@ def _rig_table(doc: Mapping[str, Any]) -> str:
     return f'<table class="kv">{body}</table>'
 
 
-def well_section(doc: Mapping[str, Any]) -> str:
-    """The review panels of a log with rig states (empty for one without)."""
+def well_section(doc: Mapping[str, Any], anchor: str) -> str:
+    """The review panels of a log with rig states (empty for one without), in a block with
+    the id ``<anchor>-review``."""
     if "stands" not in doc:
         return ""
     parts = []
@@ -262,4 +263,4 @@ def well_section(doc: Mapping[str, Any]) -> str:
                  f'<div class="panel"><h3>Rig states</h3>{_rig_table(doc)}'
                  f'{_legend(shares if isinstance(shares, Mapping) else {})}</div></div>')
     parts.append(f'<div class="panel"><h3>Stands</h3>{_stands_table(doc)}</div>')
-    return "".join(parts)
+    return f'<div class="review" id="{anchor}-review">{"".join(parts)}</div>'
