@@ -1,0 +1,44 @@
+"""Depth tracked from the block (drillscope.blockdepth), sample by sample."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drillscope.blockdepth import track_depth
+
+
+def test_bit_follows_the_block_only_while_hanging():
+    block = np.array([30.0, 29.0, 28.0, 28.5, 29.0, 29.0, 28.5, 28.0])
+    hanging = np.array([True, True, True, False, False, True, True, True])
+    cutting = np.ones(8, dtype=bool)
+    d = track_depth(block, hanging, cutting, start_depth=100.0, on_bottom_m=0.3)
+    # down 2 m hanging, up 1 m in slips (held), down 1 m hanging (a step counts when the
+    # sample it ends at hangs): exact sums of block steps
+    assert d.bit_depth.tolist() == [100.0, 101.0, 102.0, 102.0, 102.0, 102.0, 102.5, 103.0]
+    assert d.hole_depth.tolist() == [100.0, 101.0, 102.0, 102.0, 102.0, 102.0, 102.5, 103.0]
+    assert d.on_bottom.all()
+
+
+def test_hole_deepens_only_on_bottom_while_cutting():
+    block = np.array([10.0, 9.0, 8.0, 9.0, 10.0, 9.0, 8.0, 7.0])  # drill, lift 2 m, lower back and 1 m deeper
+    hanging = np.ones(8, dtype=bool)
+    cutting = np.array([True, True, True, True, True, False, True, True])
+    d = track_depth(block, hanging, cutting, start_depth=500.0, on_bottom_m=0.3)
+    assert d.hole_depth.tolist() == [500.0, 501.0, 502.0, 502.0, 502.0, 502.0, 502.0, 503.0]
+    assert d.on_bottom.tolist() == [True, True, True, False, False, False, True, True]
+
+
+def test_missing_block_samples_move_nothing_and_are_bridged():
+    block = np.array([10.0, np.nan, np.nan, 7.0, 6.0])
+    d = track_depth(block, np.ones(5, dtype=bool), np.ones(5, dtype=bool), start_depth=0.0, on_bottom_m=0.3)
+    # the 3 m the block fell across the missing samples arrive with the next one
+    assert d.bit_depth.tolist() == [0.0, 0.0, 0.0, 3.0, 4.0]
+
+
+def test_start_hole_below_the_bit_means_off_bottom():
+    block = np.array([20.0, 19.0, 18.0])
+    d = track_depth(block, np.ones(3, dtype=bool), np.ones(3, dtype=bool), start_depth=1000.0, on_bottom_m=0.3,
+                    start_hole=1005.0)
+    assert d.hole_depth.tolist() == [1005.0, 1005.0, 1005.0] and not d.on_bottom.any()
+    assert d.bit_depth[-1] == pytest.approx(1002.0)
