@@ -36,11 +36,12 @@ import numpy as np
 from .detect import LABELS, SEVERITIES, severity_of
 from .log import Log
 from .rigstate import DRILLING, STATES, RigStates
+from .units import si_factor
 
 __all__ = ["mse", "PSI", "sample_steps", "window_states", "stands", "intervals", "state_statistics", "to_csv", "FIELDS"]
 
 #: One pound-force per square inch [Pa].
-PSI = 6894.757293168361
+PSI = si_factor("psi", "Pa", "MSE")
 
 
 def mse(wob: float, omega: float, torque: float, rop: float, bit_diameter: float, omega_torque: float | None = None) -> float:

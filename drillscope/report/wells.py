@@ -16,6 +16,7 @@ import numpy as np
 
 from ..detect import SEVERITIES
 from ..rigstate import STATES
+from ..units import si_factor
 from .figures import _WIDTH_IN, _Axis, _figure, _img, _label_row, _png, _rects, _style
 from .values import COLOURS, _STICK_SLIP, _clock, _duration, _e, _get, _list, _num, _pct, _real, _start
 
@@ -29,10 +30,11 @@ STATE_COLOURS: dict[str, str] = {
     "circulating": "#c7e9c0", "in_slips": "#525252", "tripping_in": "#a6611a", "tripping_out": "#dfc27d",
     "static": "#bdbdbd", "unknown": "#f0f0f0",
 }
-_LBF = 4.4482216152605  # [N]
-_FT_LBF = 1.3558179483314004  # [N·m]
-_FT = 0.3048  # [m]
-_PSI = 6894.757293168361  # [Pa]
+# driller units in SI
+_KLBF = si_factor("klbf", "N", "report")  # [N]
+_KFT_LBF = si_factor("kft.lbf", "N·m", "report")  # [N·m]
+_FT_H = si_factor("ft/h", "m/s", "report")  # [m/s]
+_KSI = si_factor("kpsi", "Pa", "report")  # [Pa]
 _CLASS_COLOURS = [COLOURS[k] for k in SEVERITIES]
 
 
@@ -94,8 +96,8 @@ def depth_track_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     mid, step = 0.5 * (top + bottom), bottom - top
     fig = _figure(_WIDTH_IN, 6.2)
     tracks = [("class share [%]", None), ("SSI [-]", None), ("period [s]", None), ("RPM [rpm]", (math.pi / 30, "[rad/s]")),
-              ("WOB [kN]", (1e3 / _LBF / 1e3, "[klbf]")), ("ROP [m/h]", (1 / _FT, "[ft/h]")),
-              ("MSE [MPa]", (1e6 / _PSI / 1e3, "[ksi]"))]
+              ("WOB [kN]", (1e3 / _KLBF, "[klbf]")), ("ROP [m/h]", (1 / 3600 / _FT_H, "[ft/h]")),
+              ("MSE [MPa]", (1e6 / _KSI, "[ksi]"))]
     grid = fig.add_gridspec(1, len(tracks), wspace=0.28, left=0.06, right=0.985, top=0.86, bottom=0.09)
     axes = [fig.add_subplot(grid[0, 0])]
     axes += [fig.add_subplot(grid[0, i], sharey=axes[0]) for i in range(1, len(tracks))]
@@ -168,7 +170,7 @@ def operating_map_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def
     ax.set_xlabel("surface speed [rpm]", fontsize=9)
     ax.set_ylabel("WOB [kN]", fontsize=9)
     _top(ax, math.pi / 30, "[rad/s]")
-    right = ax.secondary_yaxis("right", functions=(lambda x: x / _LBF, lambda x: x * _LBF))
+    right = ax.secondary_yaxis("right", functions=(lambda x: x * 1e3 / _KLBF, lambda x: x * _KLBF / 1e3))
     right.tick_params(labelsize=8, colors="#555555")
     right.set_ylabel("[klbf]", fontsize=8, color="#555555")
     _style(ax)
@@ -178,6 +180,13 @@ def operating_map_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def
 def _when(start: Any, t: Any) -> str:
     clock = _clock(start, t)
     return f'<span class="nw">{_e(clock)}</span>' if clock else _duration(t)
+
+
+def _units(value: float | None, si: float, si_fmt: str, driller: float, driller_fmt: str) -> str:
+    """``value`` [SI] shown in two units, ``si`` and ``driller`` [SI per unit]: "12.3 / 2.8"."""
+    if value is None:
+        return "— / —"
+    return f"{_num(value / si, si_fmt)} / {_num(value / driller, driller_fmt)}"
 
 
 def _stands_table(doc: Mapping[str, Any]) -> str:
@@ -194,7 +203,7 @@ def _stands_table(doc: Mapping[str, Any]) -> str:
     for r in rows:
         share = r.get("share") if isinstance(r.get("share"), Mapping) else {}
         stick = sum(_real(share.get(k)) or 0.0 for k in _STICK_SLIP)
-        wob, torque, rop, energy = (_real(r.get(k)) for k in ("wob_mean", "surface_torque_mean", "rop_m_per_h", "mse_pa"))
+        wob, torque, rop, energy = (_real(r.get(k)) for k in ("wob_mean", "surface_torque_mean", "rop_mean", "mse_pa"))
         body.append(
             f"<tr><td class=r>{_num(r.get('stand'), 'g')}</td><td class=r>{_when(start, r.get('t_start'))}</td>"
             f"<td class='r nw'>{_num(r.get('depth_start_m'), '.1f')}–{_num(r.get('depth_end_m'), '.1f')}</td>"
@@ -202,13 +211,10 @@ def _stands_table(doc: Mapping[str, Any]) -> str:
             f"<td class=r>{_pct(stick)}</td>"
             f"<td class='r nw'>{_num(r.get('ssi_median'), '.2f')} / {_num(r.get('ssi_p90'), '.2f')}</td>"
             f"<td class=r>{_num(r.get('period_s'), '.3g')}</td><td class=r>{_num(r.get('rpm_mean'), '.0f')}</td>"
-            f"<td class='r nw'>{_num(None if wob is None else wob / 1e3, '.1f')} / "
-            f"{_num(None if wob is None else wob / _LBF / 1e3, '.1f')}</td>"
-            f"<td class='r nw'>{_num(None if torque is None else torque / 1e3, '.2f')} / "
-            f"{_num(None if torque is None else torque / _FT_LBF / 1e3, '.2f')}</td>"
-            f"<td class='r nw'>{_num(rop, '.1f')} / {_num(None if rop is None else rop / _FT, '.0f')}</td>"
-            f"<td class='r nw'>{_num(None if energy is None else energy / 1e6, '.1f')} / "
-            f"{_num(None if energy is None else energy / _PSI / 1e3, '.2f')}</td></tr>")
+            f"<td class='r nw'>{_units(wob, 1e3, '.1f', _KLBF, '.1f')}</td>"
+            f"<td class='r nw'>{_units(torque, 1e3, '.2f', _KFT_LBF, '.2f')}</td>"
+            f"<td class='r nw'>{_units(rop, 1 / 3600, '.1f', _FT_H, '.0f')}</td>"
+            f"<td class='r nw'>{_units(energy, 1e6, '.1f', _KSI, '.2f')}</td></tr>")
     scroll = " scroll" if len(rows) > 15 else ""
     return f'<div class="tablewrap{scroll}"><table class="stands">{head}{"".join(body)}</table></div>'
 
