@@ -281,8 +281,9 @@ def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
     columns = dict(analysis.estimates.columns)
     if rig is not None:
         nan = np.full(len(analysis.log), np.nan)
-        columns.update(rig_state=rig.names(), bit_depth=rig.depths.bit_depth if rig.depths else nan,
-                       hole_depth=rig.depths.hole_depth if rig.depths else nan)
+        depths = rig.depths
+        columns.update(rig_state=rig.names(), bit_depth=depths.bit_depth if depths is not None else nan,
+                       hole_depth=depths.hole_depth if depths is not None else nan)
     writer = table_writer(path, fmt, rig is not None)
     try:
         writer.write_table(table(columns, rig is not None))

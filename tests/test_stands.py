@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -132,6 +133,35 @@ def test_csv_tables_written(synthetic, tmp_path):
     assert float(rows[0]["mse_pa"]) == pytest.approx(doc["stands"][0]["mse_pa"], rel=1e-12)
     assert (tmp_path / "out" / "intervals.csv").read_text().startswith("depth_from_m,depth_to_m,")
     assert to_csv([], ("stand",)).count("\n") == 1  # a header without rows
+    import pyarrow.parquet as pq
+
+    from drillscope.estimation import COLUMNS
+
+    table = pq.read_table(tmp_path / "out" / "estimates.parquet")
+    assert table.column_names == [*COLUMNS, "rig_state", "bit_depth", "hole_depth"]
+    assert table.column("rig_state").to_pylist() == list(analysis.rig.names())
+    assert np.array_equal(table.column("hole_depth").to_numpy(), analysis.rig.depths.hole_depth)
+
+
+def test_worst_stands_in_the_fleet_entry(synthetic):
+    from drillscope.fleet import worst_stands
+
+    _, doc, _ = synthetic
+    worst = worst_stands(doc["stands"])
+    ranked = sorted((s["ssi_p90"] for s in doc["stands"] if s["ssi_p90"] is not None), reverse=True)
+    assert [w["ssi_p90"] for w in worst] == ranked[:3] and {"stand", "depth_start_m", "mse_pa"} <= set(worst[0])
+
+
+@pytest.mark.parametrize("args, words", [(["--states", "drilling,flying"], "flying is not a rig state"),
+                                          (["--states", ","], "names none"),
+                                          (["--depth-step", "0"], "--depth-step = 0 is impossible")])
+def test_bad_rig_options_are_one_sentence(args, words, tmp_path, capsys):
+    from drillscope.cli import main
+
+    log = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.csv"
+    assert main(["analyze", str(log), "--out", str(tmp_path / "o"), "-q", *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and not (tmp_path / "o").exists()
 
 
 def test_mse_against_a_hand_computation():
