@@ -278,6 +278,59 @@ def design(
     typer.echo("\n".join(lines))
 
 
+def _depths(text: str) -> list[float]:
+    """Depths [m] from a comma-separated list such as ``1000,2000,3000``."""
+    from .errors import ParameterError
+
+    out = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise ParameterError(f"--depth {text!r}: {part.strip()!r} is not a number; give depths in metres "
+                                 f"separated by commas, e.g. --depth 1000,2000,3000.") from None
+        out.append(value)
+    return out
+
+
+@app.command("string")
+@_guarded
+def string_command(
+    path: Path = typer.Argument(..., help="String geometry TOML ([rig], [mud], [bit], [[section]] from the bit up)."),
+    depth: str = typer.Option(..., "--depth", help="Bit depths [m], comma-separated, e.g. 1000,2000,3000."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
+) -> None:
+    """Print the lumped chain of a string geometry at each bit depth, with its natural periods."""
+    from .geometry import load_geometry, reduce
+    from .params import string_tables
+
+    geometry = load_geometry(path)
+    rows = []
+    for d in _depths(depth):
+        r = reduce(geometry, d)
+        rows.append({"depth_m": r.depth, "string": string_tables(r.string)["string"],
+                     "natural_periods_s": [float(x) for x in r.periods],
+                     "continuum_periods_s": [float(x) for x in r.continuum_periods],
+                     "quarter_wave_s": r.quarter_wave, "inertia_scale": r.inertia_scale})
+    if as_json:
+        typer.echo(json.dumps({"geometry": str(path), "depths": rows}, indent=2))
+        return
+    keys = ("Jr", "Jp", "Jc", "Jb", "kp", "kc", "kb", "cr", "cp", "cc", "cb", "cm")
+    lines = [f"lumped chain of {path} (top drive held for the periods)"]
+    for row in rows:
+        s = row["string"]
+        lines += [
+            f"bit depth {row['depth_m']:g} m",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[:4]) + " kg·m²",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[4:7]) + " N·m/rad",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[7:]) + " N·m·s/rad",
+            f"  natural periods {row['natural_periods_s'][0]:.4g} s, {row['natural_periods_s'][1]:.4g} s "
+            f"(continuous string {row['continuum_periods_s'][0]:.4g} s, {row['continuum_periods_s'][1]:.4g} s); "
+            f"4L/c = {row['quarter_wave_s']:.4g} s",
+        ]
+    typer.echo("\n".join(lines))
+
+
 @app.command()
 @_guarded
 def inspect(

@@ -196,7 +196,23 @@ def load_string(path: str | os.PathLike[str] | None) -> DrillString:
     """
     if path is None:
         return PAPER_STRING
-    doc = read_toml(path, ParameterError)
+    return string_from_doc(read_toml(path, ParameterError), str(path))
+
+
+def string_from_doc(doc: Mapping[str, Any], path: str) -> DrillString:
+    """Build a :class:`DrillString` from a parsed lumped string file ``path``.
+
+    Raises
+    ------
+    ParameterError
+        On loose keys, unknown tables or bad values, and on a geometry file (which gives a
+        string only at a bit depth: :func:`drillscope.geometry.load_string_or_geometry`).
+    """
+    if any(key in doc for key in ("rig", "mud", "bit", "section")):
+        raise ParameterError(
+            f"{path}: is a string geometry, which gives a string only at a bit depth; give the depth "
+            f"(--depth M, or a log with bit depth) or read it with drillscope.geometry.load_string_or_geometry."
+        )
     loose = [k for k, v in doc.items() if not isinstance(v, dict)]
     if loose:
         raise ParameterError(

@@ -18,7 +18,8 @@ __all__ = ["si_factor", "QUANTITY_OF_UNIT"]
 
 #: SI unit of each canonical role unit, with its pint expression.
 _SI = {"rad/s": "radian/second", "N·m": "newton*meter", "rad": "radian", "m": "meter", "N": "newton", "s": "second",
-       "m³/s": "meter**3/second", "1/s": "1/second", "Pa": "pascal", "m/s": "meter/second"}
+       "m³/s": "meter**3/second", "1/s": "1/second", "Pa": "pascal", "m/s": "meter/second",
+       "kg/m³": "kilogram/meter**3", "kg·m²": "kilogram*meter**2", "kg": "kilogram"}
 
 #: Normalised vendor spelling -> pint expression.
 _SPELLINGS = {
@@ -42,6 +43,11 @@ _SPELLINGS = {
     "pa": "pascal", "kpa": "kilopascal", "mpa": "megapascal", "bar": "bar", "psi": "psi", "kpsi": "kilopsi",
     "m/h": "meter/hour", "m/hr": "meter/hour", "ft/h": "foot/hour", "ft/hr": "foot/hour", "m/min": "meter/minute",
     "ft/min": "foot/minute",
+    "kg/m3": "kilogram/meter**3", "kg/m^3": "kilogram/meter**3", "ppg": "pound/gallon", "lbm/gal": "pound/gallon",
+    "lb/gal": "pound/gallon", "g/cm3": "gram/centimeter**3", "sg": "gram/centimeter**3",
+    "kg.m2": "kilogram*meter**2", "kg.m^2": "kilogram*meter**2", "kg.m²": "kilogram*meter**2",
+    "lbm.ft2": "pound*foot**2", "lbm.ft²": "pound*foot**2", "lbm.ft^2": "pound*foot**2", "lb.ft2": "pound*foot**2", "lb.ft^2": "pound*foot**2",
+    "kg": "kilogram", "lbm": "pound", "inch": "inch", "gpa": "gigapascal",
 }
 
 #: Spellings whose meaning depends on the quantity: a per-minute count is revolutions for a
@@ -54,6 +60,7 @@ _PLAIN = ("", "-", "none", "unitless", "dimensionless", "code", "n/a", "1")
 #: SI unit implied by each normalised spelling's dimension (for messages and tests).
 QUANTITY_OF_UNIT = {"rad/s": "speed", "N·m": "torque", "rad": "angle", "m": "length", "N": "force", "s": "time",
                     "m³/s": "flow rate", "1/s": "rate", "Pa": "pressure", "m/s": "velocity", "%": "share",
+                    "kg/m³": "density", "kg·m²": "inertia", "kg": "mass",
                     "-": "plain-number"}
 
 
@@ -90,7 +97,7 @@ def si_factor(unit: str, si: str, where: str) -> float:
         The unit as the file spells it (``"kft.lbf"``, ``"RPM"``, ``"kN·m"`` ...).
     si : str
         The role's SI unit (:data:`QUANTITY_OF_UNIT`): ``rad/s``, ``N·m``, ``rad``, ``m``, ``N``,
-        ``s``, ``m³/s``, ``1/s``, ``Pa``, ``m/s``, or ``%`` and ``-`` (shares and codes, never
+        ``s``, ``m³/s``, ``1/s``, ``Pa``, ``m/s``, ``kg/m³``, ``kg·m²``, ``kg``, or ``%`` and ``-`` (shares and codes, never
         converted).
     where : str
         File and column, for the error message.
