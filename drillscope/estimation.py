@@ -26,7 +26,7 @@ one; steps longer than ``restart_gap`` restart the filter. Each is counted in th
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +34,7 @@ import numpy as np
 from . import strided
 from .discretize import discretize, step_classes
 from .errors import FormatError, ParameterError
+from .geometry import Geometry, reduce
 from .kalman import kalman_filter, rts_smoother, steady_state
 from .log import Log
 from .params import PAPER_STRING, DrillString
@@ -41,7 +42,7 @@ from .scenario import Noise
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
+__all__ = ["estimate", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
 FRICTION_TIME = 400.0
@@ -146,6 +147,9 @@ class Estimates:
         Samples whose covariance was propagated (the filter not at its steady state).
     irregular : ndarray of int64
         Samples reached by a step other than the median one (and not a restart).
+    segments : list of DepthSegment
+        The stretches estimated with one string each, when the string came from a
+        geometry (:func:`estimate_along_depth`); empty otherwise.
     """
 
     columns: dict[str, np.ndarray]
@@ -156,6 +160,7 @@ class Estimates:
     starts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     propagated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    segments: list["DepthSegment"] = field(default_factory=list)
 
     units = COLUMNS
 
@@ -551,3 +556,197 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
     if counts["restarts"]:
         warnings.append(f"estimator: restarted after {counts['restarts']} gaps longer than {restart_gap:g} s")
     return warnings
+
+
+# ---------------------------------------------------------------------------------------------
+# Depth tracking: a string geometry rebuilt as the bit depth changes (docs/model.md, 15)
+
+#: A new string is built when the bit depth has moved this fraction of the depth [-].
+DEPTH_STEP = 0.01
+#: Each depth segment is estimated with this much of its neighbours' samples on each side
+#: [s]: the filter and the smoother forget where they started well within it (the slowest
+#: mode of the steady filter has a time constant of about 2 s).
+DEPTH_OVERLAP = 60.0
+#: Depth segments are at least this long [s] (a trip does not rebuild the string every few
+#: seconds).
+MIN_DEPTH_SEGMENT = 4 * DEPTH_OVERLAP
+
+
+@dataclass(frozen=True)
+class DepthSegment:
+    """A stretch of the log estimated with one string.
+
+    Attributes
+    ----------
+    start, stop : int
+        Sample range ``[start, stop)``.
+    t_start, t_end : float
+        Times of its first and last sample [s].
+    depth_m : float
+        Bit depth the string was built for [m].
+    natural_period_s : float
+        First natural period of that string, top drive held [s].
+    """
+
+    start: int
+    stop: int
+    t_start: float
+    t_end: float
+    depth_m: float
+    natural_period_s: float
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain types, for JSON."""
+        return {"t_start": self.t_start, "t_end": self.t_end, "depth_m": self.depth_m,
+                "natural_period_s": self.natural_period_s}
+
+
+def string_depth(log: Log, depth: float | None = None) -> tuple[np.ndarray, str]:
+    """The bit depth [m] each sample's string is built for, and where it came from.
+
+    ``depth`` (a fixed depth) wins; else the log's ``bit_depth``, else its ``hole_depth``
+    (the string's length while the bit is on bottom). Missing samples take the previous
+    depth (the first known one at the start).
+
+    Raises
+    ------
+    ParameterError
+        When there is no depth: neither ``depth`` nor a depth channel with a valid sample.
+    """
+    where = log.source or "the log"
+    if depth is not None:
+        if not (np.isfinite(depth) and depth > 0):
+            raise ParameterError(f"--depth {depth!r} is impossible; give the bit depth as a positive number of metres.")
+        return np.full(len(log), float(depth)), "fixed"
+    for role in ("bit_depth", "hole_depth"):
+        if role in log and np.isfinite(log[role]).any():
+            held, _ = _hold(np.asarray(log[role], dtype=np.float64))
+            return held, role
+    raise ParameterError(f"{where}: a string geometry needs the bit depth, and the log has no bit_depth or hole_depth "
+                         "channel with a valid sample; give the depth with --depth M or map the depth channel.")
+
+
+def depth_segments(t: np.ndarray, depth: np.ndarray, step: float = DEPTH_STEP,
+                   min_duration: float = MIN_DEPTH_SEGMENT) -> list[tuple[int, int, float]]:
+    """Cut a log into stretches of nearly constant bit depth.
+
+    A stretch ends where the depth leaves ``step`` (a fraction) of its value at the
+    stretch's start, once the stretch lasts ``min_duration`` [s]; each stretch's string is
+    built for the middle of the depths it spans (so it is within ``step / 2`` of every
+    sample's, except on fast trips, where the minimum duration wins).
+
+    Returns
+    -------
+    list of (start, stop, depth)
+        Sample ranges ``[start, stop)`` and their depth [m].
+    """
+    out = []
+    a, n = 0, t.size
+    while a < n:
+        ref = depth[a]
+        off = np.flatnonzero(np.abs(depth[a:] - ref) > step * ref)
+        late = int(np.searchsorted(t, t[a] + min_duration))
+        b = n if off.size == 0 else max(a + int(off[0]), late)
+        b = n if b >= n or t[-1] - t[min(b, n - 1)] < min_duration else b  # no short tail
+        part = depth[a:b]
+        out.append((a, b, 0.5 * float(part.min() + part.max())))
+        a = b
+    return out
+
+
+def _part(log: Log, a: int, b: int) -> Log:
+    return Log(time=log.time[a:b], channels={r: replace(c, values=c.values[a:b]) for r, c in log.channels.items()},
+               start_time=log.start_time, source=log.source, reader=log.reader)
+
+
+def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, depth: float | None = None,
+                         depth_step: float = DEPTH_STEP, **options: Any) -> Estimates:
+    """Estimate with a string built from ``geometry`` at the bit depth, rebuilt as it changes.
+
+    The log is cut into stretches of nearly constant depth (:func:`depth_segments`), each
+    estimated by :func:`estimate` with its own string (:func:`drillscope.geometry.reduce`)
+    over the stretch and :data:`DEPTH_OVERLAP` seconds of its neighbours, keeping the
+    stretch's own samples: the state (twists, speeds, friction) means the same in every
+    string, and the filter carries it across each change by running through the overlap.
+    The noise levels, median step and restart gap are the whole log's. Counts, restarts
+    and runs without measurements are those of the whole log.
+
+    Parameters
+    ----------
+    log : Log
+        As for :func:`estimate`; ``bit_depth`` or ``hole_depth`` [m] give the depth.
+    geometry : Geometry
+        The string's geometry.
+    depth : float, optional
+        A fixed bit depth [m] for a log without a depth channel (it wins over the channel).
+    depth_step : float
+        Fraction of the depth the bit moves before the string is rebuilt [-].
+    **options
+        Keyword options of :func:`estimate` (``smoother``, ``noise``, ...).
+
+    Returns
+    -------
+    Estimates
+        With :attr:`Estimates.segments`, one :class:`DepthSegment` per string.
+    """
+    if not (np.isfinite(depth_step) and depth_step > 0):
+        raise ParameterError(f"depth step {depth_step!r} is impossible; give a positive fraction of the depth.")
+    where = log.source or "the log"
+    check = {k: options.get(k) for k in ("restart_gap", "friction_q", "friction_rate_q")}
+    has_speed, angle = _check_inputs(log, where, model, options.get("use_angle", True), **check)
+    t = np.asarray(log.time, dtype=np.float64)
+    bit_depth, _ = string_depth(log, depth)
+    classes, _, median, restart_gap = _time_base(t, options.pop("median_step", None), options.pop("restart_gap", None))
+    given, levels = _noise_levels(log, options.pop("noise", None), angle)
+    runs = depth_segments(t, bit_depth, depth_step)
+    strings = [reduce(geometry, d) for _, _, d in runs]
+    if len(runs) == 1:
+        est = estimate(log, strings[0].string, model, noise=levels, median_step=median, restart_gap=restart_gap,
+                       **options)
+        est.segments = [DepthSegment(0, t.size, float(t[0]), float(t[-1]), runs[0][2],
+                                     float(strings[0].periods[0]))]
+        est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
+        return est
+    pieces, segments = [], []
+    for (a, b, d), red in zip(runs, strings):
+        ea = int(np.searchsorted(t, t[a] - DEPTH_OVERLAP))
+        eb = int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right"))
+        part = estimate(_part(log, ea, eb), red.string, model, noise=levels, median_step=median,
+                        restart_gap=restart_gap, **options)
+        pieces.append((part, a - ea, b - ea, ea))
+        segments.append(DepthSegment(a, b, float(t[a]), float(t[b - 1]), d, float(red.periods[0])))
+    return _joined(log, t, classes, restart_gap, has_speed, angle, given, pieces, segments)
+
+
+def _measured(given: Noise, angle: bool) -> list[str]:
+    return [r for r, g in zip(("speed", "torque", "angle"), (given.speed, given.torque, given.angle)) if g <= 0]
+
+
+def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
+            given: Noise, pieces: list[tuple[Estimates, int, int, int]], segments: list[DepthSegment]) -> Estimates:
+    """One :class:`Estimates` from the stretches' own samples, with the whole log's counts."""
+    columns = {name: np.concatenate([p.columns[name][lo:hi] for p, lo, hi, _ in pieces]) for name in COLUMNS}
+    _, n_held, _ = _input(log)
+    speed, y = _measurements(log, t, has_speed, angle)
+    blind, starts = _restarts(t, y, classes, restart_gap)
+
+    def own(name: str) -> np.ndarray:
+        return np.concatenate([getattr(p, name)[(getattr(p, name) >= lo) & (getattr(p, name) < hi)] + ea
+                               for p, lo, hi, ea in pieces]).astype(np.int64)
+
+    propagated, irregular = own("propagated"), own("irregular")
+    n_blind = sum(b - a for a, b in blind)
+    counts = {
+        "speed_missing_predicted": int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0,
+        "torque_held": n_held,
+        "restarts": int(starts.size - 1),
+        "irregular_steps": int(irregular.size),
+        "covariance_propagated": int(propagated.size),
+        "samples_unestimated": n_blind,
+    }
+    first = pieces[0][0].settings
+    settings = replace(first, noise={**first.noise, "measured_on_log": _measured(given, angle)},
+                       steady_bit_speed_std=max(p.settings.steady_bit_speed_std for p, *_ in pieces))
+    spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
+    return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
+                     propagated, irregular, segments=segments)

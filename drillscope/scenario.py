@@ -34,6 +34,19 @@ A scenario file::
     rule = "mean"             # friction band rule: "mean", "lower", "sliding"
     coupling = "consistent"   # eccentric coupling of eq (4): "consistent" or "paper"
 
+A scenario may give the string by its geometry (drillscope.geometry) under
+``[geometry]`` (``[geometry.rig]``, ``[geometry.mud]``, ``[geometry.bit]``,
+``[[geometry.section]]``) and a depth schedule; the duration then follows from the
+schedule, and the log carries ``bit_depth`` and ``hole_depth``::
+
+    [schedule]
+    start_depth = 1000.0      # m, bit on bottom at the start
+    rop = 5.0                 # m/s while drilling (compressed in time)
+    stand = 500.0             # m drilled between connections
+    stands = 4                # stands drilled
+    connection = 20.0         # s per connection: rotation stopped, bit off bottom
+    lift = 2.0                # m the bit is lifted off bottom at a connection
+
 All values are SI. Presets ship in ``drillscope/presets/`` (:func:`preset_names`).
 """
 
@@ -53,6 +66,7 @@ from .errors import ParameterError, ScenarioError
 from .friction import BAND_RULES
 from .integrate import DEFAULT_RTOL, initial_state
 from .model import COUPLINGS
+from .geometry import Geometry, geometry_from_doc, reduce
 from .params import PAPER_STRING, DrillString, string_from_tables
 from .tomlio import read_toml
 
@@ -100,6 +114,11 @@ class Scenario:
         Integrator tolerance.
     rule, coupling : str
         Friction band rule and eccentric coupling.
+    geometry : Geometry or None
+        The string's geometry when the scenario gives one (``string`` is then its chain at
+        the schedule's start depth).
+    schedule : Schedule or None
+        The depth schedule (with ``geometry``).
     """
 
     name: str
@@ -114,10 +133,89 @@ class Scenario:
     rule: str = "mean"
     coupling: str = "consistent"
     description: str = ""
+    geometry: Geometry | None = None
+    schedule: "Schedule | None" = None
 
     def with_(self, **changes: Any) -> "Scenario":
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A compressed drilling schedule: stands drilled at a rate of penetration, with a
+    connection (rotation stopped, bit lifted off bottom) between stands.
+
+    Attributes
+    ----------
+    start_depth : float
+        Hole and bit depth at the start [m].
+    rop : float
+        Rate of penetration while drilling [m/s].
+    stand : float
+        Length drilled between connections [m].
+    stands : int
+        Stands drilled.
+    connection : float
+        Time of each connection [s].
+    lift : float
+        Height the bit is lifted off bottom during a connection [m].
+    """
+
+    start_depth: float
+    rop: float
+    stand: float
+    stands: int
+    connection: float
+    lift: float = 2.0
+
+    @property
+    def duration(self) -> float:
+        """Length of the schedule [s]."""
+        return self.stands * self.stand / self.rop + (self.stands - 1) * self.connection
+
+    def phases(self) -> list[tuple[float, float, bool]]:
+        """``(start [s], end [s], drilling)`` of each stand and connection, in order."""
+        out, t = [], 0.0
+        for i in range(self.stands):
+            out.append((t, t + self.stand / self.rop, True))
+            t += self.stand / self.rop
+            if i < self.stands - 1:
+                out.append((t, t + self.connection, False))
+                t += self.connection
+        return out
+
+    def depths(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hole depth and bit depth [m] at times ``t`` [s]."""
+        hole = np.full(t.shape, self.start_depth)
+        bit = hole.copy()
+        drilled = 0.0
+        for a, b, drilling in self.phases():
+            inside = (t >= a) & (t <= b)
+            if drilling:
+                hole[inside] = self.start_depth + drilled + self.rop * (t[inside] - a)
+                bit[inside] = hole[inside]
+                drilled += self.stand
+                hole[t > b] = bit[t > b] = self.start_depth + drilled
+            else:
+                bit[inside & (t > a) & (t < b)] -= self.lift
+        return hole, bit
+
+
+def _schedule(r: "_Reader") -> Schedule:
+    stands = r.data.get("stands", 1)
+    if isinstance(stands, bool) or not isinstance(stands, int) or stands < 1:
+        raise ScenarioError(f"{r.where('stands')} = {stands!r} must be a whole number >= 1.")
+    for key in ("start_depth", "rop", "stand"):
+        if key not in r.data:
+            raise ScenarioError(f"{r.source}: [schedule] has no {key}; add {key} = <number> (SI units).")
+    sched = Schedule(start_depth=r.number("start_depth", 0.0, ">0", "m"), rop=r.number("rop", 0.0, ">0", "m/s"),
+                     stand=r.number("stand", 0.0, ">0", "m"), stands=stands,
+                     connection=r.number("connection", 0.0, ">=0", "s"), lift=r.number("lift", 2.0, ">=0", "m"))
+    if sched.lift >= sched.start_depth:
+        raise ScenarioError(f"{r.where('lift')} = {sched.lift:g} m lifts the bit out of the hole; give less than "
+                            f"the start depth {sched.start_depth:g} m.")
+    return sched
 
 
 _TABLES: dict[str, set[str]] = {
@@ -129,6 +227,8 @@ _TABLES: dict[str, set[str]] = {
     "string": set(),
     "friction": set(),
     "solver": {"rtol", "rule", "coupling"},
+    "geometry": set(),
+    "schedule": {"start_depth", "rop", "stand", "stands", "connection", "lift"},
 }
 _CONTROLLER_KEYS = {
     "pi": {"kind", "setpoint", "kp", "ki", "torque_limit", "anti_windup"},
@@ -271,13 +371,19 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_
             raise ScenarioError(f"{source}: [{table}] has unknown key {extra[0]!r}; use {', '.join(sorted(allowed))}.")
     t = {name: _Reader(source, name, doc.get(name, {})) for name in _TABLES}
     sc = t["scenario"]
-    if "duration" not in sc.data:
+    geometry, schedule = _geometry(doc, source, t)
+    if schedule is not None:
+        if "duration" in sc.data:
+            raise ScenarioError(f"{source}: [scenario] duration is set by the [schedule]; remove duration.")
+    elif "duration" not in sc.data:
         raise ScenarioError(f"{source}: [scenario] has no duration; add duration = <seconds>.")
     seed = sc.data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ScenarioError(f"{sc.where('seed')} = {seed!r} must be a whole number >= 0.")
     rate = sc.number("output_rate", 100.0, ">0", "Hz")
     try:
+        if geometry is not None and schedule is not None:
+            base_string = reduce(geometry, schedule.start_depth).string
         string = string_from_tables(doc.get("string", {}), doc.get("friction", {}), base=base_string, source=source)
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None
@@ -310,7 +416,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_
     return Scenario(
         name=sc.text("name", Path(source).stem),
         description=sc.text("description", ""),
-        duration=sc.number("duration", 0.0, ">0", "s"),
+        duration=schedule.duration if schedule is not None else sc.number("duration", 0.0, ">0", "s"),
         output_rate=rate,
         controller=controller,
         string=string,
@@ -321,7 +427,32 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_
         rtol=rtol,
         rule=rule,
         coupling=solver.choice("coupling", "consistent", COUPLINGS),
+        geometry=geometry,
+        schedule=schedule,
     )
+
+
+def _geometry(doc: Mapping[str, Any], source: str,
+              tables: Mapping[str, "_Reader"]) -> tuple[Geometry | None, Schedule | None]:
+    """The ``[geometry]`` and ``[schedule]`` of a scenario (both or neither)."""
+    if ("geometry" in doc) != ("schedule" in doc):
+        have, need = ("geometry", "schedule") if "geometry" in doc else ("schedule", "geometry")
+        raise ScenarioError(f"{source}: has a [{have}] but no [{need}]; a depth schedule needs the string's "
+                            f"geometry and the other way round, add [{need}].")
+    if "geometry" not in doc:
+        return None, None
+    if "string" in doc:
+        raise ScenarioError(f"{source}: has both [string] and [geometry]; give the string one way, remove one.")
+    try:
+        geometry = geometry_from_doc(doc["geometry"], f"{source} [geometry]")
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    schedule = _schedule(tables["schedule"])
+    try:
+        geometry.lengths(schedule.start_depth - schedule.lift)
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    return geometry, schedule
 
 
 def load_scenario(path: str | os.PathLike[str], base_string: DrillString = PAPER_STRING) -> Scenario:

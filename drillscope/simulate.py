@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -46,8 +46,17 @@ class Simulation:
         return to_log(self.scenario, self.trajectory)
 
 
+#: While the depth changes, the simulated string is rebuilt each time the bit moves this
+#: fraction of its depth [-] (finer than the estimator's 1 %, so that the simulated well is
+#: the finer reference).
+SIM_DEPTH_STEP = 0.002
+
+
 def simulate(scenario: Scenario) -> Simulation:
-    """Integrate ``scenario`` (see :func:`drillscope.integrate.integrate`)."""
+    """Integrate ``scenario`` (see :func:`drillscope.integrate.integrate`); a scenario with a
+    depth schedule is integrated stage by stage (:func:`_staged`)."""
+    if scenario.schedule is not None and scenario.geometry is not None:
+        return Simulation(scenario, _staged(scenario))
     trajectory = integrate(
         scenario.string,
         scenario.controller,
@@ -59,6 +68,65 @@ def simulate(scenario: Scenario) -> Simulation:
         coupling=scenario.coupling,
     )
     return Simulation(scenario, trajectory)
+
+
+def _stages(scenario: Scenario) -> list[tuple[int, int, float, bool]]:
+    """``(first sample, last sample, bit depth [m], drilling)`` of each stage of constant
+    string: the schedule's phases cut every :data:`SIM_DEPTH_STEP` of depth while drilling,
+    on the output grid."""
+    sched, rate = scenario.schedule, scenario.output_rate
+    assert sched is not None
+    out = []
+    for a, b, drilling in sched.phases():
+        ia, ib = int(round(a * rate)), int(round(b * rate))
+        if not drilling:
+            out.append((ia, ib, float(sched.depths(np.array([0.5 * (a + b)]))[1][0]), False))
+            continue
+        k = ia
+        while k < ib:
+            depth = float(sched.depths(np.array([k / rate]))[0][0])
+            span = SIM_DEPTH_STEP * depth / sched.rop  # time to drill one step [s]
+            stop = min(ib, k + max(1, int(round(span * rate))))
+            mid = float(sched.depths(np.array([0.5 * (k + stop) / rate]))[0][0])
+            out.append((k, stop, mid, True))
+            k = stop
+    return out
+
+
+def _staged(scenario: Scenario) -> Trajectory:
+    """Integrate a depth schedule stage by stage, carrying the state: each stage's string is
+    the geometry's chain at the stage's middle depth; while drilling the top drive runs the
+    scenario's controller on the string on bottom, at a connection the motor torque is
+    zero and the bit is off bottom (no weight on bit), and the controller's integral is
+    held for the restart."""
+    from .controllers import OpenLoop
+    from .geometry import reduce
+
+    assert scenario.geometry is not None
+    rate = scenario.output_rate
+    state = np.asarray(scenario.state0, dtype=np.float64).copy()
+    parts_s, parts_a = [state[None, :]], []
+    steps = rejected = 0
+    aux0 = None
+    for k, (a, b, depth, drilling) in enumerate(_stages(scenario)):
+        string = replace(reduce(scenario.geometry, depth).string, friction=scenario.string.friction,
+                         wob=scenario.string.wob if drilling else 0.0)
+        controller = scenario.controller if drilling else OpenLoop(torque=0.0)
+        held = state[12:].copy()
+        tr = integrate(string, controller, (b - a) / rate, rate, state0=state, rtol=scenario.rtol,
+                       rule=scenario.rule, coupling=scenario.coupling)
+        if aux0 is None:
+            aux0 = tr.aux[:1]
+        state = tr.states[-1].copy()
+        if not drilling:
+            state[12:] = held  # the driller restarts the top drive where it was
+        parts_s.append(tr.states[1:])
+        parts_a.append(tr.aux[1:])
+        steps += tr.steps
+        rejected += tr.rejected
+    states = np.concatenate(parts_s)
+    aux = np.concatenate([aux0, *parts_a])
+    return Trajectory(np.arange(states.shape[0]) / rate, states, aux, steps, rejected)
 
 
 def _channel(role: str, values: np.ndarray, source_name: str) -> Channel:
@@ -87,6 +155,10 @@ def to_log(scenario: Scenario, trajectory: Trajectory) -> Log:
         channels[role] = _channel(role, getattr(trajectory, array)[:, col], "simulator")
     channels["truth_collar_r"] = _channel("truth_collar_r", np.hypot(x, y), "simulator")
     channels["truth_collar_theta"] = _channel("truth_collar_theta", np.arctan2(y, x), "simulator")
+    if scenario.schedule is not None:
+        hole, bit = scenario.schedule.depths(trajectory.t)
+        channels["hole_depth"] = _channel("hole_depth", hole, "simulated schedule")
+        channels["bit_depth"] = _channel("bit_depth", bit, "simulated schedule")
     controller = type(scenario.controller).__name__
     return Log(
         time=trajectory.t.copy(),
