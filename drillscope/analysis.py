@@ -20,8 +20,9 @@ import numpy as np
 
 from . import __version__
 from .detect import Detection, DetectorSettings, detect, natural_period
-from .errors import FormatError
-from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
+from .errors import FormatError, ParameterError
+from .estimation import COLUMNS, DepthSegment, Estimates, EstimatorSettings, estimate, estimate_along_depth
+from .geometry import Geometry
 from .log import Log
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
@@ -45,17 +46,27 @@ class Analysis:
     bit_speed_source: str = "estimate"
 
 
-def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
+def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: str = "chain", smoother: bool = True,
             noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
-            string_source: str = "paper") -> Analysis:
+            string_source: str = "paper", depth: float | None = None) -> Analysis:
     """Estimate and detect.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed. A string that turns backwards (negative
-    median surface speed) is classified with every sign flipped.
+    median surface speed) is classified with every sign flipped. A string geometry is
+    rebuilt at the log's bit depth as it changes, or taken at the fixed ``depth`` [m]
+    (:func:`drillscope.estimation.estimate_along_depth`).
     """
     string = string or PAPER_STRING
-    est = estimate(log, string, model, smoother=smoother, noise=noise)
+    if isinstance(string, Geometry):
+        est = estimate_along_depth(log, string, model, depth=depth, smoother=smoother, noise=noise)
+        natural = segments_natural_period(est.segments)
+    else:
+        if depth is not None:
+            raise ParameterError(f"a bit depth ({depth:g} m) applies to a string geometry; the string {string_source} "
+                                 "is lumped, so leave out --depth or give a geometry file with --string.")
+        est = estimate(log, string, model, smoother=smoother, noise=noise)
+        natural = natural_period(string)
     measured = use_downhole and "downhole_speed" in log
     bit = log["downhole_speed"] if measured else est["bit_speed"]
     # a string turning the other way (negative speeds and torque) is classified as turning forwards
@@ -63,11 +74,36 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     det = detect(log.time, bit, surface, torque,
-                 natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
+                 natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
+
+
+def segments_natural_period(segments: Sequence[DepthSegment]) -> float:
+    """The natural period [s] the detector sizes its windows by when no stick-slip period
+    is found: the median over the samples of each depth segment's."""
+    periods = np.array([s.natural_period_s for s in segments])
+    weights = np.array([s.stop - s.start for s in segments], dtype=float)
+    order = np.argsort(periods)
+    cum = np.cumsum(weights[order])
+    return float(periods[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
+def segment_windows(windows: list[dict[str, Any]], segments: Sequence[DepthSegment]) -> list[dict[str, Any]]:
+    """Each window with the ``natural_period_s`` of the string it was analysed with (the
+    depth segment holding its middle) and that string's ``depth_m`` where the window has no
+    depth from a channel."""
+    starts = np.array([s.t_start for s in segments])
+    out = []
+    for w in windows:
+        seg = segments[max(0, int(np.searchsorted(starts, 0.5 * (w["t_start"] + w["t_end"]), side="right")) - 1)]
+        extra = {"natural_period_s": seg.natural_period_s}
+        if w.get("depth_m") is None:
+            extra["depth_m"] = seg.depth_m
+        out.append({**w, **extra})
+    return out
 
 
 #: Surface-speed samples whose median tells the turning direction, at most.
@@ -171,12 +207,16 @@ def summary(analysis: Analysis) -> dict[str, Any]:
     log, est, det = analysis.log, analysis.estimates, analysis.detection
     t = log.time
     role = depth_role(log)
-    return document(
+    doc = document(
         source=source_entry(log), samples=len(log), duration=float(t[-1] - t[0]) if t.size else 0.0,
         warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
         settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
         depth=None if role is None else (role, window_depths(t, log[role], det.windows)))
+    if est.segments:
+        doc["windows"] = _clean(segment_windows(doc["windows"], est.segments))
+        doc["estimator"]["depth_segments"] = [s.as_dict() for s in est.segments]
+    return doc
 
 
 def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]

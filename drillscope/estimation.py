@@ -564,12 +564,17 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
 #: A new string is built when the bit depth has moved this fraction of the depth [-].
 DEPTH_STEP = 0.01
 #: Each depth segment is estimated with this much of its neighbours' samples on each side
-#: [s]: the filter and the smoother forget where they started well within it (the slowest
-#: mode of the steady filter has a time constant of about 2 s).
-DEPTH_OVERLAP = 60.0
-#: Depth segments are at least this long [s] (a trip does not rebuild the string every few
-#: seconds).
-MIN_DEPTH_SEGMENT = 4 * DEPTH_OVERLAP
+#: [s]: the filter and the smoother forget where they started well within it. Measured on
+#: the ``well`` preset at 100 Hz (one string, stretches of 10 s estimated apart against the
+#: whole log): largest bit-speed difference 0.016 rad/s with 5 s, 6e-5 rad/s with 10 s,
+#: 2e-9 rad/s with 20 s.
+DEPTH_OVERLAP = 10.0
+#: Surface speed below which the top drive counts as stopped [rad/s] (the detector's
+#: rotating limit).
+STOP_SPEED = 0.5
+#: Depth segments are at least this long [s] (a trip does not rebuild the string every
+#: second).
+MIN_DEPTH_SEGMENT = DEPTH_OVERLAP
 
 
 @dataclass(frozen=True)
@@ -698,7 +703,8 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
     bit_depth, _ = string_depth(log, depth)
     classes, _, median, restart_gap = _time_base(t, options.pop("median_step", None), options.pop("restart_gap", None))
     given, levels = _noise_levels(log, options.pop("noise", None), angle)
-    runs = depth_segments(t, bit_depth, depth_step)
+    pieces_at = stop_runs(t, log["surface_speed"] if has_speed else None, restart_gap)
+    runs = [(a + lo, a + hi, d) for a, b in pieces_at for lo, hi, d in depth_segments(t[a:b], bit_depth[a:b], depth_step)]
     strings = [reduce(geometry, d) for _, _, d in runs]
     if len(runs) == 1:
         est = estimate(log, strings[0].string, model, noise=levels, median_step=median, restart_gap=restart_gap,
@@ -708,14 +714,34 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
         return est
     pieces, segments = [], []
+    bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
-        ea = int(np.searchsorted(t, t[a] - DEPTH_OVERLAP))
-        eb = int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right"))
+        k = int(np.searchsorted(bounds, a, side="right")) - 1  # the piece between stops holding it
+        ea = max(int(bounds[k]), int(np.searchsorted(t, t[a] - DEPTH_OVERLAP)))
+        eb = min(int(bounds[k + 1]), int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right")))
         part = estimate(_part(log, ea, eb), red.string, model, noise=levels, median_step=median,
                         restart_gap=restart_gap, **options)
         pieces.append((part, a - ea, b - ea, ea))
         segments.append(DepthSegment(a, b, float(t[a]), float(t[b - 1]), d, float(red.periods[0])))
-    return _joined(log, t, classes, restart_gap, has_speed, angle, given, pieces, segments)
+    return _joined(log, t, classes, restart_gap, has_speed, angle, given, pieces, segments, bounds[1:-1])
+
+
+def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
+    """The log cut at its stops: sample ranges ``[a, b)`` that alternate between turning and
+    stopped stretches, a stop being a run of surface speed below :data:`STOP_SPEED` longer
+    than ``restart_gap`` [s] (a connection: the brake holds the top drive, a plant the chain
+    model does not describe, so the estimate restarts after it and the smoother keeps the
+    stretches apart)."""
+    if speed is None:
+        return [(0, t.size)]
+    slow = np.abs(np.nan_to_num(speed, nan=np.inf)) < STOP_SPEED
+    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
+    cuts = []
+    for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        if t[b - 1] - t[a] > restart_gap:
+            cuts += [int(a), int(b)]
+    cuts = sorted(set([0, *cuts, t.size]))
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
 def _measured(given: Noise, angle: bool) -> list[str]:
@@ -723,12 +749,16 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 
 
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
-            given: Noise, pieces: list[tuple[Estimates, int, int, int]], segments: list[DepthSegment]) -> Estimates:
-    """One :class:`Estimates` from the stretches' own samples, with the whole log's counts."""
+            given: Noise, pieces: list[tuple[Estimates, int, int, int]], segments: list[DepthSegment],
+            stops: np.ndarray) -> Estimates:
+    """One :class:`Estimates` from the stretches' own samples, with the whole log's counts
+    and the restarts at the edges of stops (``stops``, sample indices)."""
     columns = {name: np.concatenate([p.columns[name][lo:hi] for p, lo, hi, _ in pieces]) for name in COLUMNS}
     _, n_held, _ = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
     blind, starts = _restarts(t, y, classes, restart_gap)
+    gap_restarts = int(starts.size - 1)
+    starts = np.union1d(starts, stops).astype(np.int64)
 
     def own(name: str) -> np.ndarray:
         return np.concatenate([getattr(p, name)[(getattr(p, name) >= lo) & (getattr(p, name) < hi)] + ea
@@ -739,14 +769,18 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
     counts = {
         "speed_missing_predicted": int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0,
         "torque_held": n_held,
-        "restarts": int(starts.size - 1),
+        "restarts": gap_restarts,
         "irregular_steps": int(irregular.size),
         "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
+        "restarts_at_stops": int(stops.size),
     }
     first = pieces[0][0].settings
     settings = replace(first, noise={**first.noise, "measured_on_log": _measured(given, angle)},
                        steady_bit_speed_std=max(p.settings.steady_bit_speed_std for p, *_ in pieces))
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
-    return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
-                     propagated, irregular, segments=segments)
+    warnings = count_warnings(counts, len(blind), restart_gap)
+    if stops.size:
+        warnings.append(f"estimator: restarted at both ends of {stops.size // 2} stops of the top drive longer than "
+                        f"{restart_gap:g} s (connections)")
+    return Estimates(columns, settings, counts, warnings, spans, starts, propagated, irregular, segments=segments)

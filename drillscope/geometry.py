@@ -38,8 +38,10 @@ The stiff BHA thereby falls in the last element and rotates nearly rigidly with 
 Damping is stiffness-proportional, ``c = τ·k`` with ``τ = 2 ζ / ω₁``: the first mode keeps
 the damping ratio ``ζ`` of the paper's string (0.0457 from its cp, cc, cb, top drive held),
 whose top-drive damping cr and mud damping cm are the defaults too. The collar's lateral
-model keeps the paper's constants with the bottom section's mass (mud in its bore), its
-radius and the bit's hole; bit friction is the paper's law on ``W·R``, R the bottom
+model takes the bottom section's mass (mud in its bore), its radius and the bit's hole, the
+paper's springs and dampers, and no unbalance (``e0 = 0``: a tally says nothing of it, and
+the reduction's collar node is a point of the pipe, not the BHA), so it stays centred and
+out of the torsional motion; bit friction is the paper's law on ``W·R``, R the bottom
 section's radius as in the paper's model. docs/model.md, section 15, gives the errors.
 """
 
@@ -329,7 +331,7 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
     nodes = np.array([elem[0] / 2 + elem[1] / 2, elem[1] / 2 + elem[2] / 2, elem[2] / 2])
     bottom = geometry.sections[0]
     lateral = dict(m=bottom.mass_per_length(geometry.mud_density) * geometry.lengths(depth)[0],
-                   R=bottom.od / 2.0, Rh=geometry.bit_diameter / 2.0)
+                   R=bottom.od / 2.0, Rh=geometry.bit_diameter / 2.0, e0=0.0)
     base = replace(PAPER_STRING, friction=geometry.friction)
 
     def chain(scale: float) -> DrillString:

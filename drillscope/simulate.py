@@ -50,6 +50,9 @@ class Simulation:
 #: fraction of its depth [-] (finer than the estimator's 1 %, so that the simulated well is
 #: the finer reference).
 SIM_DEPTH_STEP = 0.002
+#: The top drive's brake at a connection: its inertia times this factor [-] (the quill
+#: turns by less than a thousandth of a radian while the string unwinds).
+BRAKE_FACTOR = 1e6
 
 
 def simulate(scenario: Scenario) -> Simulation:
@@ -96,8 +99,10 @@ def _stages(scenario: Scenario) -> list[tuple[int, int, float, bool]]:
 def _staged(scenario: Scenario) -> Trajectory:
     """Integrate a depth schedule stage by stage, carrying the state: each stage's string is
     the geometry's chain at the stage's middle depth; while drilling the top drive runs the
-    scenario's controller on the string on bottom, at a connection the motor torque is
-    zero and the bit is off bottom (no weight on bit), and the controller's integral is
+    scenario's controller on the string on bottom; at a connection the bit is off bottom
+    (no weight on bit), the motor torque is zero and the top drive is held by its brake
+    (modelled as an inertia :data:`BRAKE_FACTOR` times the top drive's, stopped at the
+    start of the connection) while the string unwinds, and the controller's integral is
     held for the restart."""
     from .controllers import OpenLoop
     from .geometry import reduce
@@ -113,6 +118,9 @@ def _staged(scenario: Scenario) -> Trajectory:
                          wob=scenario.string.wob if drilling else 0.0)
         controller = scenario.controller if drilling else OpenLoop(torque=0.0)
         held = state[12:].copy()
+        if not drilling:
+            string = replace(string, Jr=BRAKE_FACTOR * string.Jr)
+            state[4] = 0.0
         tr = integrate(string, controller, (b - a) / rate, rate, state0=state, rtol=scenario.rtol,
                        rule=scenario.rule, coupling=scenario.coupling)
         if aux0 is None:

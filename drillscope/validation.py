@@ -56,6 +56,11 @@ class Tolerances:
     margin : float
         Windows whose true SSI is within this relative distance of a threshold are not
         eligible for the class agreement.
+    stage_rms_share : float
+        With a depth schedule: bit-speed RMS error of each stand as a share of its mean
+        bit speed (the depth-tracking issue's 10 %).
+    stage_period : float
+        With a depth schedule: relative period error in each part of each stand (5 %).
     """
 
     smoother_rms: float = 0.055
@@ -64,12 +69,14 @@ class Tolerances:
     period: float = 0.03
     agreement: float = 1.0
     margin: float = 0.10
+    stage_rms_share: float = 0.10
+    stage_period: float = 0.05
 
 
 def _surface_log(sim_log: Log, t0: float) -> Log:
     keep = sim_log.time >= t0
     channels = {r: Channel(sim_log[r][keep], sim_log.channels[r].unit, "simulated sensor", sim_log.channels[r].unit)
-                for r in ("surface_speed", "surface_torque")}
+                for r in ("surface_speed", "surface_torque", "bit_depth", "hole_depth") if r in sim_log}
     return Log(time=sim_log.time[keep] - sim_log.time[keep][0], channels=channels, source=sim_log.source,
                reader="simulator", history=list(sim_log.history))
 
@@ -80,7 +87,7 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
     sim_log = simulate(scenario).log()
     log = _surface_log(sim_log, skip_s)
     true = sim_log["truth_bit_speed"][sim_log.time >= skip_s]
-    result = analyze(log, scenario.string, string_source=f"scenario {scenario.name}")
+    result = analyze(log, scenario.geometry or scenario.string, string_source=f"scenario {scenario.name}")
     est, det = result.estimates, result.detection
     t = log.time
     settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
@@ -133,5 +140,49 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
         "period_error": period_err is None or period_err <= tol.period,
         "class_agreement": figures["class_agreement"] is None or figures["class_agreement"] >= tol.agreement,
     }
+    if scenario.schedule is not None:
+        classified = np.zeros(t.size, bool)
+        for w in det.windows:
+            if w["severity"] in SEVERITIES:
+                classified[np.searchsorted(t, w["t_start"]):np.searchsorted(t, w["t_end"])] = True
+        figures["stages"] = stage_figures(scenario, t + skip_s, true, est["bit_speed"], settled & classified)
+        figures["stage_rms_share"] = max(st["rms_share"] for st in figures["stages"])
+        figures["stage_period_error"] = max(st["period_error"] for st in figures["stages"])
+        passed["stage_rms_share"] = figures["stage_rms_share"] <= tol.stage_rms_share
+        passed["stage_period_error"] = figures["stage_period_error"] <= tol.stage_period
     return {"scenario": scenario.name, "rate_hz": scenario.output_rate, **figures, "passed": passed,
             "ok": all(passed.values()), "tolerances": asdict(tol)}
+
+
+def stage_figures(scenario: Scenario, t: np.ndarray, true: np.ndarray, estimate: np.ndarray,
+                  settled: np.ndarray) -> list[dict[str, Any]]:
+    """Per stand of a depth schedule (its drilling time, over the ``settled`` samples: those
+    of the classified windows, so not the connections' stopped windows): the mean depth
+    [m], the mean true bit speed [rad/s], the smoother's bit-speed RMS error [rad/s] and its
+    share of the mean, and the estimated and true stick-slip periods [s] of the stand (each
+    stand cut in :data:`STAGE_PARTS` parts, whose periods are compared one by one; the
+    largest error is reported)."""
+    assert scenario.schedule is not None
+    out = []
+    hole, _ = scenario.schedule.depths(t)
+    for a, b, drilling in scenario.schedule.phases():
+        m = settled & (t >= a) & (t < b)
+        if not drilling or m.sum() < 10:
+            continue
+        errors, periods = [], []
+        for lo, hi in zip(*[np.linspace(a, b, STAGE_PARTS + 1)[i:i + STAGE_PARTS] for i in (0, 1)]):
+            part = m & (t >= lo) & (t < hi)
+            p_true, p_est = dominant_period(t[part], true[part]), dominant_period(t[part], estimate[part])
+            if p_true is not None:
+                periods.append(p_true)
+                errors.append(1.0 if p_est is None else abs(p_est / p_true - 1))
+        rms = float(np.sqrt(np.mean((estimate[m] - true[m]) ** 2)))
+        mean = float(np.mean(true[m]))
+        out.append({"t_start": a, "t_end": b, "depth_m": float(np.mean(hole[m])), "mean_bit_speed": mean,
+                    "rms": rms, "rms_share": rms / abs(mean), "periods_s": periods,
+                    "period_error": max(errors) if errors else 1.0})
+    return out
+
+
+#: Parts of a stand whose periods :func:`stage_figures` compares.
+STAGE_PARTS = 4
