@@ -69,7 +69,7 @@ def _root(
 @_guarded
 def simulate(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (or use --preset)."),
-    preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild."),
+    preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild, well."),
     out: Path = typer.Option(..., "--out", "-o", help="Output log file; the suffix picks the format (.csv)."),
     string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML; the scenario's [string] table overrides it."),
     duration: Optional[float] = typer.Option(None, help="Override the duration [s]."),
@@ -112,6 +112,9 @@ def simulate(
             raise ScenarioError(f"--{'rate' if name == 'output_rate' else name} = {value:g} must be positive.")
     if seed is not None and seed < 0:
         raise ScenarioError(f"--seed = {seed} must be a whole number >= 0.")
+    if duration is not None and sc.schedule is not None:
+        raise ScenarioError(f"scenario {sc.name!r} follows a depth schedule, which sets its duration "
+                            f"({sc.duration:g} s); leave out --duration or change the [schedule].")
     sc = sc.with_(
         duration=duration or sc.duration, output_rate=rate or sc.output_rate,
         seed=sc.seed if seed is None else seed,
@@ -459,7 +462,8 @@ def analyze(
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
     policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
     reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML (default: the paper's)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML, lumped or a geometry (default: the paper's)."),
+    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string on a log without a depth channel (wins over the channel)."),
     model: str = typer.Option("chain", "--model", help="Estimator model: chain (default) or reduced (the paper's)."),
     causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's."),
     speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log)."),
@@ -489,7 +493,7 @@ def analyze(
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
-    from .params import load_string
+    from .geometry import Geometry, load_string_or_geometry
     from .scenario import Noise
     from .viewer import preflight
 
@@ -521,8 +525,14 @@ def analyze(
     settings = load_detector_settings(detector)
     if window is not None:
         settings = replace(settings, window_s=window)
+    drill_string = load_string_or_geometry(string)
+    if depth is not None:
+        if not isinstance(drill_string, Geometry):
+            raise ParameterError(f"--depth {depth:g} applies to a string geometry; give one with --string, or leave "
+                                 "out --depth for a lumped string.")
+        drill_string.lengths(depth)  # checked before any work
     options = AnalyzeOptions(
-        string=load_string(string), string_source=str(string) if string else "paper", model=model,
+        string=drill_string, string_source=str(string) if string else "paper", depth=depth, model=model,
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
         table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)

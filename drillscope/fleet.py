@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from .detect import SEVERITIES, DetectorSettings
+from .errors import ParameterError
+from .geometry import Geometry, reduce
 from .params import PAPER_STRING, DrillString
 from .pool import Outcome
 from .scenario import Noise
@@ -56,8 +58,9 @@ class AnalyzeOptions:
     file is larger than :data:`AUTO_CHUNK_BYTES`, then chunks of :data:`AUTO_CHUNK_S`.
     """
 
-    string: DrillString = PAPER_STRING
+    string: DrillString | Geometry = PAPER_STRING
     string_source: str = "paper"
+    depth: float | None = None
     model: str = "chain"
     smoother: bool = True
     noise: Noise = field(default_factory=lambda: Noise(0.0, 0.0, 0.0))
@@ -136,6 +139,12 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
     from .viewer import close_stream, open_stream
 
     opts = job.options
+    string = opts.string
+    if isinstance(string, Geometry):
+        if opts.depth is None:
+            raise ParameterError(f"{job.source}: a string geometry rebuilt along the bit depth needs the whole log; "
+                                 "analyze it with --chunk off, or give a fixed --depth M.")
+        string = reduce(string, opts.depth).string
     check_output_folder(job.out, opts.force)
     notes = []
     with atomic_folder(job.out) as tmp:
@@ -143,7 +152,7 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
         try:
-            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
+            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=string, model=opts.model,
                                   smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
                                   string_source=opts.string_source, table_format=opts.table_format, recording=rec)
         finally:
@@ -173,7 +182,7 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
-                       detector=opts.detector, string_source=opts.string_source)
+                       detector=opts.detector, string_source=opts.string_source, depth=opts.depth)
     notes: list[str] = []
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis

@@ -25,6 +25,7 @@ import numpy as np
 from .analysis import analyze
 from .detect import SEVERITIES, UNSETTLED_STD, dominant_period, severity_of
 from .log import Channel, Log
+from .params import DrillString
 from .scenario import Scenario
 from .simulate import simulate
 
@@ -81,13 +82,18 @@ def _surface_log(sim_log: Log, t0: float) -> Log:
                reader="simulator", history=list(sim_log.history))
 
 
-def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: Tolerances | None = None) -> dict[str, Any]:
-    """Simulate, analyze and compare; the figures, their limits and whether each passed."""
+def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: Tolerances | None = None,
+                      sim_log: Log | None = None, string: DrillString | None = None) -> dict[str, Any]:
+    """Simulate, analyze and compare; the figures, their limits and whether each passed.
+
+    ``sim_log`` is the scenario's simulated log when it is at hand (else it is simulated);
+    ``string`` analyses it with another string than the scenario's (to show what a wrong
+    string costs)."""
     tol = tolerances or Tolerances()
-    sim_log = simulate(scenario).log()
+    sim_log = sim_log if sim_log is not None else simulate(scenario).log()
     log = _surface_log(sim_log, skip_s)
     true = sim_log["truth_bit_speed"][sim_log.time >= skip_s]
-    result = analyze(log, scenario.geometry or scenario.string, string_source=f"scenario {scenario.name}")
+    result = analyze(log, string or scenario.geometry or scenario.string, string_source=f"scenario {scenario.name}")
     est, det = result.estimates, result.detection
     t = log.time
     settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
