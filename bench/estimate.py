@@ -13,6 +13,10 @@ drillscope's figures are taken with numpy's transparent-huge-page advice off, as
 kernel that defragments on madvise, the first touch of huge pages stalls on compaction,
 while later calls in the same process reuse them.
 
+A last row times depth tracking: the same log with a bit depth drilled from 3000 m at
+10 m/h, estimated with a string geometry rebuilt every 1 % of depth (30 m) against the
+same geometry at one fixed depth (goal: at most 10 % slower).
+
 Run: ``python bench/estimate.py [HOURS]``. The last line is one JSON object.
 """
 
@@ -43,7 +47,27 @@ log = Log(time=t, channels=channels, source="pi, a day")
 small = Log(time=log.time[:2000], channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()})
 estimate(small)  # load the compiled kernels outside the timing
 
-if kind == "drillscope":
+if kind == "depth":
+    # the same log with a bit depth from 3000 m at 10 m/h: a geometry string rebuilt every
+    # 1 % of depth (30 m), against the same geometry at one fixed depth
+    from drillscope.estimation import estimate_along_depth
+    from drillscope.geometry import Geometry, Section
+    geometry = Geometry(sections=(Section("collars", 230.0, 0.1715, 0.0714), Section("drill pipe", None, 0.127, 0.1086)),
+                        top_drive_inertia=2900.0, mud_density=1200.0, bit_diameter=0.2159)
+    channels["bit_depth"] = Channel(3000.0 + t * 10.0 / 3600.0, "", "", "")
+    tracked = Log(time=t, channels=channels, source="pi, a day, drilling")
+    estimate_along_depth(Log(time=t[:2000], channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()}),
+                         geometry)
+    fixed_s, depth_s = [], []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        estimate_along_depth(tracked, geometry, depth=3120.0)
+        fixed_s.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        est = estimate_along_depth(tracked, geometry)
+        depth_s.append(time.perf_counter() - t0)
+    print(json.dumps({"n": n, "fixed_s": min(fixed_s), "depth_s": min(depth_s), "segments": len(est.segments)}))
+elif kind == "drillscope":
     t0 = time.perf_counter()
     est = estimate(log)
     seconds = time.perf_counter() - t0
@@ -102,6 +126,7 @@ def main() -> dict[str, object]:
     ours = _run("drillscope")  # numpy's huge-page advice off, as the drillscope command sets it
     advised = _run("drillscope", hugepage_advice=True)  # numpy's default
     base = _run("filterpy")
+    depth = _run("depth")
     rate = ours["n"] / ours["seconds"]
     rate_again = ours["n"] / ours["again_s"]
     base_rate = base["n"] / base["seconds"]
@@ -117,6 +142,10 @@ def main() -> dict[str, object]:
     print(f"{'filterpy KalmanFilter loop + rts_smoother':52s} {base['seconds']:9.2f} {base_rate:12.3g}"
           f"   (first {base['n']} samples)")
     print(f"peak memory (VmHWM) of the drillscope process after the first call: {ours['peak_mb']:.0f} MB")
+    print(f"{'geometry string at one depth (estimate_along_depth)':52s} {depth['fixed_s']:9.2f} "
+          f"{depth['n'] / depth['fixed_s']:12.3g}")
+    print(f"{'  rebuilt every 30 m of depth (' + str(depth['segments']) + ' strings)':52s} {depth['depth_s']:9.2f} "
+          f"{depth['n'] / depth['depth_s']:12.3g}   ({depth['depth_s'] / depth['fixed_s'] - 1:+.1%}, goal +10 %)")
     result = {
         "bench": "estimate",
         "baseline": "filterpy KalmanFilter predict/update loop + rts_smoother, same model and data, per sample",
@@ -131,6 +160,10 @@ def main() -> dict[str, object]:
         "peak_mb": round(ours["peak_mb"]),
         "log_mb": round(ours["log_mb"]),
         "table_mb": round(ours["table_mb"]),
+        "depth_fixed_s": round(depth["fixed_s"], 3),
+        "depth_tracked_s": round(depth["depth_s"], 3),
+        "depth_segments": depth["segments"],
+        "depth_slowdown": round(depth["depth_s"] / depth["fixed_s"] - 1, 3),
     }
     print(json.dumps(result))
     return result
