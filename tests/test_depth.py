@@ -62,14 +62,16 @@ def test_well_must_show(tracked) -> None:  # type: ignore[no-untyped-def]
 
 
 def test_paper_string_misses_on_the_well(well, tracked) -> None:  # type: ignore[no-untyped-def]
-    """The same log with the paper's string: the bit speed is far off (measured: the
-    stand RMS errors are 4 to 5 times the mean bit speed) and windows get the wrong class."""
+    """The same log with the paper's string: the bit speed is far off (measured: stand RMS
+    errors of 63, 44, 31 and 25 rad/s, 2.5 to 6.1 times the mean bit speed, against 0.6 to
+    0.67 rad/s with the geometry) and 60 % of the eligible windows get the wrong class."""
     scenario, log = well
     paper = validate_scenario(scenario, sim_log=log, string=PAPER_STRING)
     assert not paper["ok"]
     worst_geometry = tracked["stage_rms_share"]
     assert paper["stage_rms_share"] > 5 * worst_geometry
     assert min(s["rms_share"] for s in paper["stages"]) > 0.5
+    assert paper["class_agreement"] < 0.8
 
 
 def test_windows_carry_depth_and_natural_period(well) -> None:  # type: ignore[no-untyped-def]
