@@ -713,7 +713,8 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
                                      float(strings[0].periods[0]))]
         est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
         return est
-    pieces, segments = [], []
+    columns = {name: np.empty(t.size) for name in COLUMNS}
+    segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
         k = int(np.searchsorted(bounds, a, side="right")) - 1  # the piece between stops holding it
@@ -721,9 +722,16 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         eb = min(int(bounds[k + 1]), int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right")))
         part = estimate(_part(log, ea, eb), red.string, model, noise=levels, median_step=median,
                         restart_gap=restart_gap, **options)
-        pieces.append((part, a - ea, b - ea, ea))
+        for name in COLUMNS:  # the stretch's own samples, as each is done (one table in memory)
+            columns[name][a:b] = part.columns[name][a - ea:b - ea]
+        for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
+            store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
+        settings.append(part.settings)
         segments.append(DepthSegment(a, b, float(t[a]), float(t[b - 1]), d, float(red.periods[0])))
-    return _joined(log, t, classes, restart_gap, has_speed, angle, given, pieces, segments, bounds[1:-1])
+        del part
+    return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
+                   np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
+                   bounds[1:-1])
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -749,22 +757,15 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 
 
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
-            given: Noise, pieces: list[tuple[Estimates, int, int, int]], segments: list[DepthSegment],
-            stops: np.ndarray) -> Estimates:
-    """One :class:`Estimates` from the stretches' own samples, with the whole log's counts
-    and the restarts at the edges of stops (``stops``, sample indices)."""
-    columns = {name: np.concatenate([p.columns[name][lo:hi] for p, lo, hi, _ in pieces]) for name in COLUMNS}
+            given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
+            irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray) -> Estimates:
+    """One :class:`Estimates` from the stretches' table and settings, with the whole log's
+    counts and the restarts at the edges of stops (``stops``, sample indices)."""
     _, n_held, _ = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
     blind, starts = _restarts(t, y, classes, restart_gap)
     gap_restarts = int(starts.size - 1)
     starts = np.union1d(starts, stops).astype(np.int64)
-
-    def own(name: str) -> np.ndarray:
-        return np.concatenate([getattr(p, name)[(getattr(p, name) >= lo) & (getattr(p, name) < hi)] + ea
-                               for p, lo, hi, ea in pieces]).astype(np.int64)
-
-    propagated, irregular = own("propagated"), own("irregular")
     n_blind = sum(b - a for a, b in blind)
     counts = {
         "speed_missing_predicted": int(np.count_nonzero(~np.isfinite(speed))) - n_blind if has_speed else 0,
@@ -775,12 +776,11 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
         "samples_unestimated": n_blind,
         "restarts_at_stops": int(stops.size),
     }
-    first = pieces[0][0].settings
-    settings = replace(first, noise={**first.noise, "measured_on_log": _measured(given, angle)},
-                       steady_bit_speed_std=max(p.settings.steady_bit_speed_std for p, *_ in pieces))
+    joined = replace(settings[0], noise={**settings[0].noise, "measured_on_log": _measured(given, angle)},
+                     steady_bit_speed_std=max(s.steady_bit_speed_std for s in settings))
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     warnings = count_warnings(counts, len(blind), restart_gap)
     if stops.size:
         warnings.append(f"estimator: restarted at both ends of {stops.size // 2} stops of the top drive longer than "
                         f"{restart_gap:g} s (connections)")
-    return Estimates(columns, settings, counts, warnings, spans, starts, propagated, irregular, segments=segments)
+    return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments)
