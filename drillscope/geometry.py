@@ -69,11 +69,15 @@ STEEL_SHEAR_MODULUS = 79.3e9
 STEEL_DENSITY = 7850.0
 
 
+def _held_chain(string: DrillString, a: float, b: float, c: float) -> np.ndarray:
+    """The chain's matrix of three springs (or dampers) ``a, b, c``, top drive held."""
+    return np.array([[a + b, -b, 0.0], [-b, b + c, -c], [0.0, -c, c]])
+
+
 def chain_periods(string: DrillString) -> np.ndarray:
     """Undamped natural periods [s] of the chain, top drive held, bit free, longest first."""
     M = np.diag([string.Jp, string.Jc, string.Jb])
-    kp, kc, kb = string.kp, string.kc, string.kb
-    K = np.array([[kp + kc, -kc, 0.0], [-kc, kc + kb, -kb], [0.0, -kb, kb]])
+    K = _held_chain(string, string.kp, string.kc, string.kb)
     w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
     return 2 * np.pi / np.sqrt(w2)
 
@@ -81,9 +85,8 @@ def chain_periods(string: DrillString) -> np.ndarray:
 def _first_mode_damping_ratio(string: DrillString) -> float:
     """Damping ratio [-] of the chain's first mode from cp, cc, cb, top drive held."""
     M = np.diag([string.Jp, string.Jc, string.Jb])
-    kp, kc, kb, cp, cc, cb = string.kp, string.kc, string.kb, string.cp, string.cc, string.cb
-    K = np.array([[kp + kc, -kc, 0.0], [-kc, kc + kb, -kb], [0.0, -kb, kb]])
-    C = np.array([[cp + cc, -cc, 0.0], [-cc, cc + cb, -cb], [0.0, -cb, cb]])
+    K = _held_chain(string, string.kp, string.kc, string.kb)
+    C = _held_chain(string, string.cp, string.cc, string.cb)
     A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     ev = np.linalg.eigvals(A)
     ev = ev[ev.imag > 0]
