@@ -712,6 +712,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         est.segments = [DepthSegment(0, t.size, float(t[0]), float(t[-1]), runs[0][2],
                                      float(strings[0].periods[0]))]
         est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
+        est.counts["restarts_at_stops"] = 0
         return est
     columns = {name: np.empty(t.size) for name in COLUMNS}
     segments, settings, propagated, irregular = [], [], [], []

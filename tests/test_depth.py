@@ -107,7 +107,7 @@ def test_constant_depth_is_the_fixed_string(well) -> None:  # type: ignore[no-un
     assert len(tracked.segments) == 1 and tracked.segments[0].depth_m == 1500.0
     # the same path with the same noise levels: equal to rounding
     np.testing.assert_allclose(tracked["bit_speed"], fixed["bit_speed"], rtol=0, atol=1e-9)
-    assert tracked.counts == {**fixed.counts}
+    assert tracked.counts == {**fixed.counts, "restarts_at_stops": 0}
 
 
 def test_depth_segments_step_and_minimum() -> None:
