@@ -96,7 +96,7 @@ def _root(
 @_guarded
 def simulate(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (or use --preset)."),
-    preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild."),
+    preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild, well."),
     out: Path = typer.Option(..., "--out", "-o", help="Output log file; the suffix picks the format (.csv)."),
     string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML; the scenario's [string] table overrides it."),
     duration: Optional[float] = typer.Option(None, help="Override the duration [s]."),
@@ -139,6 +139,9 @@ def simulate(
             raise ScenarioError(f"--{'rate' if name == 'output_rate' else name} = {value:g} must be positive.")
     if seed is not None and seed < 0:
         raise ScenarioError(f"--seed = {seed} must be a whole number >= 0.")
+    if duration is not None and sc.schedule is not None:
+        raise ScenarioError(f"scenario {sc.name!r} follows a depth schedule, which sets its duration "
+                            f"({sc.duration:g} s); leave out --duration or change the [schedule].")
     sc = sc.with_(
         duration=duration or sc.duration, output_rate=rate or sc.output_rate,
         seed=sc.seed if seed is None else seed,
@@ -306,6 +309,59 @@ def design(
     typer.echo("\n".join(lines))
 
 
+def _depths(text: str) -> list[float]:
+    """Depths [m] from a comma-separated list such as ``1000,2000,3000``."""
+    from .errors import ParameterError
+
+    out = []
+    for part in text.split(","):
+        try:
+            value = float(part)
+        except ValueError:
+            raise ParameterError(f"--depth {text!r}: {part.strip()!r} is not a number; give depths in metres "
+                                 f"separated by commas, e.g. --depth 1000,2000,3000.") from None
+        out.append(value)
+    return out
+
+
+@app.command("string")
+@_guarded
+def string_command(
+    path: Path = typer.Argument(..., help="String geometry TOML ([rig], [mud], [bit], [[section]] from the bit up)."),
+    depth: str = typer.Option(..., "--depth", help="Bit depths [m], comma-separated, e.g. 1000,2000,3000."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
+) -> None:
+    """Print the lumped chain of a string geometry at each bit depth, with its natural periods."""
+    from .geometry import load_geometry, reduce
+    from .params import string_tables
+
+    geometry = load_geometry(path)
+    rows = []
+    for d in _depths(depth):
+        r = reduce(geometry, d)
+        rows.append({"depth_m": r.depth, "string": string_tables(r.string)["string"],
+                     "natural_periods_s": [float(x) for x in r.periods],
+                     "continuum_periods_s": [float(x) for x in r.continuum_periods],
+                     "quarter_wave_s": r.quarter_wave, "inertia_scale": r.inertia_scale})
+    if as_json:
+        typer.echo(json.dumps({"geometry": str(path), "depths": rows}, indent=2))
+        return
+    keys = ("Jr", "Jp", "Jc", "Jb", "kp", "kc", "kb", "cr", "cp", "cc", "cb", "cm")
+    lines = [f"lumped chain of {path} (top drive held for the periods)"]
+    for row in rows:
+        s = row["string"]
+        lines += [
+            f"bit depth {row['depth_m']:g} m",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[:4]) + " kg·m²",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[4:7]) + " N·m/rad",
+            "  " + "   ".join(f"{k} = {s[k]:.5g}" for k in keys[7:]) + " N·m·s/rad",
+            f"  natural periods {row['natural_periods_s'][0]:.4g} s, {row['natural_periods_s'][1]:.4g} s "
+            f"(continuous string {row['continuum_periods_s'][0]:.4g} s, {row['continuum_periods_s'][1]:.4g} s); "
+            f"4L/c = {row['quarter_wave_s']:.4g} s",
+        ]
+    typer.echo("\n".join(lines))
+
+
 @app.command()
 @_guarded
 def inspect(
@@ -458,7 +514,8 @@ def analyze(
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
     policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
     reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML (default: the paper's)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML, lumped or a geometry (default: the paper's)."),
+    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string on a log without a depth channel (wins over the channel)."),
     model: str = typer.Option("chain", "--model", help="Estimator model: chain (default) or reduced (the paper's)."),
     causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's."),
     speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log)."),
@@ -495,6 +552,7 @@ def analyze(
     from .params import load_string
     from .noise import Noise
     from .rigstate import STATES, load_rig_state_settings
+    from .geometry import Geometry, load_string_or_geometry
     from .viewer import preflight
 
     table_format = old_table_format or table_format
@@ -535,8 +593,14 @@ def analyze(
         raise ParameterError(f"--depth-step = {depth_step:g} is impossible; give a positive number of metres.")
     if start_depth is not None and not (-1e5 < start_depth < 1e5):
         raise ParameterError(f"--start-depth = {start_depth:g} is impossible; give the bit depth in metres.")
+    drill_string = load_string_or_geometry(string)
+    if depth is not None:
+        if not isinstance(drill_string, Geometry):
+            raise ParameterError(f"--depth {depth:g} applies to a string geometry; give one with --string, or leave "
+                                 "out --depth for a lumped string.")
+        drill_string.lengths(depth)  # checked before any work
     options = AnalyzeOptions(
-        string=load_string(string), string_source=str(string) if string else "paper", model=model,
+        string=drill_string, string_source=str(string) if string else "paper", depth=depth, model=model,
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
         table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s,
         rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step)
