@@ -47,20 +47,42 @@ from .strided import median_step
 from .tomlio import read_toml
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
-           "natural_period", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
-           "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise"]
+           "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
+           "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
+           "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median"]
 
 SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
 #: Every window label: a severity class, or why the window is not classified.
-LABELS = (*SEVERITIES, "stopped", "gap", "unsettled")
+LABELS = (*SEVERITIES, "stopped", "gap", "unsettled", "windup", "unresolved")
 #: Samples whose bit-speed standard deviation exceeds this multiple of the estimator's
 #: steady-state one are "unsettled" (its start-up, at the log start and after restarts,
 #: and stretches predicted without measurements).
 UNSETTLED_STD = 2.0
-_PROVISIONAL_WINDOW = 120.0
-_MIN_LAG, _MAX_LAG = 1.5, 60.0
+#: Provisional windows last this many natural periods (120 s for the paper's string, whose
+#: first natural period is 13.63 s).
+PROVISIONAL_PERIODS = 120.0 / 13.63
+#: The period search runs from this many sample steps (or a quarter of the natural period,
+#: whichever is longer) ...
+PERIOD_MIN_SAMPLES = 4
+PERIOD_MIN_NATURAL = 0.25
+#: ... to this many natural periods (or half the samples' span, whichever is shorter).
+PERIOD_MAX_NATURAL = 12.0
+#: The period search's grid is at most this fraction of its shortest period (finer
+#: samples are kept as they are; the parabola refines below it).
+PERIOD_GRID = 1.0 / 30.0
+#: A log whose first natural period spans fewer sample steps than this cannot show the
+#: string's oscillation: its windows are ``unresolved``.
+RESOLVE_SAMPLES = 4.0
+#: Defaults of the speed-relative thresholds (documented in :class:`DetectorSettings`).
+STICK_SHARE = 0.1
+ROTATING_SHARE = 0.05
+ROTATING_PERCENTILE = 90.0
+#: The bit breaks free (ends a wind-up) once its speed exceeds this share of the surface speed.
+BREAK_FREE_SHARE = 0.5
+#: Rig practice's surface-index block [s], and the fewest samples such a block must hold.
+SHORT_WINDOW = 3.0
+SHORT_SAMPLES = 3
 _MIN_CORRELATION = 0.3
-_PERIOD_STEP = 0.05  # [s] the finest grid the period search uses
 _PEAK_SHARE = 0.85
 
 
@@ -76,23 +98,32 @@ class DetectorSettings:
         Window length [s]; ``None`` chooses ``periods`` stick-slip periods.
     periods : float
         Periods per window when the length is chosen.
-    stick_speed : float
-        Bit speed below which the bit counts as stuck [rad/s].
-    short_window_s : float
-        Sub-window of the surface-only indices [s].
+    stick_speed : float or None
+        Bit speed below which the bit counts as stuck [rad/s]; ``None``: ``stick_share``
+        of the window's mean surface speed.
+    stick_share : float
+        Share of the window's mean surface speed below which the bit is stuck [-].
+    short_window_s : float or None
+        Sub-window of the surface-only indices [s]; ``None``: rig practice's 3 s, or
+        three sample steps where that is longer.
     event_windows : int
         Consecutive windows above ``mild`` that make an event.
-    rotating_speed : float
-        Surface speed below which the rotary counts as stopped [rad/s].
+    rotating_speed : float or None
+        Surface speed below which the rotary counts as stopped [rad/s]; ``None``:
+        ``rotating_share`` of the log's 90th percentile of the surface speed's magnitude.
+    rotating_share : float
+        Share of that percentile below which the rotary counts as stopped [-].
     """
 
     thresholds: tuple[float, float, float, float] = (0.2, 0.5, 1.0, 1.5)
     window_s: float | None = None
     periods: float = 3.0
-    stick_speed: float = 1.0
-    short_window_s: float = 3.0
+    stick_speed: float | None = None
+    stick_share: float = STICK_SHARE
+    short_window_s: float | None = None
     event_windows: int = 2
-    rotating_speed: float = 0.5
+    rotating_speed: float | None = None
+    rotating_share: float = ROTATING_SHARE
 
     def as_dict(self) -> dict[str, Any]:
         """Plain types, for JSON."""
@@ -123,13 +154,14 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
         raise ParameterError(f"{path}: [severity] thresholds {list(thresholds)} must be positive and increasing "
                              "(mild < moderate < severe < critical).")
     det = dict(doc.get("detector", {}))
-    fields = {"window_s", "periods", "stick_speed", "short_window_s", "event_windows", "rotating_speed"}
+    fields = {"window_s", "periods", "stick_speed", "stick_share", "short_window_s", "event_windows", "rotating_speed",
+              "rotating_share"}
     bad = set(det) - fields
     if bad:
         raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(fields))}.")
     values = {k: _number(path, f"detector.{k}", v) for k, v in det.items()}
     for k, v in values.items():
-        if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)):
+        if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)) or (k.endswith("_share") and v >= 1):
             raise ParameterError(f"{path}: detector.{k} = {v:g} is impossible; give a positive "
                                  f"{'whole number' if k == 'event_windows' else 'number'}.")
     if "event_windows" in values:
@@ -148,6 +180,12 @@ def severity_of(ssi: float, thresholds: tuple[float, ...]) -> str:
     return SEVERITIES[int(np.searchsorted(np.asarray(thresholds), ssi, side="right"))]
 
 
+def stick_speed(settings: DetectorSettings, surface_mean: float) -> float:
+    """Bit speed [rad/s] below which the bit is stuck: ``settings.stick_speed``, else
+    ``stick_share`` of the mean surface speed ``surface_mean`` [rad/s]."""
+    return settings.stick_speed if settings.stick_speed is not None else settings.stick_share * abs(surface_mean)
+
+
 def natural_period(string: DrillString) -> float:
     """First torsional natural period [s] of the string: undamped, top drive held, bit free
     (the pipe, collar and bit inertias on kp, kc, kb)."""
@@ -158,10 +196,22 @@ def natural_period(string: DrillString) -> float:
     return float(2 * np.pi / np.sqrt(w2.min()))
 
 
-def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
-    """Period [s] of the strongest oscillation of ``x`` between 1.5 and 60 s, or ``None``.
+def period_lags(step: float, natural: float | None) -> tuple[float, float]:
+    """Shortest and longest period [s] the search considers on samples every ``step`` [s]
+    for a string of first natural period ``natural`` [s]: from :data:`PERIOD_MIN_SAMPLES`
+    steps (or :data:`PERIOD_MIN_NATURAL` natural periods, if longer) to
+    :data:`PERIOD_MAX_NATURAL` natural periods (unbounded without a string)."""
+    if natural is None or not natural > 0:
+        return PERIOD_MIN_SAMPLES * step, np.inf
+    return max(PERIOD_MIN_SAMPLES * step, PERIOD_MIN_NATURAL * natural), PERIOD_MAX_NATURAL * natural
 
-    The samples are resampled to their median step, or to 0.05 s where that is finer. After
+
+def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | None = None) -> float | None:
+    """Period [s] of the strongest oscillation of ``x`` within ``lags``, or ``None``.
+
+    ``lags`` (shortest, longest) defaults to :func:`period_lags` without a string; the
+    longest is also at most half the samples' span. The samples are resampled to their
+    median step, or to :data:`PERIOD_GRID` of the shortest lag where that is finer. After
     the biased autocorrelation's first dip below zero, the first peak in the lag range that
     reaches 85 % of the highest one (a periodic signal's peaks at T, 2T, ... are nearly
     equal) is the period, refined by a parabola through it and its neighbours, if the
@@ -171,14 +221,16 @@ def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
     if ok.sum() < 8:
         return None
     t, x = t[ok], x[ok]
-    step = max(float(np.median(np.diff(t))), _PERIOD_STEP)  # 20 Hz resolves 1.5 s periods (parabola refines)
-    if not step > 0:
+    median = float(np.median(np.diff(t)))
+    if not median > 0:
         return None
+    shortest, longest = lags if lags is not None else period_lags(median, None)
+    step = max(median, PERIOD_GRID * shortest)
     grid = np.arange(t[0], t[-1], step)
     y = np.interp(grid, t, x)
     y = y - y.mean()
     n = y.size
-    lo, hi = int(np.ceil(_MIN_LAG / step)), min(int(_MAX_LAG / step), n // 2)
+    lo, hi = int(np.ceil(shortest / step)), min(int(longest / step) if np.isfinite(longest) else n, n // 2)
     if hi <= lo + 1:
         return None
     spec = np.fft.rfft(y, 2 * n)
@@ -191,6 +243,8 @@ def dominant_period(t: np.ndarray, x: np.ndarray) -> float | None:
         return None
     start = max(lo, int(negative[0]))
     seg = r[start:hi + 1]
+    if seg.size < 3:
+        return None
     best = float(seg.max())
     if best < _MIN_CORRELATION:
         return None
@@ -227,6 +281,9 @@ class Detection:
     events : list of dict
         Stick-slip episodes.
     settings : DetectorSettings
+        With the rotating speed resolved (:func:`with_rotating_speed`).
+    notes : list of str
+        What the log cannot show and why (sentences without the final period).
     """
 
     windows: list[dict[str, Any]]
@@ -238,6 +295,7 @@ class Detection:
     severity_fraction: dict[str, float]
     events: list[dict[str, Any]] = field(default_factory=list)
     settings: DetectorSettings = field(default_factory=DetectorSettings)
+    notes: list[str] = field(default_factory=list)
 
 
 def _median(values: list[float | None]) -> float | None:
@@ -277,23 +335,29 @@ def _median_in(starts: np.ndarray, values: np.ndarray, a: float, b: float, lengt
 
 
 def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled: np.ndarray, stopped: np.ndarray,
-                  stick_speed: float) -> dict[str, np.ndarray]:
+                  settings: DetectorSettings) -> dict[str, np.ndarray]:
     """Per window (sample ranges ``idx[i]:idx[i+1]``, none empty at the front): counts of
-    settled, stopped and stuck samples, and the settled bit speed's min, mean and max."""
+    settled, stopped and stuck samples, and the settled bit speed's min, mean and max. The
+    stick speed is ``settings.stick_speed``, else ``stick_share`` of the window's mean
+    surface speed."""
     starts = np.minimum(idx[:-1], bit.size - 1)
     settled_bit = np.where(settled, bit, 0.0)
     count = np.add.reduceat(settled.astype(np.int64), starts)
     finite = np.isfinite(surface)
     with np.errstate(invalid="ignore", divide="ignore"):
+        surface_mean = (np.add.reduceat(np.where(finite, surface, 0.0), starts)
+                        / np.add.reduceat(finite.astype(np.int64), starts))
+        stick = np.array([stick_speed(settings, m) for m in surface_mean])
+        sizes = np.diff(np.append(starts, bit.size))
+        below = bit < np.repeat(stick, sizes)
         return {
             "settled": count,
             "stopped": np.add.reduceat(stopped.astype(np.int64), starts),
-            "stuck": np.add.reduceat((settled & (bit < stick_speed)).astype(np.int64), starts),
+            "stuck": np.add.reduceat((settled & below).astype(np.int64), starts),
             "min": np.minimum.reduceat(np.where(settled, bit, np.inf), starts),
             "max": np.maximum.reduceat(np.where(settled, bit, -np.inf), starts),
             "mean": np.add.reduceat(settled_bit, starts) / count,
-            "surface_mean": np.add.reduceat(np.where(finite, surface, 0.0), starts)
-            / np.add.reduceat(finite.astype(np.int64), starts),
+            "surface_mean": surface_mean,
         }
 
 
@@ -309,17 +373,19 @@ def _overlaps(a: float, b: float, spans: list[tuple[float, float]]) -> float:
     return float(sum(max(0.0, min(b, y) - max(a, x)) for x, y in spans))
 
 
-def provisional_edges(t0: float, t1: float) -> np.ndarray:
-    """Edges [s] of the provisional windows that choose the window length."""
-    return _edges(t0, t1, _PROVISIONAL_WINDOW)
+def provisional_edges(t0: float, t1: float, natural: float | None = None) -> np.ndarray:
+    """Edges [s] of the provisional windows that choose the window length:
+    :data:`PROVISIONAL_PERIODS` natural periods ``natural`` [s] long (120 s without one)."""
+    return _edges(t0, t1, 120.0 if natural is None else PROVISIONAL_PERIODS * natural)
 
 
 def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edges: np.ndarray,
-                        settings: DetectorSettings) -> list[float | None]:
+                        settings: DetectorSettings, lags: tuple[float, float] | None = None) -> list[float | None]:
     """Periods [s] of the provisional windows between ``edges`` that are mostly usable (nine
     tenths rotating and settled; the rest is left out) and swing at least as much as
     ``mild`` (``None`` where such a window shows no period). The arrays cover the samples
-    from ``edges[0]`` on; the last window takes the rest."""
+    from ``edges[0]`` on; the last window takes the rest. ``lags`` bound the period search
+    (:func:`period_lags`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     periods = []
@@ -329,37 +395,93 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
         if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
             continue
         if (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
-            periods.append(dominant_period(t[a:b][ok], x))
+            periods.append(dominant_period(t[a:b][ok], x, lags))
     return periods
 
 
-def window_length(periods: list[float | None], settings: DetectorSettings, natural: float) -> tuple[float, float | None]:
+#: A chosen window holds at least this many sample steps (it matters only where the
+#: natural period spans fewer than :data:`RESOLVE_SAMPLES` of them).
+WINDOW_MIN_SAMPLES = 12
+
+
+def window_length(periods: list[float | None], settings: DetectorSettings, natural: float,
+                  step: float = 0.0) -> tuple[float, float | None]:
     """Window length [s]: the configured one, else ``periods`` times the median of the
-    provisional windows' periods (the natural period when there is none); and that median."""
+    provisional windows' periods (the natural period when there is none), at least
+    :data:`WINDOW_MIN_SAMPLES` steps ``step`` [s]; and that median."""
     if settings.window_s is not None:
         return settings.window_s, None
     period = _median(periods)
-    return float(np.ceil(settings.periods * (period or natural))), period
+    return max(settings.periods * (period or natural), WINDOW_MIN_SAMPLES * step), period
+
+
+def resolves(natural: float, step: float) -> bool:
+    """Whether samples every ``step`` [s] resolve a first natural period ``natural`` [s]
+    (it spans at least :data:`RESOLVE_SAMPLES` steps)."""
+    return natural >= RESOLVE_SAMPLES * step
+
+
+def with_rotating_speed(settings: DetectorSettings, surface_speed: np.ndarray) -> DetectorSettings:
+    """The settings with an absolute ``rotating_speed`` [rad/s]: the configured one, else
+    ``rotating_share`` of the 90th percentile of ``|surface_speed|`` (finite samples; a
+    strided subsample of a long log will do)."""
+    if settings.rotating_speed is not None:
+        return settings
+    x = np.abs(surface_speed[np.isfinite(surface_speed)])
+    reference = float(np.percentile(x, ROTATING_PERCENTILE)) if x.size else 0.0
+    return replace(settings, rotating_speed=settings.rotating_share * reference)
+
+
+def short_window(settings: DetectorSettings, step: float, window: float) -> tuple[float | None, str | None]:
+    """The surface-only indices' block [s] (``short_window_s``, else rig practice's 3 s or
+    :data:`SHORT_SAMPLES` steps where that is longer), or ``None`` and why not: a block
+    must hold two steps at least and fit twice into a window."""
+    length = settings.short_window_s
+    if length is None:
+        length = max(SHORT_WINDOW, SHORT_SAMPLES * step)
+    if length < 2 * step:
+        return None, (f"the surface-only indices are unavailable: their {length:g} s blocks hold fewer than two "
+                      f"samples at {step:g} s steps")
+    if length > 0.5 * window:
+        return None, (f"the surface-only indices are unavailable: their {length:g} s blocks do not fit twice into "
+                      f"the {window:.4g} s windows")
+    return length, None
 
 
 def sample_masks(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
                  steady_std: float | None, settings: DetectorSettings) -> tuple[np.ndarray, np.ndarray]:
     """Per sample: settled (a known bit speed, not unsettled) and stopped (the rotary below
-    ``rotating_speed``; a missing sample is not a stop)."""
+    ``rotating_speed``, which must be resolved (:func:`with_rotating_speed`); a missing
+    sample is not a stop)."""
     with np.errstate(invalid="ignore"):
-        stopped = np.abs(surface_speed) < settings.rotating_speed
+        stopped = np.abs(surface_speed) <= (settings.rotating_speed or 0.0)
     if bit_speed_std is None:
         return np.isfinite(bit_speed), stopped
     reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
     return bit_speed_std <= UNSETTLED_STD * reference, stopped
 
 
+def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.ndarray,
+                free: bool = False) -> tuple[np.ndarray, bool]:
+    """Per sample, whether the string is winding up: rotating since the log start (unless
+    ``free``: the bit had broken free before these samples) or its last stop, and the bit
+    not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
+    is free after the last sample (to carry into the next samples of the same log)."""
+    with np.errstate(invalid="ignore"):
+        breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
+    count = np.cumsum(breaks)
+    since_stop = count - np.maximum.accumulate(np.where(stopped, count, 0))
+    before_stop = ~np.logical_or.accumulate(stopped) if stopped.size else stopped
+    is_free = (since_stop > 0) | (before_stop & free)
+    windup = ~stopped & ~is_free
+    return windup, bool(is_free[-1]) if is_free.size else free
+
+
 def check_lengths(window: float, settings: DetectorSettings, step: float) -> None:
-    """Refuse a window or short window shorter than two sample steps ``step`` [s]."""
-    for name, value in (("window", window), ("short window", settings.short_window_s)):
-        if not (np.isfinite(value) and value >= 2 * step):
-            raise ParameterError(f"the {name} of {value:g} s is impossible for this log (samples every {step:g} s); "
-                                 "give a finite length of at least two sample steps.")
+    """Refuse a window shorter than two sample steps ``step`` [s]."""
+    if not (np.isfinite(window) and window >= 2 * step):
+        raise ParameterError(f"the window of {window:g} s is impossible for this log (samples every {step:g} s); "
+                             "give a finite length of at least two sample steps.")
 
 
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
@@ -391,16 +513,21 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         predicted through and the window is classified.
     settings : DetectorSettings, optional
     """
-    settings = settings or DetectorSettings()
+    step = median_step(t) if t.size > 1 else 1.0
+    settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
     settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
-    periods = ([] if settings.window_s is not None else
-               provisional_periods(t, bit_speed, settled & ~stopped, provisional_edges(t[0], t[-1]), settings))
-    window, _ = window_length(periods, settings, natural_period_s)
-    check_lengths(window, settings, median_step(t) if t.size > 1 else 1.0)
+    windup, _ = windup_mask(bit_speed, surface_speed, stopped)
+    lags = period_lags(step, natural_period_s)
+    periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
+               provisional_periods(t, bit_speed, settled & ~stopped & ~windup,
+                                   provisional_edges(t[0], t[-1], natural_period_s), settings, lags))
+    window, _ = window_length(periods, settings, natural_period_s, step)
+    check_lengths(window, settings, step)
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
-                               _edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
-                               restart_gap=restart_gap, settings=settings)
-    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]))
+                               window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
+                               restart_gap=restart_gap, settings=settings, windup=windup, step=step,
+                               natural=natural_period_s)
+    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step)
 
 
 def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
@@ -409,65 +536,105 @@ def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
     return _edges(t0, t1, window)
 
 
+_UNCLASSIFIED = dict.fromkeys(("ssi", "period_s", "torque_period_s", "stick_fraction", "bit_speed_min", "bit_speed_mean",
+                               "bit_speed_max", "max_surface_ratio", "torque_index", "rpm_index"))
+
+
 def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray,
                      settled: np.ndarray, stopped: np.ndarray, edges: np.ndarray, *, origin: float,
                      gaps: list[tuple[float, float]], restart_gap: float,
-                     settings: DetectorSettings) -> list[dict[str, Any]]:
+                     settings: DetectorSettings, windup: np.ndarray | None = None, step: float | None = None,
+                     natural: float | None = None) -> list[dict[str, Any]]:
     """The windows between ``edges`` (keys as in docs/formats.md). The arrays cover the
     samples from ``edges[0]`` on (the last window takes the rest); the surface-only indices'
-    blocks are counted from ``origin``, the log start [s]."""
+    blocks are counted from ``origin``, the log start [s].
+
+    ``windup`` marks the samples of a wind-up (:func:`windup_mask`): left out of the
+    statistics, and a window more than half wound up is labelled ``windup``. ``step`` is
+    the log's median step [s] (default: of ``t``); where it does not resolve the first
+    natural period ``natural`` [s] (:func:`resolves`), the windows that would be classified
+    are ``unresolved`` and keep only their surface-only figures. ``settings.rotating_speed``
+    must be resolved (:func:`with_rotating_speed`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
-    blocks = settings.short_window_s
-    torque_blocks = _block_index(t, surface_torque, blocks, origin, float(edges[0]))
-    rpm_blocks = _block_index(t, surface_speed, blocks, origin, float(edges[0]))
-    stats = _window_stats(idx, bit_speed, surface_speed, settled, stopped, settings.stick_speed)
+    step = step if step is not None else (median_step(t) if t.size > 1 else 1.0)
+    resolved = natural is None or resolves(natural, step)
+    lags = period_lags(step, natural)
+    window = float(edges[1] - edges[0]) if edges.size > 2 else float(edges[-1] - edges[0])
+    blocks, _ = short_window(settings, step, window)
+    if blocks is not None:
+        torque_blocks = _block_index(t, surface_torque, blocks, origin, float(edges[0]))
+        rpm_blocks = _block_index(t, surface_speed, blocks, origin, float(edges[0]))
+    windup = np.zeros(t.size, bool) if windup is None else windup
+    usable = settled & ~windup
+    stats = _window_stats(idx, bit_speed, surface_speed, usable, stopped, settings)
+    wound = np.add.reduceat(windup.astype(np.int64), np.minimum(idx[:-1], max(t.size - 1, 0))) if t.size else idx[:-1]
     windows: list[dict[str, Any]] = []
     for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
         w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
         n, n_ok = b - a, stats["settled"][i]
         gap_time = _overlaps(float(ta), float(tb), gaps)
         long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
+        surface_only = {
+            "torque_period_s": dominant_period(t[a:b], surface_torque[a:b], lags),
+            "torque_index": None if blocks is None else _median_in(*torque_blocks, ta, tb, blocks),
+            "rpm_index": None if blocks is None else _median_in(*rpm_blocks, ta, tb, blocks),
+        } if n >= 2 else {}
         if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
             w["severity"] = "gap"
         elif stats["stopped"][i] > 0.1 * n:
             w["severity"] = "stopped"
+        elif wound[i] > 0.5 * n:
+            w["severity"] = "windup"
         elif n_ok < 0.5 * n:
             w["severity"] = "unsettled"
+        elif not resolved:
+            w.update(_UNCLASSIFIED, severity="unresolved", **surface_only)
         else:
             mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
             ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
             if n_ok == n:
                 ts, bit = t[a:b], bit_speed[a:b]
             else:
-                ok = settled[a:b]
+                ok = usable[a:b]
                 ts, bit = t[a:b][ok], bit_speed[a:b][ok]
             surface_mean = stats["surface_mean"][i]
+            severity = severity_of(ssi, settings.thresholds)
             w.update(
-                severity=severity_of(ssi, settings.thresholds), ssi=ssi,
-                period_s=dominant_period(ts, bit),
-                torque_period_s=dominant_period(t[a:b], surface_torque[a:b]),
+                severity=severity, ssi=ssi,
+                period_s=None if severity == "none" else dominant_period(ts, bit, lags),  # no oscillation, no period
                 stick_fraction=float(stats["stuck"][i] / n_ok),
                 bit_speed_min=float(lo), bit_speed_mean=float(mean), bit_speed_max=float(hi),
                 max_surface_ratio=float(hi / surface_mean) if surface_mean > 0 else None,
-                torque_index=_median_in(*torque_blocks, ta, tb, blocks),
-                rpm_index=_median_in(*rpm_blocks, ta, tb, blocks),
+                **surface_only,
             )
-        if w["severity"] not in SEVERITIES:
-            w.update(ssi=None, period_s=None, torque_period_s=None, stick_fraction=None, bit_speed_min=None,
-                     bit_speed_mean=None, bit_speed_max=None, max_surface_ratio=None, torque_index=None,
-                     rpm_index=None)
-        windows.append(w)
+        if w["severity"] not in (*SEVERITIES, "unresolved"):
+            w.update(_UNCLASSIFIED)
+        windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", *_UNCLASSIFIED)})
     return windows
 
 
+def weighted_median(values: list[float], weights: list[float]) -> float | None:
+    """The lower weighted median: the smallest value whose share of the total weight, with
+    every smaller value's, reaches one half."""
+    if not values:
+        return None
+    order = np.argsort(values, kind="stable")
+    v, w = np.asarray(values, float)[order], np.asarray(weights, float)[order]
+    cum = np.cumsum(w)
+    return float(v[int(np.searchsorted(cum, 0.5 * cum[-1] - 1e-12 * abs(cum[-1])))])
+
+
 def summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
-               duration: float) -> Detection:
+              duration: float, step: float | None = None) -> Detection:
+    """The :class:`Detection` of classified ``windows``: overall figures (the severity of
+    the time-weighted median SSI), label shares, events, and the notes on what the log
+    cannot show at samples every ``step`` [s]."""
     classified = [w for w in windows if w["severity"] in SEVERITIES]
     lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
     oscillating = [w for w in classified if w["severity"] != "none"]
     if classified:
-        ssi = float(np.median([w["ssi"] for w in classified]))
+        ssi = weighted_median([w["ssi"] for w in classified], list(lengths))
         stick = float(np.sum(lengths * [w["stick_fraction"] for w in classified]) / lengths.sum())
         worst = max((w["severity"] for w in classified), key=SEVERITIES.index)
         overall = {"severity": severity_of(ssi, settings.thresholds), "worst": worst, "ssi": ssi,
@@ -491,9 +658,19 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float, sett
                 "windows": len(run),
             })
         run = []
+    notes = []
+    if step is not None:
+        if not resolves(natural, step):
+            notes.append(f"samples every {step:g} s cannot resolve the string's first natural period of {natural:.3g} s "
+                         f"(it needs {RESOLVE_SAMPLES:g} samples a period, a step of {natural / RESOLVE_SAMPLES:.3g} s "
+                         "or less): the windows are unresolved, and only the surface-only indices are given")
+        _, why = short_window(settings, step, window)
+        if why is not None:
+            notes.append(why)
     return Detection(
         windows=windows, window_s=window,
         period_s=_median([w["period_s"] for w in oscillating]),
         torque_period_s=_median([w["torque_period_s"] for w in oscillating]),
         natural_period_s=natural, overall=overall, severity_fraction=share, events=events, settings=settings,
+        notes=notes,
     )

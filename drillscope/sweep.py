@@ -61,7 +61,7 @@ import numpy as np
 
 from . import __version__
 from .controllers import LQG, PI
-from .detect import SEVERITIES, DetectorSettings, dominant_period, natural_period, severity_of
+from .detect import SEVERITIES, DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from .errors import FormatError, ScenarioError
 from .integrate import initial_state
 from .outputs import atomic_folder, check_folder
@@ -457,7 +457,7 @@ def classify_bit_speed(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.n
         "severity": severity,
         "ssi": ssi,
         "period_s": dominant_period(np.asarray(t, dtype=float), x) if severity != "none" else None,
-        "stick_fraction": float(np.mean(x < settings.stick_speed)),
+        "stick_fraction": float(np.mean(x < stick_speed(settings, surface if surface > 0 else mean))),
         "bit_speed_min": lo,
         "bit_speed_mean": mean,
         "bit_speed_max": hi,
@@ -550,6 +550,7 @@ class SweepResult:
             "severity_count": self.severity_count(),
             "thresholds": dict(zip(SEVERITIES[1:], self.settings.thresholds)),
             "stick_speed": self.settings.stick_speed,
+            "stick_share": self.settings.stick_share,
             "natural_period_s": self.natural_period_s,
             "elapsed_s": self.elapsed_s,
             "workers": self.workers,

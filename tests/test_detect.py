@@ -77,6 +77,7 @@ def test_default_window_is_three_periods():
     t = np.arange(0, 600, 0.1)
     bit = np.maximum(0.0, 25 * np.sin(2 * np.pi * t / 12.0))
     det = detect(t, bit, np.full(t.size, 11.6), np.full(t.size, 3e4), natural_period_s=13.6)
-    assert det.window_s == 36.0  # ceil(3 × 12 s)
+    # three periods as computed, not rounded (the parabola's peak is within 0.5 % of 12 s)
+    assert det.window_s == pytest.approx(36.0, rel=0.005)
     smooth = detect(t, np.full(t.size, 11.6), np.full(t.size, 11.6), np.full(t.size, 3e4), natural_period_s=13.6)
-    assert smooth.window_s == 41.0 and smooth.events == []  # nothing oscillates: three natural periods
+    assert smooth.window_s == pytest.approx(3 * 13.6) and smooth.events == []  # nothing oscillates: three natural periods

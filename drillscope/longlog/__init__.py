@@ -36,8 +36,9 @@ import numpy as np
 from .. import qc
 from ..analysis import depth_role, document, source_entry, table, table_writer, window_depths
 from ..chunks import ChunkedLog
-from ..detect import (DetectorSettings, check_lengths, classify_windows, natural_period, provisional_edges,
-                      provisional_periods, sample_masks, summarise, window_edges, window_length)
+from ..detect import (DetectorSettings, check_lengths, classify_windows, natural_period, period_lags, provisional_edges,
+                      provisional_periods, resolves, sample_masks, summarise, window_edges, window_length, windup_mask,
+                      with_rotating_speed)
 from ..errors import FormatError
 from ..estimation import RESTART_GAP, Estimates, count_warnings, estimate
 from ..log import Log
@@ -88,6 +89,11 @@ class _Settings:
     depth: str | None
 
     @property
+    def natural(self) -> float:
+        """The string's first natural period [s]."""
+        return natural_period(self.string)
+
+    @property
     def measured(self) -> list[str]:
         return [r for r in ("surface_speed", "surface_angle") if r in self.log]
 
@@ -107,6 +113,7 @@ class _Estimation:
         self.spill.mkdir()
         self.writer = table_writer(folder / f"estimates.{table_format}", table_format)
         self.buffer = Buffer()
+        self.free = False  # the bit broke free before this chunk (detect.windup_mask)
         self.held = math.nan  # the last finite torque before the buffer's samples
         self.gaps: list[tuple[float, float]] = []
         self.blind: list[tuple[float, float]] = []
@@ -185,11 +192,13 @@ class _Estimation:
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
         np.savez(self.spill / f"{k:06d}.npz", **det)
-        if s.detector.window_s is None:
+        if s.detector.window_s is None and resolves(s.natural, s.step):
             settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
                                             self.settings.steady_bit_speed_std, s.detector)
+            windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free)
             edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
-            self.periods.extend(provisional_periods(det["time"], det["bit"], settled & ~stopped, edges, s.detector))
+            self.periods.extend(provisional_periods(det["time"], det["bit"], settled & ~stopped & ~windup, edges,
+                                                    s.detector, period_lags(s.step, s.natural)))
 
 
 def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | None = None,
@@ -238,9 +247,11 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     if not math.isfinite(overlap):
         raise FormatError(f"{where}: the estimator does not settle for this string and log; analyze it whole "
                           "(--chunk off).")
-    bounds, per = chunk_bounds(scan.t_last, chunk_s)
-    s = _Settings(log, string, model, smoother, levels, detector or DetectorSettings(), step, restart_gap, overlap,
-                  bounds, per, provisional_edges(0.0, scan.t_last), scan.backwards(),
+    natural = natural_period(string)
+    bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
+    s = _Settings(log, string, model, smoother, levels,
+                  with_rotating_speed(detector or DetectorSettings(), scan.direction.values()), step, restart_gap,
+                  overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
                   use_downhole and "downhole_speed" in log, depth_role(log))
     second = _Estimation(s, folder, table_format, recording)
     spikes = second.run(log, scan.spike_limits())
@@ -250,11 +261,10 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     est_settings = replace(second.settings, noise={
         "speed": levels.speed, "torque": levels.torque, "angle": levels.angle,
         "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
-    natural = natural_period(string)
-    window, _ = window_length(second.periods, s.detector, natural)
+    window, _ = window_length(second.periods, s.detector, natural, step)
     check_lengths(window, s.detector, step)
     windows, depths = _detect(second.spill, window_edges(0.0, scan.t_last, window), sorted([*second.gaps, *second.blind]),
-                              restart_gap, s.detector, est_settings.steady_bit_speed_std, s.measured_bit)
+                              restart_gap, s.detector, est_settings.steady_bit_speed_std, s.measured_bit, step, natural)
     shutil.rmtree(second.spill)
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
@@ -265,7 +275,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                   *count_warnings(second.totals, len(second.blind), restart_gap)],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
-        detection=summarise(windows, window, natural, s.detector, scan.t_last),
+        detection=summarise(windows, window, natural, s.detector, scan.t_last, step),
         bit_speed_source="downhole_speed" if s.measured_bit else "estimate",
         depth=None if s.depth is None else (s.depth, depths))
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
@@ -312,13 +322,16 @@ def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:
 
 
 def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], restart_gap: float,
-            settings: DetectorSettings, steady_std: float, measured_bit: bool) -> tuple[list[dict[str, Any]], list[float]]:
+            settings: DetectorSettings, steady_std: float, measured_bit: bool, step: float,
+            natural: float) -> tuple[list[dict[str, Any]], list[float]]:
     """The windows between ``edges`` from the spilled detector inputs, a batch of whole
-    windows at a time; and each window's median depth (when spilled)."""
+    windows at a time; and each window's median depth (when spilled). The wind-up state
+    is carried from batch to batch."""
     windows: list[dict[str, Any]] = []
     depths: list[float] = []
     buffer = Buffer()
     i = 0  # first window not yet classified
+    free = [False]  # the bit broke free before the batch
 
     def batch(j: int, last: bool) -> None:
         cols = buffer.columns()
@@ -326,8 +339,10 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
         part = {name: v[:end] for name, v in cols.items()}
         settled, stopped = sample_masks(part["bit"], part["surface"], None if measured_bit else part["std"],
                                         steady_std, settings)
+        windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0])
         found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
-                                 edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings)
+                                 edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
+                                 windup=windup, step=step, natural=natural)
         windows.extend(found)
         if "depth" in part:
             depths.extend(window_depths(part["time"], part["depth"], found))

@@ -77,10 +77,11 @@ class Buffer:
             self.parts = [self.merged]
 
 
-def chunk_bounds(t_last: float, chunk_s: float) -> tuple[np.ndarray, int]:
-    """Chunk boundaries [s] on the provisional-window grid, every ``chunk_s`` seconds (a
-    whole number of provisional windows), and that number."""
-    prov = provisional_edges(0.0, t_last)
+def chunk_bounds(t_last: float, chunk_s: float, natural: float | None = None) -> tuple[np.ndarray, int]:
+    """Chunk boundaries [s] on the provisional-window grid of a string of first natural
+    period ``natural`` [s] (detect.provisional_edges), every ``chunk_s`` seconds (a whole
+    number of provisional windows), and that number."""
+    prov = provisional_edges(0.0, t_last, natural)
     per = max(1, int(round(chunk_s / (prov[1] - prov[0] if prov.size > 2 else chunk_s))))
     return np.append(prov[:-1:per], prov[-1]), per
 

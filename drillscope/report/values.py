@@ -29,9 +29,11 @@ COLOURS: dict[str, str] = {
     "stopped": "#8f969e",
     "gap": "#d5d9de",
     "unsettled": "#aebccb",
+    "windup": "#9fb8a4",
+    "unresolved": "#c9c2d6",
 }
 _UNKNOWN_COLOUR = "#eeeeee"
-_DARK_TEXT = {"mild", "moderate", "gap", "unsettled"}  # labels whose colour takes dark text
+_DARK_TEXT = {"mild", "moderate", "gap", "unsettled", "windup", "unresolved"}  # labels whose colour takes dark text
 _STICK_SLIP = SEVERITIES[2:]  # moderate or worse: what makes an event
 
 
