@@ -23,6 +23,7 @@ from .detect import Detection, DetectorSettings, detect, natural_period
 from .errors import FormatError
 from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
 from .log import Log
+from .modelfit import fit_statistics, model_fit, std_scale
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
 from .scenario import Noise
@@ -43,6 +44,7 @@ class Analysis:
     detection: Detection
     string_source: str
     bit_speed_source: str = "estimate"
+    model_fit: dict[str, Any] | None = None
 
 
 def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
@@ -51,7 +53,9 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     """Estimate and detect.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
-    ``use_downhole``), else the estimated bit speed. A string that turns backwards (negative
+    ``use_downhole``), else the estimated bit speed; where that estimate's model does not
+    fit the log (drillscope.modelfit), the surface torque's periods choose the window
+    length, and the estimates' standard deviations are widened (:func:`widen`). A string that turns backwards (negative
     median surface speed) is classified with every sign flipped.
     """
     string = string or PAPER_STRING
@@ -62,12 +66,26 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     surface, torque = est["surface_speed"], est["surface_torque"]
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
+    misfit = not measured and est.innovations.size and fit_statistics(est.innovations, est.settings.measured)["consistent"] is False
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector)
-    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
+                 settings=detector, period_source="surface_torque" if misfit else "bit_speed")
+    fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows) if est.innovations.size else None
+    if fit is not None:
+        fit["std_scale"] = widen(est, std_scale(fit))
+    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", fit)
+
+
+def widen(est: Estimates, factor: float) -> float:
+    """Multiply the estimates' standard deviations by ``factor`` (drillscope.modelfit.std_scale);
+    return it."""
+    if factor != 1.0:
+        for name in COLUMNS:
+            if name.endswith("_std"):
+                est.columns[name] *= factor
+    return factor
 
 
 #: Surface-speed samples whose median tells the turning direction, at most.
@@ -130,10 +148,15 @@ def source_entry(log: Any) -> dict[str, Any]:
 def document(*, source: dict[str, Any], samples: int, duration: float, warnings: list[str], history: list[str],
              gaps: list[tuple[float, float]], rotating: list[tuple[float, float]], settings: EstimatorSettings,
              counts: dict[str, int], string_source: str, detection: Detection, bit_speed_source: str,
-             depth: tuple[str, list[float]] | None) -> dict[str, Any]:
+             depth: tuple[str, list[float]] | None, fit: dict[str, Any] | None = None) -> dict[str, Any]:
     """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)
     from its parts: ``warnings`` are the reader's and the estimator's, ``history`` the
-    reader's, ``depth`` the depth channel's role and each window's depth."""
+    reader's, ``depth`` the depth channel's role and each window's depth, ``fit`` the
+    model-fit check (drillscope.modelfit.model_fit, with ``std_scale``).
+
+    Where the fit is inconsistent and the bit speed is the estimate's, the overall classes
+    and the events are withheld (moved to ``withheld``), ``overall.withheld`` says why, and
+    the sentence leads the warnings."""
     det = detection
     step = settings.median_step
     doc = {
@@ -161,10 +184,41 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "rotating": [list(r) for r in rotating],
         "windows": det.windows,
     }
+    doc["overall"] = {**det.overall, "surface_indices": surface_indices(det.windows)}
+    if fit is not None:
+        doc["model_fit"] = {k: v for k, v in fit.items() if k != "windows"}
+        doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"], "consistent": f["consistent"]}}
+                          for w, f in zip(doc["windows"], fit["windows"])]
+        if fit["consistent"] is False and bit_speed_source == "estimate":
+            reason = misfit_sentence(fit)
+            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"]}
+            doc["overall"] = {**dict.fromkeys(det.overall), "withheld": reason,
+                              "surface_indices": doc["overall"]["surface_indices"]}
+            doc["events"] = []
+            doc["warnings"] = [reason, *doc["warnings"]]
     if depth is not None:
         doc["depth_source"] = depth[0]
-        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(det.windows, depth[1])]
+        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(doc["windows"], depth[1])]
     return _clean(doc)
+
+
+def misfit_sentence(fit: dict[str, Any]) -> str:
+    """Why the estimate's classes are withheld: the model-fit figures, as one sentence."""
+    coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
+    return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
+            f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
+            f"bands widened {fit.get('std_scale', 1.0):.3g} times; rely on the surface-only indices, or give the "
+            "string with --string.")
+
+
+def surface_indices(windows: list[dict[str, Any]]) -> dict[str, float | None]:
+    """Medians over the windows of the surface-only figures: ``torque_index``, ``rpm_index``
+    [-] and ``torque_period_s`` [s]."""
+    out = {}
+    for key in ("torque_index", "rpm_index", "torque_period_s"):
+        v = [w[key] for w in windows if w.get(key) is not None]
+        out[key] = float(np.median(v)) if v else None
+    return out
 
 
 def summary(analysis: Analysis) -> dict[str, Any]:
@@ -177,7 +231,7 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
         settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
-        depth=None if role is None else (role, window_depths(t, log[role], det.windows)))
+        depth=None if role is None else (role, window_depths(t, log[role], det.windows)), fit=analysis.model_fit)
 
 
 def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]

@@ -385,7 +385,7 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
     table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
-    table.add_row("windows", f"{len(doc['windows'])} of {num(doc['detector']['window_s'], 'g', ' s')}")
+    table.add_row("windows", f"{len(doc['windows'])} of {num(doc['detector']['window_s'], '.4g', ' s')}")
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))

@@ -380,12 +380,13 @@ def provisional_edges(t0: float, t1: float, natural: float | None = None) -> np.
 
 
 def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edges: np.ndarray,
-                        settings: DetectorSettings, lags: tuple[float, float] | None = None) -> list[float | None]:
+                        settings: DetectorSettings, lags: tuple[float, float] | None = None,
+                        swing: bool = True) -> list[float | None]:
     """Periods [s] of the provisional windows between ``edges`` that are mostly usable (nine
     tenths rotating and settled; the rest is left out) and swing at least as much as
-    ``mild`` (``None`` where such a window shows no period). The arrays cover the samples
-    from ``edges[0]`` on; the last window takes the rest. ``lags`` bound the period search
-    (:func:`period_lags`)."""
+    ``mild`` (unless not ``swing``: a surface torque's periods) (``None`` where such a
+    window shows no period). The arrays cover the samples from ``edges[0]`` on; the last
+    window takes the rest. ``lags`` bound the period search (:func:`period_lags`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     periods = []
@@ -394,7 +395,7 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
         x = bit[a:b][ok]
         if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
             continue
-        if (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
+        if not swing or (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
             periods.append(dominant_period(t[a:b][ok], x, lags))
     return periods
 
@@ -487,7 +488,8 @@ def check_lengths(window: float, settings: DetectorSettings, step: float) -> Non
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
-           restart_gap: float = 5.0, settings: DetectorSettings | None = None) -> Detection:
+           restart_gap: float = 5.0, settings: DetectorSettings | None = None,
+           period_source: str = "bit_speed") -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -512,6 +514,10 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         gaps add up to more than a tenth of it, is labelled ``gap``; shorter gaps were
         predicted through and the window is classified.
     settings : DetectorSettings, optional
+    period_source : str
+        ``bit_speed``, or ``surface_torque`` where the bit speed cannot be trusted (an
+        estimate whose model does not fit the log): whose provisional periods choose the
+        window length.
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
@@ -519,8 +525,9 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     windup, _ = windup_mask(bit_speed, surface_speed, stopped)
     lags = period_lags(step, natural_period_s)
     periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
-               provisional_periods(t, bit_speed, settled & ~stopped & ~windup,
-                                   provisional_edges(t[0], t[-1], natural_period_s), settings, lags))
+               provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,
+                                   settled & ~stopped & ~windup, provisional_edges(t[0], t[-1], natural_period_s),
+                                   settings, lags, swing=period_source != "surface_torque"))
     window, _ = window_length(periods, settings, natural_period_s, step)
     check_lengths(window, settings, step)
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,

@@ -146,6 +146,9 @@ class Estimates:
         Samples whose covariance was propagated (the filter not at its steady state).
     irregular : ndarray of int64
         Samples reached by a step other than the median one (and not a restart).
+    innovations : ndarray, shape (len(settings.measured), N)
+        The causal filter's normalised innovations (drillscope.kalman.FilterResult), NaN
+        where a measurement is missing; drillscope.modelfit tests the model with them.
     """
 
     columns: dict[str, np.ndarray]
@@ -156,6 +159,7 @@ class Estimates:
     starts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     propagated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    innovations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     units = COLUMNS
 
@@ -463,7 +467,7 @@ def estimate(
     )
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
-                     propagated, irregular)
+                     propagated, irregular, filtered.normalized)
 
 
 def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) -> list[str]:

@@ -207,9 +207,11 @@ def _forward_steady(k, y, u, classes, AT, B, idx, K, hcols, hw, hn, x, xp, hf, n
 
 
 @njit
-def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, tol, hf, vf, nu):  # type: ignore[no-untyped-def]
-    """Filter into ``hf``, ``vf`` (nh, N) and ``nu`` (m, N, zeros), allocated by numpy (which
-    asks for transparent huge pages: far fewer page faults on first touch)."""
+def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, tol, hf, vf, nu, z):  # type: ignore[no-untyped-def]
+    """Filter into ``hf``, ``vf`` (nh, N), ``nu`` (m, N, zeros) and ``z`` (m, N, NaN: the
+    normalised sequential innovations of the samples whose covariance is propagated),
+    allocated by numpy (which asks for transparent huge pages: far fewer page faults on
+    first touch)."""
     N, m = y.shape
     n = X0.shape[1]
     nh = H.shape[0]
@@ -286,6 +288,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
                 q = idx[r]
                 s = P[q, q] + R[r]
                 innov = y[k, r] - x[q]
+                z[r, k] = innov / np.sqrt(s)
                 for i in range(n):
                     kv[i] = P[i, q] / s
                     x[i] += kv[i] * innov
@@ -453,6 +456,10 @@ class FilterResult:
         Filtered means and variances of the rows of ``H``.
     innovation : ndarray, shape (m, N)
         Measurement minus predicted measurement (0 where missing).
+    normalized : ndarray, shape (m, N)
+        The sequential innovations, each over its standard deviation (NaN where missing):
+        independent standard normal variables where the model is right (the Cholesky
+        factor of the innovation covariance whitens ``innovation``).
     slot : ndarray of int64, shape (N,)
         Index into the stores for samples whose covariance was propagated, ``-1`` where the
         filter ran at its steady state.
@@ -463,6 +470,7 @@ class FilterResult:
     mean: np.ndarray
     var: np.ndarray
     innovation: np.ndarray
+    normalized: np.ndarray
     slot: np.ndarray
     covariance: np.ndarray
     update: np.ndarray
@@ -502,13 +510,19 @@ def kalman_filter(y: np.ndarray, u: np.ndarray, classes: np.ndarray, disc: Discr
     H = np.ascontiguousarray(H, dtype=np.float64)
     y = np.ascontiguousarray(y, dtype=np.float64)
     mean, var, innovation = np.empty((H.shape[0], y.shape[0])), np.empty((H.shape[0], y.shape[0])), np.zeros(y.shape[::-1])
+    normalized = np.full(y.shape[::-1], np.nan)
+    idx = np.asarray(idx, dtype=np.int64)
     out = _forward(y, np.ascontiguousarray(u, dtype=np.float64), classes, disc.Ad, disc.Bd, disc.Qd,
-                   np.asarray(idx, dtype=np.int64), np.asarray(R, dtype=np.float64), X0, P0, steady.K, steady.Pp,
-                   steady.Pf, H, STEADY_TOL, mean, var, innovation)
-    result = FilterResult(mean, var, innovation, *out)
+                   idx, np.asarray(R, dtype=np.float64), X0, P0, steady.K, steady.Pp,
+                   steady.Pf, H, STEADY_TOL, mean, var, innovation, normalized)
+    result = FilterResult(mean, var, innovation, normalized, *out)
+    # the steady samples' innovations (prior covariance Pp): whitened by the Cholesky factor
+    # of their covariance, which is what the sequential updates do
+    at_steady = result.slot < 0
+    S = steady.Pp[np.ix_(idx, idx)] + np.diag(R)
+    normalized[:, at_steady] = np.linalg.solve(np.linalg.cholesky(S), innovation[:, at_steady])
     if variances:
         steady_var = np.einsum("ai,ij,aj->a", H, steady.Pf, H)
-        at_steady = result.slot < 0
         result.var[:, at_steady] = steady_var[:, None]
     return result
 
