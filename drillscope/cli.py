@@ -375,9 +375,18 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
         return "—" if x is None else str(x)
 
     o = doc["overall"]
+    console = Console(stderr=False)
+    for sentence in [o.get("withheld"), *(f"{n}." for n in doc["detector"].get("notes", []))]:
+        if sentence:  # what the log cannot show comes first
+            console.print(f"[bold]{sentence}[/bold]", highlight=False)
     table = Table(title=f"{doc['source']['path']}: {doc['samples']} samples, {doc['duration_s']:.6g} s", title_justify="left")
     table.add_column("overall")
     table.add_column("value", justify="right")
+    surface = o.get("surface_indices") or {}
+    if o.get("withheld"):
+        table.add_row("model fit", f"inconsistent (NIS {num(doc['model_fit']['nis'], '.3g')})")
+        table.add_row("torque index (surface)", num(surface.get("torque_index"), ".2f"))
+        table.add_row("speed index (surface)", num(surface.get("rpm_index"), ".2f"))
     table.add_row("severity (median window)", word(o["severity"]))
     table.add_row("worst window", word(o["worst"]))
     table.add_row("SSI", num(o["ssi"], ".2f"))
@@ -390,7 +399,6 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))
     table.add_row("warnings", str(len(doc["warnings"])))
-    console = Console(stderr=False)
     console.print(table)
     for e in doc["events"][:10]:
         console.print(f"  event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}")

@@ -90,6 +90,14 @@ def _verdict(doc: Mapping[str, Any]) -> str:
     overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
     severity, worst = overall.get("severity"), overall.get("worst")
     duration = _duration(doc.get("duration_s"))
+    surface = overall.get("surface_indices") if isinstance(overall.get("surface_indices"), Mapping) else {}
+    indices = (f"Surface-only indices (median window): torque {_num(surface.get('torque_index'), '.2f')}, "
+               f"speed {_num(surface.get('rpm_index'), '.2f')}, torque period {_num(surface.get('torque_period_s'), '.3g')} s.")
+    if overall.get("withheld"):  # the model does not fit: say so first, the surface indices lead
+        return f"<b>The string model does not fit this log.</b> {_e(str(overall['withheld']))} {indices}"
+    notes = _list(_get(doc, "detector", "notes"))
+    if severity is None and notes:
+        return f"No window of this {duration} log is classified: {_e(str(notes[0]))}. {indices}"
     if severity is None:
         return (f"No window of this {duration} log could be classified (the rotary stopped, the log has gaps, "
                 "or the estimate never settled).")
@@ -98,6 +106,9 @@ def _verdict(doc: Mapping[str, Any]) -> str:
     start = _start(doc)
     head = f"<b>{_e(str(severity).capitalize())}</b> overall (median window SSI {_num(overall.get('ssi'), '.2f')}), " \
            f"worst window <b>{_e(worst)}</b>"
+    windup = _share(doc, ("windup",))
+    if windup:
+        head += f" after the wind-up before the bit first broke free ({_pct(windup)} of the log, not classified)"
     if not events:
         tail = f"no stick-slip event; moderate or worse during {_pct(share)} of the {duration} log."
         return f"{head}: {tail}"
