@@ -12,6 +12,11 @@ For a step ``h`` [s] with the input held over the step (zero-order hold),
   of the average of the continuous noise over one sample), used for the paper's weights;
   sensor noise measured on the log is already a per-sample variance.
 
+A step long against the model's fastest dynamics (``‖A‖₁·h`` above :data:`MAX_NORM_STEP`,
+e.g. a short, stiff string sampled every second) is discretised at ``h / 2ʲ`` and doubled
+``j`` times (``A_{2h} = A_h²``, ``B_{2h} = A_h B_h + B_h``, ``Q_{2h} = A_h Q_h A_hᵀ + Q_h``,
+exact): Van Loan's exponential of ``−A·h`` would overflow.
+
 Non-uniform sampling: each step is rounded to :data:`STEP_RESOLUTION` of the median step
 and every distinct rounded step is discretised once. The timing error this leaves is at
 most half that resolution (0.05 % of a step).
@@ -26,10 +31,12 @@ import numpy as np
 from ._numba import njit
 from .strided import median_step
 
-__all__ = ["Discrete", "discretize", "step_classes", "STEP_RESOLUTION"]
+__all__ = ["Discrete", "discretize", "step_classes", "STEP_RESOLUTION", "MAX_NORM_STEP"]
 
 #: Steps are rounded to this fraction of the median step before discretisation.
 STEP_RESOLUTION = 1e-3
+#: Largest ``‖A‖₁·h`` discretised in one exponential; longer steps are doubled up to.
+MAX_NORM_STEP = 8.0
 
 
 @dataclass(frozen=True)
@@ -67,16 +74,26 @@ def discretize(A: np.ndarray, B: np.ndarray, Qc: np.ndarray, steps: np.ndarray, 
 
     steps = np.atleast_1d(np.asarray(steps, dtype=np.float64))
     n = A.shape[0]
+    norm = float(np.abs(A).sum(axis=0).max())
+    doublings = np.maximum(0, np.ceil(np.log2(np.maximum(norm * steps, 1e-300) / MAX_NORM_STEP))).astype(int)
+    sub = steps / 2.0 ** doublings
     # Van Loan: expm([[-A, Qc], [0, Aᵀ]]·h) = [[., F12], [0, F22]], Qd = F22ᵀ F12
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n], M[:n, n:], M[n:, n:] = -A, Qc, A.T
-    E_noise = expm(steps[:, None, None] * M[None])
+    E_noise = expm(sub[:, None, None] * M[None])
     H = np.zeros((n + 1, n + 1))
     H[:n, :n], H[:n, n:] = A, B
-    E_hold = expm(steps[:, None, None] * H[None])
+    E_hold = expm(sub[:, None, None] * H[None])
     Ad = E_hold[:, :n, :n]
     Bd = E_hold[:, :n, n]
     Qd = np.einsum("kji,kjl->kil", E_noise[:, n:, n:], E_noise[:, :n, n:])
+    for _ in range(int(doublings.max(initial=0))):
+        more = doublings > 0
+        a = Ad[more]
+        Qd[more] = a @ Qd[more] @ np.swapaxes(a, 1, 2) + Qd[more]
+        Bd[more] = np.einsum("kij,kj->ki", a, Bd[more]) + Bd[more]
+        Ad[more] = a @ a
+        doublings = doublings - more
     Qd = 0.5 * (Qd + np.swapaxes(Qd, 1, 2)) + input_std**2 * Bd[:, :, None] * Bd[:, None, :]
     return Discrete(steps, np.ascontiguousarray(Ad), np.ascontiguousarray(Bd), np.ascontiguousarray(Qd))
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from ._numba import njit
 from .discretize import Discrete
+from .errors import ParameterError
 
 __all__ = ["Steady", "steady_state", "FilterResult", "kalman_filter", "rts_smoother", "STEADY_TOL"]
 
@@ -71,7 +72,14 @@ def steady_state(Ad: np.ndarray, Qd: np.ndarray, idx: np.ndarray, R: np.ndarray)
 
     n = Ad.shape[0]
     C = np.eye(n)[idx]
-    Pp = solve_discrete_are(Ad.T, C.T, Qd, np.diag(R))
+    try:
+        if not (np.isfinite(Ad).all() and np.isfinite(Qd).all()):
+            raise ValueError("non-finite model")
+        Pp = solve_discrete_are(Ad.T, C.T, Qd, np.diag(R))
+    except (np.linalg.LinAlgError, ValueError) as error:
+        raise ParameterError("the estimator's steady state (the discrete Riccati equation) has no solution for this "
+                             f"string at this log's sample step ({error}); check the string's stiffnesses and "
+                             "inertias, or give the measured sensor noise with --speed-noise and --torque-noise.") from None
     for _ in range(200):
         Pf, K = _update_all(0.5 * (Pp + Pp.T), idx, R)
         new = Ad @ Pf @ Ad.T + Qd
