@@ -26,7 +26,7 @@ from .log import Log
 from .modelfit import fit_statistics, model_fit, std_scale
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
-from .scenario import Noise
+from .noise import Noise
 from .strided import stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]

@@ -189,7 +189,8 @@ def simulate_sweep(
     from .detect import load_detector_settings
     from .errors import ScenarioError
     from .params import load_string
-    from .sweep import check_sweep_folder, load_sweep, run_sweep, write_sweep
+    from .sweep import load_sweep
+    from .sweeprun import check_sweep_folder, run_sweep, write_sweep
 
     for name, value in (("duration", duration), ("rate", rate)):
         if value is not None and not (0 < value < 1e9):
@@ -445,7 +446,7 @@ def analyze(
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
     from .params import load_string
-    from .scenario import Noise
+    from .noise import Noise
     from .viewer import preflight
 
     if table_format not in TABLE_FORMATS:
