@@ -19,7 +19,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import __version__
-from .detect import Detection, DetectorSettings, detect, natural_period
+from .detect import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from .errors import FormatError
 from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
 from .log import Log
@@ -55,8 +55,10 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed; where that estimate's model does not
     fit the log (drillscope.modelfit), the surface torque's periods choose the window
-    length, and the estimates' standard deviations are widened (:func:`widen`). A string that turns backwards (negative
-    median surface speed) is classified with every sign flipped.
+    length. ``model_fit`` holds the fit's figures and ``std_scale``, the factor by which the
+    estimates' standard deviations fall short (drillscope.modelfit.std_scale). A string
+    that turns backwards (negative median surface speed) is classified with every sign
+    flipped.
     """
     string = string or PAPER_STRING
     est = estimate(log, string, model, smoother=smoother, noise=noise)
@@ -66,30 +68,42 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     surface, torque = est["surface_speed"], est["surface_torque"]
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
-    misfit = not measured and est.innovations.size and fit_statistics(est.innovations, est.settings.measured)["consistent"] is False
+    fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
+    detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector, period_source="surface_torque" if misfit else "bit_speed")
-    fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows) if est.innovations.size else None
+                 settings=detector, period_source=period_source(fit, measured))
     if fit is not None:
-        fit["std_scale"] = widen(est, std_scale(fit))
+        fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
+        fit["std_scale"] = std_scale(fit)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", fit)
 
 
-def widen(est: Estimates, factor: float) -> float:
-    """Multiply the estimates' standard deviations by ``factor`` (drillscope.modelfit.std_scale);
-    return it."""
-    if factor != 1.0:
-        for name in COLUMNS:
-            if name.endswith("_std"):
-                est.columns[name] *= factor
-    return factor
+def period_source(fit: dict[str, Any] | None, measured: bool) -> str:
+    """Whose periods choose the window length (detect.detect): the bit speed's, or the
+    surface torque's where the bit speed is an estimate whose model does not fit."""
+    return "surface_torque" if not measured and fit is not None and fit["consistent"] is False else "bit_speed"
 
 
 #: Surface-speed samples whose median tells the turning direction, at most.
 DIRECTION_POINTS = 1_000_000
+
+
+def direction_speeds(log: Log) -> np.ndarray:
+    """Every ``s``-th surface speed [rad/s] (as :func:`turns_backwards`), or of a log with an
+    angle and no speed its wrapped angle steps over their time: what the long-log scan keeps
+    (drillscope.longlog.scan) for the turning direction and the rotating speed."""
+    if "surface_speed" in log:
+        x = log["surface_speed"]
+    elif "surface_angle" in log:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = (np.diff(log["surface_angle"]) + np.pi) % (2 * np.pi) - np.pi
+            x = x / np.diff(log.time)
+    else:
+        return np.zeros(0)
+    return x[::stride_for(x.size, DIRECTION_POINTS)]
 
 
 def turns_backwards(surface_speed: np.ndarray) -> bool:
@@ -207,7 +221,7 @@ def misfit_sentence(fit: dict[str, Any]) -> str:
     coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
     return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
             f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
-            f"bands widened {fit.get('std_scale', 1.0):.3g} times; rely on the surface-only indices, or give the "
+            f"±2σ bands are about {fit.get('std_scale', 1.0):.3g} times too narrow; rely on the surface-only indices, or give the "
             "string with --string.")
 
 

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ParameterError
-from .params import DrillString
+from .params import PAPER_STRING, DrillString
 from .strided import median_step
 from .tomlio import read_toml
 
@@ -58,9 +58,6 @@ LABELS = (*SEVERITIES, "stopped", "gap", "unsettled", "windup", "unresolved")
 #: steady-state one are "unsettled" (its start-up, at the log start and after restarts,
 #: and stretches predicted without measurements).
 UNSETTLED_STD = 2.0
-#: Provisional windows last this many natural periods (120 s for the paper's string, whose
-#: first natural period is 13.63 s).
-PROVISIONAL_PERIODS = 120.0 / 13.63
 #: The period search runs from this many sample steps (or a quarter of the natural period,
 #: whichever is longer) ...
 PERIOD_MIN_SAMPLES = 4
@@ -204,6 +201,11 @@ def period_lags(step: float, natural: float | None) -> tuple[float, float]:
     if natural is None or not natural > 0:
         return PERIOD_MIN_SAMPLES * step, np.inf
     return max(PERIOD_MIN_SAMPLES * step, PERIOD_MIN_NATURAL * natural), PERIOD_MAX_NATURAL * natural
+
+
+#: Provisional windows last this many natural periods: 120 s for the paper's string (whose
+#: first natural period is 13.63 s).
+PROVISIONAL_PERIODS = 120.0 / natural_period(PAPER_STRING)
 
 
 def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | None = None) -> float | None:

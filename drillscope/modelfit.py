@@ -11,14 +11,15 @@ normal variables. Three statistics test that, over the whole log and per window:
   variable;
 * whiteness: the lag-one autocorrelation of ``z``, 0 for independent innovations.
 
-Bounds (measured, docs/model.md "Model fit"): on the simulated sample logs the NIS per
-channel is 0.87 to 1.00, the coverage 94 to 97 % and the lag-one autocorrelation at most
-0.24 in magnitude; on the real rig export (1 Hz, the paper's string) they are 75, 76 % and
-−0.89. A fit is consistent when the NIS per channel lies within [:data:`NIS_LOW`,
-:data:`NIS_HIGH`] (widened to the two-sided 99.9 % interval of the chi-square mean where a
-window has few samples), every channel's coverage is at least :data:`COVERAGE_LOW`, and the
-autocorrelation is at most :data:`WHITENESS` in magnitude (the last two over the whole log
-only: a window's coverage of a few dozen samples is too noisy to test).
+The NIS is reported but not tested: a few spikes (which the reader flags and keeps) raise
+it a hundredfold on a log the model fits, while the coverage and the whiteness barely
+move. Bounds (measured, docs/model.md "Model fit"): on the simulated sample logs the NIS
+per channel is 0.87 to 1.00, the coverage 94 to 97 % and the lag-one autocorrelation at
+most 0.24 in magnitude; on the real rig export (1 Hz, the paper's string) they are 75,
+76 % and −0.89. A fit is consistent when every channel's coverage lies within
+[:data:`COVERAGE_LOW`, :data:`COVERAGE_HIGH`] (widened to the binomial 99.9 % interval
+where there are few samples) and, over the whole log, the autocorrelation is at most
+:data:`WHITENESS` in magnitude (a window's is too noisy to test).
 
 Where the fit is inconsistent, the estimates' standard deviations are widened by
 ``sqrt(NIS)`` (:func:`std_scale`) so that their ±2σ bands are not narrower than the
@@ -31,77 +32,113 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NIS_LOW", "NIS_HIGH", "COVERAGE_LOW", "WHITENESS", "fit_statistics", "model_fit", "std_scale"]
+__all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
+           "window_slices", "std_scale"]
 
-#: Bounds of a consistent NIS per measured channel [-].
-NIS_LOW, NIS_HIGH = 0.5, 2.0
-#: Least share of normalised innovations within ±2 [-] (95.4 % expected).
-COVERAGE_LOW = 0.90
+#: Expected share of a normal variable within ±2 standard deviations [-].
+NORMAL_COVERAGE = 0.9545
+#: Bounds of a consistent coverage of the measurement residuals [-], widened to the
+#: binomial 99.9 % interval where there are few samples.
+COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
 #: Largest magnitude of the innovations' lag-one autocorrelation [-].
 WHITENESS = 0.5
-#: Two-sided probability of the chi-square interval that widens the NIS bounds.
-_CHI2_LEVEL = 0.999
+#: Two-sided probability of the intervals that widen the bounds for few samples.
+_LEVEL = 0.999
 
 
-def _nis_bounds(dof: int) -> tuple[float, float]:
-    """NIS-per-channel bounds for a mean over ``dof`` squared normal variables."""
-    from scipy.stats import chi2
+def _coverage_bounds(n: int) -> tuple[float, float]:
+    """Coverage bounds for ``n`` samples (:data:`COVERAGE_LOW`, :data:`COVERAGE_HIGH`, or the
+    binomial interval of :data:`NORMAL_COVERAGE` where wider)."""
+    from scipy.stats import binom
 
-    if dof < 1:
-        return NIS_LOW, NIS_HIGH
-    tail = 0.5 * (1.0 - _CHI2_LEVEL)
-    return min(NIS_LOW, float(chi2.ppf(tail, dof)) / dof), max(NIS_HIGH, float(chi2.ppf(1.0 - tail, dof)) / dof)
+    if n < 1:
+        return 0.0, 1.0
+    tail = 0.5 * (1.0 - _LEVEL)
+    lo, hi = binom.ppf([tail, 1.0 - tail], n, NORMAL_COVERAGE) / n
+    return min(COVERAGE_LOW, float(lo)), max(COVERAGE_HIGH, float(hi))
+
+
+class FitSums:
+    """Running sums of normalised innovations, channel by channel, for logs given in pieces:
+    count, sum of squares, count within ±2, and the sums of consecutive finite pairs for the
+    lag-one autocorrelation (the last finite value is carried to the next piece)."""
+
+    def __init__(self, roles: tuple[str, ...]) -> None:
+        self.roles = tuple(roles)
+        m = len(self.roles)
+        self.n, self.z2, self.inside = np.zeros(m), np.zeros(m), np.zeros(m)
+        self.pairs = np.zeros((m, 6))  # count, Σx, Σy, Σx², Σy², Σxy
+        self.last = np.full(m, np.nan)
+
+    def add(self, z: np.ndarray) -> "FitSums":
+        """The next samples ``z`` (channels × samples, NaN where missing)."""
+        for r, zr in enumerate(np.atleast_2d(z)):
+            zr = zr[np.isfinite(zr)]
+            if not zr.size:
+                continue
+            self.n[r] += zr.size
+            self.z2[r] += float(zr @ zr)
+            self.inside[r] += int(np.count_nonzero(np.abs(zr) <= 2.0))
+            x = np.concatenate([self.last[r:r + 1][np.isfinite(self.last[r:r + 1])], zr[:-1]])
+            y = zr[zr.size - x.size:]
+            self.pairs[r] += (x.size, x.sum(), y.sum(), x @ x, y @ y, x @ y)
+            self.last[r] = zr[-1]
+        return self
+
+    def statistics(self, whole: bool = True) -> dict[str, Any]:
+        """The figures (:func:`fit_statistics`)."""
+        n = int(self.n.sum())
+        if n == 0:
+            return {"nis": None, "samples": 0, "coverage": {}, "consistent": None}
+        coverage = {role: float(c / k) if k else None for role, c, k in zip(self.roles, self.inside, self.n)}
+        ok = True
+        for role, k in zip(self.roles, self.n):
+            lo, hi = _coverage_bounds(int(k))
+            ok = ok and (coverage[role] is None or lo <= coverage[role] <= hi)
+        out: dict[str, Any] = {"nis": float(self.z2.sum() / n), "samples": n, "coverage": coverage}
+        if whole:
+            whiteness = {}
+            for role, (k, sx, sy, sxx, syy, sxy) in zip(self.roles, self.pairs):
+                vx, vy = sxx / k - (sx / k) ** 2 if k else 0.0, syy / k - (sy / k) ** 2 if k else 0.0
+                whiteness[role] = float((sxy / k - sx * sy / k**2) / np.sqrt(vx * vy)) if k > 1 and vx > 0 and vy > 0 else None
+            out["whiteness"] = whiteness
+            ok = ok and all(w is None or abs(w) <= WHITENESS for w in whiteness.values())
+        out["consistent"] = bool(ok)
+        return out
 
 
 def fit_statistics(z: np.ndarray, roles: tuple[str, ...], *, whole: bool = True) -> dict[str, Any]:
     """The model-fit statistics of normalised innovations ``z`` (channels × samples, NaN
-    where missing) of the channels ``roles``; ``whole`` tests coverage and whiteness too.
+    where missing) of the channels ``roles``; ``whole`` adds whiteness.
 
     Returns
     -------
     dict
-        ``nis`` (mean NIS per channel [-], 1 expected), ``nis_bounds``, ``samples`` (finite
-        innovations), ``coverage`` (role to share within ±2σ), ``whiteness`` (role to the
-        lag-one autocorrelation; with ``whole``), ``consistent`` (bool, or ``None``
-        without innovations).
+        ``nis`` (mean NIS per channel [-], 1 expected), ``samples`` (finite innovations),
+        ``coverage`` (role to the share within ±2σ [-]), ``whiteness`` (role to the lag-one
+        autocorrelation [-]; with ``whole``), ``consistent`` (bool, or ``None`` without
+        innovations): every coverage within its bounds and, with ``whole``, every
+        whiteness within :data:`WHITENESS`.
     """
-    z = np.atleast_2d(z)
-    finite = np.isfinite(z)
-    n = int(finite.sum())
-    if n == 0:
-        return {"nis": None, "nis_bounds": None, "samples": 0, "coverage": {}, "consistent": None}
-    z2 = np.where(finite, z, 0.0) ** 2
-    nis = float(z2.sum() / n)
-    lo, hi = _nis_bounds(n)
-    coverage = {}
-    whiteness = {}
-    for role, zr in zip(roles, z):
-        zr = zr[np.isfinite(zr)]
-        coverage[role] = float(np.mean(np.abs(zr) <= 2.0)) if zr.size else None
-        if whole:
-            whiteness[role] = float(np.corrcoef(zr[:-1], zr[1:])[0, 1]) if zr.size > 2 and zr.std() > 0 else None
-    ok = lo <= nis <= hi
-    if whole:
-        ok = ok and all(c is None or c >= COVERAGE_LOW for c in coverage.values()) \
-            and all(w is None or abs(w) <= WHITENESS for w in whiteness.values())
-    out: dict[str, Any] = {"nis": nis, "nis_bounds": [lo, hi], "samples": n, "coverage": coverage}
-    if whole:
-        out["whiteness"] = whiteness
-    out["consistent"] = bool(ok)
+    return FitSums(roles).add(z).statistics(whole)
+
+
+def window_slices(t: np.ndarray, windows: list[dict[str, Any]], last: bool) -> list[slice]:
+    """The samples ``t_start <= t < t_end`` of each window (``last``: the final window of
+    the log, which takes its end sample too)."""
+    out = []
+    for i, w in enumerate(windows):
+        a = int(np.searchsorted(t, w["t_start"]))
+        b = t.size if last and i == len(windows) - 1 else int(np.searchsorted(t, w["t_end"]))
+        out.append(slice(a, b))
     return out
 
 
 def model_fit(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]]) -> dict[str, Any]:
     """The ``model_fit`` entry of a summary: the whole log's statistics
-    (:func:`fit_statistics`) and ``windows``, each window's (samples ``t_start <= t <
-    t_end``, the last window's end included)."""
+    (:func:`fit_statistics`) and ``windows``, each window's (without whiteness)."""
     doc = fit_statistics(z, roles)
-    per = []
-    for i, w in enumerate(windows):
-        a = int(np.searchsorted(t, w["t_start"]))
-        b = t.size if i == len(windows) - 1 else int(np.searchsorted(t, w["t_end"]))
-        per.append(fit_statistics(z[:, a:b], roles, whole=False))
-    doc["windows"] = per
+    doc["windows"] = [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
     return doc
 
 

@@ -40,6 +40,8 @@ from ..detect import (DetectorSettings, check_lengths, classify_windows, natural
                       provisional_periods, resolves, sample_masks, summarise, window_edges, window_length, windup_mask,
                       with_rotating_speed)
 from ..errors import FormatError
+from ..analysis import period_source
+from ..modelfit import FitSums, fit_statistics, std_scale, window_slices
 from ..estimation import RESTART_GAP, Estimates, count_warnings, estimate
 from ..log import Log
 from ..params import PAPER_STRING, DrillString
@@ -114,6 +116,8 @@ class _Estimation:
         self.writer = table_writer(folder / f"estimates.{table_format}", table_format)
         self.buffer = Buffer()
         self.free = False  # the bit broke free before this chunk (detect.windup_mask)
+        self.torque_periods: list[float | None] = []  # the windows' periods where the model does not fit
+        self.fit: FitSums | None = None  # the normalised innovations' sums (drillscope.modelfit)
         self.held = math.nan  # the last finite torque before the buffer's samples
         self.gaps: list[tuple[float, float]] = []
         self.blind: list[tuple[float, float]] = []
@@ -191,14 +195,20 @@ class _Estimation:
                "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
+        self.fit = self.fit or FitSums(est.settings.measured)
+        self.fit.add(est.innovations[:, a:b])
+        for r, z in enumerate(est.innovations[:, a:b]):
+            det[f"z{r}"] = z
         np.savez(self.spill / f"{k:06d}.npz", **det)
         if s.detector.window_s is None and resolves(s.natural, s.step):
             settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
                                             self.settings.steady_bit_speed_std, s.detector)
             windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free)
             edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
-            self.periods.extend(provisional_periods(det["time"], det["bit"], settled & ~stopped & ~windup, edges,
-                                                    s.detector, period_lags(s.step, s.natural)))
+            usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural)
+            self.periods.extend(provisional_periods(det["time"], det["bit"], usable, edges, s.detector, lags))
+            self.torque_periods.extend(provisional_periods(det["time"], det["torque"], usable, edges, s.detector, lags,
+                                                           swing=False))
 
 
 def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | None = None,
@@ -261,10 +271,17 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     est_settings = replace(second.settings, noise={
         "speed": levels.speed, "torque": levels.torque, "angle": levels.angle,
         "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
-    window, _ = window_length(second.periods, s.detector, natural, step)
+    fit = second.fit.statistics() if second.fit is not None else None
+    torque_first = period_source(fit, s.measured_bit) == "surface_torque"
+    window, _ = window_length(second.torque_periods if torque_first else second.periods, s.detector, natural, step)
     check_lengths(window, s.detector, step)
-    windows, depths = _detect(second.spill, window_edges(0.0, scan.t_last, window), sorted([*second.gaps, *second.blind]),
-                              restart_gap, s.detector, est_settings.steady_bit_speed_std, s.measured_bit, step, natural)
+    windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
+                                          sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
+                                          est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
+                                          est_settings.measured)
+    if fit is not None:
+        fit = {**fit, "windows": per_window}
+        fit["std_scale"] = std_scale(fit)
     shutil.rmtree(second.spill)
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
@@ -277,7 +294,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         settings=est_settings, counts=second.totals, string_source=string_source,
         detection=summarise(windows, window, natural, s.detector, scan.t_last, step),
         bit_speed_source="downhole_speed" if s.measured_bit else "estimate",
-        depth=None if s.depth is None else (s.depth, depths))
+        depth=None if s.depth is None else (s.depth, depths), fit=fit)
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
     return doc
 
@@ -323,12 +340,14 @@ def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:
 
 def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], restart_gap: float,
             settings: DetectorSettings, steady_std: float, measured_bit: bool, step: float,
-            natural: float) -> tuple[list[dict[str, Any]], list[float]]:
+            natural: float, roles: tuple[str, ...]) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
     """The windows between ``edges`` from the spilled detector inputs, a batch of whole
-    windows at a time; and each window's median depth (when spilled). The wind-up state
-    is carried from batch to batch."""
+    windows at a time; each window's median depth (when spilled) and model-fit figures
+    (drillscope.modelfit, of the measured ``roles``). The wind-up state is carried from
+    batch to batch."""
     windows: list[dict[str, Any]] = []
     depths: list[float] = []
+    fits: list[dict[str, Any]] = []
     buffer = Buffer()
     i = 0  # first window not yet classified
     free = [False]  # the bit broke free before the batch
@@ -344,6 +363,8 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
                                  edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
                                  windup=windup, step=step, natural=natural)
         windows.extend(found)
+        z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
+        fits.extend(fit_statistics(z[:, cut], roles, whole=False) for cut in window_slices(part["time"], found, last))
         if "depth" in part:
             depths.extend(window_depths(part["time"], part["depth"], found))
         buffer.drop_before(edges[j] if not last else math.inf)
@@ -356,4 +377,4 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
             batch(j, last=False)
             i = j
     batch(edges.size - 1, last=True)
-    return windows, depths
+    return windows, depths, fits
