@@ -21,13 +21,13 @@ import numpy as np
 from . import __version__
 from .detect import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from .errors import FormatError
-from .estimation import COLUMNS, Estimates, EstimatorSettings, estimate
+from .estimation import COLUMNS, RESTART_GAP, Estimates, EstimatorSettings, estimate
 from .log import Log
 from .modelfit import fit_statistics, model_fit, std_scale
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
 from .noise import Noise
-from .strided import stride_for
+from .strided import median_step, stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
 
@@ -45,6 +45,7 @@ class Analysis:
     string_source: str
     bit_speed_source: str = "estimate"
     model_fit: dict[str, Any] | None = None
+    measured_comparison: dict[str, Any] | None = None
 
 
 def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain", smoother: bool = True,
@@ -61,14 +62,16 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     flipped.
     """
     string = string or PAPER_STRING
-    est = estimate(log, string, model, smoother=smoother, noise=noise)
     measured = use_downhole and "downhole_speed" in log
+    estimable = "surface_torque" in log and ("surface_speed" in log or "surface_angle" in log)
+    est = estimate(log, string, model, smoother=smoother, noise=noise) if estimable or not measured else unestimated(log)
     bit = log["downhole_speed"] if measured else est["bit_speed"]
     # a string turning the other way (negative speeds and torque) is classified as turning forwards
     surface, torque = est["surface_speed"], est["surface_torque"]
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
+    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
     detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
@@ -78,7 +81,43 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
     if fit is not None:
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
-    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", fit)
+    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", fit, comparison)
+
+
+def unestimated(log: Log) -> Estimates:
+    """The estimates table of a log with a measured ``downhole_speed`` whose surface
+    channels allow no estimate (no torque, or no speed and no angle): the measured bit
+    speed, the logged surface channels, NaN for the rest."""
+    t = np.asarray(log.time, dtype=np.float64)
+    nan = np.full(t.size, np.nan)
+    logged = {role: np.asarray(log[role], dtype=np.float64) if role in log else nan.copy()
+              for role in ("surface_speed", "surface_torque", "downhole_speed")}
+    columns = {name: nan.copy() for name in COLUMNS}
+    columns.update(time_s=t, surface_speed=logged["surface_speed"], surface_torque=logged["surface_torque"],
+                   bit_speed=logged["downhole_speed"], bit_speed_filtered=logged["downhole_speed"].copy())
+    step = median_step(t) if t.size > 1 else math.nan
+    settings = EstimatorSettings(model="none", smoother=False, measured=(), noise={}, friction_q=0.0,
+                                 friction_rate_q=0.0, measurement_var=(), restart_gap=max(RESTART_GAP, 5.0 * step),
+                                 median_step=step, steady_bit_speed_std=math.nan)
+    counts = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
+                            "covariance_propagated", "samples_unestimated"), 0)
+    missing = [r for r in ("surface_torque", "surface_speed") if r not in log]
+    return Estimates(columns, settings, counts, [f"no estimate: the log has no {' and no '.join(missing)}; the measured "
+                                                 "downhole_speed is classified as it is"])
+
+
+def compare_measured(est: Estimates, measured: np.ndarray) -> dict[str, Any]:
+    """The estimated bit speed against a measured one [rad/s]: ``rms`` of the smoother and
+    ``filter_rms`` [rad/s], ``coverage`` (share of measured values inside the ±2σ band) and
+    ``samples``, over the samples where both are known."""
+    bit, std = est["bit_speed"], est["bit_speed_std"]
+    ok = np.isfinite(bit) & np.isfinite(measured) & np.isfinite(std)
+    if not ok.any():
+        return {"rms": None, "filter_rms": None, "coverage": None, "samples": 0}
+    err = bit[ok] - measured[ok]
+    return {"rms": float(np.sqrt(np.mean(err**2))),
+            "filter_rms": float(np.sqrt(np.mean((est["bit_speed_filtered"][ok] - measured[ok]) ** 2))),
+            "coverage": float(np.mean(np.abs(err) <= 2 * std[ok])), "samples": int(ok.sum())}
 
 
 def period_source(fit: dict[str, Any] | None, measured: bool) -> str:
@@ -240,12 +279,15 @@ def summary(analysis: Analysis) -> dict[str, Any]:
     log, est, det = analysis.log, analysis.estimates, analysis.detection
     t = log.time
     role = depth_role(log)
-    return document(
+    doc = document(
         source=source_entry(log), samples=len(log), duration=float(t[-1] - t[0]) if t.size else 0.0,
         warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
         settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
         depth=None if role is None else (role, window_depths(t, log[role], det.windows)), fit=analysis.model_fit)
+    if analysis.measured_comparison is not None:
+        doc["measured_comparison"] = _clean(analysis.measured_comparison)
+    return doc
 
 
 def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]

@@ -574,13 +574,32 @@ def validate(
     skip: float = typer.Option(30.0, "--skip", help="Seconds of each simulation left out (the wind-up from rest)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing; the exit code tells."),
+    truth: Optional[str] = typer.Option(None, "--truth", help="Validate logs (the arguments) against their measured bit speed, the channel of this role (e.g. downhole_speed)."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map", help="With --truth: ROLE=COLUMN[:UNIT]; repeatable."),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="With --truth: channel-map TOML file."),
+    string: Optional[Path] = typer.Option(None, "--string", help="With --truth: drill-string TOML (default: the paper's)."),
 ) -> None:
-    """Simulate, analyze and compare with the ground truth; exit 1 when a figure misses its tolerance."""
+    """Simulate, analyze and compare with the ground truth (or, with --truth, analyze logs and
+    compare with their measured bit speed); exit 1 when a figure misses its tolerance."""
     from .errors import ParameterError
     from .scenario import load_preset, load_scenario, preset_names
     from .tomlio import atomic_write_bytes
-    from .validation import validate_scenario
+    from .validation import validate_log, validate_scenario
 
+    if truth is not None:
+        from .fleet import ReadOptions, read_log
+        from .params import load_string
+
+        if not scenarios:
+            raise ParameterError("validate --truth needs the logs to validate; give their paths.")
+        if out.exists() and not force:
+            raise ParameterError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
+        read = ReadOptions(_channel_spec(mapping, channel_map))
+        base = load_string(string) if string else None
+        results = [validate_log(read_log(p, read), truth, base, string_source=str(string) if string else "paper")
+                   for p in scenarios]
+        _validation_output(results, out, "log", f"validation against the measured {truth}; written to {out}", quiet)
+        return
     if out.exists() and not force:
         raise ParameterError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
     if out.is_dir() or not out.parent.is_dir():
@@ -594,8 +613,20 @@ def validate(
             raise ParameterError(f"scenario {sc.name!r} lasts {sc.duration:g} s, too short to score after --skip {skip:g} s; "
                                  "make it longer or lower --skip.")
     results = [validate_scenario(sc, skip_s=skip) for sc in chosen]
+    _validation_output(results, out, "scenario", f"validation against ground truth (from {skip:g} s); written to {out}",
+                       quiet)
+
+
+def _validation_output(results: list[dict[str, Any]], out: Path, name: str, title: str, quiet: bool) -> None:
+    """Write the validation document, print its table (unless ``quiet``), exit 1 on a miss."""
+    from .errors import ParameterError
+    from .tomlio import atomic_write_bytes
+
+    if out.is_dir() or not out.parent.is_dir():
+        raise ParameterError(f"{out}: {'is a folder' if out.is_dir() else f'the folder {out.parent} does not exist'}; "
+                             "give a file in an existing folder with --out.")
     doc = {"schema": "drillscope.validation/1", "drillscope_version": __version__, "tolerances": results[0]["tolerances"],
-           "ok": all(r["ok"] for r in results), "scenarios": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
+           "ok": all(r["ok"] for r in results), f"{name}s": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
     atomic_write_bytes(out, (json.dumps(doc, indent=1) + "\n").encode())
     if not quiet:
         from rich.console import Console
@@ -604,14 +635,14 @@ def validate(
         def f(x: Any, fmt: str) -> str:
             return "—" if x is None else format(x, fmt)
 
-        table = Table(title=f"validation against ground truth (from {skip:g} s); written to {out}", title_justify="left")
-        for col in ("scenario", "Hz", "filter RMS", "smoother RMS", "SSI rel err", "SSI abs err", "period err",
+        table = Table(title=title, title_justify="left")
+        for col in (name, "Hz", "filter RMS", "smoother RMS", "±2σ coverage", "SSI rel err", "SSI abs err", "period err",
                     "class agreement", "severity", ""):
-            table.add_column(col, justify="left" if col in ("scenario", "severity") else "right")
+            table.add_column(col, justify="left" if col in (name, "severity") else "right")
         for r in results:
-            table.add_row(r["scenario"], f"{r['rate_hz']:g}", f(r["filter_rms"], ".2f"),
-                          f"{r['smoother_rms']:.2f} ≤ {r['smoother_rms_limit']:.2f}", f(r["ssi_error"], ".1%"),
-                          f(r["ssi_abs_error"], ".3f"), f(r["period_error"], ".2%"),
+            table.add_row(str(r[name]), f(r["rate_hz"], "g"), f(r["filter_rms"], ".2f"),
+                          f"{r['smoother_rms']:.2f} ≤ {r['smoother_rms_limit']:.2f}", f(r["coverage"], ".0%"),
+                          f(r["ssi_error"], ".1%"), f(r["ssi_abs_error"], ".3f"), f(r["period_error"], ".2%"),
                           f"{f(r['class_agreement'], '.0%')} of {r['eligible_windows']}", str(r["overall_severity"]),
                           "ok" if r["ok"] else "MISSED: " + ", ".join(k for k, v in r["passed"].items() if not v))
         Console().print(table)

@@ -349,7 +349,8 @@ def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled
     with np.errstate(invalid="ignore", divide="ignore"):
         surface_mean = (np.add.reduceat(np.where(finite, surface, 0.0), starts)
                         / np.add.reduceat(finite.astype(np.int64), starts))
-        stick = np.array([stick_speed(settings, m) for m in surface_mean])
+        bit_mean = np.add.reduceat(settled_bit, starts) / count  # where the surface speed is unknown
+        stick = np.array([stick_speed(settings, m if np.isfinite(m) else b) for m, b in zip(surface_mean, bit_mean)])
         sizes = np.diff(np.append(starts, bit.size))
         below = bit < np.repeat(stick, sizes)
         return {
@@ -469,7 +470,10 @@ def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.nd
     """Per sample, whether the string is winding up: rotating since the log start (unless
     ``free``: the bit had broken free before these samples) or its last stop, and the bit
     not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
-    is free after the last sample (to carry into the next samples of the same log)."""
+    is free after the last sample (to carry into the next samples of the same log). Without
+    any surface speed there is no wind-up to tell."""
+    if not np.isfinite(surface_speed).any():
+        return np.zeros(bit_speed.size, bool), free
     with np.errstate(invalid="ignore"):
         breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
     count = np.cumsum(breaks)

@@ -12,7 +12,14 @@ analyze, and compare with the true bit speed over the same windows:
 * the period error, median estimated period against the median true one, where the truth
   oscillates;
 * class agreement over the windows whose true SSI is more than ``margin`` (10 %) away
-  from every threshold (the others are a coin toss for any estimator).
+  from every threshold (the others are a coin toss for any estimator);
+* period agreement: the share of windows whose true bit speed oscillates with a period
+  that the estimate's period matches within ``period``;
+* coverage: the share of true bit speeds inside the smoother's ±2σ band (95 % for an
+  honest band).
+
+:func:`validate_log` gives the same figures for a log with a measured bit speed (``drillscope
+validate LOG --truth ROLE``).
 """
 
 from __future__ import annotations
@@ -22,13 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import analyze
-from .detect import SEVERITIES, UNSETTLED_STD, dominant_period, severity_of
+from .analysis import Analysis, analyze
+from .detect import SEVERITIES, UNSETTLED_STD, dominant_period, period_lags, severity_of
+from .errors import FormatError
 from .log import Channel, Log
+from .params import DrillString
 from .scenario import Scenario
 from .simulate import simulate
 
-__all__ = ["Tolerances", "validate_scenario"]
+__all__ = ["Tolerances", "validate_scenario", "validate_log", "compare"]
 
 
 @dataclass(frozen=True)
@@ -76,25 +85,65 @@ def _surface_log(sim_log: Log, t0: float) -> Log:
 
 def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: Tolerances | None = None) -> dict[str, Any]:
     """Simulate, analyze and compare; the figures, their limits and whether each passed."""
-    tol = tolerances or Tolerances()
     sim_log = simulate(scenario).log()
     log = _surface_log(sim_log, skip_s)
     true = sim_log["truth_bit_speed"][sim_log.time >= skip_s]
     result = analyze(log, scenario.string, string_source=f"scenario {scenario.name}")
+    return {"scenario": scenario.name, "rate_hz": scenario.output_rate,
+            **compare(result, true, low_rate=scenario.output_rate < 10.0, tolerances=tolerances)}
+
+
+def validate_log(log: Log, truth: str, string: DrillString | None = None, *, string_source: str = "paper",
+                 tolerances: Tolerances | None = None) -> dict[str, Any]:
+    """Analyze ``log`` from its surface channels and compare with its measured bit speed,
+    the channel of role ``truth`` (``downhole_speed`` of an MWD or memory tool or a lab
+    rig, or a simulator's ``truth_bit_speed``); the figures of :func:`compare`.
+
+    Raises
+    ------
+    FormatError
+        The log has no ``truth`` channel.
+    """
+    where = log.source or "the log"
+    if truth not in log:
+        raise FormatError(f"{where}: no {truth} channel to validate against; map the measured bit speed with "
+                          f"--map {truth}=COLUMN:UNIT.")
+    result = analyze(log, string, use_downhole=False, string_source=string_source)
+    step = result.estimates.settings.median_step
+    return {"log": where, "truth": truth, "rate_hz": 1.0 / step if step > 0 else None,
+            **compare(result, np.asarray(log[truth], dtype=float), low_rate=step > 0.1, tolerances=tolerances)}
+
+
+def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: Tolerances | None = None) -> dict[str, Any]:
+    """The estimate of ``result`` against the true bit speed ``true`` [rad/s] (NaN where not
+    known), over the samples the detector uses: the figures of the module notes, the share
+    of true values inside the smoother's ±2σ band (``coverage``), their limits (``low_rate``:
+    a log sampled below 10 Hz, twice the RMS limit) and whether each passed."""
+    tol = tolerances or Tolerances()
     est, det = result.estimates, result.detection
-    t = log.time
-    settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
+    t = result.log.time
+    known = np.isfinite(true)
+    settled = (est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std) & known
+    if not settled.any():
+        raise FormatError(f"{result.log.source or 'the log'}: no sample has both a settled estimate and a measured "
+                          "bit speed; nothing to compare.")
     rms = {k: float(np.sqrt(np.mean((est[k][settled] - true[settled]) ** 2))) for k in ("bit_speed_filtered", "bit_speed")}
+    coverage = float(np.mean(np.abs(est["bit_speed"][settled] - true[settled]) <= 2 * est["bit_speed_std"][settled]))
     rms_limit = max(1.5, tol.smoother_rms * float(true[settled].max() - true[settled].min()))
-    if scenario.output_rate < 10.0:
+    if low_rate:
         rms_limit *= 2.0
     rel_errors, abs_errors, eligible, agree, true_periods, est_periods = [], [], 0, 0, [], []
+    period_agree, period_windows = 0, 0
     thresholds = np.asarray(det.settings.thresholds)
+    step = est.settings.median_step
+    lags = period_lags(step, det.natural_period_s)
     for w in det.windows:
         if w["severity"] not in SEVERITIES:
             continue
         m = settled & (t >= w["t_start"]) & ((t < w["t_end"]) if w is not det.windows[-1] else True)
         seg = true[m]
+        if seg.size < 2:
+            continue
         true_ssi = float((seg.max() - seg.min()) / (2 * seg.mean()))
         if true_ssi >= 0.5:
             rel_errors.append(abs(w["ssi"] / true_ssi - 1))
@@ -104,8 +153,12 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
             eligible += 1
             agree += severity_of(true_ssi, det.settings.thresholds) == w["severity"]
         if severity_of(true_ssi, det.settings.thresholds) != "none":
-            true_periods.append(dominant_period(t[m], seg))
+            period = dominant_period(t[m], seg, lags)
+            true_periods.append(period)
             est_periods.append(w["period_s"])
+            if period is not None:
+                period_windows += 1
+                period_agree += w["period_s"] is not None and abs(w["period_s"] / period - 1) <= tol.period
     tp = [p for p in true_periods if p is not None]
     ep = [p for p in est_periods if p is not None]
     period_true = float(np.median(tp)) if tp else None
@@ -116,15 +169,18 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
         "filter_rms": rms["bit_speed_filtered"],
         "smoother_rms": rms["bit_speed"],
         "smoother_rms_limit": rms_limit,
+        "coverage": coverage,
         "ssi_error": max(rel_errors) if rel_errors else None,
         "ssi_abs_error": max(abs_errors) if abs_errors else None,
         "period_s": period_est,
         "true_period_s": period_true,
         "period_error": period_err,
+        "period_agreement": period_agree / period_windows if period_windows else None,
         "windows": len(det.windows),
         "eligible_windows": eligible,
         "class_agreement": agree / eligible if eligible else None,
         "overall_severity": det.overall["severity"],
+        "model_fit_consistent": result.model_fit["consistent"] if result.model_fit else None,
     }
     passed = {
         "smoother_rms": figures["smoother_rms"] <= rms_limit,
@@ -133,5 +189,4 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
         "period_error": period_err is None or period_err <= tol.period,
         "class_agreement": figures["class_agreement"] is None or figures["class_agreement"] >= tol.agreement,
     }
-    return {"scenario": scenario.name, "rate_hz": scenario.output_rate, **figures, "passed": passed,
-            "ok": all(passed.values()), "tolerances": asdict(tol)}
+    return {**figures, "passed": passed, "ok": all(passed.values()), "tolerances": asdict(tol)}

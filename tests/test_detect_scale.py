@@ -117,3 +117,42 @@ def test_stick_threshold_is_relative_to_the_surface_speed():
     # stuck below 0.116 rad/s: half the cycle plus the sine's ends below it (asin(0.116/2.5)/π)
     expected = 0.5 + np.arcsin(0.116 / 2.5) / np.pi
     assert det.overall["stick_fraction"] == pytest.approx(expected, abs=0.01)
+
+
+def _lab_rig(sample, with_torque: bool):
+    """The sample scaled into a laboratory rig: time over λ (a 0.37 s stick-slip period),
+    speeds times λ, torques times λ² (inertias kept, stiffnesses times λ², dampings times
+    λ: the same motion, faster), resampled to 1 kHz; the true bit speed as a measured
+    ``downhole_speed``."""
+    from drillscope.log import Channel, Log
+
+    t, bit, surface, torque = sample
+    lam = 16.15 / 0.37  # the sample's stick-slip period (16.15 s at 20 Hz, above) to the rig's
+    tt = np.arange(0.0, t[-1] / lam, 0.001)
+    channels = {"surface_speed": Channel(lam * np.interp(tt, t / lam, surface), "rad/s", "RPM", "rad/s"),
+                "downhole_speed": Channel(lam * np.interp(tt, t / lam, bit), "rad/s", "ENC", "rad/s")}
+    if with_torque:
+        channels["surface_torque"] = Channel(lam**2 * np.interp(tt, t / lam, torque), "N·m", "TQ", "N·m")
+    s = PAPER_STRING
+    string = s.updated(kp=s.kp * lam**2, kc=s.kc * lam**2, kb=s.kb * lam**2, cr=s.cr * lam, cp=s.cp * lam,
+                       cc=s.cc * lam, cb=s.cb * lam, cm=s.cm * lam)
+    return Log(time=tt, channels=channels, source="lab.csv"), string, lam
+
+
+@pytest.mark.parametrize("with_torque", [False, True])
+def test_measured_bit_speed_of_a_lab_rig_at_1khz(sample, by_rate, with_torque):
+    from drillscope.analysis import analyze, summary
+
+    log, string, lam = _lab_rig(sample, with_torque)
+    result = analyze(log, string)
+    det, ref = result.detection, by_rate[20.0]
+    assert result.bit_speed_source == "downhole_speed"
+    assert [w["severity"] for w in det.windows] == [w["severity"] for w in ref.windows]
+    # 0.37 s within 1 %, the stick fraction within 0.02 of the 20 Hz truth's (33 %)
+    assert det.period_s == pytest.approx(0.37, rel=0.01)
+    assert det.overall["stick_fraction"] == pytest.approx(ref.overall["stick_fraction"], abs=0.02)
+    doc = summary(result)
+    if with_torque:  # the surface channels allow an estimate: compared with the measured speed
+        assert doc["measured_comparison"]["samples"] > 0.9 * len(log) and doc["measured_comparison"]["rms"] is not None
+    else:  # no torque: no estimate, the measured speed classified as it is
+        assert "measured_comparison" not in doc and doc["warnings"][0].startswith("no estimate")

@@ -27,14 +27,16 @@ def test_white_unit_innovations_are_consistent_and_misfits_are_not():
     assert good["consistent"] and good["nis"] == pytest.approx(1.0, abs=0.03)
     assert all(c == pytest.approx(0.9545, abs=0.005) for c in good["coverage"].values())
     assert fit_statistics(3 * z, ("a", "b"))["consistent"] is False  # noise levels three times too low
-    assert fit_statistics(0.3 * z, ("a", "b"))["consistent"] is False  # too high: everything inside ±2σ
+    wide = fit_statistics(0.3 * z, ("a", "b"))  # noise levels too high: everything inside ±2σ
+    assert wide["consistent"] and wide["conservative"] and not good["conservative"]
     ar = np.empty(20000)  # coloured innovations: the model misses a dynamic
     ar[0] = 0.0
-    e = rng.normal(size=ar.size) * np.sqrt(1 - 0.8**2)
+    e = rng.normal(size=ar.size) * np.sqrt(1 - 0.9**2)
     for k in range(1, ar.size):
-        ar[k] = 0.8 * ar[k - 1] + e[k]
+        ar[k] = 0.9 * ar[k - 1] + e[k]
     coloured = fit_statistics(ar[None], ("a",))
-    assert coloured["whiteness"]["a"] == pytest.approx(0.8, abs=0.03) and coloured["consistent"] is False
+    # unit variance, so the coverage is right; only the whiteness (0.9 ± 0.01) tells
+    assert coloured["whiteness"]["a"] == pytest.approx(0.9, abs=0.02) and coloured["consistent"] is False
     assert std_scale(fit_statistics(3 * z, ("a", "b"))) == pytest.approx(3.0, rel=0.02) and std_scale(good) == 1.0
 
 

@@ -15,7 +15,7 @@ import pytest
 
 from conftest import assert_one_sentence
 from drillscope import sweepmap, sweeprun
-from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of
+from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from drillscope.errors import FormatError, ScenarioError
 from drillscope.integrate import initial_state
 from drillscope.scenario import load_preset
@@ -182,7 +182,8 @@ def test_small_map_matches_direct_runs(small_spec, small_serial):
         assert row.severity == severity_of(ssi, settings.thresholds)
         expected = dominant_period(tr.t[keep], x) if row.severity != "none" else None
         assert (math.isnan(row.period_s) and expected is None) or row.period_s == pytest.approx(expected)
-        assert row.stick_fraction == pytest.approx(np.mean(x < settings.stick_speed))
+        surface = tr.states[keep, 4].mean()  # stuck below a share of the mean surface speed (detect.stick_speed)
+        assert row.stick_fraction == pytest.approx(np.mean(x < stick_speed(settings, surface)))
         assert row.natural_period_s == pytest.approx(natural_period(sc.string))
     sev = small_serial.grid("severity")  # [setpoint, wob]
     # low set-point: the bit sticks and slips at either WOB (the pi case is severe at 11.6 rad/s, 300 kN)
