@@ -1,0 +1,32 @@
+"""``drillscope validate LOG --truth ROLE``: the simulated validation's figures against a
+measured bit speed (issue 16)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from drillscope.cli import main
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.csv"
+
+
+def test_validate_against_a_measured_channel(tmp_path, capsys):
+    out = tmp_path / "val.json"
+    assert main(["validate", str(SAMPLE), "--truth", "truth_bit_speed", "--out", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    (r,) = doc["logs"]
+    assert r["truth"] == "truth_bit_speed" and r["rate_hz"] == pytest.approx(20.0) and doc["ok"]
+    # the figures of the simulated validation, and the smoother's ±2σ coverage (91 % here)
+    for key in ("filter_rms", "smoother_rms", "coverage", "class_agreement", "period_agreement", "period_error"):
+        assert r[key] is not None, key
+    assert 0.85 <= r["coverage"] <= 0.99 and r["smoother_rms"] <= r["smoother_rms_limit"]
+    assert r["filter_rms"] > r["smoother_rms"]  # the causal filter lags the stick-slip
+
+
+def test_validate_without_the_truth_channel_is_one_sentence(tmp_path, capsys):
+    code = main(["validate", str(SAMPLE), "--truth", "downhole_speed", "--out", str(tmp_path / "v.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "no downhole_speed channel to validate against" in err and "Traceback" not in err
