@@ -30,3 +30,22 @@ def test_validate_without_the_truth_channel_is_one_sentence(tmp_path, capsys):
     code = main(["validate", str(SAMPLE), "--truth", "downhole_speed", "--out", str(tmp_path / "v.json")])
     err = capsys.readouterr().err
     assert code == 2 and "no downhole_speed channel to validate against" in err and "Traceback" not in err
+
+
+def test_a_log_with_measured_bit_speed_and_no_torque_is_analysed(tmp_path):
+    # a lab rig's file: surface speed and an encoder at the bit, no torque sensor
+    t = [k * 0.001 for k in range(3000)]
+    import math
+
+    rows = ["time [s],rpm [rad/s],bit encoder [rad/s]"]
+    rows += [f"{x:.3f},{10.0 + 0.1 * math.sin(x):.4f},{max(0.0, 10 + 15 * math.sin(2 * math.pi * x / 0.37)):.4f}" for x in t]
+    path = tmp_path / "lab.csv"
+    path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "out"
+    assert main(["analyze", str(path), "--map", "surface_speed=rpm", "--map", "downhole_speed=bit encoder",
+                 "--viewer", "none", "--quiet", "--no-report", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["detector"]["bit_speed_source"] == "downhole_speed"
+    assert any(w.startswith("no estimate: the log has no surface_torque") for w in doc["warnings"])
+    # the bit swings from 0 to 25 rad/s about a mean near 11: SSI above 1 (severe or worse)
+    assert doc["overall"]["worst"] in ("severe", "critical")

@@ -257,7 +257,8 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
                 specs[role] = (j, units[j] or DEFAULT_UNITS.get(normalise_name(name)), 1.0)
                 used.add(j)
     found = ", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names else f"{width} unnamed columns (no header)"
-    for role in ("time", *required):
+    # a measured bit speed is classified as it is: the surface channels are then optional
+    for role in ("time", *(() if "downhole_speed" in specs else required)):
         if role not in specs:
             raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
                               "or a channel-map file.")
