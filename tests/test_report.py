@@ -37,7 +37,8 @@ PNG = re.compile(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"')
 
 @pytest.fixture(scope="module")
 def analysed():
-    """A two-minute pi run in 40 s windows (three windows, one stick-slip event)."""
+    """A two-minute pi run in 40 s windows (three windows: the wind-up from rest, then one
+    stick-slip event)."""
     sim = simulate(load_preset("pi").with_(duration=120.0, output_rate=20.0))
     a = analyze(sim.log(), detector=DetectorSettings(window_s=40.0))
     return a, summary(a)
@@ -157,7 +158,8 @@ def test_several_logs_ordered_by_start_time(result):
     assert page.count('<section id="log-') == len(results)
     dated = render_report([r for r in results if r.name in ("log-c", "log-a", "log-b")])
     assert re.findall(r"<h2>\d+\. (log-[a-z])</h2>", dated) == ["log-a", "log-b", "log-c"]
-    assert "start (UTC+02:00)" in dated and "2024-05-01 12:00:00" in dated  # events in each log's clock time
+    # events in each log's clock time: the one event starts after the 40 s wind-up window
+    assert "start (UTC+02:00)" in dated and "2024-05-01 12:00:40" in dated
 
 
 def test_load_result_reads_an_output_folder(analysed, tmp_path):

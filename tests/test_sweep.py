@@ -160,7 +160,7 @@ def test_classify_bit_speed_on_known_signals():
     assert c["ssi"] == pytest.approx(30.0 / (2 * mean))
     assert c["severity"] == severity_of(c["ssi"], DetectorSettings().thresholds) == "severe"  # 30 / (2 · 14.3)
     assert c["period_s"] == pytest.approx(12.0, rel=0.01)
-    assert c["stick_fraction"] == pytest.approx(np.mean(slip < 1.0))  # detector's stick speed 1 rad/s
+    assert c["stick_fraction"] == pytest.approx(np.mean(slip < 1.5))  # a tenth of the 15 rad/s surface speed
     assert c["max_surface_ratio"] == pytest.approx(2.0)
     assert classify_bit_speed(t, np.zeros(t.size))["ssi"] == math.inf  # a bit that never turns
 

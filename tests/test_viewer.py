@@ -35,10 +35,13 @@ from drillscope.simulate import simulate  # noqa: E402
 
 @pytest.fixture(scope="module")
 def short():  # type: ignore[no-untyped-def]
-    """A 40 s, 20 Hz pi simulation, its log, analysis and summary."""
+    """A 40 s, 20 Hz pi simulation, its log, analysis and summary (10 s windows: the default
+    of three natural periods would make the whole log one wind-up window, unclassified)."""
+    from drillscope.detect import DetectorSettings
+
     sim = simulate(load_preset("pi").with_(duration=40.0, output_rate=20.0))
     log = sim.log()
-    analysis = analyze(log)
+    analysis = analyze(log, detector=DetectorSettings(window_s=10.0))
     return sim, log, analysis, summary(analysis)
 
 
@@ -185,8 +188,9 @@ def test_saved_recording_holds_the_estimates_exactly(short, tmp_path, headless):
                                           * 1e9).astype(np.int64))
     assert static["severity/class"]["StateConfiguration:values"][0][:5] == ["none", "mild", "moderate", "severe",
                                                                             "critical"]
-    _, ssi = _values(temporal["severity/ssi"], 1)
-    assert ssi[0, 0] == pytest.approx(windows[0]["ssi"])
+    _, lengths, ssi = _rows(temporal["severity/ssi"])  # no value for the unclassified (wind-up) windows
+    first = next(w["ssi"] for w in windows if w["ssi"] is not None)
+    assert lengths.max() == 1 and ssi.to_numpy()[0] == pytest.approx(first)
     assert static["__properties/drillscope"]["severity"] == [[doc["overall"]["severity"]]]
     # complete: a footer (LazyStore needs it), a blueprint, and rerun's own check passes
     reader = rr.chunk.RrdReader(path)
