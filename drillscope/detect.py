@@ -1,36 +1,47 @@
 """Stick-slip detection: severity, period and events, window by window.
 
-The log is cut into consecutive windows of equal length (the last one takes the remainder).
-The default length is :attr:`DetectorSettings.periods` (three) stick-slip periods, the
-period being the median over the provisional 120 s windows that mostly rotate and are
-settled, and swing at least as much as ``mild`` (or the string's first natural period
-when none does). Not classified, but labelled:
+Scale-free (docs/model.md, 13): every length and speed follows the log's sampling, the
+string's first natural period and the surface speed, unless the detector file sets an
+absolute one. The log is cut into consecutive windows of equal length (the last one takes
+the remainder). The default length is :attr:`DetectorSettings.periods` (three) stick-slip
+periods as computed, the period being the median over provisional windows of
+:data:`PROVISIONAL_PERIODS` natural periods that mostly rotate, are settled and past the
+wind-up, and swing at least as much as ``mild`` (or the string's first natural period when
+none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Not classified, but labelled:
 
 * ``gap``: the window overlaps a gap longer than the estimator's restart limit, or its gaps
   add up to more than a tenth of it (shorter gaps are predicted through);
-* ``stopped``: the rotary is not turning for more than a tenth of it (missing samples do
-  not count as stopped);
+* ``stopped``: the rotary is not turning (below ``rotating_share`` of the log's 90th
+  percentile of surface speed) for more than a tenth of it (missing samples do not count);
+* ``windup``: more than half of it lies after rotation starts and before the bit first
+  turns faster than :data:`BREAK_FREE_SHARE` of the surface speed (such samples are left
+  out of every window's statistics);
 * ``unsettled``: more than half its samples have an estimated bit-speed standard deviation
   above twice the estimator's steady-state one (its start-up at the log start and after
   restarts, and stretches without measurements; such samples are left out of every
-  window's statistics).
+  window's statistics);
+* ``unresolved``: the log's step is longer than a :data:`RESOLVE_SAMPLES`-th of the first
+  natural period; the window keeps only its surface-only figures.
 
 Every other window gets, from bit speed (estimated or measured):
 
 * the swing index ``SSI = (max − min) / (2·mean)`` and its class: ``none`` < 0.2 ≤
   ``mild`` < 0.5 ≤ ``moderate`` < 1.0 ≤ ``severe`` < 1.5 ≤ ``critical`` (thresholds
   configurable);
-* the stick fraction (share of time below ``stick_speed``), bit-speed minimum, mean and
-  maximum, and the ratio of the maximum to the mean surface speed;
-* the period from bit speed and, independently, from surface torque (the first
-  autocorrelation peak between 1.5 and 60 s within 85 % of the highest, refined by a
-  parabola; ``None`` when the peak correlation is below 0.3: no oscillation);
-* the surface-only indices of rig practice, each the median over the ``short_window_s``
+* the stick fraction (share of time below ``stick_share`` of the window's mean surface
+  speed, or ``stick_speed``), bit-speed minimum, mean and maximum, and the ratio of the
+  maximum to the mean surface speed;
+* the period from bit speed (``None`` for class ``none``) and, independently, from surface
+  torque (the first autocorrelation peak within :func:`period_lags` within 85 % of the
+  highest, refined by a parabola; ``None`` when the peak correlation is below 0.3: no
+  oscillation);
+* the surface-only indices of rig practice, each the median over the :func:`short_window`
   (3 s) blocks (counted from the log start) inside the window: ``(Tmax − Tmin)/Tmean`` of
   surface torque and ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
 
-Events: runs of at least ``event_windows`` (two) consecutive windows classed above
-``mild``, each with start, end, worst class and period (median of its windows).
+The overall severity is the class of the time-weighted median SSI of the classified
+windows. Events: runs of at least ``event_windows`` (two) consecutive windows classed
+above ``mild``, each with start, end, worst class and period (median of its windows).
 """
 
 from __future__ import annotations
@@ -588,11 +599,12 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
         n, n_ok = b - a, stats["settled"][i]
         gap_time = _overlaps(float(ta), float(tb), gaps)
         long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
-        surface_only = {
-            "torque_period_s": dominant_period(t[a:b], surface_torque[a:b], lags),
-            "torque_index": None if blocks is None else _median_in(*torque_blocks, ta, tb, blocks),
-            "rpm_index": None if blocks is None else _median_in(*rpm_blocks, ta, tb, blocks),
-        } if n >= 2 else {}
+
+        def surface_only() -> dict[str, Any]:
+            return {"torque_period_s": dominant_period(t[a:b], surface_torque[a:b], lags),
+                    "torque_index": None if blocks is None else _median_in(*torque_blocks, ta, tb, blocks),
+                    "rpm_index": None if blocks is None else _median_in(*rpm_blocks, ta, tb, blocks)}
+
         if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
             w["severity"] = "gap"
         elif stats["stopped"][i] > 0.1 * n:
@@ -602,7 +614,7 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
         elif n_ok < 0.5 * n:
             w["severity"] = "unsettled"
         elif not resolved:
-            w.update(_UNCLASSIFIED, severity="unresolved", **surface_only)
+            w.update(_UNCLASSIFIED, severity="unresolved", **surface_only())
         else:
             mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
             ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
@@ -619,7 +631,7 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
                 stick_fraction=float(stats["stuck"][i] / n_ok),
                 bit_speed_min=float(lo), bit_speed_mean=float(mean), bit_speed_max=float(hi),
                 max_surface_ratio=float(hi / surface_mean) if surface_mean > 0 else None,
-                **surface_only,
+                **surface_only(),
             )
         if w["severity"] not in (*SEVERITIES, "unresolved"):
             w.update(_UNCLASSIFIED)
