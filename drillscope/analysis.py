@@ -19,17 +19,19 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from . import __version__
-from .detect import Detection, DetectorSettings, detect, natural_period
+from .detect import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from .errors import FormatError, ParameterError
-from .estimation import COLUMNS, DepthSegment, Estimates, EstimatorSettings, estimate, estimate_along_depth
+from .estimation import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
+                         estimate_along_depth)
 from .geometry import Geometry
 from .log import Log
+from .modelfit import fit_statistics, model_fit, std_scale
+from .noise import Noise
 from .outputs import atomic_folder, check_folder
 from .params import PAPER_STRING, DrillString
-from .noise import Noise
 from .rigstate import DRILLING, STATES, RigStates, RigStateSettings, agreement, classify_rig_states
 from .stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
-from .strided import stride_for
+from .strided import median_step, stride_for
 
 __all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
 
@@ -51,6 +53,8 @@ class Analysis:
     depth_step: float = 10.0
     bit_diameter: float = 2 * PAPER_STRING.Rh
     start_depth: float | None = None
+    model_fit: dict[str, Any] | None = None
+    measured_comparison: dict[str, Any] | None = None
 
 
 def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: str = "chain", smoother: bool = True,
@@ -61,15 +65,21 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     """Estimate, detect and tell the rig states.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
-    ``use_downhole``), else the estimated bit speed. A string that turns backwards (negative
-    median surface speed) is classified with every sign flipped. A string geometry is
-    rebuilt at the log's bit depth as it changes, or taken at the fixed ``depth`` [m]
-    (:func:`drillscope.estimation.estimate_along_depth`). Rig states and depths
-    (:mod:`drillscope.rigstate`, ``start_depth`` [m] the bit depth at the first sample when
-    depth comes from the block) label each window; ``states`` are the ones the summary's
-    stick-slip statistics cover, ``depth_step`` [m] the depth intervals' length.
+    ``use_downhole``), else the estimated bit speed; where that estimate's model does not
+    fit the log (drillscope.modelfit), the surface torque's periods choose the window
+    length. ``model_fit`` holds the fit's figures and ``std_scale``, the factor by which the
+    estimates' standard deviations fall short (drillscope.modelfit.std_scale). A string
+    that turns backwards (negative median surface speed) is classified with every sign
+    flipped. A string geometry is rebuilt at the log's bit depth as it changes, or taken at
+    the fixed ``depth`` [m] (:func:`drillscope.estimation.estimate_along_depth`). Rig
+    states and depths (:mod:`drillscope.rigstate`, ``start_depth`` [m] the bit depth at the
+    first sample when depth comes from the block) label each window; ``states`` are the
+    ones the summary's stick-slip statistics cover, ``depth_step`` [m] the depth intervals'
+    length.
     """
     string = string or PAPER_STRING
+    measured = use_downhole and "downhole_speed" in log
+    estimable = "surface_torque" in log and ("surface_speed" in log or "surface_angle" in log)
     if isinstance(string, Geometry):
         est = estimate_along_depth(log, string, model, depth=depth, smoother=smoother, noise=noise)
         natural = segments_natural_period(est.segments)
@@ -77,27 +87,33 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
         if depth is not None:
             raise ParameterError(f"a bit depth ({depth:g} m) applies to a string geometry; the string {string_source} "
                                  "is lumped, so leave out --depth or give a geometry file with --string.")
-        est = estimate(log, string, model, smoother=smoother, noise=noise)
+        est = estimate(log, string, model, smoother=smoother, noise=noise) if estimable or not measured else unestimated(log)
         natural = natural_period(string)
-    measured = use_downhole and "downhole_speed" in log
     bit = log["downhole_speed"] if measured else est["bit_speed"]
     # a string turning the other way (negative speeds and torque) is classified as turning forwards
     surface, torque = est["surface_speed"], est["surface_torque"]
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
+    fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
+    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
+    detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector)
+                 settings=detector, period_source=period_source(fit, measured))
+    if fit is not None:
+        fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
+        fit["std_scale"] = std_scale(fit)
     rig = classify_rig_states(log, rig_state, start_depth=start_depth)
     if rig.available:
         speed = log["surface_speed"] if "surface_speed" in log else None
         for w, extra in zip(det.windows, window_states(log.time, rig.codes, det.windows, speed, rig.wob)):
             w.update(extra)
     diameter = rig.settings.bit_diameter or (string.bit_diameter if isinstance(string, Geometry) else 2 * string.Rh)
-    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig, tuple(states),
-                    depth_step, diameter, start_depth)
+    return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig=rig,
+                    states=tuple(states), depth_step=depth_step, bit_diameter=diameter, start_depth=start_depth,
+                    model_fit=fit, measured_comparison=comparison)
 
 
 def segments_natural_period(segments: Sequence[DepthSegment]) -> float:
@@ -125,8 +141,65 @@ def segment_windows(windows: list[dict[str, Any]], segments: Sequence[DepthSegme
     return out
 
 
+def unestimated(log: Log) -> Estimates:
+    """The estimates table of a log with a measured ``downhole_speed`` whose surface
+    channels allow no estimate (no torque, or no speed and no angle): the measured bit
+    speed, the logged surface channels, NaN for the rest."""
+    t = np.asarray(log.time, dtype=np.float64)
+    nan = np.full(t.size, np.nan)
+    logged = {role: np.asarray(log[role], dtype=np.float64) if role in log else nan.copy()
+              for role in ("surface_speed", "surface_torque", "downhole_speed")}
+    columns = {name: nan.copy() for name in COLUMNS}
+    columns.update(time_s=t, surface_speed=logged["surface_speed"], surface_torque=logged["surface_torque"],
+                   bit_speed=logged["downhole_speed"], bit_speed_filtered=logged["downhole_speed"].copy())
+    step = median_step(t) if t.size > 1 else math.nan
+    settings = EstimatorSettings(model="none", smoother=False, measured=(), noise={}, friction_q=0.0,
+                                 friction_rate_q=0.0, measurement_var=(), restart_gap=max(RESTART_GAP, 5.0 * step),
+                                 median_step=step, steady_bit_speed_std=math.nan)
+    counts = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
+                            "covariance_propagated", "samples_unestimated"), 0)
+    missing = [r for r in ("surface_torque", "surface_speed") if r not in log]
+    return Estimates(columns, settings, counts, [f"no estimate: the log has no {' and no '.join(missing)}; the measured "
+                                                 "downhole_speed is classified as it is"])
+
+
+def compare_measured(est: Estimates, measured: np.ndarray) -> dict[str, Any]:
+    """The estimated bit speed against a measured one [rad/s]: ``rms`` of the smoother and
+    ``filter_rms`` [rad/s], ``coverage`` (share of measured values inside the ±2σ band) and
+    ``samples``, over the samples where both are known."""
+    bit, std = est["bit_speed"], est["bit_speed_std"]
+    ok = np.isfinite(bit) & np.isfinite(measured) & np.isfinite(std)
+    if not ok.any():
+        return {"rms": None, "filter_rms": None, "coverage": None, "samples": 0}
+    err = bit[ok] - measured[ok]
+    return {"rms": float(np.sqrt(np.mean(err**2))),
+            "filter_rms": float(np.sqrt(np.mean((est["bit_speed_filtered"][ok] - measured[ok]) ** 2))),
+            "coverage": float(np.mean(np.abs(err) <= 2 * std[ok])), "samples": int(ok.sum())}
+
+
+def period_source(fit: dict[str, Any] | None, measured: bool) -> str:
+    """Whose periods choose the window length (detect.detect): the bit speed's, or the
+    surface torque's where the bit speed is an estimate whose model does not fit."""
+    return "surface_torque" if not measured and fit is not None and fit["consistent"] is False else "bit_speed"
+
+
 #: Surface-speed samples whose median tells the turning direction, at most.
 DIRECTION_POINTS = 1_000_000
+
+
+def direction_speeds(log: Log) -> np.ndarray:
+    """Every ``s``-th surface speed [rad/s] (as :func:`turns_backwards`), or of a log with an
+    angle and no speed its wrapped angle steps over their time: what the long-log scan keeps
+    (drillscope.longlog.scan) for the turning direction and the rotating speed."""
+    if "surface_speed" in log:
+        x = log["surface_speed"]
+    elif "surface_angle" in log:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = (np.diff(log["surface_angle"]) + np.pi) % (2 * np.pi) - np.pi
+            x = x / np.diff(log.time)
+    else:
+        return np.zeros(0)
+    return x[::stride_for(x.size, DIRECTION_POINTS)]
 
 
 def turns_backwards(surface_speed: np.ndarray) -> bool:
@@ -185,10 +258,15 @@ def source_entry(log: Any) -> dict[str, Any]:
 def document(*, source: dict[str, Any], samples: int, duration: float, warnings: list[str], history: list[str],
              gaps: list[tuple[float, float]], rotating: list[tuple[float, float]], settings: EstimatorSettings,
              counts: dict[str, int], string_source: str, detection: Detection, bit_speed_source: str,
-             depth: tuple[str, list[float]] | None) -> dict[str, Any]:
+             depth: tuple[str, list[float]] | None, fit: dict[str, Any] | None = None) -> dict[str, Any]:
     """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)
     from its parts: ``warnings`` are the reader's and the estimator's, ``history`` the
-    reader's, ``depth`` the depth channel's role and each window's depth."""
+    reader's, ``depth`` the depth channel's role and each window's depth, ``fit`` the
+    model-fit check (drillscope.modelfit.model_fit, with ``std_scale``).
+
+    Where the fit is inconsistent and the bit speed is the estimate's, the overall classes
+    and the events are withheld (moved to ``withheld``), ``overall.withheld`` says why, and
+    the sentence leads the warnings."""
     det = detection
     step = settings.median_step
     doc = {
@@ -198,13 +276,14 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "samples": samples,
         "duration_s": duration,
         "sample_rate_hz": 1.0 / step if step > 0 else None,
-        "warnings": warnings,
+        "warnings": [*warnings, *(f"{note}." for note in det.notes)],
         "history": [*history,
                     f"estimated: {settings.model} model, {'RTS smoother' if settings.smoother else 'causal filter'}, "
                     f"string {string_source}",
                     f"detected: {det.window_s:g} s windows"],
         "estimator": {**settings.as_dict(), "string": string_source, "counts": counts},
-        "detector": {**det.settings.as_dict(), "window_s": det.window_s, "bit_speed_source": bit_speed_source},
+        "detector": {**det.settings.as_dict(), "window_s": det.window_s, "bit_speed_source": bit_speed_source,
+                     "notes": det.notes},
         "overall": det.overall,
         "period_s": det.period_s,
         "torque_period_s": det.torque_period_s,
@@ -215,9 +294,21 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "rotating": [list(r) for r in rotating],
         "windows": det.windows,
     }
+    doc["overall"] = {**det.overall, "surface_indices": surface_indices(det.windows)}
+    if fit is not None:
+        doc["model_fit"] = {k: v for k, v in fit.items() if k != "windows"}
+        doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"], "consistent": f["consistent"]}}
+                          for w, f in zip(doc["windows"], fit["windows"])]
+        if fit["consistent"] is False and bit_speed_source == "estimate":
+            reason = misfit_sentence(fit)
+            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"]}
+            doc["overall"] = {**dict.fromkeys(det.overall), "withheld": reason,
+                              "surface_indices": doc["overall"]["surface_indices"]}
+            doc["events"] = []
+            doc["warnings"] = [reason, *doc["warnings"]]
     if depth is not None:
         doc["depth_source"] = depth[0]
-        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(det.windows, depth[1])]
+        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(doc["windows"], depth[1])]
     return _clean(doc)
 
 
@@ -254,6 +345,25 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
     }
 
 
+def misfit_sentence(fit: dict[str, Any]) -> str:
+    """Why the estimate's classes are withheld: the model-fit figures, as one sentence."""
+    coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
+    return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
+            f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
+            f"±2σ bands are about {fit.get('std_scale', 1.0):.3g} times too narrow; rely on the surface-only indices, or give the "
+            "string with --string.")
+
+
+def surface_indices(windows: list[dict[str, Any]]) -> dict[str, float | None]:
+    """Medians over the windows of the surface-only figures: ``torque_index``, ``rpm_index``
+    [-] and ``torque_period_s`` [s]."""
+    out = {}
+    for key in ("torque_index", "rpm_index", "torque_period_s"):
+        v = [w[key] for w in windows if w.get(key) is not None]
+        out[key] = float(np.median(v)) if v else None
+    return out
+
+
 def summary(analysis: Analysis) -> dict[str, Any]:
     """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)."""
     log, est, det = analysis.log, analysis.estimates, analysis.detection
@@ -267,11 +377,14 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
         depth=(("block", window_depths(t, rig.depths.bit_depth, det.windows)) if block  # type: ignore[union-attr]
-               else None if role is None else (role, window_depths(t, log[role], det.windows))))
+               else None if role is None else (role, window_depths(t, log[role], det.windows))),
+        fit=analysis.model_fit)
     doc.update(_clean(rig_sections(analysis)))
     if est.segments:
         doc["windows"] = _clean(segment_windows(doc["windows"], est.segments))
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in est.segments]
+    if analysis.measured_comparison is not None:
+        doc["measured_comparison"] = _clean(analysis.measured_comparison)
     return doc
 
 

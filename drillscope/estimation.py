@@ -151,6 +151,9 @@ class Estimates:
     segments : list of DepthSegment
         The stretches estimated with one string each, when the string came from a
         geometry (:func:`estimate_along_depth`); empty otherwise.
+    innovations : ndarray, shape (len(settings.measured), N)
+        The causal filter's normalised innovations (drillscope.kalman.FilterResult), NaN
+        where a measurement is missing; drillscope.modelfit tests the model with them.
     """
 
     columns: dict[str, np.ndarray]
@@ -162,6 +165,7 @@ class Estimates:
     propagated: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     segments: list["DepthSegment"] = field(default_factory=list)
+    innovations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     units = COLUMNS
 
@@ -403,7 +407,7 @@ def estimate(
     )
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
-                     propagated, irregular)
+                     propagated, irregular, filtered.normalized)
 
 
 def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,

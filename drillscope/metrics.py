@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .detect import DetectorSettings, dominant_period, severity_of
+from .detect import DetectorSettings, dominant_period, severity_of, stick_speed
 
 __all__ = ["crossing_period", "swing_index", "classify_bit_speed"]
 
@@ -89,7 +89,7 @@ def classify_bit_speed(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.n
         "severity": severity,
         "ssi": ssi,
         "period_s": dominant_period(np.asarray(t, dtype=float), x) if severity != "none" else None,
-        "stick_fraction": float(np.mean(x < settings.stick_speed)),
+        "stick_fraction": float(np.mean(x < stick_speed(settings, surface if surface > 0 else mean))),
         "bit_speed_min": lo,
         "bit_speed_mean": mean,
         "bit_speed_max": hi,

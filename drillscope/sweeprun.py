@@ -124,6 +124,7 @@ class SweepResult:
             "severity_count": self.severity_count(),
             "thresholds": dict(zip(SEVERITIES[1:], self.settings.thresholds)),
             "stick_speed": self.settings.stick_speed,
+            "stick_share": self.settings.stick_share,
             "natural_period_s": self.natural_period_s,
             "elapsed_s": self.elapsed_s,
             "workers": self.workers,

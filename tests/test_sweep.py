@@ -15,7 +15,7 @@ import pytest
 
 from conftest import assert_one_sentence
 from drillscope import sweepmap, sweeprun
-from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of
+from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from drillscope.errors import FormatError, ScenarioError
 from drillscope.integrate import initial_state
 from drillscope.scenario import load_preset
@@ -160,7 +160,7 @@ def test_classify_bit_speed_on_known_signals():
     assert c["ssi"] == pytest.approx(30.0 / (2 * mean))
     assert c["severity"] == severity_of(c["ssi"], DetectorSettings().thresholds) == "severe"  # 30 / (2 · 14.3)
     assert c["period_s"] == pytest.approx(12.0, rel=0.01)
-    assert c["stick_fraction"] == pytest.approx(np.mean(slip < 1.0))  # detector's stick speed 1 rad/s
+    assert c["stick_fraction"] == pytest.approx(np.mean(slip < 1.5))  # a tenth of the 15 rad/s surface speed
     assert c["max_surface_ratio"] == pytest.approx(2.0)
     assert classify_bit_speed(t, np.zeros(t.size))["ssi"] == math.inf  # a bit that never turns
 
@@ -182,7 +182,8 @@ def test_small_map_matches_direct_runs(small_spec, small_serial):
         assert row.severity == severity_of(ssi, settings.thresholds)
         expected = dominant_period(tr.t[keep], x) if row.severity != "none" else None
         assert (math.isnan(row.period_s) and expected is None) or row.period_s == pytest.approx(expected)
-        assert row.stick_fraction == pytest.approx(np.mean(x < settings.stick_speed))
+        surface = tr.states[keep, 4].mean()  # stuck below a share of the mean surface speed (detect.stick_speed)
+        assert row.stick_fraction == pytest.approx(np.mean(x < stick_speed(settings, surface)))
         assert row.natural_period_s == pytest.approx(natural_period(sc.string))
     sev = small_serial.grid("severity")  # [setpoint, wob]
     # low set-point: the bit sticks and slips at either WOB (the pi case is severe at 11.6 rad/s, 300 kN)
