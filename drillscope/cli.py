@@ -78,6 +78,7 @@ def simulate(
     fmt: Optional[str] = typer.Option(None, "--format", help="Output format plugin name (default: by suffix)."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>.rrd beside the log), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
 ) -> None:
@@ -97,7 +98,7 @@ def simulate(
 
     if (scenario is None) == (preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME, not both or neither.")
-    preflight(viewer, url)
+    preflight(viewer, url, bind)
     recording = out.with_suffix(".rrd")
     for target in (out, recording) if viewer in ("auto", "save") else (out,):
         if target.exists() and not force:
@@ -136,7 +137,7 @@ def simulate(
     if viewer == "serve":
         from .viewer import log_simulation
 
-        _serve(lambda rec: log_simulation(rec, sim), out.stem)
+        _serve(lambda rec: log_simulation(rec, sim), out.stem, url, bind)
 
 
 def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str]) -> str | None:
@@ -417,6 +418,7 @@ def analyze(
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
     chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB)."),
@@ -456,7 +458,7 @@ def analyze(
         raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or none.")
     if len(logs) > 1 and viewer == "auto":  # resolved once: workers must not race to open viewers
         viewer = "connect" if url else "save"
-    preflight(viewer, url)
+    preflight(viewer, url, bind)
     base = (out or Path("drillscope-out")) if fleet_run else None
     # absolute: workers (a Dask cluster's too) resolve paths against their own working folder
     targets = [(out or Path("drillscope-out") / p.stem if base is None else base / p.stem).absolute() for p in logs]
@@ -504,7 +506,8 @@ def analyze(
         from .viewer import log_analysis
 
         value = outcomes[0].value
-        _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem)  # type: ignore[index]
+        _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem,  # type: ignore[index]
+               url, bind)
 
 
 def _chunk_length(value: Optional[str]) -> Optional[float]:
@@ -524,11 +527,12 @@ def _chunk_length(value: Optional[str]) -> Optional[float]:
     return seconds
 
 
-def _serve(send: Callable[[Any], None], name: str) -> None:
-    """Serve a recording over gRPC until interrupted (Ctrl-C)."""
+def _serve(send: Callable[[Any], None], name: str, url: Optional[str], bind: Optional[str]) -> None:
+    """Serve a recording over gRPC on ``bind`` (default loopback) until interrupted (Ctrl-C)."""
     from .viewer import close_stream, keep_serving, open_stream
 
-    rec, sentence = open_stream("serve", application_id="drillscope", recording_name=name, save_path=None)
+    rec, sentence = open_stream("serve", application_id="drillscope", recording_name=name, save_path=None, url=url,
+                                bind=bind)
     try:
         send(rec)
         typer.echo(f"{sentence} (Ctrl-C stops serving)")

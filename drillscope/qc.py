@@ -16,7 +16,8 @@ from .strided import STEP_POINTS, median_step, stride_for
 
 __all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
-           "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit"]
+           "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
+           "non_finite_warning"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
@@ -196,8 +197,9 @@ def _count_med3_outliers(x, limit):  # type: ignore[no-untyped-def]
 
 
 def convert_channel(chunks: "list[np.ndarray]", sentinels: np.ndarray, keep: np.ndarray,
-                    factor: float) -> tuple[np.ndarray, int, np.ndarray, tuple[int, float, float]]:
-    """Kept samples in SI, with the null sentinels set missing, in one compiled pass.
+                    factor: float) -> tuple[np.ndarray, int, np.ndarray, tuple[int, float, float], int]:
+    """Kept samples in SI, with the null sentinels and non-finite cells set missing, in one
+    compiled pass.
 
     Parameters
     ----------
@@ -221,15 +223,18 @@ def convert_channel(chunks: "list[np.ndarray]", sentinels: np.ndarray, keep: np.
     finite_range : (int, float, float)
         Count of finite values and their NaN-ignoring minimum and maximum, as
         :func:`finish` takes them.
+    non_finite : int
+        Count of cells over the kept rows that were infinite, or became so when scaled
+        (``inf``, ``-inf``, ``1e400``): bad cells, set missing.
     """
     out = np.empty(sum(c.size for c in chunks))
-    tally = np.zeros(6, np.int64)  # empty cells, the four sentinels, finite values
+    tally = np.zeros(7, np.int64)  # empty cells, the four sentinels, finite values, non-finite cells
     bounds = np.array([np.inf, -np.inf])
     k = start = 0
     for chunk in chunks:
         k = _convert_into(chunk, sentinels, keep[start:start + chunk.size], factor, out, k, tally, bounds)
         start += chunk.size
-    return out[:k], int(tally[0]), tally[1:5], (int(tally[5]), float(bounds[0]), float(bounds[1]))
+    return out[:k], int(tally[0]), tally[1:5], (int(tally[5]), float(bounds[0]), float(bounds[1])), int(tally[6])
 
 
 @njit
@@ -237,9 +242,10 @@ def _convert_into(raw, sentinels, keep, factor, out, k, tally, bounds):  # type:
     """Write the kept samples of ``raw`` (sentinels set missing, then scaled) to ``out``
     from index ``k`` on, and return the next index. Adds to ``tally`` the empty cells, the
     hits of each sentinel and the finite values, and widens ``bounds`` (minimum, maximum
-    ignoring NaN) to the values written, as :func:`_finite_range` counts them."""
+    ignoring NaN) to the values written, as :func:`_finite_range` counts them; an infinite
+    value (read, or after scaling) is written as NaN and counted as non-finite."""
     s0, s1, s2, s3 = sentinels[0], sentinels[1], sentinels[2], sentinels[3]
-    empty = h0 = h1 = h2 = h3 = finite = 0
+    empty = h0 = h1 = h2 = h3 = finite = infinite = 0
     lo, hi = bounds[0], bounds[1]
     for i in range(raw.size):
         if keep[i]:
@@ -257,19 +263,22 @@ def _convert_into(raw, sentinels, keep, factor, out, k, tally, bounds):  # type:
                     h3 += 1
                 v = np.nan
             v = v * factor
+            if v == v and not abs(v) < np.inf:
+                infinite += 1
+                v = np.nan
             out[k] = v
             k += 1
             if v == v:
                 lo = min(lo, v)
                 hi = max(hi, v)
-                if abs(v) < np.inf:
-                    finite += 1
+                finite += 1
     tally[0] += empty
     tally[1] += h0
     tally[2] += h1
     tally[3] += h2
     tally[4] += h3
     tally[5] += finite
+    tally[6] += infinite
     bounds[0], bounds[1] = lo, hi
     return k
 
@@ -401,6 +410,20 @@ def _rotating_runs(t, speed, threshold, min_duration, state):  # type: ignore[no
     return runs
 
 
+def mask_non_finite(x: np.ndarray) -> int:
+    """Set the infinite values of ``x`` missing (NaN), in place; return how many there were."""
+    bad = np.isinf(x)
+    count = int(bad.sum())
+    if count:
+        x[bad] = np.nan
+    return count
+
+
+def non_finite_warning(role: str, count: int) -> list[str]:
+    """The warning for ``count`` non-finite cells of channel ``role`` set missing (none for 0)."""
+    return [f"{role}: {count} non-finite cells (inf, -inf or beyond the float range) set missing"] if count else []
+
+
 def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
                      gaps: list[tuple[float, float]]) -> list[str]:
     """The warnings :func:`finish` adds: per channel (in the order of ``dead``) why it is
@@ -442,6 +465,9 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
         if role.startswith("truth_"):
             continue
         n_finite, lo, hi = (ranges or {}).get(role) or _finite_range(ch.values)
+        if not (-np.inf < lo and hi < np.inf) and n_finite < ch.values.size:  # infinities the reader left
+            log.warnings.extend(non_finite_warning(role, mask_non_finite(ch.values)))
+            n_finite, lo, hi = _finite_range(ch.values)
         dead[role] = _dead_reason(ch.values, n_finite, lo, hi)
         spikes[role] = 0 if dead[role] else _count_spikes(ch.values, n_finite, SPIKE_THRESHOLD)
     log.gaps = find_gaps(log.time)

@@ -29,7 +29,7 @@ from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, COLLAR_PATH, COLLAR_WALL, EVEN
                     SEVERITY_SSI, SEVERITY_THRESHOLDS, SPEED_BIT, SPEED_DOWNHOLE, SPEED_SURFACE, TIMELINE,
                     TORQUE_FRICTION, TORQUE_SURFACE, TRUTH_GROUPS, truth_path)
 from .sinks import (DEFAULT_PORT, DEFAULT_URL, SERVE_MEMORY, SINKS, choose_sink, close_stream,  # noqa: F401
-                    has_display, keep_serving, open_stream, parse_url, preflight, viewer_executable)
+                    has_display, keep_serving, open_stream, parse_url, preflight, serve_port, viewer_executable)
 
 __all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "preflight", "log_analysis", "log_estimates", "log_results",
            "log_simulation", "close_stream", "keep_serving", "has_display", "viewer_executable", "parse_url", "choose_sink",

@@ -20,8 +20,12 @@ Sinks (:data:`SINKS`)
     confirmed by a flush: an unreachable viewer is a :class:`ParameterError`, and so is
     one that stops receiving before :func:`close_stream` has delivered everything.
 ``serve``
-    Serve over gRPC from this process (``rr.serve_grpc``; port 9876 or the port of
-    ``url``, a free one when taken); the sentence gives the URL for
+    Serve over gRPC from this process (``rr.GrpcServerSink``) on the address ``bind``
+    (default :data:`DEFAULT_BIND`, loopback only: nothing listens outside unless
+    ``--bind`` says so; ``rr.serve_grpc`` of rerun-sdk 0.46 binds every interface) and port
+    9876 or the port of ``url``, a free one when 9876 is taken. The port is bound here
+    first (so a busy or foreign address is a :class:`ParameterError`), and the server is
+    confirmed listening before the sentence gives the address it listens on and the URL for
     ``rerun --connect URL``. The server lives as long as the recording: the caller keeps
     the process running (:func:`keep_serving`, e.g. until Ctrl-C) before
     :func:`close_stream`, which stops it.
@@ -36,6 +40,8 @@ Sinks (:data:`SINKS`)
 
 from __future__ import annotations
 
+import errno
+import ipaddress
 import math
 import os
 import re
@@ -62,6 +68,8 @@ SINKS = ("auto", "save", "spawn", "connect", "serve", "none")
 SERVE_MEMORY = "25%"
 DEFAULT_PORT = 9876
 DEFAULT_URL = f"rerun+http://127.0.0.1:{DEFAULT_PORT}/proxy"
+#: Address the ``serve`` sink listens on unless told otherwise: loopback only.
+DEFAULT_BIND = "127.0.0.1"
 _SCHEMES = {"rerun": 443, "rerun+https": 443, "rerun+http": 80}
 #: Seconds to wait for a viewer to accept the stream (open) and everything sent (close).
 _CONNECT_TIMEOUT = 10.0
@@ -163,21 +171,24 @@ def _check_connect(url: str) -> None:
                              "--viewer save.")
 
 
-def preflight(mode: str, url: str | None = None) -> None:
+def preflight(mode: str, url: str | None = None, bind: str | None = None) -> None:
     """Fail before any work when the sink ``mode`` cannot work: an unknown mode, a malformed
-    URL, no viewer at the URL, ``spawn`` without a display or viewer.
+    URL, no viewer at the URL, ``spawn`` without a display or viewer, a ``serve`` address
+    or port that cannot be bound, ``bind`` without ``serve``.
 
     Raises
     ------
     ParameterError
     """
     chosen, _ = choose_sink(mode, url=url, display=False, executable=None)
+    if bind is not None and mode != "serve":
+        raise ParameterError(f"--bind {bind} applies to --viewer serve only; drop it, or add --viewer serve.")
     if mode == "spawn":
         _check_spawn()
     if chosen == "connect":
         _check_connect(url or DEFAULT_URL)
-    if mode == "serve" and url:
-        parse_url(url)
+    if mode == "serve":
+        serve_port(bind or DEFAULT_BIND, parse_url(url)[1] if url else None)
 
 
 def _port_open(host: str, port: int, timeout: float = 2.0) -> bool:
@@ -215,7 +226,7 @@ def _stream(rec: "rr.RecordingStream") -> _Stream:
 
 
 def open_stream(mode: str, *, application_id: str, recording_name: str, save_path: Path | None,
-                url: str | None = None) -> tuple["rr.RecordingStream | None", str]:
+                url: str | None = None, bind: str | None = None) -> tuple["rr.RecordingStream | None", str]:
     """Open a rerun recording on the sink ``mode`` (:data:`SINKS`).
 
     Parameters
@@ -233,6 +244,9 @@ def open_stream(mode: str, *, application_id: str, recording_name: str, save_pat
     url : str, optional
         Viewer URL for ``connect`` (default :data:`DEFAULT_URL`); for ``serve``, its port
         is the port to serve on.
+    bind : str, optional
+        IP address ``serve`` listens on (default :data:`DEFAULT_BIND`; ``0.0.0.0`` for
+        every interface).
 
     Returns
     -------
@@ -261,7 +275,7 @@ def open_stream(mode: str, *, application_id: str, recording_name: str, save_pat
     if chosen == "connect":
         url = url or DEFAULT_URL
         _check_connect(url)
-    serve_port = parse_url(url)[1] if chosen == "serve" and url else None
+    port = parse_url(url)[1] if chosen == "serve" and url else None
 
     import rerun as rr
 
@@ -295,16 +309,58 @@ def open_stream(mode: str, *, application_id: str, recording_name: str, save_pat
         sentence = (f"{why}the rerun recording streams to the viewer at {url} (the viewer keeps it in "
                     "memory only; save it there to keep it)")
     else:  # serve
-        try:
-            where = rec.serve_grpc(grpc_port=serve_port, server_memory_limit=SERVE_MEMORY)
-        except RuntimeError as err:
-            raise ParameterError(f"cannot serve rerun on port {serve_port} ({err}); give a free port in the "
-                                 "URL.") from None
-        sentence = (f"the rerun recording is served at {where}: open it with `rerun --connect {where}` "
-                    "while this process runs")
+        where, sentence = _serve(rec, bind or DEFAULT_BIND, port)
     rec.send_recording_name(recording_name)
     _STREAMS[rec] = _Stream(chosen, where, process=process)
     return rec, sentence
+
+
+def serve_port(bind: str, port: int | None) -> tuple[str, int]:
+    """The address and port the ``serve`` sink will listen on: ``port``, or 9876 and a free
+    one when that is taken (``port`` None).
+
+    Raises
+    ------
+    ParameterError
+        ``bind`` is not an IP address of this machine, or ``port`` is taken.
+    """
+    try:
+        family = socket.AF_INET6 if ":" in bind else socket.AF_INET
+        socket.inet_pton(family, bind)
+    except OSError:
+        raise ParameterError(f"--bind {bind!r} is not an IP address; give one like 127.0.0.1 (this machine only) "
+                             "or 0.0.0.0 (every interface).") from None
+    for candidate in ([port] if port is not None else [DEFAULT_PORT, 0]):
+        try:
+            with socket.socket(family, socket.SOCK_STREAM) as probe:
+                probe.bind((bind, candidate))
+                return bind, probe.getsockname()[1]
+        except OSError as err:
+            if port is None and candidate == DEFAULT_PORT and err.errno == errno.EADDRINUSE:
+                continue
+            raise ParameterError(f"cannot serve rerun on {bind} port {candidate} ({err.strerror}); give a free "
+                                 "port in the URL, or with --bind an address of this machine.") from None
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _serve(rec: "rr.RecordingStream", bind: str, port: int | None) -> tuple[str, str]:
+    """Start the gRPC server of ``serve`` on ``bind`` and return the URL and the sentence."""
+    import rerun as rr
+
+    host, port = serve_port(bind, port)
+    rec.set_sinks(rr.GrpcServerSink(bind_ip=host, port=port, server_memory_limit=SERVE_MEMORY))
+    local = {"0.0.0.0": "127.0.0.1", "::": "::1"}.get(host, host)  # where this machine reaches it
+    deadline = time.monotonic() + _CONNECT_TIMEOUT
+    while not _port_open(local, port, timeout=0.5):
+        if time.monotonic() > deadline:
+            raise ParameterError(f"the rerun server on {host} port {port} did not start listening; give another "
+                                 "port or --bind address.")
+        time.sleep(0.05)
+    url = f"rerun+http://{f'[{local}]' if ':' in local else local}:{port}/proxy"
+    scope = ("this machine only" if ipaddress.ip_address(host).is_loopback
+             else "every interface" if host in ("0.0.0.0", "::") else "that address only")
+    return url, (f"the rerun recording is served on {f'[{host}]' if ':' in host else host}:{port} ({scope}): "
+                 f"open it with `rerun --connect {url}` while this process runs")
 
 
 def _flush(rec: "rr.RecordingStream", stream: _Stream) -> None:

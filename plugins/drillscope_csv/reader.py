@@ -367,8 +367,9 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     for role, j, unit, factor, label in _factors(path, layout):
         si = role_unit(role, unit)
         raw = numeric(j, label)
-        values, n_empty, hits, ranges[role] = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep, factor)
-        warnings.extend(_missing_warnings(role, n_empty, hits))
+        values, n_empty, hits, ranges[role], n_inf = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep,
+                                                                        factor)
+        warnings.extend(_missing_warnings(role, n_empty, hits, n_inf))
         channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, _conversion(factor))
 
     return qc.finish(Log(
@@ -382,8 +383,9 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     ), ranges)
 
 
-def _missing_warnings(role: str, n_empty: int, hits: np.ndarray) -> list[str]:
+def _missing_warnings(role: str, n_empty: int, hits: np.ndarray, n_inf: int) -> list[str]:
     out = [f"{role}: {n_empty} empty cells left missing"] if n_empty else []
+    out += qc.non_finite_warning(role, n_inf)
     if hits.sum():
         found = ", ".join(f"{v:g}" for v, n in sorted(zip(qc.NULL_SENTINELS, hits)) if n)
         out.append(f"{role}: {hits.sum()} null values ({found}) set missing")
@@ -437,6 +439,7 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
                                                            column_types={names[j]: pa.float64() for j in needed})}
         order = qc.TimeOrder(policy, str(path))
         empty = {role: 0 for role, *_ in factors}
+        infinite = {role: 0 for role, *_ in factors}
         hits = {role: np.zeros(len(sentinels), np.int64) for role, *_ in factors}
         row = kept = 0
         offset = None
@@ -457,8 +460,10 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
                 kept += t.size
                 values = {}
                 for role, j, _unit, factor, _label in factors:
-                    values[role], n_empty, found, _ = qc.convert_channel([columns[j]], sentinels, keep, factor)
+                    values[role], n_empty, found, _, n_inf = qc.convert_channel([columns[j]], sentinels, keep,
+                                                                                factor)
                     empty[role] += n_empty
+                    infinite[role] += n_inf
                     hits[role] += found
                 yield Chunk(t, values)
         except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
@@ -469,7 +474,8 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
         if not kept:
             raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
         log.warnings = order.warnings() + [w for role, *_ in factors for w in _missing_warnings(role, empty[role],
-                                                                                               hits[role])]
+                                                                                               hits[role],
+                                                                                               infinite[role])]
         log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
                        + f", in pieces of about {rows} rows"]
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import re
+import struct
 from pathlib import Path
 from typing import Any, Callable
 
@@ -25,6 +26,8 @@ from drillscope.errors import FormatError
 from drillscope.log import Channel, Log, role_unit
 from drillscope.mnemonics import ChannelMap, ColumnSpec
 from drillscope.units import si_factor
+
+from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, iter_chunks
 
 __all__ = ["read_generic", "field_getter"]
 
@@ -102,6 +105,30 @@ def _header_time(decoded: Any) -> int | None:
         return None
 
 
+def _refuse_bombs(path: Path) -> None:
+    """Decompress every whole chunk in bounded memory (:func:`drillscope_mcap.scan.decompress`)
+    before mcap's reader, which trusts a chunk's sizes, decompresses it; a chunk that would
+    inflate past its declared size or the ceiling is an error under either policy (mcap's
+    reader cannot skip one chunk). Other damage is left for mcap's reader to report."""
+    import mmap
+
+    with open(path, "rb") as handle:
+        if not path.stat().st_size:
+            return
+        with mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) as view:
+            for k, item in enumerate(iter_chunks(view)):
+                if item[0] == "truncated":
+                    return
+                try:
+                    decompress(item[0], item[1], item[2])
+                except ChunkRefused as exc:
+                    raise FormatError(f"{path}: chunk {k + 1} {exc}, so the recording was refused as a possible "
+                                      f"decompression bomb (at most {MAX_CHUNK_BYTES >> 20} MiB a chunk); "
+                                      "re-record it with smaller chunks.") from None
+                except ValueError:
+                    pass
+
+
 def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", version: str = "") -> Log:
     """Read the channels of ``channel_map`` from any MCAP recording."""
     from mcap.reader import make_reader
@@ -132,6 +159,10 @@ def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", ve
             raise FormatError(f"{path}: topic {topic} (for {role}) is not in the file; topics: {listing}.")
         wanted.setdefault(topic, []).append((role, field_getter(field), spec))
     warnings: list[str] = []
+    try:
+        _refuse_bombs(path)
+    except (struct.error, OSError):  # damage mcap's reader reports in its own way below
+        pass
     series: dict[str, tuple[list[float], list[float]]] = {role: ([], []) for t in wanted.values() for role, _, _ in t}
     try:
         with open(path, "rb") as handle:

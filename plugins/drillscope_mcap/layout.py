@@ -17,10 +17,10 @@ import numpy as np
 from drillscope import qc
 from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log
+from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log, role_unit
 from drillscope.tomlio import shared_mode
 
-from .scan import decompress, gather_float64, iter_chunks, scan_messages
+from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, gather_float64, iter_chunks, scan_messages
 
 __all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout", "LAYOUT",
            "layout_chunks"]
@@ -125,16 +125,28 @@ def is_drillscope_layout(meta: dict[str, str] | None) -> bool:
 
 class _Scan:
     """What a pass over a recording found besides the messages: chunk counts, each topic's
-    roles, and the damage met."""
+    roles, and the damage met. Under the ``strict`` policy a chunk refused as a
+    decompression bomb is an error; under ``lenient`` it is skipped and counted."""
 
-    def __init__(self) -> None:
-        self.chunks = self.bad = 0
+    def __init__(self, policy: str = "strict") -> None:
+        self.policy = policy
+        self.chunks = self.bad = self.refused = 0
         self.roles: dict[str, list[str]] = {}
         self.warnings: list[str] = []
 
+    def refuse(self, path: Path, exc: ChunkRefused) -> None:
+        """Count chunk :attr:`chunks` refused for ``exc`` (raise under ``strict``)."""
+        if self.policy == "strict":
+            raise FormatError(f"{path}: chunk {self.chunks} {exc}, so it was refused as a possible decompression "
+                              f"bomb (at most {MAX_CHUNK_BYTES >> 20} MiB a chunk); read with policy lenient to "
+                              "skip such chunks and keep the rest.") from None
+        self.refused += 1
+
     def damage(self) -> list[str]:
         extra = [f"mcap: {self.bad} of {self.chunks} chunks failed their CRC or decompression and were skipped"]
-        return self.warnings + (extra if self.bad else [])
+        bomb = [f"mcap: {self.refused} of {self.chunks} chunks inflate past their declared size or "
+                f"{MAX_CHUNK_BYTES >> 20} MiB and were refused (possible decompression bombs)"]
+        return self.warnings + (extra if self.bad else []) + (bomb if self.refused else [])
 
 
 def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
@@ -157,13 +169,20 @@ def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.nda
                 scan.chunks += 1
                 try:
                     data = decompress(compression, raw, usize)
+                except ChunkRefused as exc:
+                    scan.refuse(path, exc)
+                    continue
                 except Exception:
                     scan.bad += 1
                     continue
                 if crc and zlib.crc32(data) != crc:
                     scan.bad += 1
                     continue
-                channel, log_time, start, msize, schemas, chans, buf, _ = scan_messages(data)
+                try:
+                    channel, log_time, start, msize, schemas, chans, buf, _ = scan_messages(data)
+                except (struct.error, ValueError, IndexError):  # a schema or channel record that does not parse
+                    scan.bad += 1
+                    continue
                 for sid, _name, _enc, text in schemas:
                     schema_fields[sid] = [ln.split()[1] for ln in text.decode(errors="replace").splitlines()
                                           if len(ln.split()) == 2]
@@ -179,6 +198,8 @@ def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.nda
                                           "file does not follow drillscope's layout, read it with a channel map.")
                     scan.roles[topic_of[cid]] = roles
                     yield topic_of[cid], log_time[pick], gather_float64(buf, start[pick] + 4, len(roles))
+        except FormatError:  # a ValueError too, but drillscope's own sentence
+            raise
         except (struct.error, ValueError, IndexError) as exc:
             scan.warnings.append(f"mcap: the file is damaged after {scan.chunks} chunks ({type(exc).__name__}); "
                                  "the rest is lost")
@@ -205,6 +226,24 @@ def _truth_on(t_ns: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray]], coun
     return np.column_stack([np.interp(t_ns, tt, truth[:, k], left=np.nan, right=np.nan) for k in range(count)])
 
 
+def _checked_units(units: dict, warnings: list[str]) -> dict[str, str]:
+    """The metadata's units that may be believed: drillscope's layout holds every role in
+    its SI unit (:func:`drillscope.log.role_unit`), so another unit for a known role, a unit
+    that is not text, or one of more than 32 characters (or with control characters) for
+    another channel is dropped with a warning and the role's SI unit used."""
+    out: dict[str, str] = {}
+    for role, unit in units.items():
+        expected = role_unit(role, unit if isinstance(unit, str) else None) if role in ROLES else None
+        if isinstance(unit, str) and (unit == expected or (expected is None and len(unit) <= 32
+                                                          and unit.isprintable())):
+            out[role] = unit
+        else:
+            shown = repr(unit)[:40]
+            warnings.append(f"mcap: the drillscope metadata gives {role!r} the unit {shown}, where the layout "
+                            f"holds {expected or 'a short unit name'}; the unit was ignored")
+    return out
+
+
 def _unit(units: dict[str, str], role: str) -> str:
     """A role's unit: from drillscope's metadata, else the role's SI unit."""
     return units.get(role, ROLES.get(role, ("", ""))[0])
@@ -229,8 +268,8 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
     message older than the piece before it is a backward time step, where the whole-file
     reader sorts it in)."""
     head: list[str] = []
-    units = _meta_json(meta, "units", {}, head)
-    first = _Scan()
+    units = _checked_units(_meta_json(meta, "units", {}, head), head)
+    first = _Scan(policy)
     for topic, _t, _v in _messages(path, first):  # the roles, from the first chunks that hold them
         if SURFACE_TOPIC in first.roles and (TRUTH_TOPIC in first.roles or first.chunks > 2):
             break
@@ -241,10 +280,11 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
                 for topic in (SURFACE_TOPIC, TRUTH_TOPIC) for role in roles[topic]}
 
     def pieces(log: ChunkedLog) -> Iterator[Chunk]:
-        scan = _Scan()
+        scan = _Scan(policy)
         order = qc.TimeOrder(policy, str(path))
         parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
         missing = {role: 0 for role in channels}
+        infinite = {role: 0 for role in channels}
         t0: list[int] = []
         seen = kept = 0
 
@@ -274,6 +314,7 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
             values = {role: np.ascontiguousarray(surface[keep, k]) for k, role in enumerate(roles[SURFACE_TOPIC])}
             values.update({role: np.ascontiguousarray(truth[keep, k]) for k, role in enumerate(roles[TRUTH_TOPIC])})
             for role, v in values.items():
+                infinite[role] += qc.mask_non_finite(v) if not role.startswith(TRUTH_PREFIX) else 0
                 missing[role] += int(np.isnan(v).sum())
             return Chunk(t[keep], values) if keep.any() else None
 
@@ -293,7 +334,9 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
         if not kept:
             raise FormatError(f"{path}: no complete {SURFACE_TOPIC} message could be read; the file is empty or "
                               "damaged.")
-        warnings = head + scan.damage() + order.warnings() + _missing_warnings(missing)
+        warnings = head + scan.damage() + order.warnings() + [w for role, n in infinite.items()
+                                                               for w in qc.non_finite_warning(role, n)]
+        warnings += _missing_warnings(missing)
         log.start_time = _start_time(meta, warnings)
         log.history = _meta_json(meta, "history", [], warnings) + [
             f"read by mcap {version} (bulk path): {kept} samples from {scan.chunks} chunks of {path}, in pieces of "
@@ -308,8 +351,8 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
     """Bulk-read a recording in drillscope's layout (``meta`` from :func:`read_metadata`);
     damaged chunks are skipped and counted."""
     warnings: list[str] = []
-    units = _meta_json(meta, "units", {}, warnings)
-    scan = _Scan()
+    units = _checked_units(_meta_json(meta, "units", {}, warnings), warnings)
+    scan = _Scan(policy)
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {SURFACE_TOPIC: [], TRUTH_TOPIC: []}
     for topic, t_ns, values in _messages(path, scan):
         parts[topic].append((t_ns, values))

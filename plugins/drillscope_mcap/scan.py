@@ -13,13 +13,30 @@ import numpy as np
 
 from drillscope._numba import njit
 
-__all__ = ["scan_messages", "decompress", "gather_float64", "iter_chunks"]
+__all__ = ["scan_messages", "decompress", "gather_float64", "iter_chunks", "MAX_CHUNK_BYTES", "ChunkRefused"]
 
 _MESSAGE = 0x05
+#: Bytes of a message record's fields before its payload: channel id, sequence, log and
+#: publish times.
+_MESSAGE_HEAD = 22
+#: Hard ceiling on a chunk's decompressed records [bytes]: drillscope writes chunks of
+#: 1 MiB, the mcap library's default is 1 MiB; a chunk that claims or inflates to more is
+#: refused (a decompression bomb costs at most this much memory).
+MAX_CHUNK_BYTES = 256 << 20
+#: Compressed bytes fed to the decompressor at a time.
+_FEED = 1 << 20
+
+
+class ChunkRefused(ValueError):
+    """A chunk whose records would inflate past their declared size or the ceiling."""
 
 
 @njit
 def _scan(buf):  # type: ignore[no-untyped-def]
+    """Walk the records of a decompressed chunk. The walk stops at the first record whose
+    length runs past the buffer (compared as ``length > n - p - 9``: with ``length`` up to
+    2**63 - 1 the sum ``p + 9 + length`` would overflow int64) or at a message record too
+    short for its own fields; ``end`` is where it stopped."""
     n = buf.shape[0]
     count = 0
     p = 0
@@ -27,9 +44,11 @@ def _scan(buf):  # type: ignore[no-untyped-def]
         length = 0
         for k in range(8):
             length |= np.int64(buf[p + 1 + k]) << (8 * k)
-        if length < 0 or p + 9 + length > n:
+        if length < 0 or length > n - p - 9:
             break
         if buf[p] == _MESSAGE:
+            if length < _MESSAGE_HEAD:
+                break
             count += 1
         p += 9 + length
     channel = np.empty(count, np.int64)
@@ -69,19 +88,72 @@ def gather_float64(buf, start, nf):  # type: ignore[no-untyped-def]
     return out
 
 
-def decompress(compression: str, data: bytes, size: int) -> bytes:
-    """Decompress an MCAP chunk's records (``""``, ``"zstd"`` or ``"lz4"``)."""
+def decompress(compression: str, data: bytes | memoryview, size: int, ceiling: int = MAX_CHUNK_BYTES) -> bytes:
+    """Decompress an MCAP chunk's records (``""``, ``"zstd"`` or ``"lz4"``) in bounded memory.
+
+    Parameters
+    ----------
+    compression : str
+        The chunk's compression.
+    data : bytes-like
+        Its compressed records.
+    size : int
+        Its declared uncompressed size [bytes] (a claim from the file, not a fact).
+    ceiling : int
+        The most any chunk may inflate to [bytes] (:data:`MAX_CHUNK_BYTES`).
+
+    Raises
+    ------
+    ChunkRefused
+        The declared size exceeds ``ceiling``, or the records inflate past the declared
+        size: decompression stops at ``min(size, ceiling) + 1`` bytes of output, so a
+        decompression bomb never holds more (python-zstandard's one-shot ``decompress``
+        would trust a frame's stated content size; lz4's would inflate without limit).
+    ValueError
+        Unknown compression, the decompressor rejects the data, or the records are not
+        as long as declared (damage, not a bomb).
+    """
+    if size > ceiling:
+        raise ChunkRefused(f"declares {size} uncompressed bytes, more than the ceiling of {ceiling}")
     if compression == "":
-        return bytes(data)
-    if compression == "zstd":
+        out = bytes(data)
+    elif compression == "zstd":
         import zstandard
 
-        return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
-    if compression == "lz4":
+        reader = zstandard.ZstdDecompressor().stream_reader(memoryview(data), read_across_frames=True)
+        try:
+            out = reader.read(size + 1)
+            while len(out) <= size:  # read may return less than asked before the end
+                more = reader.read(size + 1 - len(out))
+                if not more:
+                    break
+                out += more
+        except zstandard.ZstdError as exc:
+            raise ValueError(f"zstd: {exc}") from None
+    elif compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(bytes(data))
-    raise ValueError(f"unknown chunk compression {compression!r}")
+        dctx = lz4.frame.LZ4FrameDecompressor()
+        view, out = memoryview(data), b""
+        try:
+            for p in range(0, max(len(view), 1), _FEED):
+                out += dctx.decompress(bytes(view[p:p + _FEED]), max_length=size + 1 - len(out))
+                while len(out) <= size and dctx.needs_input is False and not dctx.eof:
+                    more = dctx.decompress(b"", max_length=size + 1 - len(out))
+                    if not more:
+                        break
+                    out += more
+                if len(out) > size or dctx.eof:
+                    break
+        except RuntimeError as exc:
+            raise ValueError(f"lz4: {exc}") from None
+    else:
+        raise ValueError(f"unknown chunk compression {compression!r}")
+    if len(out) > size and compression:
+        raise ChunkRefused(f"inflates past its declared {size} uncompressed bytes")
+    if len(out) != size:
+        raise ValueError(f"holds {len(out)} bytes where it declares {size}")
+    return out
 
 
 _CHUNK, _DATA_END = 0x06, 0x0F
@@ -106,13 +178,20 @@ def iter_chunks(data: bytes | memoryview):  # type: ignore[no-untyped-def]
         if op == _DATA_END:
             return
         if op == _CHUNK:
+            end = body + length
+            if length < 40:  # times, sizes, CRC, compression length, records length
+                yield ("truncated", p)
+                return
             _start, _end, usize, crc = struct.unpack_from("<QQQI", data, body)
             q = body + 28
             (n,) = struct.unpack_from("<I", data, q)
+            if q + 4 + n + 8 > end:
+                yield ("truncated", p)
+                return
             compression = bytes(data[q + 4: q + 4 + n]).decode("ascii", errors="replace")
             q += 4 + n
             (nrec,) = struct.unpack_from("<Q", data, q)
-            if q + 8 + nrec > body + length:
+            if q + 8 + nrec > end:
                 yield ("truncated", p)
                 return
             yield (compression, data[q + 8: q + 8 + nrec], usize, crc)
