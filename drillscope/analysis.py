@@ -220,14 +220,15 @@ def _write_table(est: Estimates, path: Path, fmt: str) -> None:
 _RESULT_FILES = ("summary.json", "report.html", *(f"estimates.{f}" for f in TABLE_FORMATS))
 
 
-def _is_result(name: str) -> bool:
+def is_result(name: str) -> bool:
+    """Whether ``name`` is a file an analysis writes (for output folders without a manifest)."""
     return name in _RESULT_FILES or name.endswith(".rrd")
 
 
 def check_output_folder(out: Path, force: bool) -> None:
     """Refuse an analysis output folder that cannot or must not be written
     (:func:`drillscope.outputs.check_folder`)."""
-    check_folder(out, force, _is_result, "drillscope result")
+    check_folder(out, force, is_result, "drillscope result")
 
 
 Extra = Callable[[Analysis, dict[str, Any], Path], None]
@@ -245,7 +246,7 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
     out = Path(out)
     check_output_folder(out, force)
     doc = summary(analysis)
-    with atomic_folder(out) as tmp:
+    with atomic_folder(out, force, is_result) as tmp:
         write_summary(doc, tmp)
         _write_table(analysis.estimates, tmp / f"estimates.{fmt}", fmt)
         for extra in extras:

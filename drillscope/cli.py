@@ -437,7 +437,7 @@ def analyze(
     from .analysis import TABLE_FORMATS, check_output_folder
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
-    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
+    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_fleet
     from .params import load_string
     from .scenario import Noise
     from .viewer import preflight
@@ -450,7 +450,9 @@ def analyze(
     chunk_s = _chunk_length(chunk)
     logs, pattern = _expand(logs)
     fleet_run = pattern or len(logs) > 1  # one folder per log under --out, and fleet.json
-    stems = [p.stem for p in logs]
+    from .outputs import folder_name
+
+    stems = [p.stem if out is not None and not fleet_run else folder_name(p.stem, str(p)) for p in logs]
     if len(set(stems)) < len(stems):
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
@@ -461,7 +463,7 @@ def analyze(
     preflight(viewer, url, bind)
     base = (out or Path("drillscope-out")) if fleet_run else None
     # absolute: workers (a Dask cluster's too) resolve paths against their own working folder
-    targets = [(out or Path("drillscope-out") / p.stem if base is None else base / p.stem).absolute() for p in logs]
+    targets = [(out or Path("drillscope-out") / stem if base is None else base / stem).absolute() for stem in stems]
     for target in targets:  # checked before any work
         check_output_folder(target, force)
     fleet_path = base / "fleet.json" if base is not None else None
@@ -485,7 +487,7 @@ def analyze(
     docs = [(o.value["summary"], job.out) for o, job in zip(outcomes, batch) if o.ok]  # type: ignore[index]
     fleet = fleet_summary(batch, outcomes)
     if fleet_path is not None:
-        write_json(fleet, fleet_path)
+        write_fleet(fleet, fleet_path)
     if as_json:
         payload = fleet if fleet_path is not None else docs[0][0] if docs else None
         if payload is not None:

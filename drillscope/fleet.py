@@ -11,6 +11,7 @@ events and period, and is written atomically as ``fleet.json``.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -23,7 +24,7 @@ from .scenario import Noise
 from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",
-           "write_json", "FLEET_SCHEMA"]
+           "write_json", "write_fleet", "FLEET_SCHEMA"]
 
 if TYPE_CHECKING:
     from .chunks import ChunkedLog
@@ -129,7 +130,7 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
     """:func:`analyze_file` for a log read in pieces (drillscope.longlog); a served
     recording is not offered (it would hold the whole log in memory)."""
-    from .analysis import check_output_folder, write_summary
+    from .analysis import check_output_folder, is_result, write_summary
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
     from .report import load_result
@@ -138,7 +139,7 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
     opts = job.options
     check_output_folder(job.out, opts.force)
     notes = []
-    with atomic_folder(job.out) as tmp:
+    with atomic_folder(job.out, opts.force, is_result) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
@@ -228,6 +229,19 @@ def fleet_summary(jobs: Sequence[AnalyzeJob], outcomes: Sequence[Outcome[dict[st
         logs.append(entry)
     return {"schema": FLEET_SCHEMA, "drillscope_version": __version__, "logs_total": len(logs),
             "logs_failed": sum(not e["ok"] for e in logs), "logs": logs}
+
+
+def write_fleet(doc: dict[str, Any], path: Path) -> None:
+    """Write the fleet summary ``doc`` to ``path`` (``fleet.json``), its folder made when no
+    log's output made it (every log failed); an OS error is one sentence."""
+    from .errors import FormatError
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(doc, path)
+    except OSError as exc:
+        raise FormatError(f"{path}: the fleet summary cannot be written ({os.strerror(exc.errno) if exc.errno else exc})"
+                          "; free space or choose another --out.") from None
 
 
 def write_json(doc: Any, path: Path) -> None:

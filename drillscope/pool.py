@@ -133,24 +133,96 @@ def run(func: Callable[[T], R], items: Sequence[T], *, jobs: int | None = None, 
 
 def _run_local(func: Callable[[T], R], items: Sequence[T], workers: int, preload: Sequence[str],
                done: Callable[[Outcome[R]], None]) -> list[Outcome[R]]:
+    """Run on a pool of ``workers`` processes. A worker that dies (killed, a crash in
+    compiled code) breaks a ``ProcessPoolExecutor`` and fails every task still in it, so
+    the tasks not finished then are run again, each on a fresh process of its own
+    (:func:`_run_isolated`): the one that kills its process fails alone, the others finish.
+    A finished task is never run again."""
     import multiprocessing as mp
+    from concurrent.futures.process import BrokenProcessPool
 
     context = mp.get_context("forkserver")
     context.set_forkserver_preload(list(preload))
-    outcomes = []
+    outcomes: dict[int, Outcome[R]] = {}
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
     try:
         futures = {pool.submit(_call, func, item): i for i, item in enumerate(items)}
         for future in as_completed(futures):
-            outcomes.append(Outcome(futures[future], *_result(future)))
-            done(outcomes[-1])
+            if isinstance(future.exception(), BrokenProcessPool):
+                break  # the rest, isolated, below
+            outcomes[futures[future]] = Outcome(futures[future], *_result(future))
+            done(outcomes[futures[future]])
+        for future, i in futures.items():  # finished before the pool broke, not yet collected
+            if i not in outcomes and future.done() and not future.cancelled() and future.exception() is None:
+                outcomes[i] = Outcome(i, *future.result())
+                done(outcomes[i])
     except BaseException:  # interrupted (Ctrl-C, SIGTERM): no worker goes on writing after we stop
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop(pool)
         raise
-    pool.shutdown()
+    pool.shutdown(wait=True, cancel_futures=True)
+    left = [i for i in range(len(items)) if i not in outcomes]
+    for outcome in _run_isolated(func, items, left, workers, context, done):
+        outcomes[outcome.index] = outcome
+    return list(outcomes.values())
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Terminate the workers of ``pool`` and shut it down without waiting."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_isolated(func: Callable[[T], R], items: Sequence[T], left: list[int], workers: int, context: Any,
+                  done: Callable[[Outcome[R]], None]) -> list[Outcome[R]]:
+    """Run the tasks ``left``, each in a process of its own, ``workers`` at a time; a task
+    whose process dies fails with the signal or exit code that ended it."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    outcomes: list[Outcome[R]] = []
+    queue = list(left)
+    running: dict[Any, tuple[int, ProcessPoolExecutor, list[Any]]] = {}
+    try:
+        while queue or running:
+            while queue and len(running) < workers:
+                i = queue.pop(0)
+                one = ProcessPoolExecutor(max_workers=1, mp_context=context)
+                future = one.submit(_call, func, items[i])
+                running[future] = (i, one, list(one._processes.values()))
+            finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
+            for future in finished:
+                i, one, processes = running.pop(future)
+                if isinstance(future.exception(), BrokenProcessPool):
+                    value = None, f"internal error: the worker process died ({_death(processes)}); the other " \
+                                  "tasks finished", True
+                else:
+                    value = _result(future)
+                one.shutdown(wait=True)
+                outcomes.append(Outcome(i, *value))
+                done(outcomes[-1])
+    except BaseException:
+        for _, one, _ in running.values():
+            _stop(one)
+        raise
     return outcomes
+
+
+def _death(processes: list[Any]) -> str:
+    """How the worker processes ended: the signal that killed them, or their exit code."""
+    import signal
+
+    for process in processes:
+        process.join(timeout=5)
+        code = process.exitcode
+        if code is not None and code < 0:
+            try:
+                return f"killed by {signal.Signals(-code).name}"
+            except ValueError:
+                return f"killed by signal {-code}"
+        if code:
+            return f"exit code {code}"
+    return "it stopped without a result"
 
 
 def _result(future: Any) -> tuple[Any, str | None, bool]:
@@ -179,5 +251,6 @@ def _run_dask(func: Callable[[T], R], items: Sequence[T], address: str,
         index = {f.key: i for i, f in enumerate(futures)}
         for future in dask_completed(futures, loop=client.loop):
             outcomes.append(Outcome(index[future.key], *_result(future)))
+            future.release()  # the result is here: the scheduler must not run it again if its worker dies
             done(outcomes[-1])
     return outcomes

@@ -662,7 +662,7 @@ def write_sweep(result: SweepResult, folder: str | os.PathLike[str], *, force: b
     """
     out = Path(folder)
     check_sweep_folder(out, force)
-    with atomic_folder(out) as tmp:
+    with atomic_folder(out, force, lambda name: name in SWEEP_FILES) as tmp:
         result.table.to_csv(tmp / "sweep.csv", index=False)
         doc = result.summary()
         (tmp / "sweep.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import socket
 from pathlib import Path
 
@@ -139,3 +140,196 @@ def test_bind_is_checked_before_the_work(capsys):
     assert "applies to --viewer serve only" in err
     assert main(["analyze", log, "--viewer", "serve", "--bind", "192.0.2.1"]) == 2  # TEST-NET: not this machine
     assert "cannot serve rerun on 192.0.2.1" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- dying workers
+
+def die_on_two(x: int) -> int:
+    """Kill the worker process for item 2 (as a segfault or the OOM killer would), wait a
+    little for the others, so that they are running when the pool breaks."""
+    import signal
+    import time
+
+    if x == 2:
+        time.sleep(0.2)
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.4)
+    return x * x
+
+
+def test_a_dying_worker_takes_only_its_own_task():
+    from drillscope import pool
+
+    seen = []
+    outcomes = pool.run(die_on_two, list(range(6)), jobs=2, preload=("drillscope.pool",), on_done=seen.append)
+    assert [o.value for o in outcomes] == [0, 1, None, 9, 16, 25]
+    assert outcomes[2].internal and "the worker process died (killed by SIGKILL)" in outcomes[2].error
+    assert sorted(o.index for o in seen) == list(range(6))  # each task reported once: none re-run after it finished
+
+
+def test_every_log_failing_exits_2_with_each_reason(tmp_path, capsys):
+    bad = [tmp_path / "bad.csv", tmp_path / "bad2.csv"]
+    bad[0].write_text("TIME,RPM\nx,y\n")
+    bad[1].write_bytes(b"")
+    out = tmp_path / "newdir"
+    assert main(["analyze", *map(str, bad), "--out", str(out), "--jobs", "1", "--viewer", "none", "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(line.startswith("drillscope: error: ") for line in err)
+    assert str(bad[0]) in err[0] and str(bad[1]) in err[1]
+    fleet = json.loads((out / "fleet.json").read_text())
+    assert fleet["logs_failed"] == 2 and all(e["error"] for e in fleet["logs"])
+
+
+# --------------------------------------------------------------------------- output folders
+
+def _analyze(log: Path, out: Path, *extra: str) -> int:
+    return main(["analyze", str(log), "--out", str(out), "--viewer", "none", "--no-report", "-q", *extra])
+
+
+LOG = SAMPLES / "no_stick_slip.csv"
+
+
+def test_force_removes_only_what_drillscope_wrote(tmp_path, capsys):
+    from drillscope.outputs import MANIFEST
+
+    out = tmp_path / "res"
+    assert _analyze(LOG, out) == 0
+    manifest = json.loads((out / MANIFEST).read_text())
+    assert set(manifest["files"]) == {"summary.json", "estimates.parquet"}
+    assert _analyze(LOG, out, "--force") == 0  # a result drillscope wrote: replaced
+    for name in ("report.html", "summary.json", "x.rrd"):  # a user's folder with a result's name
+        user = out / name
+        if user.exists():
+            user.unlink()
+        user.mkdir()
+        (user / "keep.txt").write_text("mine")
+        assert _analyze(LOG, out, "--force") == 2
+        assert "which is not a drillscope result drillscope wrote" in capsys.readouterr().err
+        assert (user / "keep.txt").read_text() == "mine"
+        shutil.rmtree(user)
+    (out / "notes.txt").write_text("mine")
+    assert _analyze(LOG, out, "--force") == 2 and (out / "notes.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # nothing left beside it
+
+
+def test_exclusive_claim_one_run_wins(tmp_path):
+    from drillscope.errors import FormatError
+    from drillscope.outputs import atomic_folder
+
+    out = tmp_path / "res"
+    with atomic_folder(out) as first:
+        (first / "summary.json").write_text("{}")
+        with pytest.raises(FormatError, match="already exists .another drillscope run may be writing it"):
+            with atomic_folder(out):
+                pass
+    assert (out / "summary.json").read_text() == "{}"
+    with pytest.raises(FormatError, match="already exists"):  # finished: still not replaced without --force
+        with atomic_folder(out):
+            pass
+    assert sorted(p.name for p in out.iterdir()) == [".drillscope-manifest.json", "summary.json"]
+
+
+def test_two_concurrent_runs_into_one_folder(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "res"
+    script = ("import sys; from drillscope.cli import main; "
+              f"sys.exit(main(['analyze', {str(LOG)!r}, '--out', {str(out)!r}, '--viewer', 'none', '-q']))")
+    runs = [subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    codes = sorted(r.wait(timeout=300) for r in runs)
+    errors = [r.stderr.read() for r in runs]
+    assert codes == [0, 2], errors  # one wins, the other is told so
+    assert any("already exists" in e for e in errors)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_stale_temporary_folders_of_dead_runs_are_removed(tmp_path):
+    import subprocess
+    import sys
+
+    from drillscope.outputs import OWNER
+
+    out = tmp_path / "res"
+    # a run killed while it wrote: its claim and its temporary folder, owned by a dead process
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    owner = json.dumps({"pid": int(dead.stdout), "host": socket.gethostname()})
+    out.mkdir()
+    (out / OWNER).write_text(owner)
+    leak = tmp_path / ".res.abc123"
+    leak.mkdir()
+    (leak / OWNER).write_text(owner)
+    (leak / "estimates.parquet").write_bytes(bytes(1000))
+    alive = tmp_path / ".res.alive"  # a run still writing: left alone
+    alive.mkdir()
+    (alive / OWNER).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname()}))
+    assert _analyze(LOG, out) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".res.alive", "res"]
+
+
+@pytest.mark.parametrize("case", ["dangling", "proc", "dots", "dot", "file_parent"])
+def test_output_location_faults_are_one_sentence(tmp_path, monkeypatch, capsys, case):
+    monkeypatch.chdir(tmp_path)
+    log = tmp_path / "log.csv"
+    shutil.copy(LOG, log)
+    args = ["analyze", str(log), "--viewer", "none", "-q"]
+    if case == "dangling":
+        (tmp_path / "link").symlink_to(tmp_path / "nowhere")
+        args += ["--out", "link"]
+        where = "is a symbolic link"
+    elif case == "proc":
+        args += ["--out", "/proc/x"]
+        where = "failed"
+    elif case in ("dots", "dot"):
+        name = tmp_path / ("...csv" if case == "dots" else "..csv")
+        shutil.copy(LOG, name)
+        args[1] = str(name)
+        where = "gives no usable output folder name"
+    else:
+        (tmp_path / "afile").write_text("x")
+        args += ["--out", "afile/res"]
+        where = "is a file, not a folder"
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err)
+    assert where in err
+    assert not (tmp_path / "drillscope-out").exists()
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_location_is_one_sentence(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert _analyze(LOG, locked / "res") == 2
+        assert "failed (Permission denied" in capsys.readouterr().err
+    finally:
+        locked.chmod(0o755)
+
+
+def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from drillscope import analysis
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(analysis, "_write_table", full)
+    out = tmp_path / "res"
+    assert _analyze(LOG, out) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, out)
+    assert "writing the results failed (No space left on device)" in err
+    assert list(tmp_path.iterdir()) == []  # no claim, no temporary folder left
+
+
+def test_mount_point_with_force_is_refused(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "mnt"
+    out.mkdir()
+    real = os.path.ismount
+    monkeypatch.setattr(os.path, "ismount", lambda p: str(p) == str(out) or real(p))
+    assert _analyze(LOG, out, "--force") == 2
+    assert "is a mount point" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mnt"]
