@@ -66,7 +66,7 @@ def analyze(log: Log, string: DrillString | None = None, *, model: str = "chain"
                  natural_period_s=natural_period(string), gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector)
+                 settings=detector, where=log.source)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate")
 
 

@@ -354,18 +354,22 @@ def sample_masks(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std
     return bit_speed_std <= UNSETTLED_STD * reference, stopped
 
 
-def check_lengths(window: float, settings: DetectorSettings, step: float) -> None:
-    """Refuse a window or short window shorter than two sample steps ``step`` [s]."""
-    for name, value in (("window", window), ("short window", settings.short_window_s)):
+def check_lengths(window: float, settings: DetectorSettings, step: float, where: str = "") -> None:
+    """Refuse a window or short window shorter than two sample steps ``step`` [s]; ``where``
+    (the log's file) starts the message."""
+    for name, value, setting in (("window", window, "--window, or window_s in the --detector file"),
+                                 ("short window", settings.short_window_s,
+                                  "short_window_s in the [detector] table of a --detector file")):
         if not (np.isfinite(value) and value >= 2 * step):
-            raise ParameterError(f"the {name} of {value:g} s is impossible for this log (samples every {step:g} s); "
-                                 "give a finite length of at least two sample steps.")
+            raise ParameterError(f"{where + ': ' if where else ''}the {name} of {value:g} s is impossible for this log "
+                                 f"(samples every {step:g} s); give a finite length of at least two sample steps "
+                                 f"({2 * step:g} s) with {setting}.")
 
 
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
-           restart_gap: float = 5.0, settings: DetectorSettings | None = None) -> Detection:
+           restart_gap: float = 5.0, settings: DetectorSettings | None = None, where: str = "") -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -390,13 +394,15 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         gaps add up to more than a tenth of it, is labelled ``gap``; shorter gaps were
         predicted through and the window is classified.
     settings : DetectorSettings, optional
+    where : str
+        The log's file, for messages.
     """
     settings = settings or DetectorSettings()
     settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
     periods = ([] if settings.window_s is not None else
                provisional_periods(t, bit_speed, settled & ~stopped, provisional_edges(t[0], t[-1]), settings))
     window, _ = window_length(periods, settings, natural_period_s)
-    check_lengths(window, settings, median_step(t) if t.size > 1 else 1.0)
+    check_lengths(window, settings, median_step(t) if t.size > 1 else 1.0, where)
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
                                _edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings)

@@ -84,7 +84,7 @@ def test_simulate_sweep_command(tmp_path, capsys):
     out = tmp_path / "map"
     assert main(["simulate", "sweep", str(spec), "--out", str(out), "--jobs", "1"]) == 0
     assert "4 points in" in capsys.readouterr().out
-    assert sorted(p.name for p in out.iterdir()) == ["map.png", "sweep.csv", "sweep.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".drillscope-manifest.json", "map.png", "sweep.csv", "sweep.json"]
     doc = json.loads((out / "sweep.json").read_text())
     assert doc["points"] == 4 and doc["failed"] == 0
     by_point = {(r["setpoint"], r["wob"]): r["severity"] for r in doc["rows"]}

@@ -119,7 +119,7 @@ def test_relative_paths_pattern_layout_defaults_and_fleet_json_guard(logs, tmp_p
     out = tmp_path / "fleet"
     assert main(["analyze", "stick_*.csv", "no_stick_slip.mcap", "--out", str(out), "--jobs", "2", "-q"]) == 0
     assert sorted(p.name for p in (out / "stick_slip").iterdir()) == [
-        "estimates.parquet", "report.html", "stick_slip.rrd", "summary.json"]
+        ".drillscope-manifest.json", "estimates.parquet", "report.html", "stick_slip.rrd", "summary.json"]
     doc = json.loads((out / "stick_slip" / "summary.json").read_text())
     assert doc["source"]["path"] == "stick_slip.csv"  # as given
     assert main(["analyze", "mild_*.csv", "--out", str(tmp_path / "one"), "--viewer", "none", "-q"]) == 0

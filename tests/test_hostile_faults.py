@@ -333,3 +333,31 @@ def test_mount_point_with_force_is_refused(tmp_path, monkeypatch, capsys):
     assert _analyze(LOG, out, "--force") == 2
     assert "is a mount point" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mnt"]
+
+
+# --------------------------------------------------------------------------- long lines, slow logs
+
+@pytest.mark.parametrize("chunked", [False, True])
+def test_header_line_of_100000_columns(tmp_path, chunked):
+    n = 100_000  # a 1.9 MB header line (was: "no data rows after the header (line 1)")
+    header = ["TIME", "RPM", "TQ (kN.m)"] + [f"extra_channel_{i}" for i in range(n - 3)]
+    rows = [",".join([f"{k * 0.1:g}", f"{100 + k % 7}", f"{30 + k % 5}.5"] + ["1"] * (n - 3)) for k in range(6)]
+    path = tmp_path / "wide.csv"
+    path.write_text(",".join(header) + "\n" + "\n".join(rows) + "\n")
+    if chunked:
+        from drillscope_csv.reader import csv_chunks
+
+        pieces = csv_chunks(path, rows=2)
+        speed = np.concatenate([c.values["surface_speed"] for c in pieces])
+    else:
+        speed = reader_for(path).read(path)["surface_speed"]
+    assert speed.size == 6 and speed[1] == pytest.approx(101 * 2 * np.pi / 60)
+
+
+def test_slow_log_names_the_file_and_the_setting(tmp_path, capsys):
+    path = tmp_path / "slow.csv"  # 0.1 Hz: the 3 s short window holds less than two samples
+    path.write_text("TIME,RPM,TQ (kN.m)\n" + "".join(f"{10 * k},{100 + k % 7},{30 + k % 5}.5\n" for k in range(400)))
+    assert main(["analyze", str(path), "--out", str(tmp_path / "res"), "--viewer", "none", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, path)
+    assert "short_window_s in the [detector] table of a --detector file" in err and "(20 s)" in err

@@ -110,7 +110,7 @@ def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path,
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         scale = np.maximum(np.abs(x), 1e-3 * np.nanmax(np.abs(x)))
         assert np.nanmax(np.abs(x - y) / scale) <= ESTIMATE_RTOL, name
-    assert sorted(p.name for p in chunked.iterdir()) == sorted(files)
+    assert sorted(p.name for p in chunked.iterdir() if p.name != ".drillscope-manifest.json") == sorted(files)
 
 
 def test_chunked_csv_equals_the_whole_log(damaged_csv: Path, tmp_path: Path) -> None:

@@ -257,7 +257,7 @@ def test_simulation_error_is_a_failed_point(monkeypatch):
 
 def test_write_sweep_files(small_serial, tmp_path):
     out = write_sweep(small_serial, tmp_path / "map")
-    assert sorted(p.name for p in out.iterdir()) == sorted(sw.SWEEP_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted([".drillscope-manifest.json", *sw.SWEEP_FILES])
     back = pd.read_csv(out / "sweep.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_allclose(back.ssi, small_serial.table.ssi)
     assert list(back.severity) == list(small_serial.table.severity)

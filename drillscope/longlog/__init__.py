@@ -252,7 +252,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
     natural = natural_period(string)
     window, _ = window_length(second.periods, s.detector, natural)
-    check_lengths(window, s.detector, step)
+    check_lengths(window, s.detector, step, where)
     windows, depths = _detect(second.spill, window_edges(0.0, scan.t_last, window), sorted([*second.gaps, *second.blind]),
                               restart_gap, s.detector, est_settings.steady_bit_speed_std, s.measured_bit)
     shutil.rmtree(second.spill)

@@ -27,6 +27,10 @@ __all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
 
 REQUIRED = ("surface_speed", "surface_torque")
 _HEAD_BYTES = 1 << 16
+#: Whole lines the sniffer wants (header, unit row, data rows), reading past
+#: :data:`_HEAD_BYTES` for long lines, up to :data:`_MAX_HEAD_BYTES`.
+_HEAD_LINES = 4
+_MAX_HEAD_BYTES = 256 << 20
 _UNIT_IN_HEADER = re.compile(r"^(.*?)\s*[\(\[]\s*([^\)\]]*?)\s*[\)\]]\s*$")
 _NUMBER = re.compile(r"^[+-]?(\d+([.,]\d*)?|[.,]\d+)([eE][+-]?\d+)?$")
 _FLOAT = re.compile(r"^[+-]?(\d+\.\d*|\.\d+|\d+(\.\d*)?[eE][+-]?\d+)$")  # not an integer
@@ -36,10 +40,27 @@ def _is_number(cell: str) -> bool:
     return bool(_NUMBER.match(cell.strip()))
 
 
-def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
-    """The first lines of text, and the encoding to read the file with."""
+def _head(path: Path) -> tuple[bytes, bool]:
+    """The first :data:`_HEAD_BYTES` of the file, or more until :data:`_HEAD_LINES` whole
+    lines are in (a header line of any length: 100 000 columns), at most
+    :data:`_MAX_HEAD_BYTES`; and whether the file goes on after it."""
     with open(path, "rb") as handle:
         head = handle.read(_HEAD_BYTES)
+        more = len(head) == _HEAD_BYTES
+        while more and head.count(b"\n") < _HEAD_LINES:
+            if len(head) >= _MAX_HEAD_BYTES:
+                raise FormatError(f"{path}: the first {_HEAD_LINES} lines are longer than {_MAX_HEAD_BYTES >> 20} MiB; "
+                                  "check that this is a CSV log with one row per line.")
+            block = handle.read(len(head))
+            head += block
+            more = len(block) > 0
+        more = more and bool(handle.read(1))
+    return head, more
+
+
+def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
+    """The first lines of text, and the encoding to read the file with."""
+    head, cut = _head(path)
     if not head.strip():
         raise FormatError(f"{path}: the file is empty; export the log again with its data rows.")
     nul = head.find(bytes(1))
@@ -49,7 +70,7 @@ def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
     try:
         text = head.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        cut_at_end = len(head) == _HEAD_BYTES and exc.start >= len(head) - 4  # a character cut by the sample
+        cut_at_end = cut and exc.start >= len(head) - 4  # a character cut by the sample
         if cut_at_end:
             text = head[: exc.start].decode("utf-8-sig", errors="replace")
         elif policy == "strict":
@@ -57,13 +78,13 @@ def _sniff(path: Path, policy: str) -> tuple[list[str], str]:
             raise FormatError(f"{path}: line {line} is not UTF-8 text; convert the file to UTF-8, or read it "
                               "with policy lenient (Latin-1).") from None
         else:
-            return _lines(path, head, head.decode("latin-1")), "latin-1"
-    return _lines(path, head, text), "utf-8"
+            return _lines(path, cut, head.decode("latin-1")), "latin-1"
+    return _lines(path, cut, text), "utf-8"
 
 
-def _lines(path: Path, head: bytes, text: str) -> list[str]:
+def _lines(path: Path, cut: bool, text: str) -> list[str]:
     lines = [ln for ln in text.splitlines() if ln.strip()]
-    if len(head) == _HEAD_BYTES and len(lines) > 1:
+    if cut and len(lines) > 1:
         lines = lines[:-1]  # the last line of the sample may be cut
     if not lines:
         raise FormatError(f"{path}: the file holds no text lines; export the log again with its data rows.")
@@ -107,8 +128,14 @@ def _float_columns(sample: list[str], sep: str, needed: list[int]) -> list[int]:
     return floats
 
 
+def _block_size(lines: list[str]) -> int:
+    """pyarrow's parse block [bytes] for lines like ``lines``: its default of 1 MiB, or room
+    for four of the longest line (a row must fit in a block; a 100 000-column header is 2 MB)."""
+    return max(1 << 20, 4 * max(len(line.encode()) + 1 for line in lines))
+
+
 def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed: list[int], encoding: str,
-                     floats: list[int]) -> dict[int, "list[np.ndarray] | object"]:
+                     floats: list[int], block_size: int) -> dict[int, "list[np.ndarray] | object"]:
     """:func:`_read_columns` by pyarrow's parser, the ``floats`` columns read as float64."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -116,7 +143,7 @@ def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed:
     names = [f"c{i}" for i in range(width)]
     table = pacsv.read_csv(
         path,
-        read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names,
+        read_options=pacsv.ReadOptions(skip_rows=header_rows, column_names=names, block_size=block_size,
                                        encoding="utf8" if encoding == "utf-8" else encoding),
         parse_options=pacsv.ParseOptions(delimiter=sep),
         convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
@@ -136,7 +163,7 @@ def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed:
 
 
 def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: int, needed: list[int],
-                  encoding: str, sample: list[str]) -> dict[int, "list[np.ndarray] | object"]:
+                  encoding: str, sample: list[str], block_size: int) -> dict[int, "list[np.ndarray] | object"]:
     """The needed columns only: a list of float arrays (the table's chunks, in order) where
     a column is all numbers (or empty), else a pandas string series. pyarrow's CSV parser
     where it applies (float64 from the start for the columns :func:`_float_columns` finds
@@ -149,12 +176,12 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
             floats = _float_columns(sample, sep, needed)
             if floats:
                 try:
-                    return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, floats)
+                    return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, floats, block_size)
                 except FormatError:
                     raise
                 except Exception:  # a cell that is not a number after the sample: infer all types
                     pass
-            return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [])
+            return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [], block_size)
         frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
                             names=list(range(width)), usecols=needed, encoding=encoding)
         return {j: ([frame[j].to_numpy(dtype=np.float64)] if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
@@ -307,7 +334,8 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     lines, encoding, sep, decimal = layout.lines, layout.encoding, layout.sep, layout.decimal
     header_rows, width, names, specs = layout.header_rows, layout.width, layout.names, layout.specs
     needed = sorted({j for j, _, _ in specs.values()})
-    frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding, lines[header_rows:])
+    frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding, lines[header_rows:],
+                          _block_size(lines))
     n_rows = _row_count(next(iter(frame.values())))
 
     warnings: list[str] = []
@@ -432,7 +460,7 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
     block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
 
     def pieces(log: ChunkedLog) -> Iterator[Chunk]:
-        options = {"read_options": pacsv.ReadOptions(column_names=names,
+        options = {"read_options": pacsv.ReadOptions(column_names=names, block_size=_block_size(layout.lines),
                                                      encoding="utf8" if layout.encoding == "utf-8" else layout.encoding),
                    "parse_options": pacsv.ParseOptions(delimiter=layout.sep),
                    "convert_options": pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
