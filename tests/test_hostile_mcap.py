@@ -60,6 +60,7 @@ def test_hostile_message_lengths_inside_a_good_file(tmp_path, length):
         log = reader_for(path).read(path, policy=policy)
         assert len(log) == ALL  # the hostile chunk held no whole message; every good sample is kept
         assert np.isfinite(log["surface_speed"]).all()
+        assert any("1 of 9 chunks hold a record whose length runs past the chunk" in w for w in log.warnings)
 
 
 def test_chunk_record_with_hostile_header_lengths(tmp_path):
@@ -222,3 +223,38 @@ def test_structure_aware_fuzz(tmp_path, kind, length, compression, crc_ok, decla
         assert str(exc).startswith(str(path)) and "\n" not in str(exc)
         return
     assert ALL <= len(log) <= ALL + 2 and log.time[0] == 0.0
+
+
+# --------------------------------------------------------------------------- corpus
+
+CORPUS_DIR = HERE / "data" / "hostile_mcap"
+#: hostile file -> per policy ("recovered", warning fragment) or ("error", message fragment)
+_BOMB = ("error", "refused as a possible decompression bomb"), ("recovered", "refused (possible decompression bombs)")
+CORPUS = {
+    "overflow": (("error", "no complete /drillscope/surface message"),) * 2,
+    "lying_length": (("recovered", "hold a record whose length runs past the chunk"),) * 2,
+    "zstd_bomb": _BOMB,
+    "lz4_bomb": _BOMB,
+    "huge_claim": (("error", "more than the ceiling of 268435456"), _BOMB[1]),
+    "short_chunk": (("recovered", "a record is cut at byte"),) * 2,
+    "crc_lies": (("recovered", "failed their CRC or decompression"),) * 2,
+}
+
+
+def test_hostile_corpus_is_complete():
+    assert {p.stem for p in CORPUS_DIR.glob("*.mcap")} == set(CORPUS)
+
+
+@pytest.mark.parametrize("name", sorted(CORPUS))
+@pytest.mark.parametrize("policy", ["strict", "lenient"])
+def test_hostile_corpus(name, policy, capsys):
+    path = CORPUS_DIR / f"{name}.mcap"
+    outcome, fragment = CORPUS[name][policy == "lenient"]
+    code = main(["inspect", str(path), "--policy", policy])
+    out, err = capsys.readouterr()
+    if outcome == "recovered":
+        assert code == 0 and fragment in out, out
+        assert len(reader_for(path).read(path, policy=policy)) == 400  # every good sample
+    else:
+        assert code == 2 and fragment in err, err
+        assert_cli_error(err, path)

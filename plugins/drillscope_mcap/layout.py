@@ -130,7 +130,7 @@ class _Scan:
 
     def __init__(self, policy: str = "strict") -> None:
         self.policy = policy
-        self.chunks = self.bad = self.refused = 0
+        self.chunks = self.bad = self.refused = self.cut = 0
         self.roles: dict[str, list[str]] = {}
         self.warnings: list[str] = []
 
@@ -146,7 +146,9 @@ class _Scan:
         extra = [f"mcap: {self.bad} of {self.chunks} chunks failed their CRC or decompression and were skipped"]
         bomb = [f"mcap: {self.refused} of {self.chunks} chunks inflate past their declared size or "
                 f"{MAX_CHUNK_BYTES >> 20} MiB and were refused (possible decompression bombs)"]
-        return self.warnings + (extra if self.bad else []) + (bomb if self.refused else [])
+        cut = [f"mcap: {self.cut} of {self.chunks} chunks hold a record whose length runs past the chunk (or a "
+               "message too short for its fields); the records from there to the chunk's end were skipped"]
+        return self.warnings + (extra if self.bad else []) + (bomb if self.refused else []) + (cut if self.cut else [])
 
 
 def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.ndarray]]:
@@ -179,10 +181,11 @@ def _messages(path: Path, scan: _Scan) -> Iterator[tuple[str, np.ndarray, np.nda
                     scan.bad += 1
                     continue
                 try:
-                    channel, log_time, start, msize, schemas, chans, buf, _ = scan_messages(data)
+                    channel, log_time, start, msize, schemas, chans, buf, end = scan_messages(data)
                 except (struct.error, ValueError, IndexError):  # a schema or channel record that does not parse
                     scan.bad += 1
                     continue
+                scan.cut += end < len(data)
                 for sid, _name, _enc, text in schemas:
                     schema_fields[sid] = [ln.split()[1] for ln in text.decode(errors="replace").splitlines()
                                           if len(ln.split()) == 2]
