@@ -60,7 +60,7 @@ def test_hostile_message_lengths_inside_a_good_file(tmp_path, length):
         log = reader_for(path).read(path, policy=policy)
         assert len(log) == ALL  # the hostile chunk held no whole message; every good sample is kept
         assert np.isfinite(log["surface_speed"]).all()
-        assert any("1 of 9 chunks hold a record whose length runs past the chunk" in w for w in log.warnings)
+        assert any("1 of 8 chunks hold a record whose length runs past the chunk" in w for w in log.warnings)
 
 
 def test_chunk_record_with_hostile_header_lengths(tmp_path):
