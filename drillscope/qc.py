@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import plausibility
 from ._numba import njit
 from .errors import FormatError
 from .log import Log
@@ -442,8 +443,9 @@ def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
 
 def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
     """What every reader reports about the log it built, added to it in place: the gaps,
-    the rotating segments, and warnings for gaps and for dead or spiky sensor channels
-    (ground-truth channels are not checked).
+    the rotating segments, and warnings for gaps, for dead or spiky sensor channels
+    (ground-truth channels are not checked), for infinite values (set missing) and for
+    implausible units or an interpolated log (:func:`drillscope.plausibility.check`).
 
     Parameters
     ----------
@@ -472,6 +474,7 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
         spikes[role] = 0 if dead[role] else _count_spikes(ch.values, n_finite, SPIKE_THRESHOLD)
     log.gaps = find_gaps(log.time)
     log.warnings.extend(channel_warnings(dead, spikes, log.gaps))
+    log.warnings.extend(plausibility.check(log))
     if "surface_speed" in log:
         log.rotating = rotating_segments(log.time, log["surface_speed"])
     return log

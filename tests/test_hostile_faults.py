@@ -361,3 +361,53 @@ def test_slow_log_names_the_file_and_the_setting(tmp_path, capsys):
     err = capsys.readouterr().err
     assert_cli_error(err, path)
     assert "short_window_s in the [detector] table of a --detector file" in err and "(20 s)" in err
+
+
+# --------------------------------------------------------------------------- plausibility
+
+@pytest.fixture(scope="module")
+def stick_slip():
+    import pandas as pd
+
+    frame = pd.read_csv(SAMPLES / "stick_slip.csv")
+    return (frame["time [s]"].to_numpy(), frame["surface_speed [rad/s]"].to_numpy(),
+            frame["surface_torque [N·m]"].to_numpy())
+
+
+def _csv(path: Path, t, speed, torque, speed_unit="rad/s", torque_unit="N·m") -> Path:
+    body = "".join(f"{a!r},{b!r},{c!r}\n" for a, b, c in zip(t.tolist(), speed.tolist(), torque.tolist()))
+    path.write_text(f"time [s],surface_speed [{speed_unit}],surface_torque [{torque_unit}]\n" + body)
+    return path
+
+
+def _implausible(path: Path) -> list[str]:
+    return [w for w in reader_for(path).read(path).warnings if "implausible" in w or "straight lines" in w]
+
+
+def test_plausible_logs_raise_no_warning():
+    for path in sorted(SAMPLES.glob("*.csv")) + sorted(SAMPLES.glob("*.mcap")):
+        assert _implausible(path) == [], path
+
+
+def test_speed_in_rpm_labelled_rad_per_s(stick_slip, tmp_path):
+    t, speed, torque = stick_slip
+    (found,) = _implausible(_csv(tmp_path / "rpm.csv", t, speed * 60 / (2 * np.pi), torque))
+    assert found.startswith("surface_speed: implausible (median 108.4 rad/s, 1035 rpm, while rotating")
+    assert "likely in rpm labelled rad/s (as rpm: 11.3 rad/s)" in found
+
+
+def test_torque_in_newton_metres_labelled_kilo(stick_slip, tmp_path):
+    t, speed, torque = stick_slip
+    (found,) = _implausible(_csv(tmp_path / "knm.csv", t, speed, torque, torque_unit="kN·m"))
+    assert "median 4.167e+07 N·m while rotating" in found and "likely in N·m labelled kN·m" in found
+    (found,) = _implausible(_csv(tmp_path / "small.csv", t, speed, torque / 1e4))  # kN·m / 10 labelled N·m
+    assert "likely in kN·m labelled N·m" in found
+
+
+def test_log_interpolated_from_a_slower_one(stick_slip, tmp_path):
+    t, speed, torque = stick_slip
+    fine = np.arange(0.0, 20.0, 0.001)  # 20 s of the 20 Hz log, linearly interpolated to 1 kHz
+    path = _csv(tmp_path / "interp.csv", fine, np.interp(fine, t, speed), np.interp(fine, t, torque))
+    (found,) = _implausible(path)
+    assert "% of the moving samples lie on straight lines" in found
+    assert "the knots lie 50 samples apart, so the source was about 20 Hz" in found
