@@ -107,7 +107,7 @@ def bombs(tmp_path_factory):
 
 
 _READ_ALL = """
-import json, resource, sys
+import json, sys
 from drillscope.errors import DrillscopeError
 from drillscope.formats import reader_for
 out = {}
@@ -118,17 +118,19 @@ for name in sys.argv[1:]:
             out[name + " " + policy] = [len(log), log.warnings]
         except DrillscopeError as exc:
             out[name + " " + policy] = str(exc)
-out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+out["peak_mb"] = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM")) / 1024  # MB
 print(json.dumps(out))
 """
 
 
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="peak memory from Linux's /proc/self/status")
 def test_decompression_bombs_are_refused_in_bounded_memory(bombs):
     done = _child(_READ_ALL, *map(str, bombs.values()))
     assert done.returncode == 0, done.stderr[-2000:]
     found = json.loads(done.stdout.strip().splitlines()[-1])
     # today a 1 GiB bomb takes more than 1 GiB; a refused one costs at most a chunk's declared
-    # size (1 MiB here) over the good read (about 200 MB with numba and pyarrow loaded)
+    # size (1 MiB here) over the good read (about 200 MB with numba and pyarrow loaded); the
+    # child's own peak (VmHWM: not the parent's, as ru_maxrss would be after exec)
     assert found.pop("peak_mb") < 500
     for name, path in bombs.items():
         strict, lenient = found[f"{path} strict"], found[f"{path} lenient"]
