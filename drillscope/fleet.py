@@ -11,7 +11,6 @@ events and period, and is written atomically as ``fleet.json``.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -234,14 +233,13 @@ def fleet_summary(jobs: Sequence[AnalyzeJob], outcomes: Sequence[Outcome[dict[st
 def write_fleet(doc: dict[str, Any], path: Path) -> None:
     """Write the fleet summary ``doc`` to ``path`` (``fleet.json``), its folder made when no
     log's output made it (every log failed); an OS error is one sentence."""
-    from .errors import FormatError
+    from .outputs import output_fault
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         write_json(doc, path)
     except OSError as exc:
-        raise FormatError(f"{path}: the fleet summary cannot be written ({os.strerror(exc.errno) if exc.errno else exc})"
-                          "; free space or choose another --out.") from None
+        raise output_fault(path, exc, "writing the fleet summary") from None
 
 
 def write_json(doc: Any, path: Path) -> None:

@@ -36,7 +36,7 @@ from typing import Callable, Iterator
 from .errors import FormatError
 from .tomlio import shared_mode
 
-__all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale"]
+__all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault"]
 
 #: The list of the files drillscope wrote into a result folder (JSON).
 MANIFEST = ".drillscope-manifest.json"
@@ -55,8 +55,8 @@ def folder_name(stem: str, source: str) -> str:
     return stem
 
 
-def _fault(out: Path, exc: OSError, doing: str) -> FormatError:
-    """One sentence for an OS error at the output location."""
+def output_fault(out: Path, exc: OSError, doing: str) -> FormatError:
+    """One sentence for an OS error at the output location ``out`` while ``doing`` it."""
     cause = os.strerror(exc.errno) if exc.errno else (str(exc).strip().splitlines() or [type(exc).__name__])[0]
     where = f" at {exc.filename}" if exc.filename and str(exc.filename) != str(out) else ""
     return FormatError(f"{out}: {doing} failed ({cause}{where}); free space, check the permissions, or choose "
@@ -143,7 +143,7 @@ def _probe(folder: Path, out: Path) -> None:
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".drillscope-probe.", dir=folder))
     except OSError as exc:
-        raise _fault(out, exc, f"writing into {folder}") from None
+        raise output_fault(out, exc, f"writing into {folder}") from None
 
 
 def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind: str) -> None:
@@ -181,7 +181,7 @@ def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind:
     try:
         others = _foreign(out, is_result)
     except OSError as exc:
-        raise _fault(out, exc, "reading the output folder") from None
+        raise output_fault(out, exc, "reading the output folder") from None
     if others:
         raise FormatError(f"{out}: holds {others[0]!r}, which is not a {kind} drillscope wrote, so --force will "
                           "not replace it; choose another --out.")
@@ -271,7 +271,7 @@ def atomic_folder(out: Path, force: bool = False,
         tmp = _owned_folder(out, "")
     except OSError as exc:
         _undo(claimed, tmp)
-        raise _fault(out, exc, "creating the output folder") from None
+        raise output_fault(out, exc, "creating the output folder") from None
     try:
         yield tmp
         _write_manifest(tmp)
@@ -289,7 +289,7 @@ def atomic_folder(out: Path, force: bool = False,
             os.rename(tmp, out)
     except OSError as exc:
         _undo(claimed, tmp)
-        raise _fault(out, exc, "writing the results") from None
+        raise output_fault(out, exc, "writing the results") from None
     except BaseException:
         _undo(claimed, tmp)
         raise

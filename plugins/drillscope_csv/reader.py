@@ -501,9 +501,8 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
                               "policy lenient).") from None
         if not kept:
             raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
-        log.warnings = order.warnings() + [w for role, *_ in factors for w in _missing_warnings(role, empty[role],
-                                                                                               hits[role],
-                                                                                               infinite[role])]
+        log.warnings = order.warnings() + [w for role, *_ in factors
+                                           for w in _missing_warnings(role, empty[role], hits[role], infinite[role])]
         log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
                        + f", in pieces of about {rows} rows"]
 
