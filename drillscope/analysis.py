@@ -101,7 +101,7 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else est["bit_speed_std"],
                  steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector, period_source=period_source(fit, measured))
+                 settings=detector, period_source=period_source(fit, measured), where=log.source)
     if fit is not None:
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
@@ -456,14 +456,15 @@ _RESULT_FILES = ("summary.json", "report.html", "stands.csv", "intervals.csv",
                  *(f"estimates.{f}" for f in TABLE_FORMATS))
 
 
-def _is_result(name: str) -> bool:
+def is_result(name: str) -> bool:
+    """Whether ``name`` is a file an analysis writes (for output folders without a manifest)."""
     return name in _RESULT_FILES or name.endswith(".rrd")
 
 
 def check_output_folder(out: Path, force: bool) -> None:
     """Refuse an analysis output folder that cannot or must not be written
     (:func:`drillscope.outputs.check_folder`)."""
-    check_folder(out, force, _is_result, "drillscope result")
+    check_folder(out, force, is_result, "drillscope result")
 
 
 Extra = Callable[[Analysis, dict[str, Any], Path], None]
@@ -481,7 +482,7 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
     out = Path(out)
     check_output_folder(out, force)
     doc = summary(analysis)
-    with atomic_folder(out) as tmp:
+    with atomic_folder(out, force, is_result) as tmp:
         write_summary(doc, tmp)
         _write_table(analysis, tmp / f"estimates.{fmt}", fmt)
         _write_rig_tables(doc, tmp)

@@ -105,6 +105,7 @@ def simulate(
     fmt: Optional[str] = typer.Option(None, "--format", help="Output format plugin name (default: by suffix)."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>.rrd beside the log), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
 ) -> None:
@@ -124,7 +125,7 @@ def simulate(
 
     if (scenario is None) == (preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME, not both or neither.")
-    preflight(viewer, url)
+    preflight(viewer, url, bind)
     recording = out.with_suffix(".rrd")
     for target in (out, recording) if viewer in ("auto", "save") else (out,):
         if target.exists() and not force:
@@ -166,7 +167,7 @@ def simulate(
     if viewer == "serve":
         from .viewer import log_simulation
 
-        _serve(lambda rec: log_simulation(rec, sim), out.stem)
+        _serve(lambda rec: log_simulation(rec, sim), out.stem, url, bind)
 
 
 def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str]) -> str | None:
@@ -538,6 +539,7 @@ def analyze(
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
     chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB)."),
@@ -556,10 +558,11 @@ def analyze(
     from .analysis import TABLE_FORMATS, check_output_folder
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
-    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
+    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary
     from .noise import Noise
     from .rigstate import STATES, load_rig_state_settings
     from .geometry import Geometry, load_string_or_geometry
+    from .fleet import write_fleet
     from .viewer import preflight
 
     table_format = old_table_format or table_format
@@ -571,7 +574,9 @@ def analyze(
     chunk_s = _chunk_length(chunk)
     logs, pattern = _expand(logs)
     fleet_run = pattern or len(logs) > 1  # one folder per log under --out, and fleet.json
-    stems = [p.stem for p in logs]
+    from .outputs import folder_name
+
+    stems = [p.stem if out is not None and not fleet_run else folder_name(p.stem, str(p)) for p in logs]
     if len(set(stems)) < len(stems):
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
@@ -579,10 +584,10 @@ def analyze(
         raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or none.")
     if len(logs) > 1 and viewer == "auto":  # resolved once: workers must not race to open viewers
         viewer = "connect" if url else "save"
-    preflight(viewer, url)
+    preflight(viewer, url, bind)
     base = (out or Path("drillscope-out")) if fleet_run else None
     # absolute: workers (a Dask cluster's too) resolve paths against their own working folder
-    targets = [(out or Path("drillscope-out") / p.stem if base is None else base / p.stem).absolute() for p in logs]
+    targets = [(out or Path("drillscope-out") / stem if base is None else base / stem).absolute() for stem in stems]
     for target in targets:  # checked before any work
         check_output_folder(target, force)
     fleet_path = base / "fleet.json" if base is not None else None
@@ -622,7 +627,7 @@ def analyze(
     docs = [(o.value["summary"], job.out) for o, job in zip(outcomes, batch) if o.ok]  # type: ignore[index]
     fleet = fleet_summary(batch, outcomes)
     if fleet_path is not None:
-        write_json(fleet, fleet_path)
+        write_fleet(fleet, fleet_path)
     if as_json:
         payload = fleet if fleet_path is not None else docs[0][0] if docs else None
         if payload is not None:
@@ -643,7 +648,8 @@ def analyze(
         from .viewer import log_analysis
 
         value = outcomes[0].value
-        _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem)  # type: ignore[index]
+        _serve(lambda rec: log_analysis(rec, value["analysis"], value["summary"]), logs[0].stem,  # type: ignore[index]
+               url, bind)
 
 
 def _chunk_length(value: Optional[str]) -> Optional[float]:
@@ -663,11 +669,12 @@ def _chunk_length(value: Optional[str]) -> Optional[float]:
     return seconds
 
 
-def _serve(send: Callable[[Any], None], name: str) -> None:
-    """Serve a recording over gRPC until interrupted (Ctrl-C)."""
+def _serve(send: Callable[[Any], None], name: str, url: Optional[str], bind: Optional[str]) -> None:
+    """Serve a recording over gRPC on ``bind`` (default loopback) until interrupted (Ctrl-C)."""
     from .viewer import close_stream, keep_serving, open_stream
 
-    rec, sentence = open_stream("serve", application_id="drillscope", recording_name=name, save_path=None)
+    rec, sentence = open_stream("serve", application_id="drillscope", recording_name=name, save_path=None, url=url,
+                                bind=bind)
     try:
         send(rec)
         typer.echo(f"{sentence} (Ctrl-C stops serving)")

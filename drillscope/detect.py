@@ -495,18 +495,20 @@ def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.nd
     return windup, bool(is_free[-1]) if is_free.size else free
 
 
-def check_lengths(window: float, settings: DetectorSettings, step: float) -> None:
-    """Refuse a window shorter than two sample steps ``step`` [s]."""
+def check_lengths(window: float, settings: DetectorSettings, step: float, where: str = "") -> None:
+    """Refuse a window shorter than two sample steps ``step`` [s]; ``where`` (the log's
+    file) starts the message."""
     if not (np.isfinite(window) and window >= 2 * step):
-        raise ParameterError(f"the window of {window:g} s is impossible for this log (samples every {step:g} s); "
-                             "give a finite length of at least two sample steps.")
+        raise ParameterError(f"{where + ': ' if where else ''}the window of {window:g} s is impossible for this log "
+                             f"(samples every {step:g} s); give a finite length of at least two sample steps "
+                             f"({2 * step:g} s) with --window, or window_s in the --detector file.")
 
 
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
            restart_gap: float = 5.0, settings: DetectorSettings | None = None,
-           period_source: str = "bit_speed") -> Detection:
+           period_source: str = "bit_speed", where: str = "") -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -535,6 +537,8 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         ``bit_speed``, or ``surface_torque`` where the bit speed cannot be trusted (an
         estimate whose model does not fit the log): whose provisional periods choose the
         window length.
+    where : str
+        The log's file, for messages.
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
@@ -546,7 +550,7 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
                                    settled & ~stopped & ~windup, provisional_edges(t[0], t[-1], natural_period_s),
                                    settings, lags, swing=period_source != "surface_torque"))
     window, _ = window_length(periods, settings, natural_period_s, step)
-    check_lengths(window, settings, step)
+    check_lengths(window, settings, step, where)
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
                                window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings, windup=windup, step=step,

@@ -26,7 +26,7 @@ from .rigstate import DRILLING, RigStateSettings
 from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",
-           "write_json", "FLEET_SCHEMA", "worst_stands"]
+           "write_json", "write_fleet", "FLEET_SCHEMA", "worst_stands"]
 
 if TYPE_CHECKING:
     from .chunks import ChunkedLog
@@ -139,7 +139,7 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
     """:func:`analyze_file` for a log read in pieces (drillscope.longlog); a served
     recording is not offered (it would hold the whole log in memory)."""
-    from .analysis import check_output_folder, write_summary
+    from .analysis import check_output_folder, is_result, write_summary
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
     from .report import load_result
@@ -154,7 +154,7 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
         string = reduce(string, opts.depth).string
     check_output_folder(job.out, opts.force)
     notes = []
-    with atomic_folder(job.out) as tmp:
+    with atomic_folder(job.out, opts.force, is_result) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
@@ -262,6 +262,18 @@ def worst_stands(stands: list[dict[str, Any]]) -> list[dict[str, Any]]:
             "rpm_mean", "mse_pa")
     ranked = sorted((s for s in stands if s.get("ssi_p90") is not None), key=lambda s: -s["ssi_p90"])
     return [{k: s.get(k) for k in keys} for s in ranked[:WORST_STANDS]]
+
+
+def write_fleet(doc: dict[str, Any], path: Path) -> None:
+    """Write the fleet summary ``doc`` to ``path`` (``fleet.json``), its folder made when no
+    log's output made it (every log failed); an OS error is one sentence."""
+    from .outputs import output_fault
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_json(doc, path)
+    except OSError as exc:
+        raise output_fault(path, exc, "writing the fleet summary") from None
 
 
 def write_json(doc: Any, path: Path) -> None:

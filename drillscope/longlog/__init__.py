@@ -274,7 +274,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     fit = second.fit.statistics() if second.fit is not None else None
     torque_first = period_source(fit, s.measured_bit) == "surface_torque"
     window, _ = window_length(second.torque_periods if torque_first else second.periods, s.detector, natural, step)
-    check_lengths(window, s.detector, step)
+    check_lengths(window, s.detector, step, where)
     windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
                                           sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
                                           est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
