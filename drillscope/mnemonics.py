@@ -10,6 +10,11 @@ file::
     time = { column = 1, unit = "s" }            # 1-based column number ...
     surface_speed = { column = "TD_RPM", unit = "rpm" }   # ... or header name
     surface_torque = { column = 9, unit = "ft.lbf", scale = 1.0 }
+
+Vendor tables (:func:`vendor_tables`, one TOML file per vendor in ``drillscope/vendors/``)
+hold the names one vendor's exports use (Baker Hughes as in the Volve WITSML archive, Pason
+EDR, Project Data Clarity). :func:`match_columns` picks the table that names most of a log's
+channels, takes each role from it, and fills the rest from :data:`ALIASES`.
 """
 
 from __future__ import annotations
@@ -17,14 +22,16 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import dataclass
-from typing import Any, Mapping
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Mapping, Sequence
 
 from .errors import FormatError
 from .log import ROLES
 from .tomlio import read_toml
 
 __all__ = ["ALIASES", "DEFAULT_UNITS", "ColumnSpec", "ChannelMap", "normalise_name", "match_role",
-           "load_channel_map", "parse_map_option"]
+           "load_channel_map", "parse_map_option", "VendorTable", "vendor_tables", "match_columns"]
 
 ALIASES: dict[str, tuple[str, ...]] = {
     "time": ("TIME", "TIMES", "ELAPSED", "ELAPSEDTIME", "ETIM", "ETIME", "TIMESTAMP", "DATETIME", "TIMEDATE"),
@@ -132,3 +139,106 @@ def parse_map_option(options: list[str]) -> ChannelMap:
             value["unit"] = unit
         out[role.strip()] = _spec(role.strip(), value, f"--map {option}")
     return out
+
+
+@dataclass(frozen=True)
+class VendorTable:
+    """One vendor's channel names (a TOML file of ``drillscope/vendors/``).
+
+    Attributes
+    ----------
+    key : str
+        File stem (``baker_hughes``).
+    name : str
+        Name shown to the user (``Baker Hughes (Volve WITSML)``).
+    roles : dict of str to tuple of str
+        Per role, the normalised names (:func:`normalise_name`) in order of preference.
+    """
+
+    key: str
+    name: str
+    roles: dict[str, tuple[str, ...]]
+
+    def lookup(self) -> dict[str, str]:
+        """Normalised name -> role."""
+        return {alias: role for role, aliases in self.roles.items() for alias in aliases}
+
+
+def _vendor_table(key: str, doc: Mapping[str, Any], where: str) -> VendorTable:
+    roles = doc.get("roles")
+    if not isinstance(doc.get("name"), str) or not isinstance(roles, Mapping) or set(doc) - {"name", "roles"}:
+        raise FormatError(f"{where}: a vendor table holds name = \"...\" and a [roles] table of name lists.")
+    out: dict[str, tuple[str, ...]] = {}
+    for role, names in roles.items():
+        if role not in _MAP_ROLES:
+            raise FormatError(f"{where}: unknown role {role!r}; use one of time, date, {', '.join(ROLES)}.")
+        if not isinstance(names, list) or not names or not all(isinstance(n, str) and normalise_name(n) for n in names):
+            raise FormatError(f"{where}: {role} must be a list of channel names, e.g. [\"SURF_RPM\"].")
+        out[role] = tuple(normalise_name(n) for n in names)
+    return VendorTable(key, doc["name"], out)
+
+
+@lru_cache(maxsize=1)
+def vendor_tables() -> tuple[VendorTable, ...]:
+    """The vendor tables shipped in ``drillscope/vendors/``, by file name."""
+    import tomllib
+
+    folder = resources.files("drillscope") / "vendors"
+    tables = []
+    for entry in sorted(folder.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            where = f"drillscope/vendors/{entry.name}"
+            try:
+                doc = tomllib.loads(entry.read_text(encoding="utf-8"))
+            except tomllib.TOMLDecodeError as exc:
+                raise FormatError(f"{where}: not valid TOML ({exc}); reinstall drillscope.") from None
+            tables.append(_vendor_table(entry.name[:-5], doc, where))
+    return tuple(tables)
+
+
+def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None) -> tuple[dict[str, int], str | None]:
+    """Roles found among a log's channel names.
+
+    The vendor table naming most of ``names`` (at least two; ties go to the first by file
+    name) gives each of its roles the first of its names the log holds; every other role
+    comes from :data:`ALIASES` (first column wins), never from a column already used.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Channel names (header cells, mnemonics) in column order.
+    taken : dict of str to int, optional
+        Roles already placed (an explicit channel map) and their columns: kept as they are.
+
+    Returns
+    -------
+    columns : dict of str to int
+        Role -> index into ``names`` (``taken`` included).
+    table : str or None
+        Name of the vendor table that matched, or ``None``.
+    """
+    columns = dict(taken or {})
+    used = set(columns.values())
+    normal = [normalise_name(n) for n in names]
+    best, best_score = None, 1
+    for table in vendor_tables():
+        lookup = table.lookup()
+        score = sum(1 for n in normal if n in lookup)
+        if score > best_score:
+            best, best_score = table, score
+    if best is not None:
+        for role, aliases in best.roles.items():
+            if role in columns:
+                continue
+            for alias in aliases:
+                j = next((j for j, n in enumerate(normal) if n == alias and j not in used), None)
+                if j is not None:
+                    columns[role] = j
+                    used.add(j)
+                    break
+    for j, name in enumerate(names):
+        role = match_role(name)
+        if role and role not in columns and j not in used:
+            columns[role] = j
+            used.add(j)
+    return columns, best.name if best is not None else None

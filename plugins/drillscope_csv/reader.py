@@ -20,7 +20,7 @@ from drillscope import qc
 from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
 from drillscope.errors import FormatError
 from drillscope.log import ROLES, Channel, Log, role_unit
-from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_role, normalise_name
+from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_columns, normalise_name
 from drillscope.units import si_factor
 
 __all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
@@ -201,6 +201,7 @@ class _Layout:
     width: int
     names: list[str] | None
     specs: dict[str, tuple[int, str | None, float]]
+    table: str | None = None
 
 
 def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: tuple[str, ...]) -> _Layout:
@@ -249,20 +250,19 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
                                   f"{', '.join(names or ['no names'])}; use one of those names or a column number.")
             j = matches[0]
         specs[role] = (j, spec.unit or units[j], spec.scale)
-    used = {j for j, _, _ in specs.values()}
+    table = None
     if names is not None:
-        for j, name in enumerate(names):
-            role = match_role(name)
-            if role and role not in specs and j not in used:
-                specs[role] = (j, units[j] or DEFAULT_UNITS.get(normalise_name(name)), 1.0)
-                used.add(j)
+        columns, table = match_columns(names, {role: j for role, (j, _, _) in specs.items()})
+        for role, j in columns.items():
+            if role not in specs:
+                specs[role] = (j, units[j] or DEFAULT_UNITS.get(normalise_name(names[j])), 1.0)
     found = ", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names else f"{width} unnamed columns (no header)"
     for role in ("time", *required):
         if role not in specs:
             raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
                               "or a channel-map file.")
 
-    return _Layout(lines, encoding, sep, decimal, header_rows, width, names, specs)
+    return _Layout(lines, encoding, sep, decimal, header_rows, width, names, specs, table)
 
 
 def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, str]]:
@@ -379,6 +379,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         reader=reader,
         warnings=warnings,
         history=[_history(reader, version, int(keep.sum()), n_rows, layout, policy, offset)],
+        metadata={"mnemonic_table": layout.table} if layout.table else {},
     ), ranges)
 
 
@@ -473,4 +474,5 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
         log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
                        + f", in pieces of about {rows} rows"]
 
-    return ChunkedLog(channels, pieces, source=str(path), reader=reader)
+    return ChunkedLog(channels, pieces, source=str(path), reader=reader,
+                      metadata={"mnemonic_table": layout.table} if layout.table else {})
