@@ -24,14 +24,18 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
-from typing import Any, Mapping, Sequence
+from datetime import datetime
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
 
 from .errors import FormatError
-from .log import ROLES
+from .log import ROLES, Log
 from .tomlio import read_toml
 
 __all__ = ["ALIASES", "DEFAULT_UNITS", "ColumnSpec", "ChannelMap", "normalise_name", "match_role",
-           "load_channel_map", "parse_map_option", "VendorTable", "vendor_tables", "match_columns"]
+           "load_channel_map", "parse_map_option", "VendorTable", "vendor_tables", "match_columns",
+           "resolve_channels", "build_log"]
 
 ALIASES: dict[str, tuple[str, ...]] = {
     "time": ("TIME", "TIMES", "ELAPSED", "ELAPSEDTIME", "ETIM", "ETIME", "TIMESTAMP", "DATETIME", "TIMEDATE"),
@@ -242,3 +246,153 @@ def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None) 
             columns[role] = j
             used.add(j)
     return columns, best.name if best is not None else None
+
+
+def resolve_channels(where: str, names: Sequence[str], units: Sequence[str | None],
+                     channel_map: ChannelMap | None, required: Sequence[str] = (),
+                     exclude: Sequence[int] = ()) -> tuple[dict[str, tuple[int, str, float]], str | None]:
+    """Each role's channel in a log whose channels have names and units (WITSML curves, LAS
+    curves, DLIS channels): an explicit map first, then :func:`match_columns`.
+
+    Parameters
+    ----------
+    where : str
+        The file, for messages.
+    names, units : sequence
+        Channel names and their units as the file gives them (``None``: none given).
+    channel_map : dict of role to ColumnSpec, optional
+        Explicit channels (by name, or 1-based position in ``names``), units and scales.
+    required : sequence of str
+        Roles that must be found.
+    exclude : sequence of int
+        Channels never matched by name (the index).
+
+    Returns
+    -------
+    specs : dict of str to (int, str, float)
+        Role -> (index into ``names``, unit, scale); ``time`` and ``date`` are left out.
+    table : str or None
+        The vendor table that matched (:func:`match_columns`).
+
+    Raises
+    ------
+    FormatError
+        A mapped channel that is not there, a required role not found, or a channel without
+        a unit.
+    """
+    taken: dict[str, int] = {f"index {j}": j for j in exclude}  # placeholders: never a role
+    explicit: dict[str, tuple[str | None, float]] = {}
+    for role, spec in (channel_map or {}).items():
+        if isinstance(spec.column, int):
+            if spec.column > len(names):
+                raise FormatError(f"{where}: the map puts {role} in channel {spec.column}, but the log has "
+                                  f"{len(names)} channels.")
+            j = spec.column - 1
+        else:
+            j = next((i for i, n in enumerate(names) if normalise_name(n) == normalise_name(spec.column)), -1)
+            if j < 0:
+                raise FormatError(f"{where}: the map names channel {spec.column!r} for {role}, but the log has "
+                                  f"{', '.join(names)}; use one of those names or a channel number.")
+        taken[role] = j
+        explicit[role] = (spec.unit, spec.scale)
+    columns, table = match_columns(names, taken)
+    specs: dict[str, tuple[int, str, float]] = {}
+    for role, j in columns.items():
+        if role not in ROLES:
+            continue
+        unit, scale = explicit.get(role, (None, 1.0))
+        unit = unit or units[j] or DEFAULT_UNITS.get(normalise_name(names[j]))
+        if unit is None:
+            raise FormatError(f"{where}: channel {names[j]!r} ({role}) has no unit; map it with "
+                              f"--map {role}={names[j]}:UNIT.")
+        specs[role] = (j, unit, scale)
+    for role in required:
+        if role not in specs:
+            raise FormatError(f"{where}: no channel for {role}; found {', '.join(names)}; map it with "
+                              f"--map {role}=NAME:UNIT or a channel-map file.")
+    return specs, table
+
+
+def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str, float]], names: Sequence[str],
+              column: Callable[[int], np.ndarray], policy: str, *, depth: bool = False,
+              null: float | None = None, start_time: datetime | None = None, row: str = "data row",
+              reader: str = "", version: str = "", metadata: Mapping[str, str] | None = None,
+              history: str = "", warnings: Sequence[str] = ()) -> Log:
+    """The canonical log of a reader that has its index and its channels as arrays.
+
+    The index is cleaned as :class:`drillscope.qc.TimeOrder` does (strict: a backward step
+    is an error naming the row; lenient: dropped and counted; repeated stamps dropped),
+    shifted to start at 0, each role's channel converted once to SI with ``null`` and
+    :data:`drillscope.qc.NULL_SENTINELS` set missing (counted), then :func:`drillscope.qc.finish`.
+
+    Parameters
+    ----------
+    where : str
+        The file (or folder), for messages and ``Log.source``.
+    index : ndarray
+        Time [s] (or depth [m] when ``depth``), one per row, NaN where unreadable.
+    specs : dict of str to (int, str, float)
+        From :func:`resolve_channels`.
+    names : sequence of str
+        Channel names.
+    column : callable
+        The raw values (float, NaN for empty cells) of channel ``j``, one per row.
+    policy : str
+        ``strict`` or ``lenient``.
+    depth : bool
+        The index is depth: ``Log.time`` holds it [m] and ``metadata["index"]`` is ``"depth"``.
+    null : float, optional
+        The file's own null value.
+    start_time : datetime, optional
+        Absolute time of the first row (a time index); moved to the first kept row.
+    row : str
+        What a row is called in messages (``data row``, ``line``, ``frame row``).
+    """
+    from . import qc
+    from .log import Channel, role_unit
+    from .units import si_factor
+
+    order = qc.TimeOrder("lenient", where)
+    keep = order.add(index, range(1, index.size + 1))
+    if order.backward and policy == "strict":
+        first = int(order.first_line or 0)
+        what = "depth" if depth else "time"
+        raise FormatError(f"{where}: {row} {first}: {what} goes back; sort the log by its index, or read it with "
+                          "policy lenient to drop such rows.")
+    log_warnings = list(warnings) + [w.replace(" at line ", f" at {row} ") for w in order.warnings()]
+    t = index[keep]
+    if t.size == 0:
+        raise FormatError(f"{where}: no row has a usable {'depth' if depth else 'time'} index; check the index channel.")
+    if start_time is not None and not keep[0]:
+        from datetime import timedelta
+
+        start_time = start_time + timedelta(seconds=float(t[0] - index[0])) if np.isfinite(index[0]) else start_time
+    offset = 0.0 if depth else float(t[0])
+    t = t - offset
+    sentinels = [null] if null is not None and np.isfinite(null) else []
+    sentinels += [s for s in qc.NULL_SENTINELS if s not in sentinels]
+    sentinels = np.asarray(sentinels[:4], dtype=np.float64)
+    channels: dict[str, Channel] = {}
+    ranges: dict[str, tuple[int, float, float]] = {}
+    for role, (j, unit, scale) in specs.items():
+        si = role_unit(role, unit)
+        factor = si_factor(unit, si, f"{where}: channel {names[j]!r}") * scale
+        values, n_empty, hits, ranges[role] = qc.convert_channel([np.asarray(column(j), np.float64)], sentinels,
+                                                                 keep, factor)
+        if n_empty:
+            log_warnings.append(f"{role}: {n_empty} empty cells left missing")
+        if hits.sum():
+            found = ", ".join(f"{v:g}" for v, n in sorted(zip(sentinels, hits)) if n)
+            log_warnings.append(f"{role}: {hits.sum()} null values ({found}) set missing")
+        channels[role] = Channel(values, si, names[j], unit, "none" if factor == 1.0 else f"× {factor:.10g}")
+    meta = dict(metadata or {})
+    if depth:
+        meta["index"] = "depth"
+    log = qc.finish(Log(t, channels, start_time=start_time, source=where, reader=reader, warnings=log_warnings,
+                        history=[f"read by {reader} {version}: {t.size} of {index.size} rows, policy {policy}"
+                                 + (f", time offset {offset:g} s removed" if offset else "")
+                                 + (f"; {history}" if history else "")],
+                        metadata=meta), ranges)
+    if depth:
+        log.rotating = []  # rotating segments are spans of time
+    return log

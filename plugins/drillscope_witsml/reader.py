@@ -1,0 +1,443 @@
+"""Reading WITSML 1.3.1 / 1.4.1.1 ``log`` objects into a canonical log.
+
+A file holds ``<logs>`` with one or more ``<log>``; a WITSML archive splits one log into
+chunk files (``.../log/1/6/1/00001.xml``, ``00002.xml`` ...). Every ``<log>`` of the files
+given (or of the ``.xml`` files of a folder) is one piece of the same log: the pieces must
+name the same well, wellbore and log, and are put in index order, checked for overlap and
+gaps.
+
+The parse streams (``defusedxml.ElementTree.iterparse``, which forbids a DTD, entity
+declarations and external references): header elements are kept, each ``<data>`` row is
+taken as text and removed from the tree at once, and the rows are converted in blocks of
+:data:`BLOCK_ROWS` by pyarrow's CSV parser (only the index and the channels a role needs),
+so a 100 MB chunk is never held as a tree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Iterator, Sequence
+from xml.etree.ElementTree import ParseError
+
+import numpy as np
+
+from drillscope import qc
+from drillscope.errors import FormatError
+from drillscope.log import Log
+from drillscope.mnemonics import ChannelMap, build_log, resolve_channels
+from drillscope.units import si_factor
+
+__all__ = ["read_witsml", "witsml_files", "is_witsml", "BLOCK_ROWS", "REQUIRED"]
+
+#: Roles a time log must have (as the CSV reader requires them).
+REQUIRED = ("surface_speed", "surface_torque")
+#: Rows converted at a time.
+BLOCK_ROWS = 65536
+_NS_1 = ("http://www.witsml.org/schemas/1series", "http://www.witsml.org/schemas/131")
+_HEADER = ("nameWell", "nameWellbore", "name", "serviceCompany", "indexType", "indexCurve", "nullValue",
+           "startDateTimeIndex", "startIndex", "direction", "runNumber", "creationDate")
+_TIME_TYPES = ("date time", "elapsed time")
+_DEPTH_TYPES = ("measured depth", "vertical depth")
+
+
+def _local(tag: str) -> tuple[str, str]:
+    """Namespace and local name of an element tag."""
+    ns, _, name = tag[1:].partition("}") if tag.startswith("{") else ("", "", tag)
+    return ns, name
+
+
+def is_witsml(path: Path) -> bool:
+    """True for a file whose first 4 KiB hold a WITSML ``<logs>`` root (any version), or a
+    folder with such a file."""
+    if path.is_dir():
+        return any(is_witsml(p) for p in sorted(path.glob("*.xml"))[:1])
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(4096)
+    except OSError:
+        return False
+    return b"<" in head and (b"witsml" in head.lower()) and (b"<logs" in head or b"<Log" in head
+                                                            or b":logs" in head or b":Log" in head)
+
+
+def witsml_files(path: Path) -> list[Path]:
+    """The files of one log: ``path`` itself, or the ``.xml`` files of a folder."""
+    if path.is_dir():
+        files = sorted(p for p in path.glob("*.xml") if p.is_file())
+        if not files:
+            raise FormatError(f"{path}: the folder holds no .xml files; give a WITSML file or a folder of its chunks.")
+        return files
+    if not path.is_file():
+        raise FormatError(f"{path}: no such file or folder; check the path.")
+    return [path]
+
+
+@dataclass
+class _Curve:
+    mnemonic: str
+    unit: str | None
+    column: int | None  # WITSML 1.3.1 columnIndex (1-based)
+
+
+@dataclass
+class _Piece:
+    """One ``<log>`` element: its header, curves and the raw columns it needs."""
+
+    file: Path
+    number: int  # which <log> of the file, from 1
+    version: str
+    header: dict[str, str] = field(default_factory=dict)
+    curves: list[_Curve] = field(default_factory=list)
+    names: list[str] = field(default_factory=list)
+    units: list[str | None] = field(default_factory=list)
+    index_col: int = 0
+    specs: dict[str, tuple[int, str, float]] = field(default_factory=dict)
+    table: str | None = None
+    index: list[np.ndarray] = field(default_factory=list)
+    columns: dict[int, list[np.ndarray]] = field(default_factory=dict)
+    rows: int = 0
+    skipped: int = 0
+    bad_cells: dict[int, int] = field(default_factory=dict)
+
+    @property
+    def where(self) -> str:
+        return f"{self.file}" + (f" (log {self.number})" if self.number > 1 else "")
+
+    @property
+    def identity(self) -> tuple[str, str, str]:
+        return (self.header.get("nameWell", ""), self.header.get("nameWellbore", ""), self.header.get("name", ""))
+
+    @property
+    def index_type(self) -> str:
+        return self.header.get("indexType", "").strip().lower()
+
+    def index_array(self) -> np.ndarray:
+        return np.concatenate(self.index) if self.index else np.empty(0)
+
+    def column(self, j: int) -> np.ndarray:
+        return np.concatenate(self.columns[j]) if self.columns.get(j) else np.full(self.rows, np.nan)
+
+
+def _layout(piece: _Piece, mnemonics: str | None, units: str | None, channel_map: ChannelMap | None,
+            required: Sequence[str]) -> None:
+    """Column names and units of a piece (mnemonicList/unitList, else the curves'
+    columnIndex order), its index column and each role's column."""
+    if mnemonics is not None:
+        piece.names = [n.strip() for n in mnemonics.split(",")]
+        piece.units = [u.strip() or None for u in units.split(",")] if units is not None else []
+        if units is not None and len(piece.units) != len(piece.names):
+            raise FormatError(f"{piece.where}: the unitList has {len(piece.units)} units for {len(piece.names)} "
+                              "mnemonics; fix the logData header.")
+    else:
+        curves = sorted(piece.curves, key=lambda c: c.column if c.column is not None else 1 << 30)
+        piece.names = [c.mnemonic for c in curves]
+    if not piece.names:
+        raise FormatError(f"{piece.where}: the log names no curves (no mnemonicList and no logCurveInfo); "
+                          "export it with its header.")
+    by_name = {c.mnemonic: c.unit for c in piece.curves}
+    if not piece.units:
+        piece.units = [by_name.get(n) for n in piece.names]
+    piece.units = [u if u is not None else by_name.get(n) for n, u in zip(piece.names, piece.units)]
+    index_name = piece.header.get("indexCurve", "").strip()
+    if index_name:
+        if index_name not in piece.names:
+            raise FormatError(f"{piece.where}: the index curve {index_name!r} is not among the columns "
+                              f"({', '.join(piece.names[:10])} ...); fix indexCurve.")
+        piece.index_col = piece.names.index(index_name)
+    kind = piece.index_type
+    if kind not in _TIME_TYPES + _DEPTH_TYPES:
+        raise FormatError(f"{piece.where}: indexType {piece.header.get('indexType', '')!r} is not read; drillscope "
+                          "reads logs indexed by date time, elapsed time or measured depth.")
+    piece.specs, piece.table = resolve_channels(piece.where, piece.names, piece.units, channel_map,
+                                                required if kind in _TIME_TYPES else (), exclude=[piece.index_col])
+
+
+def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) -> None:
+    """Convert a block of ``<data>`` rows: the index column and the columns of the roles."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    width = len(piece.names)
+    names = [f"c{i}" for i in range(width)]
+    needed = sorted({piece.index_col, *(j for j, _, _ in piece.specs.values())})
+    time_index = piece.index_type == "date time"
+    bad_rows: list[int] = []
+
+    def invalid(row: "pacsv.InvalidRow") -> str:
+        bad_rows.append(row.number if row.number is not None else -1)
+        return "skip" if policy == "lenient" else "error"
+
+    text = "\n".join(rows).encode("utf-8")
+    options = dict(read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
+                   parse_options=pacsv.ParseOptions(delimiter=",", quote_char='"', invalid_row_handler=invalid),
+                   convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
+                                                        column_types={n: pa.string() for n in names},
+                                                        strings_can_be_null=True))
+    try:
+        table = pacsv.read_csv(pa.py_buffer(text), **options)
+    except pa.ArrowInvalid as exc:
+        where = f"data row {first_row + bad_rows[0] - 1}" if bad_rows and bad_rows[0] > 0 else "a data row"
+        detail = str(exc).strip().splitlines()[0]
+        raise FormatError(f"{piece.where}: {where} does not have the {width} cells of the mnemonicList ({detail}); "
+                          "fix the row, or read with policy lenient to skip such rows.") from None
+    piece.skipped += len(bad_rows)
+    import pandas as pd
+
+    for j in needed:
+        cells = table.column(names[j]).to_pandas()
+        if j == piece.index_col and time_index:
+            stamps = pd.to_datetime(cells, utc=True, errors="coerce", format="ISO8601")
+            bad = stamps.isna().to_numpy() & cells.notna().to_numpy()
+            if bad.any() and policy == "strict":
+                k = int(np.argmax(bad))
+                raise FormatError(f"{piece.where}: data row {first_row + k}: {cells.iloc[k]!r} is not an ISO 8601 "
+                                  "time; fix the row, or read with policy lenient to drop it.")
+            ns = stamps.to_numpy(dtype="datetime64[ns]").astype(np.int64).astype(np.float64)
+            ns[stamps.isna().to_numpy()] = np.nan
+            piece.index.append(ns)
+            continue
+        values = pd.to_numeric(cells, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+        bad = np.isnan(values) & cells.notna().to_numpy()
+        if bad.any():
+            k = int(np.argmax(bad))
+            if policy == "strict":
+                raise FormatError(f"{piece.where}: data row {first_row + k}, {piece.names[j]}: {cells.iloc[k]!r} is "
+                                  "not a number; fix the cell, or read with policy lenient to set such cells missing.")
+            piece.bad_cells[j] = piece.bad_cells.get(j, 0) + int(bad.sum())
+        (piece.index if j == piece.index_col else piece.columns.setdefault(j, [])).append(values)
+    piece.rows += table.num_rows
+
+
+def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: Sequence[str]) -> Iterator[_Piece]:
+    """Stream the ``<log>`` elements of one file."""
+    import defusedxml
+    from defusedxml.ElementTree import iterparse
+
+    piece: _Piece | None = None
+    stack: list[str] = []
+    logdata = None
+    lists: dict[str, str] = {}
+    rows: list[str] = []
+    first_row = 1
+    version = ""
+    count = 0
+    curve: dict[str, str] = {}
+
+    def flush() -> None:
+        nonlocal first_row
+        if rows:
+            _parse_block(piece, rows, first_row, policy)
+            first_row += len(rows)
+            rows.clear()
+
+    try:
+        for event, elem in iterparse(str(path), events=("start", "end"), forbid_dtd=True):
+            ns, name = _local(elem.tag)
+            if event == "start":
+                stack.append(name)
+                if len(stack) == 1:
+                    if "energistics" in ns or name == "Log":
+                        raise FormatError(f"{path}: this is a WITSML 2.0 log, which drillscope does not read; export "
+                                          "the log as WITSML 1.4.1.1 (or 1.3.1), LAS or CSV.")
+                    if name != "logs" or (ns and ns not in _NS_1):
+                        raise FormatError(f"{path}: the XML root is <{name}>, not a WITSML 1.x <logs>; give a "
+                                          "WITSML log file.")
+                    version = elem.get("version", "1.3.1" if ns.endswith("131") else "1.4.1.1")
+                elif len(stack) == 2 and name == "log":
+                    count += 1
+                    piece, lists, first_row = _Piece(path, count, version), {}, 1
+                elif name == "logData" and len(stack) == 3:
+                    logdata = elem
+                continue
+            stack.pop()
+            if piece is None:
+                continue
+            depth = len(stack)
+            if depth == 2 and name in _HEADER:
+                piece.header[name] = (elem.text or "").strip()
+            elif depth == 3 and stack[-1] == "logCurveInfo" and name in ("mnemonic", "unit", "columnIndex"):
+                curve[name] = (elem.text or "").strip()
+            elif depth == 2 and name == "logCurveInfo":
+                column = curve.get("columnIndex")
+                piece.curves.append(_Curve(curve.get("mnemonic", ""), curve.get("unit") or None,
+                                           int(column) if column and column.isdigit() else None))
+                curve = {}
+                elem.clear()
+            elif depth == 3 and stack[-1] == "logData" and name in ("mnemonicList", "unitList"):
+                lists[name] = elem.text or ""
+            elif depth == 3 and stack[-1] == "logData" and name == "data":
+                if not piece.names:
+                    _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
+                rows.append(elem.text or "")
+                logdata.remove(elem)
+                if len(rows) >= BLOCK_ROWS:
+                    flush()
+            elif depth == 1 and name == "log":
+                if not piece.names:
+                    _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
+                flush()
+                yield piece
+                piece = None
+                elem.clear()
+    except defusedxml.DefusedXmlException as exc:
+        raise FormatError(f"{path}: the XML declares {type(exc).__name__.replace('Forbidden', '').lower() or 'a DTD'} "
+                          "(a DTD, entities or external references), which WITSML never needs and drillscope refuses; "
+                          "export the log again.") from None
+    except ParseError as exc:
+        raise FormatError(f"{path}: not well-formed XML ({exc}); the file may be cut short: export it again.") from None
+    except OSError as exc:
+        raise FormatError(f"{path}: cannot be read ({exc.strerror or exc}); check the path and permissions.") from None
+    if not count:
+        raise FormatError(f"{path}: the <logs> element holds no <log>; give a WITSML log file with data.")
+
+
+def _index_seconds(piece: _Piece) -> tuple[np.ndarray, str]:
+    """A piece's index in seconds since the epoch (date time), seconds (elapsed) or metres
+    (depth), and its unit as read."""
+    raw = piece.index_array()
+    if piece.index_type == "date time":
+        return raw / 1e9, "date time"
+    unit = piece.units[piece.index_col] if piece.units else None
+    si = "s" if piece.index_type == "elapsed time" else "m"
+    if unit is None:
+        raise FormatError(f"{piece.where}: the index curve {piece.names[piece.index_col]!r} has no unit; give it "
+                          "in the unitList.")
+    return raw * si_factor(unit, si, f"{piece.where}: index curve {piece.names[piece.index_col]!r}"), unit
+
+
+def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap | None = None,
+                policy: str = "strict", required: Sequence[str] = REQUIRED, reader: str = "witsml",
+                version: str = "") -> Log:
+    """Read a WITSML 1.x log (a file, a folder of chunk files, or a list of files) into a
+    :class:`~drillscope.log.Log`.
+
+    Parameters
+    ----------
+    path : path-like or sequence of path-like
+        One file, a folder (its ``.xml`` files), or several files of one log.
+    channel_map : dict of role to ColumnSpec, optional
+        Explicit curves (mnemonic, or 1-based position in the mnemonicList) and units.
+    policy : str
+        ``strict`` (default) or ``lenient``.
+    required : sequence of str
+        Roles a time log must have.
+
+    Raises
+    ------
+    FormatError
+        One sentence naming the file, the place and the fix.
+    """
+    if isinstance(path, (str, Path)):
+        where = str(path)
+        files = witsml_files(Path(path))
+    else:
+        files = [Path(p) for p in path]
+        where = ", ".join(str(p) for p in files)
+        for p in files:
+            witsml_files(p)
+    qc.check_policy(policy, where)
+    pieces = [p for f in files for p in _pieces(f, channel_map, policy, required)]
+    first = pieces[0]
+    for p in pieces[1:]:
+        if p.identity != first.identity:
+            raise FormatError(f"{p.where}: holds log {p.identity[2]!r} of wellbore {p.identity[1]!r}, but "
+                              f"{first.where} holds {first.identity[2]!r} of {first.identity[1]!r}; read one log "
+                              "at a time (one folder per log).")
+        if (p.index_type in _TIME_TYPES) != (first.index_type in _TIME_TYPES):
+            raise FormatError(f"{p.where}: is indexed by {p.index_type}, {first.where} by {first.index_type}; "
+                              "read one log at a time.")
+    indexed = [(p, *_index_seconds(p)) for p in pieces if p.rows]
+    if not indexed:
+        raise FormatError(f"{where}: the log holds no data rows; export it again with its data.")
+    indexed.sort(key=lambda item: np.nanmin(item[1]) if np.isfinite(item[1]).any() else np.inf)
+    warnings = _piece_warnings([(p, idx) for p, idx, _ in indexed], policy)
+    depth = first.index_type in _DEPTH_TYPES
+    index = np.concatenate([idx for _, idx, _ in indexed])
+    names, roles = _merge(indexed, warnings)
+    start_time = None
+    if first.index_type == "date time":
+        finite = index[np.isfinite(index)]
+        epoch0 = float(finite[0]) if finite.size else 0.0
+        start_time = datetime.fromtimestamp(0, timezone.utc) + _seconds(epoch0)
+        index = index - epoch0
+    columns = {j: np.concatenate([_column(p, role, _null(first)) for p, _, _ in indexed]) for role, (j, _, _) in roles.items()}
+    meta = {k: v for k, v in (("well", first.header.get("nameWell")), ("wellbore", first.header.get("nameWellbore")),
+                              ("log", first.header.get("name")), ("service_company", first.header.get("serviceCompany")),
+                              ("witsml_version", first.version), ("mnemonic_table", first.table)) if v}
+    history = (f"WITSML {first.version} log {meta.get('log', '?')!r} of well {meta.get('well', '?')!r}, wellbore "
+               f"{meta.get('wellbore', '?')!r}" + (f", by {meta['service_company']}" if "service_company" in meta else "")
+               + f", indexed by {first.index_type}, {len(indexed)} piece{'s' if len(indexed) > 1 else ''}"
+               + (f", channels named by the {first.table} table" if first.table else ""))
+    return build_log(where, index, roles, names, columns.__getitem__, policy, depth=depth, null=_null(first),
+                     start_time=start_time, reader=reader, version=version, metadata=meta, history=history,
+                     warnings=warnings)
+
+
+def _seconds(s: float):  # type: ignore[no-untyped-def]
+    from datetime import timedelta
+
+    return timedelta(microseconds=round(s * 1e6))
+
+
+def _null(piece: _Piece) -> float | None:
+    try:
+        return float(piece.header["nullValue"])
+    except (KeyError, ValueError):
+        return None
+
+
+def _column(piece: _Piece, role: str, null: float | None) -> np.ndarray:
+    """A piece's raw values for ``role``, NaN where the piece lacks it; its own null value
+    set to NaN when it differs from ``null`` (the first piece's, which the log counts)."""
+    if role not in piece.specs:
+        return np.full(piece.rows, np.nan)
+    values = piece.column(piece.specs[role][0])
+    own = _null(piece)
+    if own is not None and own != null:
+        values[values == own] = np.nan
+    return values
+
+
+def _merge(indexed: list, warnings: list[str]) -> tuple[list[str], dict[str, tuple[int, str, float]]]:
+    """One set of roles over all pieces: each role's name, unit and scale from the first piece
+    that has it; a piece whose unit differs is an error (a log's curve changes unit)."""
+    names: list[str] = []
+    roles: dict[str, tuple[int, str, float]] = {}
+    for piece, _, _ in indexed:
+        for role, (j, unit, scale) in piece.specs.items():
+            if role not in roles:
+                roles[role] = (len(names), unit, scale)
+                names.append(piece.names[j])
+            elif roles[role][1] != unit:
+                raise FormatError(f"{piece.where}: {piece.names[j]} is in {unit}, in an earlier chunk in "
+                                  f"{roles[role][1]}; export the chunks with one unit per curve.")
+    for piece, _, _ in indexed:
+        lacking = [r for r in roles if r not in piece.specs]
+        if lacking:
+            warnings.append(f"{piece.where}: no curve for {', '.join(lacking)}; {piece.rows} rows left missing there")
+        for j, n in piece.bad_cells.items():
+            warnings.append(f"{piece.where}: {piece.names[j]}: {n} non-numeric cells set missing")
+        if piece.skipped:
+            warnings.append(f"{piece.where}: {piece.skipped} data rows with the wrong number of cells skipped")
+    return names, roles
+
+
+def _piece_warnings(pieces: list[tuple[_Piece, np.ndarray]], policy: str) -> list[str]:
+    """Overlaps and gaps between consecutive pieces (in index order)."""
+    out: list[str] = []
+    steps = [np.diff(idx[np.isfinite(idx)]) for _, idx in pieces]
+    steps = np.concatenate(steps) if steps else np.empty(0)
+    step = float(np.median(steps[steps > 0])) if (steps > 0).any() else 0.0
+    for (a, ia), (b, ib) in zip(pieces, pieces[1:]):
+        a_last, b_first = np.nanmax(ia), np.nanmin(ib)
+        if b_first < a_last:
+            overlap = int(np.sum(ib <= a_last))
+            if policy == "strict":
+                raise FormatError(f"{b.where}: overlaps {a.where} ({overlap} rows at or before its last index); "
+                                  "remove the duplicate chunk, or read with policy lenient to drop the repeated rows.")
+            out.append(f"{b.where}: overlaps {a.where} by {overlap} rows (dropped)")
+        elif step and b_first - a_last > qc.GAP_FACTOR * step:
+            out.append(f"{b.where}: starts {b_first - a_last:g} after the end of {a.where} (a gap between chunks)")
+    return out
