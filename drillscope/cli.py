@@ -296,10 +296,13 @@ def inspect(
 
     reader = reader_for(log_path, fmt)
     log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
+    depth = log.metadata.get("index") == "depth"
     steps = step_stats(log.time)
     doc = {
         "source": log.source,
         "reader": f"{reader.name} {reader.version}",
+        "index": "depth" if depth else "time",
+        "metadata": log.metadata,
         "samples": len(log),
         "start_time": log.start_time.isoformat() if log.start_time else None,
         "duration_s": float(log.time[-1] - log.time[0]) if len(log) else 0.0,
@@ -317,11 +320,20 @@ def inspect(
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
         return
+    if depth:  # a depth-indexed log: Log.time holds the depth [m]
+        head = [f"{log.source}: read by {doc['reader']}, indexed by depth (no time: analyze needs a time log), "
+                f"{doc['samples']} samples from {log.time[0]:g} m to {log.time[-1]:g} m",
+                f"depth step: median {steps['median_step_s']:.6g} m, min {steps['min_step_s']:.6g} m, "
+                f"max {steps['max_step_s']:.6g} m"]
+    else:
+        head = [f"{log.source}: read by {doc['reader']}, {doc['samples']} samples over {doc['duration_s']:g} s"
+                + (f" from {doc['start_time']}" if doc["start_time"] else ""),
+                f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
+                f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)"]
+    facts = {k: v for k, v in log.metadata.items() if k != "index"}
     lines = [
-        f"{log.source}: read by {doc['reader']}, {doc['samples']} samples over {doc['duration_s']:g} s"
-        + (f" from {doc['start_time']}" if doc["start_time"] else ""),
-        f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
-        f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)",
+        *head,
+        *([", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in facts.items())] if facts else []),
         f"{'role':24s} {'source name':24s} {'source unit':12s} {'SI unit':8s} {'conversion':18s} valid",
     ]
     for ch in doc["channels"]:

@@ -89,7 +89,13 @@ def read_log(path: Path, read: ReadOptions) -> "Log":
     """Read ``path`` into a canonical :class:`~drillscope.log.Log` through the installed readers."""
     from .formats import reader_for
 
-    return reader_for(path, read.reader).read(path, channel_map=read.channel_map or None, policy=read.policy)
+    from .errors import FormatError
+
+    log = reader_for(path, read.reader).read(path, channel_map=read.channel_map or None, policy=read.policy)
+    if log.metadata.get("index") == "depth":
+        raise FormatError(f"{path}: the log is indexed by depth, not time; analyze needs a time-indexed log "
+                          "(export the rig's time log, e.g. WITSML indexType date time or a LAS file indexed by TIME).")
+    return log
 
 
 def _report(analysis: Any, doc: dict[str, Any], folder: Path, *, name: str) -> None:

@@ -24,7 +24,7 @@ import re
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
-from datetime import datetime
+from datetime import datetime, timedelta
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -344,7 +344,7 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     null : float, optional
         The file's own null value.
     start_time : datetime, optional
-        Absolute time of the first row (a time index); moved to the first kept row.
+        Absolute time of index 0 (a time index); ``Log.start_time`` is that of the first kept row.
     row : str
         What a row is called in messages (``data row``, ``line``, ``frame row``).
     """
@@ -363,11 +363,9 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     t = index[keep]
     if t.size == 0:
         raise FormatError(f"{where}: no row has a usable {'depth' if depth else 'time'} index; check the index channel.")
-    if start_time is not None and not keep[0]:
-        from datetime import timedelta
-
-        start_time = start_time + timedelta(seconds=float(t[0] - index[0])) if np.isfinite(index[0]) else start_time
     offset = 0.0 if depth else float(t[0])
+    if start_time is not None:
+        start_time = start_time + timedelta(microseconds=round(offset * 1e6))
     t = t - offset
     sentinels = [null] if null is not None and np.isfinite(null) else []
     sentinels += [s for s in qc.NULL_SENTINELS if s not in sentinels]

@@ -15,8 +15,9 @@ so a 100 MB chunk is never held as a tree.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import datetime, timedelta, timezone
 from pathlib import Path
 from typing import Iterator, Sequence
 from xml.etree.ElementTree import ParseError
@@ -179,7 +180,8 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
         table = pacsv.read_csv(pa.py_buffer(text), **options)
     except pa.ArrowInvalid as exc:
         where = f"data row {first_row + bad_rows[0] - 1}" if bad_rows and bad_rows[0] > 0 else "a data row"
-        detail = str(exc).strip().splitlines()[0]
+        got = re.search(r"got (\d+)", str(exc))
+        detail = f"it has {got.group(1)}" if got else str(exc).strip().splitlines()[0].rstrip(".")
         raise FormatError(f"{piece.where}: {where} does not have the {width} cells of the mnemonicList ({detail}); "
                           "fix the row, or read with policy lenient to skip such rows.") from None
     piece.skipped += len(bad_rows)
@@ -194,9 +196,7 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
                 k = int(np.argmax(bad))
                 raise FormatError(f"{piece.where}: data row {first_row + k}: {cells.iloc[k]!r} is not an ISO 8601 "
                                   "time; fix the row, or read with policy lenient to drop it.")
-            ns = stamps.to_numpy(dtype="datetime64[ns]").astype(np.int64).astype(np.float64)
-            ns[stamps.isna().to_numpy()] = np.nan
-            piece.index.append(ns)
+            piece.index.append(stamps.to_numpy(dtype="datetime64[ns]").astype(np.int64))  # NaT: int64 minimum
             continue
         values = pd.to_numeric(cells, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
         bad = np.isnan(values) & cells.notna().to_numpy()
@@ -282,9 +282,9 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                 piece = None
                 elem.clear()
     except defusedxml.DefusedXmlException as exc:
-        raise FormatError(f"{path}: the XML declares {type(exc).__name__.replace('Forbidden', '').lower() or 'a DTD'} "
-                          "(a DTD, entities or external references), which WITSML never needs and drillscope refuses; "
-                          "export the log again.") from None
+        what = {"DTDForbidden": "a DTD", "EntitiesForbidden": "entities"}.get(type(exc).__name__, "an external reference")
+        raise FormatError(f"{path}: the XML declares {what}, which WITSML never needs and drillscope refuses (it could "
+                          "expand without bound or read other files); export the log again without it.") from None
     except ParseError as exc:
         raise FormatError(f"{path}: not well-formed XML ({exc}); the file may be cut short: export it again.") from None
     except OSError as exc:
@@ -293,12 +293,15 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
         raise FormatError(f"{path}: the <logs> element holds no <log>; give a WITSML log file with data.")
 
 
-def _index_seconds(piece: _Piece) -> tuple[np.ndarray, str]:
-    """A piece's index in seconds since the epoch (date time), seconds (elapsed) or metres
-    (depth), and its unit as read."""
+_NAT = np.iinfo(np.int64).min
+
+
+def _index_seconds(piece: _Piece, base: int) -> tuple[np.ndarray, str]:
+    """A piece's index in seconds after ``base`` [ns since the epoch] (date time), seconds
+    (elapsed) or metres (depth), NaN where unreadable, and its unit as read."""
     raw = piece.index_array()
     if piece.index_type == "date time":
-        return raw / 1e9, "date time"
+        return np.where(raw == _NAT, np.nan, (raw - base) / 1e9), "date time"  # integer ns first: exact
     unit = piece.units[piece.index_col] if piece.units else None
     si = "s" if piece.index_type == "elapsed time" else "m"
     if unit is None:
@@ -348,7 +351,10 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
         if (p.index_type in _TIME_TYPES) != (first.index_type in _TIME_TYPES):
             raise FormatError(f"{p.where}: is indexed by {p.index_type}, {first.where} by {first.index_type}; "
                               "read one log at a time.")
-    indexed = [(p, *_index_seconds(p)) for p in pieces if p.rows]
+    stamps = [p.index_array() for p in pieces if p.rows and p.index_type == "date time"]
+    finite = [s[s != _NAT] for s in stamps]
+    base = int(min(s.min() for s in finite if s.size)) if any(s.size for s in finite) else 0
+    indexed = [(p, *_index_seconds(p, base)) for p in pieces if p.rows]
     if not indexed:
         raise FormatError(f"{where}: the log holds no data rows; export it again with its data.")
     indexed.sort(key=lambda item: np.nanmin(item[1]) if np.isfinite(item[1]).any() else np.inf)
@@ -358,10 +364,7 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
     names, roles = _merge(indexed, warnings)
     start_time = None
     if first.index_type == "date time":
-        finite = index[np.isfinite(index)]
-        epoch0 = float(finite[0]) if finite.size else 0.0
-        start_time = datetime.fromtimestamp(0, timezone.utc) + _seconds(epoch0)
-        index = index - epoch0
+        start_time = datetime.fromtimestamp(0, timezone.utc) + timedelta(microseconds=base // 1000)
     columns = {j: np.concatenate([_column(p, role, _null(first)) for p, _, _ in indexed]) for role, (j, _, _) in roles.items()}
     meta = {k: v for k, v in (("well", first.header.get("nameWell")), ("wellbore", first.header.get("nameWellbore")),
                               ("log", first.header.get("name")), ("service_company", first.header.get("serviceCompany")),
@@ -373,12 +376,6 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
     return build_log(where, index, roles, names, columns.__getitem__, policy, depth=depth, null=_null(first),
                      start_time=start_time, reader=reader, version=version, metadata=meta, history=history,
                      warnings=warnings)
-
-
-def _seconds(s: float):  # type: ignore[no-untyped-def]
-    from datetime import timedelta
-
-    return timedelta(microseconds=round(s * 1e6))
 
 
 def _null(piece: _Piece) -> float | None:
