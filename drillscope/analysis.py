@@ -28,7 +28,7 @@ from .params import PAPER_STRING, DrillString
 from .scenario import Noise
 from .strided import stride_for
 
-__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
+__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
 
 SCHEMA = "drillscope.summary/1"
 TABLE_FORMATS = ("parquet", "csv")
@@ -189,10 +189,24 @@ def table(columns: dict[str, np.ndarray]):  # type: ignore[no-untyped-def]
     return pa.table({name: columns[name] for name in COLUMNS}, schema=schema)
 
 
+def table_formats() -> tuple[str, ...]:
+    """:data:`TABLE_FORMATS` and the installed format plugins that write a table
+    (a ``write_table(path, schema)`` returning a writer with ``write_table`` and ``close``)."""
+    from .formats import plugins
+
+    return TABLE_FORMATS + tuple(name for name, plugin in plugins().items()
+                                 if name not in TABLE_FORMATS and callable(getattr(plugin, "write_table", None)))
+
+
 def table_writer(path: Path, fmt: str):  # type: ignore[no-untyped-def]
     """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
-    time (``write_table``, then ``close``)."""
+    time (``write_table``, then ``close``); a format of :func:`table_formats` beyond
+    parquet and csv is its plugin's writer."""
     schema = table({name: np.empty(0) for name in COLUMNS}).schema
+    if fmt not in TABLE_FORMATS:
+        from .formats import plugins
+
+        return plugins()[fmt].write_table(path, schema)
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
@@ -217,11 +231,11 @@ def _write_table(est: Estimates, path: Path, fmt: str) -> None:
         writer.close()
 
 
-_RESULT_FILES = ("summary.json", "report.html", *(f"estimates.{f}" for f in TABLE_FORMATS))
+_RESULT_FILES = ("summary.json", "report.html")
 
 
 def _is_result(name: str) -> bool:
-    return name in _RESULT_FILES or name.endswith(".rrd")
+    return name in _RESULT_FILES or name.endswith(".rrd") or name in {f"estimates.{f}" for f in table_formats()}
 
 
 def check_output_folder(out: Path, force: bool) -> None:
@@ -240,8 +254,8 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
 
     Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
     (the report, the rerun recording) into the folder before it takes its place."""
-    if fmt not in TABLE_FORMATS:
-        raise FormatError(f"--format {fmt!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    if fmt not in table_formats():
+        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
     out = Path(out)
     check_output_folder(out, force)
     doc = summary(analysis)

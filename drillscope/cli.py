@@ -425,7 +425,7 @@ def analyze(
     torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log)."),
     detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
     window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
-    table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default) or csv."),
+    table_format: str = typer.Option("parquet", "--format", help="Estimates table: parquet (default), csv, or a format plugin that writes tables (las)."),
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
     url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
@@ -444,7 +444,7 @@ def analyze(
     from dataclasses import replace
 
     from . import pool
-    from .analysis import TABLE_FORMATS, check_output_folder
+    from .analysis import check_output_folder, table_formats
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, write_json
@@ -452,8 +452,8 @@ def analyze(
     from .scenario import Noise
     from .viewer import preflight
 
-    if table_format not in TABLE_FORMATS:
-        raise ParameterError(f"--format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    if table_format not in table_formats():
+        raise ParameterError(f"--format {table_format!r} is unknown; use one of {', '.join(table_formats())}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
