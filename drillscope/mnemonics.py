@@ -301,7 +301,8 @@ def resolve_channels(where: str, names: Sequence[str], units: Sequence[str | Non
         if role not in ROLES:
             continue
         unit, scale = explicit.get(role, (None, 1.0))
-        unit = unit or units[j] or DEFAULT_UNITS.get(normalise_name(names[j]))
+        unit = unit or units[j] or DEFAULT_UNITS.get(normalise_name(names[j])) or (
+            "-" if ROLES[role][0] == "-" else None)  # a code needs no unit
         if unit is None:
             raise FormatError(f"{where}: channel {names[j]!r} ({role}) has no unit; map it with "
                               f"--map {role}={names[j]}:UNIT.")

@@ -66,8 +66,10 @@ def _load(path: Path) -> Any:
     if not is_las(path):
         raise FormatError(f"{path}: does not start with a ~Version section; give a LAS 2.0 or 3.0 file.")
     try:
-        return lasio.read(str(path), null_policy="none", mnemonic_case="preserve", autodetect_encoding=False,
-                          encoding="latin-1")
+        # no null policy (the reader counts the nulls) and no regular-expression repairs of
+        # the data (they split ISO dates at their hyphens): every cell is judged here
+        return lasio.read(str(path), null_policy="none", read_policy=(), mnemonic_case="preserve",
+                          autodetect_encoding=False, encoding="latin-1")
     except OSError as exc:
         raise FormatError(f"{path}: cannot be read ({exc.strerror or exc}); check the path and permissions.") from None
     except Exception as exc:  # lasio raises many types for a broken file
@@ -95,9 +97,10 @@ def _numbers(values: np.ndarray, name: str, where: str, policy: str, warnings: l
     return out
 
 
-def _time_stamps(las: Any, where: str, policy: str, warnings: list[str]) -> tuple[np.ndarray, datetime]:
+def _time_stamps(las: Any, where: str, policy: str) -> tuple[np.ndarray, datetime]:
     """A date-time index (with a ``DATE`` curve when the index is a clock time) as seconds
-    after its first stamp, and that stamp."""
+    after its first stamp, and that stamp; unreadable stamps NaN (dropped and counted by
+    :func:`drillscope.mnemonics.build_log`) under policy lenient."""
     import pandas as pd
 
     stamps = pd.Series(las.curves[0].data, dtype="string").str.strip()
@@ -106,12 +109,10 @@ def _time_stamps(las: Any, where: str, policy: str, warnings: list[str]) -> tupl
         stamps = pd.Series(dates[0].data, dtype="string").str.strip() + "T" + stamps
     parsed = pd.to_datetime(stamps, utc=True, errors="coerce", format="ISO8601")
     bad = parsed.isna().to_numpy() & stamps.notna().to_numpy()
-    if bad.any():
+    if bad.any() and (policy == "strict" or bad.all()):
         k = int(np.argmax(bad))
-        if policy == "strict" or bad.all():
-            raise FormatError(f"{where}: data row {k + 1}, {las.curves[0].mnemonic}: {stamps.iloc[k]!r} is not a time "
-                              "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
-        warnings.append(f"time: {int(bad.sum())} unreadable time stamps (first at data row {k + 1})")
+        raise FormatError(f"{where}: data row {k + 1}, {las.curves[0].mnemonic}: {stamps.iloc[k]!r} is not a time "
+                          "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
     ns = parsed.to_numpy(dtype="datetime64[ns]").astype(np.int64)
     base = int(ns[~bad].min())
     t = np.where(bad, np.nan, (ns - base) / 1e9)
@@ -165,7 +166,7 @@ def read_las(path: str | Path, channel_map: ChannelMap | None = None, policy: st
     first = las.curves[0]
     if first.data.dtype.kind not in "fiu" and not _mostly_numbers(first.data):
         kind = "time"
-        index, start_time = _time_stamps(las, where, policy, warnings)
+        index, start_time = _time_stamps(las, where, policy)
     else:
         kind, factor = _index_kind(las, where)
         index = _numbers(first.data, first.mnemonic, where, policy, warnings) * factor

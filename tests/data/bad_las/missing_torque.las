@@ -1,0 +1,12 @@
+~Version
+ VERS. 2.0 : CWLS LAS 2.0
+ WRAP. NO : one line per step
+~Well
+ NULL. -999.25 : null value
+ WELL. Test Well : well
+~Curve
+ TIME    .s      : time
+ RPM     .rpm    : speed
+~ASCII
+0 100
+1 100
