@@ -224,6 +224,7 @@ EXPECTED = {
     "not_witsml": "the XML root is <html>, not a WITSML 1.x <logs>",
     "witsml20": "this is a WITSML 2.0 log, which drillscope does not read",
     "billion_laughs": "the XML declares a DTD, which WITSML never needs and drillscope refuses",
+    "billion_laughs_utf16": "the XML declares a DTD",
     "external_entity": "the XML declares a DTD",
     "truncated": "not well-formed XML",
     "no_log": "the <logs> element holds no <log>",

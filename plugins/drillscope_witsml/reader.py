@@ -6,11 +6,17 @@ given (or of the ``.xml`` files of a folder) is one piece of the same log: the p
 name the same well, wellbore and log, and are put in index order, checked for overlap and
 gaps.
 
-The parse streams (``defusedxml.ElementTree.iterparse``, which forbids a DTD, entity
-declarations and external references): header elements are kept, each ``<data>`` row is
-taken as text and removed from the tree at once, and the rows are converted in blocks of
+The parse streams with the standard library's C-accelerated
+``xml.etree.ElementTree.iterparse``: header elements are kept, each ``<data>`` row is taken
+as text and removed from the tree at once, and the rows are converted in blocks of
 :data:`BLOCK_ROWS` by pyarrow's CSV parser (only the index and the channels a role needs),
 so a 100 MB chunk is never held as a tree.
+
+Hostile XML: a document type declaration is refused before parsing (:func:`refuse_dtd`).
+Entity declarations and external references can only come in one, so without it only the
+five predefined entities exist and nothing is expanded or fetched; expat (2.4 and later)
+limits amplification besides. defusedxml does the same check but through the pure-Python
+``XMLParser``, which parses WITSML rows 2.5 times slower (measured: bench/ingest.py).
 """
 
 from __future__ import annotations
@@ -170,14 +176,28 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
         bad_rows.append(row.number if row.number is not None else -1)
         return "skip" if policy == "lenient" else "error"
 
-    text = "\n".join(rows).encode("utf-8")
-    options = dict(read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
-                   parse_options=pacsv.ParseOptions(delimiter=",", quote_char='"', invalid_row_handler=invalid),
-                   convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
-                                                        column_types={n: pa.string() for n in names},
-                                                        strings_can_be_null=True))
+    text = pa.py_buffer("\n".join(rows).encode("utf-8"))
+
+    def read(numbers: bool) -> "pa.Table":
+        """The block, the channel columns as float64 (``numbers``: fast, fails on a text
+        cell) or as text."""
+        bad_rows.clear()
+        types = {n: pa.string() for n in names}
+        if numbers:
+            types.update({names[j]: pa.float64() for j in needed if j != piece.index_col or not time_index})
+        options = dict(read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
+                       parse_options=pacsv.ParseOptions(delimiter=",", quote_char='"', invalid_row_handler=invalid),
+                       convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
+                                                            column_types=types, strings_can_be_null=True))
+        return pacsv.read_csv(text, **options)
+
     try:
-        table = pacsv.read_csv(pa.py_buffer(text), **options)
+        try:
+            table = read(numbers=True)
+        except pa.ArrowInvalid:
+            if bad_rows:
+                raise
+            table = read(numbers=False)  # a cell that is not a number: found and judged below
     except pa.ArrowInvalid as exc:
         where = f"data row {first_row + bad_rows[0] - 1}" if bad_rows and bad_rows[0] > 0 else "a data row"
         got = re.search(r"got (\d+)", str(exc))
@@ -188,7 +208,12 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
     import pandas as pd
 
     for j in needed:
-        cells = table.column(names[j]).to_pandas()
+        column = table.column(names[j])
+        if pa.types.is_floating(column.type):
+            values = column.to_numpy()
+            (piece.index if j == piece.index_col else piece.columns.setdefault(j, [])).append(values)
+            continue
+        cells = column.to_pandas()
         if j == piece.index_col and time_index:
             stamps = pd.to_datetime(cells, utc=True, errors="coerce", format="ISO8601")
             bad = stamps.isna().to_numpy() & cells.notna().to_numpy()
@@ -210,10 +235,45 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
     piece.rows += table.num_rows
 
 
+#: Bytes of a document searched for its prolog (XML declaration, comments, processing
+#: instructions) before the root element.
+PROLOG_BYTES = 1 << 16
+
+
+def refuse_dtd(path: Path) -> None:
+    """Raise unless the prolog of ``path`` (before its root element) is free of a document
+    type declaration, and ends within :data:`PROLOG_BYTES`."""
+    with open(path, "rb") as handle:
+        head = handle.read(PROLOG_BYTES)
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        text = head.decode("utf-16", errors="ignore")
+    elif b"\x00" in head[:4]:
+        raise FormatError(f"{path}: the file is neither UTF-8 nor UTF-16 text with a byte-order mark; export the "
+                          "WITSML log as UTF-8.")
+    else:
+        text = head.decode("latin-1")  # the prolog's markup is ASCII in every ASCII-compatible encoding
+    k = 1 if text.startswith("\ufeff") else 0
+    while True:
+        while k < len(text) and text[k] in " \t\r\n":
+            k += 1
+        if text.startswith("<!DOCTYPE", k):
+            raise FormatError(f"{path}: the XML declares a DTD, which WITSML never needs and drillscope refuses (its "
+                              "entities could expand without bound or read other files); export the log again "
+                              "without it.")
+        ends = {"<?": "?>", "<!--": "-->"}
+        opener = next((o for o in ends if text.startswith(o, k)), None)
+        if opener is None:
+            return  # the root element (or text the parser reports)
+        k = text.find(ends[opener], k + len(opener))
+        if k < 0:
+            raise FormatError(f"{path}: the XML prolog runs past its first {PROLOG_BYTES} bytes without a root "
+                              "element; export the log again.")
+        k += len(ends[opener])
+
+
 def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: Sequence[str]) -> Iterator[_Piece]:
     """Stream the ``<log>`` elements of one file."""
-    import defusedxml
-    from defusedxml.ElementTree import iterparse
+    from xml.etree.ElementTree import iterparse
 
     piece: _Piece | None = None
     stack: list[str] = []
@@ -232,8 +292,19 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
             first_row += len(rows)
             rows.clear()
 
+    data_tag = None  # the <data> tag in the document's namespace, once <logData> starts
     try:
-        for event, elem in iterparse(str(path), events=("start", "end"), forbid_dtd=True):
+        refuse_dtd(path)
+        for event, elem in iterparse(str(path), events=("start", "end")):
+            if elem.tag == data_tag:  # the bulk of the file: kept short
+                if event == "end":
+                    if not piece.names:
+                        _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
+                    rows.append(elem.text or "")
+                    logdata.remove(elem)
+                    if len(rows) >= BLOCK_ROWS:
+                        flush()
+                continue
             ns, name = _local(elem.tag)
             if event == "start":
                 stack.append(name)
@@ -248,8 +319,9 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                 elif len(stack) == 2 and name == "log":
                     count += 1
                     piece, lists, first_row = _Piece(path, count, version), {}, 1
-                elif name == "logData" and len(stack) == 3:
+                elif name == "logData" and len(stack) == 3 and piece is not None:
                     logdata = elem
+                    data_tag = elem.tag[: -len("logData")] + "data"
                 continue
             stack.pop()
             if piece is None:
@@ -267,24 +339,13 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                 elem.clear()
             elif depth == 3 and stack[-1] == "logData" and name in ("mnemonicList", "unitList"):
                 lists[name] = elem.text or ""
-            elif depth == 3 and stack[-1] == "logData" and name == "data":
-                if not piece.names:
-                    _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
-                rows.append(elem.text or "")
-                logdata.remove(elem)
-                if len(rows) >= BLOCK_ROWS:
-                    flush()
             elif depth == 1 and name == "log":
                 if not piece.names:
                     _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
                 flush()
                 yield piece
-                piece = None
+                piece, data_tag = None, None
                 elem.clear()
-    except defusedxml.DefusedXmlException as exc:
-        what = {"DTDForbidden": "a DTD", "EntitiesForbidden": "entities"}.get(type(exc).__name__, "an external reference")
-        raise FormatError(f"{path}: the XML declares {what}, which WITSML never needs and drillscope refuses (it could "
-                          "expand without bound or read other files); export the log again without it.") from None
     except ParseError as exc:
         raise FormatError(f"{path}: not well-formed XML ({exc}); the file may be cut short: export it again.") from None
     except OSError as exc:
