@@ -6,17 +6,11 @@ given (or of the ``.xml`` files of a folder) is one piece of the same log: the p
 name the same well, wellbore and log, and are put in index order, checked for overlap and
 gaps.
 
-The parse streams with the standard library's C-accelerated
-``xml.etree.ElementTree.iterparse``: header elements are kept, each ``<data>`` row is taken
-as text and removed from the tree at once, and the rows are converted in blocks of
+The parse streams (``defusedxml.ElementTree.iterparse``, which forbids a DTD, and so entity
+declarations and external references): header elements are kept, each ``<data>`` row is
+taken as text and removed from the tree at once, and the rows are converted in blocks of
 :data:`BLOCK_ROWS` by pyarrow's CSV parser (only the index and the channels a role needs),
 so a 100 MB chunk is never held as a tree.
-
-Hostile XML: a document type declaration is refused before parsing (:func:`refuse_dtd`).
-Entity declarations and external references can only come in one, so without it only the
-five predefined entities exist and nothing is expanded or fetched; expat (2.4 and later)
-limits amplification besides. defusedxml does the same check but through the pure-Python
-``XMLParser``, which parses WITSML rows 2.5 times slower (measured: bench/ingest.py).
 """
 
 from __future__ import annotations
@@ -235,45 +229,10 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
     piece.rows += table.num_rows
 
 
-#: Bytes of a document searched for its prolog (XML declaration, comments, processing
-#: instructions) before the root element.
-PROLOG_BYTES = 1 << 16
-
-
-def refuse_dtd(path: Path) -> None:
-    """Raise unless the prolog of ``path`` (before its root element) is free of a document
-    type declaration, and ends within :data:`PROLOG_BYTES`."""
-    with open(path, "rb") as handle:
-        head = handle.read(PROLOG_BYTES)
-    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
-        text = head.decode("utf-16", errors="ignore")
-    elif b"\x00" in head[:4]:
-        raise FormatError(f"{path}: the file is neither UTF-8 nor UTF-16 text with a byte-order mark; export the "
-                          "WITSML log as UTF-8.")
-    else:
-        text = head.decode("latin-1")  # the prolog's markup is ASCII in every ASCII-compatible encoding
-    k = 1 if text.startswith("\ufeff") else 0
-    while True:
-        while k < len(text) and text[k] in " \t\r\n":
-            k += 1
-        if text.startswith("<!DOCTYPE", k):
-            raise FormatError(f"{path}: the XML declares a DTD, which WITSML never needs and drillscope refuses (its "
-                              "entities could expand without bound or read other files); export the log again "
-                              "without it.")
-        ends = {"<?": "?>", "<!--": "-->"}
-        opener = next((o for o in ends if text.startswith(o, k)), None)
-        if opener is None:
-            return  # the root element (or text the parser reports)
-        k = text.find(ends[opener], k + len(opener))
-        if k < 0:
-            raise FormatError(f"{path}: the XML prolog runs past its first {PROLOG_BYTES} bytes without a root "
-                              "element; export the log again.")
-        k += len(ends[opener])
-
-
 def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: Sequence[str]) -> Iterator[_Piece]:
     """Stream the ``<log>`` elements of one file."""
-    from xml.etree.ElementTree import iterparse
+    import defusedxml
+    from defusedxml.ElementTree import iterparse
 
     piece: _Piece | None = None
     stack: list[str] = []
@@ -294,8 +253,7 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
 
     data_tag = None  # the <data> tag in the document's namespace, once <logData> starts
     try:
-        refuse_dtd(path)
-        for event, elem in iterparse(str(path), events=("start", "end")):
+        for event, elem in iterparse(str(path), events=("start", "end"), forbid_dtd=True):
             if elem.tag == data_tag:  # the bulk of the file: kept short
                 if event == "end":
                     if not piece.names:
@@ -346,6 +304,10 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                 yield piece
                 piece, data_tag = None, None
                 elem.clear()
+    except defusedxml.DefusedXmlException:
+        raise FormatError(f"{path}: the XML declares a DTD, which WITSML never needs and drillscope refuses (its "
+                          "entities could expand without bound or read other files); export the log again without "
+                          "it.") from None
     except ParseError as exc:
         raise FormatError(f"{path}: not well-formed XML ({exc}); the file may be cut short: export it again.") from None
     except OSError as exc:
