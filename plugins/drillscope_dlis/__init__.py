@@ -54,8 +54,9 @@ def _kind(frame: Any, where: str) -> tuple[str, float]:
     """``time`` or ``depth`` for a frame, and the factor of its index to s or m."""
     index = frame.channels[0]
     unit = (index.units or "").strip()
-    kinds = [("depth", "m")] if (frame.index_type or "").upper() in _DEPTH_TYPES else []
-    kinds += [("time", "s"), ("depth", "m")] if (frame.index_type or "").upper() != "TIME" else [("time", "s")]
+    declared = (frame.index_type or "").upper()
+    kinds = [("depth", "m")] if declared in _DEPTH_TYPES else [("time", "s")] if declared == "TIME" else [
+        ("time", "s"), ("depth", "m")]  # no or another type: by the index unit
     for kind, si in kinds:
         try:
             return kind, si_factor(unit or si, si, f"{where}: frame {frame.name!r}, index {index.name!r}")

@@ -319,18 +319,18 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
 _NAT = np.iinfo(np.int64).min
 
 
-def _index_seconds(piece: _Piece, base: int) -> tuple[np.ndarray, str]:
+def _index_seconds(piece: _Piece, base: int) -> np.ndarray:
     """A piece's index in seconds after ``base`` [ns since the epoch] (date time), seconds
-    (elapsed) or metres (depth), NaN where unreadable, and its unit as read."""
+    (elapsed) or metres (depth), NaN where unreadable."""
     raw = piece.index_array()
     if piece.index_type == "date time":
-        return np.where(raw == _NAT, np.nan, (raw - base) / 1e9), "date time"  # integer ns first: exact
+        return np.where(raw == _NAT, np.nan, (raw - base) / 1e9)  # integer ns first: exact
     unit = piece.units[piece.index_col] if piece.units else None
     si = "s" if piece.index_type == "elapsed time" else "m"
     if unit is None:
         raise FormatError(f"{piece.where}: the index curve {piece.names[piece.index_col]!r} has no unit; give it "
                           "in the unitList.")
-    return raw * si_factor(unit, si, f"{piece.where}: index curve {piece.names[piece.index_col]!r}"), unit
+    return raw * si_factor(unit, si, f"{piece.where}: index curve {piece.names[piece.index_col]!r}")
 
 
 def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap | None = None,
@@ -377,18 +377,19 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
     stamps = [p.index_array() for p in pieces if p.rows and p.index_type == "date time"]
     finite = [s[s != _NAT] for s in stamps]
     base = int(min(s.min() for s in finite if s.size)) if any(s.size for s in finite) else 0
-    indexed = [(p, *_index_seconds(p, base)) for p in pieces if p.rows]
+    indexed = [(p, _index_seconds(p, base)) for p in pieces if p.rows]
     if not indexed:
         raise FormatError(f"{where}: the log holds no data rows; export it again with its data.")
     indexed.sort(key=lambda item: np.nanmin(item[1]) if np.isfinite(item[1]).any() else np.inf)
-    warnings = _piece_warnings([(p, idx) for p, idx, _ in indexed], policy)
+    warnings = _piece_warnings(indexed, policy)
     depth = first.index_type in _DEPTH_TYPES
-    index = np.concatenate([idx for _, idx, _ in indexed])
+    index = np.concatenate([idx for _, idx in indexed])
     names, roles = _merge(indexed, warnings)
     start_time = None
     if first.index_type == "date time":
         start_time = datetime.fromtimestamp(0, timezone.utc) + timedelta(microseconds=base // 1000)
-    columns = {j: np.concatenate([_column(p, role, _null(first)) for p, _, _ in indexed]) for role, (j, _, _) in roles.items()}
+    columns = {j: np.concatenate([_column(p, role, _null(first)) for p, _ in indexed])
+               for role, (j, _, _) in roles.items()}
     meta = {k: v for k, v in (("well", first.header.get("nameWell")), ("wellbore", first.header.get("nameWellbore")),
                               ("log", first.header.get("name")), ("service_company", first.header.get("serviceCompany")),
                               ("witsml_version", first.version), ("mnemonic_table", first.table)) if v}
@@ -420,12 +421,13 @@ def _column(piece: _Piece, role: str, null: float | None) -> np.ndarray:
     return values
 
 
-def _merge(indexed: list, warnings: list[str]) -> tuple[list[str], dict[str, tuple[int, str, float]]]:
+def _merge(indexed: list[tuple[_Piece, np.ndarray]],
+           warnings: list[str]) -> tuple[list[str], dict[str, tuple[int, str, float]]]:
     """One set of roles over all pieces: each role's name, unit and scale from the first piece
     that has it; a piece whose unit differs is an error (a log's curve changes unit)."""
     names: list[str] = []
     roles: dict[str, tuple[int, str, float]] = {}
-    for piece, _, _ in indexed:
+    for piece, _ in indexed:
         for role, (j, unit, scale) in piece.specs.items():
             if role not in roles:
                 roles[role] = (len(names), unit, scale)
@@ -433,7 +435,7 @@ def _merge(indexed: list, warnings: list[str]) -> tuple[list[str], dict[str, tup
             elif roles[role][1] != unit:
                 raise FormatError(f"{piece.where}: {piece.names[j]} is in {unit}, in an earlier chunk in "
                                   f"{roles[role][1]}; export the chunks with one unit per curve.")
-    for piece, _, _ in indexed:
+    for piece, _ in indexed:
         lacking = [r for r in roles if r not in piece.specs]
         if lacking:
             warnings.append(f"{piece.where}: no curve for {', '.join(lacking)}; {piece.rows} rows left missing there")
