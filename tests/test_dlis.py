@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import assert_cli_error, assert_one_sentence
+from conftest import assert_one_sentence
+from corpus import check_broken
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.formats import plugins, reader_for
@@ -119,12 +120,5 @@ EXPECTED = {"truncated": "dlisio cannot read it", "garbage": "does not start wit
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
-@pytest.mark.parametrize("policy", ["strict", "lenient"])
-def test_broken_dlis_one_sentence(files, name, policy, capsys):
-    path = files[name]
-    with pytest.raises(FormatError) as info:
-        reader_for(path).read(path, policy=policy)
-    assert EXPECTED[name] in str(info.value)
-    assert_one_sentence(str(info.value), path)
-    assert main(["inspect", str(path), "--policy", policy]) == 2
-    assert_cli_error(capsys.readouterr().err, path)
+def test_broken_dlis_one_sentence(files, name, capsys):
+    check_broken(files[name], EXPECTED[name], capsys)

@@ -12,9 +12,8 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from conftest import assert_cli_error, assert_one_sentence
+from corpus import check_broken
 from drillscope.cli import main
-from drillscope.errors import FormatError
 from drillscope.formats import plugins, reader_for, writer_for
 from drillscope.log import Channel, Log
 
@@ -159,17 +158,4 @@ def test_corpus_is_complete():
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_broken_las_one_sentence(name, capsys):
-    path = BAD / f"{name}.las"
-    with pytest.raises(FormatError) as info:
-        reader_for(path).read(path)
-    assert EXPECTED[name] in str(info.value)
-    assert_one_sentence(str(info.value), path)
-    assert main(["inspect", str(path)]) == 2
-    assert_cli_error(capsys.readouterr().err, path)
-    if name in LENIENT:
-        log = reader_for(path).read(path, policy="lenient")
-        rows, warning = LENIENT[name]
-        assert len(log) == rows and warning in log.warnings, log.warnings
-    else:
-        with pytest.raises(FormatError):
-            reader_for(path).read(path, policy="lenient")
+    check_broken(BAD / f"{name}.las", EXPECTED[name], capsys, LENIENT.get(name))

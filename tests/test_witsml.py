@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import assert_cli_error, assert_one_sentence
+from corpus import check_broken
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.formats import plugins, reader_for
@@ -254,17 +255,4 @@ def test_corpus_is_complete():
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_broken_witsml_one_sentence(name, capsys):
-    path = BAD / f"{name}.xml"
-    with pytest.raises(FormatError) as info:
-        reader_for(path).read(path)
-    assert EXPECTED[name] in str(info.value)
-    assert_one_sentence(str(info.value), path)
-    assert main(["inspect", str(path)]) == 2
-    assert_cli_error(capsys.readouterr().err, path)
-    if name in LENIENT:
-        log = reader_for(path).read(path, policy="lenient")
-        rows, warning = LENIENT[name]
-        assert len(log) == rows and any(warning in w for w in log.warnings), log.warnings
-    else:
-        with pytest.raises(FormatError):
-            reader_for(path).read(path, policy="lenient")
+    check_broken(BAD / f"{name}.xml", EXPECTED[name], capsys, LENIENT.get(name))
