@@ -87,9 +87,8 @@ class AnalyzeJob:
 
 def read_log(path: Path, read: ReadOptions) -> "Log":
     """Read ``path`` into a canonical :class:`~drillscope.log.Log` through the installed readers."""
-    from .formats import reader_for
-
     from .errors import FormatError
+    from .formats import reader_for
 
     log = reader_for(path, read.reader).read(path, channel_map=read.channel_map or None, policy=read.policy)
     if log.metadata.get("index") == "depth":
