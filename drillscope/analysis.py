@@ -33,7 +33,7 @@ from .rigstate import DRILLING, STATES, RigStates, RigStateSettings, agreement, 
 from .stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
 from .strided import median_step, stride_for
 
-__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS"]
+__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
 
 SCHEMA = "drillscope.summary/1"
 TABLE_FORMATS = ("parquet", "csv")
@@ -405,12 +405,26 @@ def table(columns: dict[str, np.ndarray], rig: bool = False):  # type: ignore[no
     return pa.table({name: columns[name] for name in units}, schema=schema)
 
 
+def table_formats() -> tuple[str, ...]:
+    """:data:`TABLE_FORMATS` and the installed format plugins that write a table
+    (a ``write_table(path, schema)`` returning a writer with ``write_table`` and ``close``)."""
+    from .formats import plugins
+
+    return TABLE_FORMATS + tuple(name for name, plugin in plugins().items()
+                                 if name not in TABLE_FORMATS and callable(getattr(plugin, "write_table", None)))
+
+
 def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-untyped-def]
     """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
-    time (``write_table``, then ``close``)."""
+    time (``write_table``, then ``close``); a format of :func:`table_formats` beyond
+    parquet and csv is its plugin's writer."""
     empty = {name: np.empty(0, dtype=object if name == "rig_state" else np.float64)
              for name in (*COLUMNS, *(RIG_COLUMNS if rig else ()))}
     schema = table(empty, rig).schema
+    if fmt not in TABLE_FORMATS:
+        from .formats import plugins
+
+        return plugins()[fmt].write_table(path, schema)
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
@@ -452,13 +466,12 @@ def _write_rig_tables(doc: dict[str, Any], folder: Path) -> None:
                                               encoding="utf-8")
 
 
-_RESULT_FILES = ("summary.json", "report.html", "stands.csv", "intervals.csv",
-                 *(f"estimates.{f}" for f in TABLE_FORMATS))
+_RESULT_FILES = ("summary.json", "report.html", "stands.csv", "intervals.csv")
 
 
 def is_result(name: str) -> bool:
     """Whether ``name`` is a file an analysis writes (for output folders without a manifest)."""
-    return name in _RESULT_FILES or name.endswith(".rrd")
+    return name in _RESULT_FILES or name.endswith(".rrd") or name in {f"estimates.{f}" for f in table_formats()}
 
 
 def check_output_folder(out: Path, force: bool) -> None:
@@ -477,8 +490,8 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
 
     Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
     (the report, the rerun recording) into the folder before it takes its place."""
-    if fmt not in TABLE_FORMATS:
-        raise FormatError(f"--format {fmt!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    if fmt not in table_formats():
+        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
     out = Path(out)
     check_output_folder(out, force)
     doc = summary(analysis)

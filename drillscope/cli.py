@@ -382,6 +382,7 @@ def inspect(
 
     reader = reader_for(log_path, reader_name)
     log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
+    depth = log.metadata.get("index") == "depth"
     steps = step_stats(log.time)
     # the runs the estimator leaves unestimated, as analyze does: its "gap" windows
     restart = max(RESTART_GAP, 5.0 * steps["median_step_s"]) if len(log) > 1 else RESTART_GAP
@@ -390,6 +391,8 @@ def inspect(
     doc = {
         "source": log.source,
         "reader": f"{reader.name} {reader.version}",
+        "index": "depth" if depth else "time",
+        "metadata": log.metadata,
         "samples": len(log),
         "start_time": log.start_time.isoformat() if log.start_time else None,
         "duration_s": float(log.time[-1] - log.time[0]) if len(log) else 0.0,
@@ -408,11 +411,20 @@ def inspect(
     if as_json:
         typer.echo(json.dumps(doc, indent=2))
         return
+    if depth:  # a depth-indexed log: Log.time holds the depth [m]
+        head = [f"{_shown(log.source)}: read by {doc['reader']}, indexed by depth (no time: analyze needs a time log), "
+                f"{counted(doc['samples'], 'sample')} from {log.time[0]:g} m to {log.time[-1]:g} m",
+                f"depth step: median {steps['median_step_s']:.6g} m, min {steps['min_step_s']:.6g} m, "
+                f"max {steps['max_step_s']:.6g} m"]
+    else:
+        head = [f"{_shown(log.source)}: read by {doc['reader']}, {counted(doc['samples'], 'sample')} over {doc['duration_s']:g} s"
+                + (f" from {doc['start_time']}" if doc["start_time"] else ""),
+                f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
+                f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)"]
+    facts = {k: v for k, v in log.metadata.items() if k != "index"}
     lines = [
-        f"{_shown(log.source)}: read by {doc['reader']}, {counted(doc['samples'], 'sample')} over {doc['duration_s']:g} s"
-        + (f" from {doc['start_time']}" if doc["start_time"] else ""),
-        f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
-        f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)",
+        *head,
+        *([_shown(", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in facts.items()))] if facts else []),
         f"{'role':24s} {'source name':24s} {'source unit':12s} {'SI unit':8s} {'conversion':18s} valid",
     ]
     for ch in doc["channels"]:
@@ -534,7 +546,7 @@ def analyze(
     start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there)."),
     states: str = typer.Option("drilling,sliding", "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding)."),
     depth_step: float = typer.Option(10.0, "--depth-step", help="Depth interval of the per-depth results [m]."),
-    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default) or csv."),
+    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default), csv, or a format plugin that writes tables (las)."),
     old_table_format: Optional[str] = typer.Option(None, "--format", hidden=True),  # the old spelling of --table-format
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
     viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
@@ -555,7 +567,7 @@ def analyze(
     from dataclasses import replace
 
     from . import pool
-    from .analysis import TABLE_FORMATS, check_output_folder
+    from .analysis import check_output_folder, table_formats
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
     from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary
@@ -566,8 +578,8 @@ def analyze(
     from .viewer import preflight
 
     table_format = old_table_format or table_format
-    if table_format not in TABLE_FORMATS:
-        raise ParameterError(f"--table-format {table_format!r} is unknown; use {' or '.join(TABLE_FORMATS)}.")
+    if table_format not in table_formats():
+        raise ParameterError(f"--table-format {table_format!r} is unknown; use one of {', '.join(table_formats())}.")
     for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
         if value is not None and not (0 < value < 1e12):
             raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
