@@ -119,9 +119,9 @@ def test_nulls_duplicates_gaps_counted(tmp_path):
     log = read(write(tmp_path, "\n".join(rows) + "\n"))
     text = " | ".join(log.warnings)
     assert "surface_speed: 2 null values (-999.25) set missing" in text
-    assert "surface_torque: 1 empty cells left missing" in text
+    assert "surface_torque: 1 empty cell left missing" in text
     assert "time: 1 row with a repeated time stamp dropped" in text
-    assert log.gaps == [(19.0, 40.0)] and "1 gaps" in text
+    assert log.gaps == [(19.0, 40.0)] and "1 gap longer than" in text
     assert len(log) == 30 and np.isnan(log["surface_speed"]).sum() == 2
 
 

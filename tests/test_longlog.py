@@ -120,7 +120,7 @@ def test_chunked_csv_equals_the_whole_log(damaged_csv: Path, tmp_path: Path) -> 
     # what the log carries reached both summaries alike
     warnings = " ".join(b["warnings"])
     for fragment in ("null values (-999.25) set missing", "empty cells left missing", "spikes flagged",
-                     "gaps longer than", "runs without a measurement", "restarted after"):
+                     "gaps longer than", "without a measurement longer than", "restarted after"):
         assert fragment in warnings, fragment
     labels = {w["severity"] for w in b["windows"]}
     assert {"gap", "stopped"} <= labels and b["depth_source"] == "bit_depth"
