@@ -108,10 +108,19 @@ def main() -> dict[str, object]:
     print(f"analyze stick_slip.mcap, cold cache  {cold_cpu:6.2f} s CPU {cold_wall:6.2f} s wall")
     print(f"analyze stick_slip.mcap, warm cache  {warm_cpu:6.2f} s CPU {warm_wall:6.2f} s wall")
     print(f"analyze recorder_1hz.csv after it    {second_cpu:6.2f} s CPU {second_wall:6.2f} s wall")
+    ours = {name: s for s, name in kernels if name.startswith("drillscope")}
+    within: dict[str, float] = {}  # numba's own code compiled inside the kernels (overloads: one name, many)
+    for s, name in kernels:
+        if not name.startswith("drillscope"):
+            within[name] = within.get(name, 0.0) + s
     if kernels:
-        print(f"compile time per kernel (cold, {sum(k[0] for k in kernels):.1f} s CPU in all, callees within callers):")
-        for seconds_, name in kernels:
+        print("compile time per kernel (cold; a kernel's time includes what compiles within it):")
+        for name, seconds_ in ours.items():
             print(f"  {seconds_:6.2f} s  {name}")
+        print("of which numba's library code (1 s or more, summed over its specialisations):")
+        for name, seconds_ in sorted(within.items(), key=lambda kv: -kv[1]):
+            if seconds_ >= 1.0:
+                print(f"  {seconds_:6.2f} s  {name}")
     print(f"load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after, on {os.cpu_count()} cores")
     out = {
         "bench": "startup",
@@ -126,7 +135,8 @@ def main() -> dict[str, object]:
         "recorder_after_cpu_s": round(second_cpu, 2),
         "goal_cold_cpu_s": 30.0,
         "goal_help_cpu_s": 0.3,
-        "kernels": {name: round(s, 2) for s, name in kernels},
+        "kernels": {name: round(s, 2) for name, s in ours.items()},
+        "numba_within": {name: round(s, 2) for name, s in within.items() if s >= 1.0},
         "load_1min": [round(load_before[0], 2), round(load_after[0], 2)],
         "cores": os.cpu_count(),
     }
