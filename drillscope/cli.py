@@ -360,15 +360,16 @@ def inspect(
     for ch in doc["channels"]:
         lines.append(f"{ch['role']:24s} {_shown(ch['source_name']):24s} {_shown(ch['source_unit']):12s} {ch['unit']:8s} "
                      f"{ch['conversion']:18s} {ch['valid']}")
-    lines.append(f"gaps in time (steps over {GAP_FACTOR:g} median steps): {len(log.gaps)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.gaps[:20])
-                 + (f"\n  ... {len(log.gaps) - 20} more" if len(log.gaps) > 20 else ""))
+    def spans(head: str, found: list[list[float]], shown: int = 20) -> str:
+        return (head + "".join(f"\n  {a:g} s to {b:g} s" for a, b in found[:shown])
+                + (f"\n  ... {len(found) - shown} more" if len(found) > shown else ""))
+
     unmeasured = sum(b - a for a, b in blind)
-    lines.append(f"runs without a speed measurement over {restart:g} s (analyze's gap windows): {len(blind)}"
-                 + (f", {counted(unmeasured, 'sample')} ({unmeasured / len(log):.0%} of the log)" if blind else "")
-                 + "".join(f"\n  {log.time[a]:g} s to {log.time[b - 1]:g} s" for a, b in blind[:20])
-                 + (f"\n  ... {len(blind) - 20} more" if len(blind) > 20 else ""))
-    lines.append(f"rotating segments: {len(log.rotating)}" + "".join(f"\n  {a:g} s to {b:g} s" for a, b in log.rotating[:20])
-                 + (f"\n  ... {len(log.rotating) - 20} more" if len(log.rotating) > 20 else ""))
+    lines.append(spans(f"gaps in time (steps over {GAP_FACTOR:g} median steps): {len(log.gaps)}", doc["gaps"]))
+    lines.append(spans(f"runs without a speed measurement over {restart:g} s (analyze's gap windows): {len(blind)}"
+                       + (f", {counted(unmeasured, 'sample')} ({unmeasured / len(log):.0%} of the log)" if blind else ""),
+                       doc["unmeasured_runs"]))
+    lines.append(spans(f"rotating segments: {len(log.rotating)}", doc["rotating"]))
     lines.append(f"warnings: {len(log.warnings)}" + "".join(f"\n  {_shown(w)}" for w in log.warnings))
     typer.echo("\n".join(lines))
 

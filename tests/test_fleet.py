@@ -139,9 +139,15 @@ def test_malformed_scheduler_is_bad_input(logs, tmp_path, capsys, address):
 
 
 def test_auto_viewer_falls_back_to_saving_when_the_display_fails(logs, tmp_path, monkeypatch, capsys):
-    monkeypatch.setenv("DISPLAY", ":97")  # no X server there: the viewer cannot start
-    # the viewer's port is one nothing listens on: a viewer another program has open on
-    # rerun's default port 9876 would otherwise be reused and the fallback never tried
+    monkeypatch.setenv("DISPLAY", ":97")  # a display is announced, so auto spawns the viewer
+    # a viewer that fails on that display before it listens, as rerun's does when it is
+    # quick (under load the real one can listen first and fail after: not this test's case)
+    fake = tmp_path / "rerun"
+    fake.write_text("#!/bin/sh\necho 'Error: Failed to open display :97' >&2\nexit 1\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(viewer_sinks, "viewer_executable", lambda: fake)
+    # and a port nothing listens on: a viewer another program has open on rerun's default
+    # port 9876 would otherwise be reused and the fallback never tried
     port = free_port()
     monkeypatch.setattr(viewer_sinks, "DEFAULT_PORT", port)
     monkeypatch.setattr(viewer_sinks, "DEFAULT_URL", f"rerun+http://127.0.0.1:{port}/proxy")
