@@ -407,7 +407,7 @@ def estimate(
     )
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
-                     propagated, irregular, filtered.normalized)
+                     propagated, irregular, innovations=filtered.normalized)
 
 
 def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,

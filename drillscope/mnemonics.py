@@ -376,13 +376,14 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     for role, (j, unit, scale) in specs.items():
         si = role_unit(role, unit)
         factor = si_factor(unit, si, f"{where}: channel {names[j]!r}") * scale
-        values, n_empty, hits, ranges[role] = qc.convert_channel([np.asarray(column(j), np.float64)], sentinels,
-                                                                 keep, factor)
+        values, n_empty, hits, ranges[role], n_inf = qc.convert_channel([np.asarray(column(j), np.float64)],
+                                                                        sentinels, keep, factor)
         if n_empty:
-            log_warnings.append(f"{role}: {n_empty} empty cells left missing")
+            log_warnings.append(f"{role}: {qc.counted(n_empty, 'empty cell')} left missing")
         if hits.sum():
             found = ", ".join(f"{v:g}" for v, n in sorted(zip(sentinels, hits)) if n)
-            log_warnings.append(f"{role}: {hits.sum()} null values ({found}) set missing")
+            log_warnings.append(f"{role}: {qc.counted(int(hits.sum()), 'null value')} ({found}) set missing")
+        log_warnings.extend(qc.non_finite_warning(role, n_inf))
         channels[role] = Channel(values, si, names[j], unit, "none" if factor == 1.0 else f"× {factor:.10g}")
     meta = dict(metadata or {})
     if depth:
