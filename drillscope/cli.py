@@ -524,7 +524,7 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
               for e in doc["events"]]
     for line in _listed(events, "event", 10) + (["warnings:"] if doc["warnings"] else []) + _listed(doc["warnings"], "warning"):
         console.print(line)
-    console.print(f"wrote {_shown(out)}/: {', '.join(sorted(_shown(p.name) for p in out.iterdir()))}")
+    console.print(f"wrote {_shown(out)}/: {', '.join(sorted(_shown(p.name) for p in out.iterdir() if not p.name.startswith('.')))}")
 
 
 @app.command()

@@ -52,7 +52,9 @@ def test_summary_lists_the_warnings_counts_right_and_does_not_wrap(tmp_path, cap
     lines = out.splitlines()
     assert "  time: 1 row with a repeated time stamp dropped (first kept)" in lines
     assert "  surface_speed: 3 null values (-999.25) set missing" in lines
-    assert any("2 windows of 50 s" in line for line in lines)
+    doc = json.loads((tmp_path / "r" / "summary.json").read_text())
+    count, length = len(doc["windows"]), doc["detector"]["window_s"]
+    assert count > 1 and any(f"{count} windows of {length:.4g} s" in line for line in lines)  # plural, not "3 of 50 s"
     assert f"wrote {tmp_path / 'r'}/: estimates.parquet, summary.json" in lines  # one line, piped
 
 

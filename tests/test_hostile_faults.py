@@ -355,12 +355,15 @@ def test_header_line_of_100000_columns(tmp_path, chunked):
 
 
 def test_slow_log_names_the_file_and_the_setting(tmp_path, capsys):
-    path = tmp_path / "slow.csv"  # 0.1 Hz: the 3 s short window holds less than two samples
+    """A 0.1 Hz log is analysed (its windows unresolved, issue 16); a window it cannot hold
+    (5 s: less than two samples) is refused in one sentence naming the file and the setting."""
+    path = tmp_path / "slow.csv"
     path.write_text("TIME,RPM,TQ (kN.m)\n" + "".join(f"{10 * k},{100 + k % 7},{30 + k % 5}.5\n" for k in range(400)))
-    assert main(["analyze", str(path), "--out", str(tmp_path / "res"), "--viewer", "none", "-q"]) == 2
+    assert main(["analyze", str(path), "--out", str(tmp_path / "ok"), "--viewer", "none", "--no-report", "-q"]) == 0
+    assert main(["analyze", str(path), "--out", str(tmp_path / "res"), "--viewer", "none", "-q", "--window", "5"]) == 2
     err = capsys.readouterr().err
     assert_cli_error(err, path)
-    assert "short_window_s in the [detector] table of a --detector file" in err and "(20 s)" in err
+    assert "--window, or window_s in the --detector file" in err and "(20 s)" in err
 
 
 # --------------------------------------------------------------------------- plausibility

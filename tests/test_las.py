@@ -77,7 +77,7 @@ def test_log_round_trip_lasio_and_drillscope(tmp_path, sim_log):
     for role, ch in sim_log.channels.items():
         assert back.channels[role].unit == ch.unit, role
         np.testing.assert_array_equal(back[role], ch.values)
-    assert "surface_torque: 1 null values (-999.25) set missing" in back.warnings
+    assert "surface_torque: 1 null value (-999.25) set missing" in back.warnings
 
 
 def test_vendor_names_date_time_index(tmp_path):
@@ -147,8 +147,8 @@ EXPECTED = {
 }
 LENIENT = {
     "non_numeric_cell": (3, "TQ: 1 non-numeric cells set missing (first at data row 2)"),
-    "time_goes_back": (2, "time: 1 rows with a backward time step dropped (first at data row 3)"),
-    "bad_timestamp": (2, "time: 1 rows without a time stamp dropped"),
+    "time_goes_back": (2, "time: 1 row with a backward time step dropped (first at data row 3)"),
+    "bad_timestamp": (2, "time: 1 row without a time stamp dropped"),
 }
 
 
