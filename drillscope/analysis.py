@@ -484,18 +484,19 @@ Extra = Callable[[Analysis, dict[str, Any], Path], None]
 
 
 def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False,
-                  extras: Sequence[Extra] = ()) -> dict[str, Any]:
+                  extras: Sequence[Extra] = (), run: str | None = None) -> dict[str, Any]:
     """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
     summary. The folder appears complete or not at all.
 
     Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
-    (the report, the rerun recording) into the folder before it takes its place."""
+    (the report, the rerun recording) into the folder before it takes its place. ``run``,
+    a fleet run's token, goes into the folder's manifest (:func:`drillscope.outputs.finished_by`)."""
     if fmt not in table_formats():
         raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
     out = Path(out)
     check_output_folder(out, force)
     doc = summary(analysis)
-    with atomic_folder(out, force, is_result) as tmp:
+    with atomic_folder(out, force, is_result, run) as tmp:
         write_summary(doc, tmp)
         _write_table(analysis, tmp / f"estimates.{fmt}", fmt)
         _write_rig_tables(doc, tmp)

@@ -571,7 +571,7 @@ def analyze(
     from .analysis import check_output_folder, table_formats
     from .detect import load_detector_settings
     from .errors import FormatError, ParameterError
-    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary
+    from .fleet import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file, fleet_summary, run_token
     from .noise import Noise
     from .rigstate import STATES, load_rig_state_settings
     from .geometry import Geometry, load_string_or_geometry
@@ -630,7 +630,9 @@ def analyze(
         table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s,
         rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
-    batch = [AnalyzeJob(path.absolute(), target, read, options, str(path)) for path, target in zip(logs, targets)]
+    token = run_token()  # a job Dask runs again finds the folder it finished by this (drillscope.fleet)
+    batch = [AnalyzeJob(path.absolute(), target, read, options, str(path), token)
+             for path, target in zip(logs, targets)]
     address = pool.scheduler_address(scheduler)
     progress = _progress(quiet or as_json, len(batch))
     with progress:

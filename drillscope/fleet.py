@@ -6,6 +6,11 @@ job writes its own output folder atomically (:func:`drillscope.analysis.write_ou
 failing log is reported in the fleet summary and the others finish. The fleet summary,
 schema ``drillscope.fleet/1`` (docs/formats.md), lists per log its severity shares, worst
 events and period, and is written atomically as ``fleet.json``.
+
+Every job of one fleet run carries the run's token (:func:`run_token`), written into the
+manifest of the folder it finishes. A job that finds its folder already finished by its own
+run (Dask ran it again after the worker holding its result died) returns that folder's
+``summary.json`` instead of analysing the log again or failing on the existing folder.
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from .rigstate import DRILLING, RigStateSettings
 from .tomlio import atomic_write_bytes
 
 __all__ = ["ReadOptions", "AnalyzeOptions", "AnalyzeJob", "analyze_file", "read_log", "fleet_summary",
-           "write_json", "write_fleet", "FLEET_SCHEMA", "worst_stands"]
+           "write_json", "write_fleet", "FLEET_SCHEMA", "worst_stands", "run_token"]
 
 if TYPE_CHECKING:
     from .chunks import ChunkedLog
@@ -86,6 +91,8 @@ class AnalyzeJob:
 
     ``path`` and ``out`` should be absolute (a worker's working folder is its own);
     ``source`` is the path as the user gave it, for the summary (default ``path``).
+    ``run`` is the token of the fleet run the job belongs to (:func:`run_token`; ``""``:
+    none), so that the job run again finds the folder it finished (module docstring).
     """
 
     path: Path
@@ -93,6 +100,28 @@ class AnalyzeJob:
     read: ReadOptions = ReadOptions()
     options: AnalyzeOptions = AnalyzeOptions()
     source: str = ""
+    run: str = ""
+
+
+def run_token() -> str:
+    """A new token for one fleet run (random, 128 bits, hexadecimal)."""
+    import secrets
+
+    return secrets.token_hex(16)
+
+
+def _finished(job: AnalyzeJob) -> dict[str, Any] | None:
+    """The result of ``job`` when its output folder was already finished by the same run
+    (:func:`drillscope.outputs.finished_by`), read from its ``summary.json``; else None."""
+    from .outputs import finished_by
+
+    if not finished_by(job.out, job.run):
+        return None
+    try:
+        doc = json.loads((job.out / "summary.json").read_bytes())
+    except (OSError, ValueError):
+        return None
+    return {"summary": doc, "notes": []}
 
 
 def read_log(path: Path, read: ReadOptions) -> "Log":
@@ -159,7 +188,7 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
         string = reduce(string, opts.depth).string
     check_output_folder(job.out, opts.force)
     notes = []
-    with atomic_folder(job.out, opts.force, is_result) as tmp:
+    with atomic_folder(job.out, opts.force, is_result, job.run) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
@@ -184,10 +213,14 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
 def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     """Read, analyze and write one log; return ``{"summary": ..., "notes": [...]}``.
 
-    ``notes`` are sentences for the user (where the rerun recording went).
+    ``notes`` are sentences for the user (where the rerun recording went). A job whose
+    folder its own run already finished (:attr:`AnalyzeJob.run`) returns that folder's
+    summary, without notes, and touches nothing.
     """
     from .analysis import analyze, write_outputs
 
+    if (done := _finished(job)) is not None:
+        return done
     opts = job.options
     if (pieces := chunked_log(job)) is not None:
         return _analyze_chunked(job, *pieces)
@@ -203,7 +236,7 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
         # a saved recording goes into the temporary folder that becomes the output folder
         extras.append(lambda a, doc, folder: notes.append(
             _stream(a, doc, folder, job.path.stem, opts).replace(str(folder), str(job.out))))
-    doc = write_outputs(analysis, job.out, fmt=opts.table_format, force=opts.force, extras=extras)
+    doc = write_outputs(analysis, job.out, fmt=opts.table_format, force=opts.force, extras=extras, run=job.run)
     result: dict[str, Any] = {"summary": doc, "notes": notes}
     if opts.viewer == "serve":
         result["analysis"] = analysis

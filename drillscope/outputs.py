@@ -14,6 +14,11 @@ renamed into the target's place, so it is never half written or half overwritten
   a folder without a manifest (written before manifests) is judged by its files' names,
   and only regular files count. The old folder is renamed aside, then only the files it
   listed are removed.
+- **Run token.** A fleet run gives every job its token (:attr:`drillscope.fleet.AnalyzeJob.run`),
+  and the manifest of a folder it finishes holds it (``"run"``). A job that Dask runs again
+  (its worker died after the folder was finished, the result lost with it) finds the folder
+  finished by its own run (:func:`finished_by`) and takes that result: nothing is analysed
+  again or replaced. A folder of another run is refused as before.
 - **Dead runs.** Temporary folders, old folders renamed aside and claims carry an owner
   file (:data:`OWNER`: process id and host); the next run into the same target removes
   those whose process is gone (a ``kill -9`` no longer leaks them).
@@ -36,7 +41,8 @@ from typing import Callable, Iterator
 from .errors import FormatError
 from .tomlio import shared_mode
 
-__all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault"]
+__all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault",
+           "finished_by"]
 
 #: The list of the files drillscope wrote into a result folder (JSON).
 MANIFEST = ".drillscope-manifest.json"
@@ -123,6 +129,22 @@ def _manifest(folder: Path) -> dict[str, int] | None:
         return None
 
 
+def finished_by(out: Path, run: str) -> bool:
+    """Whether ``out`` is a result folder finished by the run ``run``: its manifest holds
+    that run token and every file it lists is there, a regular file of the listed size."""
+    out = Path(out)
+    if not run or out.is_symlink() or not out.is_dir():
+        return False
+    try:
+        doc = json.loads((out / MANIFEST).read_bytes())
+        listed = _manifest(out)
+        return doc.get("run") == run and listed is not None and all(
+            not (out / name).is_symlink() and (out / name).is_file() and (out / name).stat().st_size == size
+            for name, size in listed.items())
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def _foreign(out: Path, is_result: Callable[[str], bool]) -> list[str]:
     """Names in ``out`` that drillscope did not write: not regular files, or not listed in its
     manifest (without a manifest: whose name ``is_result`` refuses)."""
@@ -188,10 +210,13 @@ def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind:
     _probe(resolved.parent, out)
 
 
-def _write_manifest(folder: Path) -> None:
+def _write_manifest(folder: Path, run: str | None) -> None:
     files = {p.name: p.stat().st_size for p in sorted(folder.iterdir())
              if p.is_file() and not p.is_symlink() and p.name not in (MANIFEST, OWNER)}
-    (folder / MANIFEST).write_text(json.dumps({"schema": MANIFEST_SCHEMA, "files": files}, indent=1) + "\n")
+    doc: dict[str, object] = {"schema": MANIFEST_SCHEMA, "files": files}
+    if run:
+        doc["run"] = run
+    (folder / MANIFEST).write_text(json.dumps(doc, indent=1) + "\n")
 
 
 def _owned_folder(out: Path, prefix: str) -> Path:
@@ -240,14 +265,15 @@ def _replace(out: Path, tmp: Path, is_result: Callable[[str], bool]) -> None:
 
 @contextmanager
 def atomic_folder(out: Path, force: bool = False,
-                  is_result: Callable[[str], bool] = lambda name: False) -> Iterator[Path]:
+                  is_result: Callable[[str], bool] = lambda name: False, run: str | None = None) -> Iterator[Path]:
     """Yield a temporary folder beside ``out``; when the block ends without an error it takes
     ``out``'s place (with a :data:`MANIFEST` of its files), otherwise it is removed and
     ``out`` is left as it was.
 
     Without ``force`` ``out`` is claimed first and must not exist; with ``force`` an
     existing ``out`` is replaced only if it holds nothing but files drillscope wrote
-    (``is_result`` judges a folder without a manifest). See the module docstring.
+    (``is_result`` judges a folder without a manifest). ``run``, the run token of a fleet
+    run, goes into the manifest (:func:`finished_by`). See the module docstring.
 
     Raises
     ------
@@ -274,7 +300,7 @@ def atomic_folder(out: Path, force: bool = False,
         raise output_fault(out, exc, "creating the output folder") from None
     try:
         yield tmp
-        _write_manifest(tmp)
+        _write_manifest(tmp, run)
         (tmp / OWNER).unlink()
         if claimed is not None:
             if sorted(p.name for p in out.iterdir()) != [OWNER]:

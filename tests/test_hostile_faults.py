@@ -167,6 +167,48 @@ def test_a_dying_worker_takes_only_its_own_task():
     assert sorted(o.index for o in seen) == list(range(6))  # each task reported once: none re-run after it finished
 
 
+def _folder_state(folder: Path) -> dict[str, tuple[bytes, int, int]]:
+    """Each file of ``folder`` (the manifest too) with its bytes, inode and modification time,
+    and the folder's own inode and modification time under ``"."``."""
+    state = {p.name: (p.read_bytes(), p.stat().st_ino, p.stat().st_mtime_ns) for p in folder.iterdir()}
+    state["."] = (b"", folder.stat().st_ino, folder.stat().st_mtime_ns)
+    return state
+
+
+def test_a_job_run_again_takes_the_folder_its_run_finished(tmp_path):
+    # Dask runs a task again when the worker holding its result dies: the job must find the
+    # folder it finished and return its summary (it failed on "output folder already exists")
+    from dataclasses import replace
+
+    from drillscope.errors import FormatError
+    from drillscope.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.outputs import MANIFEST
+
+    out = tmp_path / "res"
+    job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),
+                     run=run_token())
+    first = analyze_file(job)
+    assert json.loads((out / MANIFEST).read_text())["run"] == job.run
+    before = _folder_state(out)
+    text = (out / "summary.json").read_text(encoding="utf-8")
+    for again in (job, replace(job, options=replace(job.options, force=True))):  # never re-analysed or replaced
+        second = analyze_file(again)
+        assert second == {"summary": json.loads(text), "notes": []}
+        assert json.dumps(second["summary"], indent=1, ensure_ascii=False) + "\n" == text
+        assert json.dumps(first["summary"], indent=1, ensure_ascii=False) + "\n" == text
+        assert _folder_state(out) == before  # byte for byte, the same files, not rewritten
+    for other in (replace(job, run=run_token()), replace(job, run="")):  # another run, or none: refused as before
+        with pytest.raises(FormatError, match="the output folder already exists; pass --force to replace it"):
+            analyze_file(other)
+        assert _folder_state(out) == before
+    # a folder of this run that is not whole (a listed file cut short) is not taken as its result
+    estimates = out / "estimates.parquet"
+    estimates.write_bytes(estimates.read_bytes()[:-1])
+    with pytest.raises(FormatError, match="the output folder already exists"):
+        analyze_file(job)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # nothing left beside it
+
+
 def test_every_log_failing_exits_2_with_each_reason(tmp_path, capsys):
     bad = [tmp_path / "bad.csv", tmp_path / "bad2.csv"]
     bad[0].write_text("TIME,RPM\nx,y\n")
