@@ -155,3 +155,35 @@ def test_auto_viewer_falls_back_to_saving_when_the_display_fails(logs, tmp_path,
     assert main(["analyze", str(logs[0]), "--out", str(out), "--no-report"]) == 0
     assert "so the rerun recording is saved to" in capsys.readouterr().out
     assert (out / "stick_slip.rrd").stat().st_size > 0
+
+
+def test_dask_runs_a_finished_log_again_after_its_worker_dies_and_it_is_not_failed(tmp_path):
+    # the only copy of a finished task's result is lost with its worker (killed before the
+    # client fetched it), so the scheduler runs the task again on another worker; that run
+    # finds the folder its own run finished and returns its summary, touching nothing
+    import os
+    import signal
+
+    distributed = pytest.importorskip("distributed")
+    from drillscope.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+
+    log = SAMPLES / "no_stick_slip.csv"
+    out = tmp_path / "res"
+    job = AnalyzeJob(log, out, options=AnalyzeOptions(report=False, viewer="none"), source=str(log), run=run_token())
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, silence_logs=logging.CRITICAL,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster, set_as_default=False) as client:
+        future = client.submit(pool._call, analyze_file, job, pure=False)
+        assert future.exception(timeout=120) is None  # finished, its result not fetched
+        first = client.who_has(future)[future.key]
+        assert len(first) == 1
+        before = {p.name: p.read_bytes() for p in out.iterdir()}
+        inode = out.stat().st_ino
+        pid = client.run(os.getpid, workers=list(first))[first[0]]
+        os.kill(pid, signal.SIGKILL)
+        value, error, internal = future.result(timeout=120)
+        again = client.who_has(future)[future.key]
+    assert again and first[0] not in again  # computed again, elsewhere: the first result died with its worker
+    assert error is None and not internal, error
+    assert value == {"summary": json.loads(before["summary.json"]), "notes": []}
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before and out.stat().st_ino == inode
