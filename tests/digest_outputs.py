@@ -104,7 +104,8 @@ def digests(work: Path, day_hours: float, rig: Path | None) -> dict[str, str]:
         out = work / f"out-{name}"
         _analyze(log, out, *extra)
         for path in sorted(out.iterdir()):
-            found[f"{name}/{path.name}"] = _digest(path)
+            if not path.name.startswith("."):  # the manifest is bookkeeping (sizes, the run's token), not a result
+                found[f"{name}/{path.name}"] = _digest(path)
     return found
 
 
