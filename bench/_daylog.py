@@ -15,8 +15,8 @@ def day_surface(hours: float, rate: float = 100.0, seed: int = 1) -> tuple[np.nd
     """Time [s], surface speed [rad/s] and motor torque [N·m] of the pi preset run for
     ``hours`` without a break (integrated an hour at a time, each hour starting from the
     last state), with the preset's sensor noise (seeded)."""
-    from drillscope.integrate import initial_state, integrate
-    from drillscope.scenario import load_preset
+    from drillscope.sim.integrate import initial_state, integrate
+    from drillscope.sim.scenario import load_preset
 
     sc = load_preset("pi")
     n = int(round(hours * 3600 * rate))
@@ -49,8 +49,8 @@ def write_vendor_csv(path: Path, t: np.ndarray, speed: np.ndarray, torque: np.nd
 
 def make_day_logs(folder: Path, hours: float, rate: float = 100.0) -> tuple[Path, Path, int]:
     """``day.csv`` and ``day.mcap`` in ``folder`` (:func:`day_surface`)."""
-    from drillscope.formats import writer_for
-    from drillscope.log import Channel, Log
+    from drillscope.io.formats import writer_for
+    from drillscope.io.log import Channel, Log
 
     t, speed, torque = day_surface(hours, rate)
     n = t.size

@@ -34,8 +34,8 @@ BASELINE_SAMPLES = 20_000
 _CHILD = r"""
 import json, sys, time
 import numpy as np
-from drillscope.estimation import estimate
-from drillscope.log import Channel, Log
+from drillscope.estimation.estimator import estimate
+from drillscope.io.log import Channel, Log
 
 hours, kind, n_base = float(sys.argv[1]), sys.argv[2], int(sys.argv[3])
 sys.path.insert(0, sys.argv[4])
@@ -50,8 +50,8 @@ estimate(small)  # load the compiled kernels outside the timing
 if kind == "depth":
     # the same log with a bit depth from 3000 m at 10 m/h: a geometry string rebuilt every
     # 1 % of depth (30 m), against the same geometry at one fixed depth
-    from drillscope.estimation import estimate_along_depth
-    from drillscope.geometry import Geometry, Section
+    from drillscope.estimation.estimator import estimate_along_depth
+    from drillscope.string.geometry import Geometry, Section
     geometry = Geometry(sections=(Section("collars", 230.0, 0.1715, 0.0714), Section("drill pipe", None, 0.127, 0.1086)),
                         top_drive_inertia=2900.0, mud_density=1200.0, bit_diameter=0.2159)
     channels["bit_depth"] = Channel(3000.0 + t * 10.0 / 3600.0, "", "", "")
@@ -87,10 +87,10 @@ elif kind == "drillscope":
 else:
     # the same discrete model, noise and data as drillscope's run, through filterpy
     from filterpy.kalman import KalmanFilter
-    from drillscope import estimation as E
-    from drillscope.discretize import discretize, step_classes
-    from drillscope.params import PAPER_STRING as s
-    from drillscope.statespace import state_model
+    from drillscope.estimation.estimator import estimator as E
+    from drillscope.estimation.discretize import discretize, step_classes
+    from drillscope.string.params import PAPER_STRING as s
+    from drillscope.estimation.statespace import state_model
     est = estimate(small)
     sm = state_model(s, "chain")
     d = discretize(sm.A, sm.B, sm.noise_intensity(est.settings.friction_q, est.settings.friction_rate_q), np.array([0.01]),

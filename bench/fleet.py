@@ -34,8 +34,8 @@ OPTIONS = sys.argv[3:]
 
 
 def make_logs(folder: Path) -> list[Path]:
-    from drillscope.formats import writer_for
-    from drillscope.log import Channel, Log
+    from drillscope.io.formats import writer_for
+    from drillscope.io.log import Channel, Log
 
     t, speed, torque = day_surface(LOGS * MINUTES / 60.0, RATE)
     n = int(MINUTES * 60 * RATE)

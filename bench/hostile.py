@@ -35,7 +35,7 @@ _READ = """
 import json, sys, time
 def peak_mb():
     return next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM")) / 1024
-from drillscope.formats import reader_for
+from drillscope.io.formats import reader_for
 import drillscope_mcap.scan  # imports and numba's cache load before the clock
 path = sys.argv[1]
 t0 = time.perf_counter()
@@ -57,7 +57,7 @@ def main() -> None:
     import hostile_files as hf
     from _daylog import day_surface
 
-    from drillscope.log import Channel, Log
+    from drillscope.io.log import Channel, Log
     from drillscope_mcap.layout import write_layout
 
     t, speed, torque = day_surface(HOURS, RATE)

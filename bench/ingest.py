@@ -46,8 +46,8 @@ CSV_REPEATS = 3
 _CHILD = r"""
 import json, sys, time
 import pandas as pd
-from drillscope.formats import plugins, reader_for
-from drillscope.units import si_factor
+from drillscope.io.formats import plugins, reader_for
+from drillscope.io.units import si_factor
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 plugins(); si_factor("rpm", "rad/s", "warm-up")  # imports and registries outside the timing
@@ -124,8 +124,8 @@ def write_field_logs(folder: Path, rows: int) -> tuple[Path, Path]:
     import numpy as np
     import pandas as pd
 
-    from drillscope.formats import writer_for
-    from drillscope.log import Channel, Log
+    from drillscope.io.formats import writer_for
+    from drillscope.io.log import Channel, Log
 
     rng = np.random.default_rng(18)
     stamps = pd.date_range("2016-10-07T05:23:24Z", periods=rows, freq="2s").strftime("%Y-%m-%dT%H:%M:%S.000Z")

@@ -1,7 +1,7 @@
 """Benchmark: the post-well report (drillscope.report) of a 24 h, 100 Hz analysis.
 
 The log is the pi preset run for 24 h at 100 Hz (bench/_daylog.py), built in memory as a
-reader builds it (``drillscope.qc.finish``: gaps, rotating segments, warnings), with a
+reader builds it (``drillscope.io.qc.finish``: gaps, rotating segments, warnings), with a
 20-minute stop (from 06:00: surface speed and torque are sensor noise about zero) and a
 2-minute gap (from 12:00: 12 000 rows removed), so 8.628 million samples. It is analysed
 once (``analyze`` and ``summary``, timed on their own, for context). The measurements:
@@ -52,9 +52,9 @@ SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.mcap"
 
 def _log(hours: float, events: bool = True):  # type: ignore[no-untyped-def]
     """The day log with the stop and the gap (when they fit in ``hours``)."""
-    from drillscope.log import Channel, Log
-    from drillscope.qc import finish
-    from drillscope.scenario import load_preset
+    from drillscope.io.log import Channel, Log
+    from drillscope.io.qc import finish
+    from drillscope.sim.scenario import load_preset
 
     t, speed, torque = day_surface(hours, RATE)
     noise = load_preset("pi").noise
@@ -95,8 +95,8 @@ def _baseline(est, lines_only: bool) -> float:  # type: ignore[no-untyped-def]
 
 
 def main() -> dict[str, object]:
-    from drillscope.analysis import analyze, summary, write_outputs
-    from drillscope.fleet import ReadOptions, read_log
+    from drillscope.pipeline.analysis import analyze, summary, write_outputs
+    from drillscope.pipeline.fleet import ReadOptions, read_log
     from drillscope.report import _COLUMNS, Result, load_result, render_report
 
     load_before = os.getloadavg()

@@ -41,8 +41,8 @@ RUNS = 2
 
 
 def _log(hours: float):  # type: ignore[no-untyped-def]
-    from drillscope.log import Channel, Log
-    from drillscope.qc import find_gaps
+    from drillscope.io.log import Channel, Log
+    from drillscope.io.qc import find_gaps
 
     t, speed, torque = day_surface(hours, RATE)
     return Log(time=t, source=f"pi, {hours:g} h", gaps=find_gaps(t),
@@ -112,7 +112,7 @@ def _baseline(analysis, folder: Path, m: int) -> float:  # type: ignore[no-untyp
 
 
 def main() -> dict[str, object]:
-    from drillscope.analysis import analyze, summary
+    from drillscope.pipeline.analysis import analyze, summary
 
     t0 = time.perf_counter()
     log = _log(HOURS)

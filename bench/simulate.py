@@ -24,9 +24,9 @@ import time
 
 import numpy as np
 
-from drillscope.integrate import integrate, integrate_reference
-from drillscope.metrics import crossing_period
-from drillscope.scenario import load_preset
+from drillscope.sim.integrate import integrate, integrate_reference
+from drillscope.detect.metrics import crossing_period
+from drillscope.sim.scenario import load_preset
 
 DURATION = 150.0
 
@@ -48,7 +48,7 @@ def _best(func, repeat):
 def _first_call(cache: str) -> dict[str, float]:
     code = (
         "import time; t0 = time.perf_counter();"
-        "from drillscope.scenario import load_preset; from drillscope.integrate import integrate;"
+        "from drillscope.sim.scenario import load_preset; from drillscope.sim.integrate import integrate;"
         "sc = load_preset('pi'); t1 = time.perf_counter();"
         "integrate(sc.string, sc.controller, 1.0); t2 = time.perf_counter();"
         "print(t1 - t0, t2 - t1)"

@@ -2,7 +2,7 @@
 
 The sweep is the ``pi`` preset (PI at 100 Hz output, started from rest) over set-points of
 4 to 30 rad/s and weights on bit of 100 to 400 kN, classified over its last 60 s
-(drillscope.sweep's default). It runs as ``drillscope simulate sweep`` runs it:
+(drillscope.sim.sweep's default). It runs as ``drillscope simulate sweep`` runs it:
 ``run_sweep(spec, jobs=2)``, one pool task per point on a local forkserver pool, the pool's
 start-up included in the wall time. The baseline, in the same run, is the same 400 points
 one after another in this process (``jobs=1``), each point's end time-stamped, which also
@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
-from drillscope.metrics import classify_bit_speed
-from drillscope.sweep import SweepSpec, point_scenario
-from drillscope.sweeprun import run_sweep, write_sweep
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import simulate
+from drillscope.detect.metrics import classify_bit_speed
+from drillscope.sim.sweep import SweepSpec, point_scenario
+from drillscope.pipeline.sweep import run_sweep, write_sweep
 
 _parser = argparse.ArgumentParser(description="Benchmark of a pi stick-slip map.")
 _parser.add_argument("per_axis", nargs="?", type=int, default=20)

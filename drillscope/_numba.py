@@ -34,16 +34,23 @@ def _writable(folder: Path) -> bool:
 
 
 def _kernel_sources() -> list[Path]:
-    """The modules that compile kernels and every package module they import (the rest of
-    the package can change without invalidating the cache)."""
-    pending = [p for p in _HERE.glob("*.py") if "from ._numba import" in p.read_text(encoding="utf-8")]
+    """The modules that compile kernels and every package module they import, in any
+    subpackage (the rest of the package can change without invalidating the cache)."""
+    pending = [p for p in _HERE.rglob("*.py") if "_numba import" in p.read_text(encoding="utf-8")]
     seen: set[Path] = {_HERE / "_numba.py"}
     while pending:
         path = pending.pop()
         if path in seen or not path.exists():
             continue
         seen.add(path)
-        pending.extend(_HERE / f"{name}.py" for name in re.findall(r"^\s*from \.(\w+) import", path.read_text(encoding="utf-8"), re.M))
+        text = path.read_text(encoding="utf-8")
+        for dots, module, names in re.findall(r"^\s*from (\.+)([\w.]*) import \(?([\w, ]+)", text, re.M):
+            base = path.parent
+            for _ in range(len(dots) - 1):
+                base = base.parent
+            target = base.joinpath(*module.split(".")) if module else base
+            pending.append(target.with_suffix(".py") if target.with_suffix(".py").exists() else target / "__init__.py")
+            pending.extend(target / f"{name.strip()}.py" for name in names.split(",") if name.strip())
     return sorted(seen)
 
 

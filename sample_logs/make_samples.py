@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drillscope.formats import writer_for
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
+from drillscope.io.formats import writer_for
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import simulate
 from drillscope.tomlio import atomic_write_bytes
 
 RPM = 2 * np.pi / 60

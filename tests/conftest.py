@@ -8,8 +8,8 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from drillscope.scenario import load_preset
-from drillscope.simulate import Simulation, simulate
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import Simulation, simulate
 
 
 @lru_cache(maxsize=None)

@@ -11,7 +11,7 @@ import pytest
 from conftest import assert_cli_error, assert_one_sentence
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.formats import reader_for
+from drillscope.io.formats import reader_for
 
 
 def check_broken(path: Path, fragment: str, capsys: pytest.CaptureFixture[str],

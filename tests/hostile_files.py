@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drillscope.log import Channel, Log
+from drillscope.io.log import Channel, Log
 from drillscope_mcap.layout import write_layout
 
 MAGIC = b"\x89MCAP0\r\n"

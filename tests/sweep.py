@@ -6,7 +6,7 @@ sensor noise are varied; every scenario lasts 200 s and is scored from 30 s on.
 
 from __future__ import annotations
 
-from drillscope.scenario import Scenario, load_preset, scenario_from_dict
+from drillscope.sim.scenario import Scenario, load_preset, scenario_from_dict
 
 NOISE = {"speed": 0.05236, "torque": 500.0, "angle": 0.001}
 LIGHT = {"cp": 10.0, "cc": 10.0, "cb": 10.0, "cm": 3.0}

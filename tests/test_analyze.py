@@ -12,9 +12,9 @@ import pytest
 
 from conftest import assert_cli_error
 from drillscope.cli import main
-from drillscope.detect import SEVERITIES
-from drillscope.estimation import COLUMNS
-from drillscope.validation import validate_scenario
+from drillscope.detect.windows import SEVERITIES
+from drillscope.estimation.estimator import COLUMNS
+from drillscope.pipeline.validation import validate_scenario
 from sweep import sweep
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
@@ -141,7 +141,7 @@ def test_sweep_reports_the_smoothers_coverage(sweep_results):
 
 def test_sweep_every_figure_within_tolerance(sweep_results):
     # smoother RMS, window SSI errors (15 % where the bit sticks, 0.1 absolute below),
-    # period and classes (drillscope.validation.Tolerances gives each reason)
+    # period and classes (drillscope.pipeline.validation.Tolerances gives each reason)
     # one known miss: light-sp20-kick0.2's window SSI is 15.5 % off (bound 15 %) since the
     # windows are no longer rounded to whole seconds (16.90 s, was 17 s): its estimate of the
     # lightly damped string lags (filter RMS 31 rad/s, ±2σ coverage 29 %), an estimator
@@ -159,7 +159,7 @@ def test_validate_command(tmp_path):
 
 
 def test_validate_exits_1_when_a_tolerance_is_missed(tmp_path, monkeypatch):
-    import drillscope.validation as v
+    import drillscope.pipeline.validation as v
 
     strict = v.Tolerances(period=0.0, agreement=1.01)
     monkeypatch.setattr(v, "Tolerances", lambda: strict)

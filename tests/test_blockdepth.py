@@ -1,11 +1,11 @@
-"""Depth tracked from the block (drillscope.blockdepth), sample by sample."""
+"""Depth tracked from the block (drillscope.detect.blockdepth), sample by sample."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from drillscope.blockdepth import track_depth
+from drillscope.detect.blockdepth import track_depth
 
 
 def test_bit_follows_the_block_only_while_hanging():

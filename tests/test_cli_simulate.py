@@ -11,8 +11,8 @@ import pytest
 
 from conftest import preset_simulation
 from drillscope.cli import main
-from drillscope.formats import reader_for
-from drillscope.log import ROLES
+from drillscope.io.formats import reader_for
+from drillscope.io.log import ROLES
 
 
 def test_simulate_preset_writes_readable_log(tmp_path, capsys):
@@ -38,7 +38,7 @@ def test_noise_is_seeded_and_sized():
     resid = log["surface_speed"] - log["truth_surface_speed"]
     assert resid.std() == pytest.approx(0.05236, rel=0.03)  # 15001 samples: 1.2 % standard error
     other = preset_simulation("pi").scenario.with_(seed=99)
-    from drillscope.simulate import to_log
+    from drillscope.sim.simulate import to_log
 
     assert not np.array_equal(to_log(other, preset_simulation("pi").trajectory)["surface_speed"], log["surface_speed"])
 

@@ -13,8 +13,8 @@ import pytest
 from conftest import assert_cli_error, assert_one_sentence
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.formats import reader_for
-from drillscope.mnemonics import ColumnSpec, load_channel_map, parse_map_option
+from drillscope.io.formats import reader_for
+from drillscope.io.mnemonics import ColumnSpec, load_channel_map, parse_map_option
 
 BAD = Path(__file__).parent / "data" / "bad_csv"
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc" / "SampleData1.csv"  # the real rig export, bundled

@@ -9,15 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.analysis import analyze, summary
+from drillscope.pipeline.analysis import analyze, summary
 from drillscope.cli import main
 from drillscope.errors import ParameterError
-from drillscope.estimation import depth_segments, estimate, estimate_along_depth, stop_runs
-from drillscope.geometry import reduce
-from drillscope.params import PAPER_STRING
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
-from drillscope.validation import _surface_log, validate_scenario
+from drillscope.estimation.estimator import depth_segments, estimate, estimate_along_depth, stop_runs
+from drillscope.string.geometry import reduce
+from drillscope.string.params import PAPER_STRING
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import simulate
+from drillscope.pipeline.validation import _surface_log, validate_scenario
 
 
 @pytest.fixture(scope="module")

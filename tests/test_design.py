@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from drillscope.cli import main
-from drillscope.design import design
-from drillscope.params import PAPER_STRING
-from drillscope.reduced import reduced_model
+from drillscope.string.design import design
+from drillscope.string.params import PAPER_STRING
+from drillscope.string.reduced import reduced_model
 
 PAPER_K = np.array([212.3, -12.3, 1141.5, 196.9])  # eq (32)
 

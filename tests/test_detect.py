@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.detect import (DetectorSettings, detect, dominant_period, load_detector_settings, natural_period,
+from drillscope.detect.windows import (DetectorSettings, detect, dominant_period, load_detector_settings, natural_period,
                                severity_of)
 from drillscope.errors import ParameterError
-from drillscope.params import PAPER_STRING
+from drillscope.string.params import PAPER_STRING
 
 
 def test_severity_classes_and_thresholds():

@@ -13,10 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.detect import (LABELS, DetectorSettings, detect, natural_period, period_lags, weighted_median,
+from drillscope.detect.windows import (LABELS, DetectorSettings, detect, natural_period, period_lags, weighted_median,
                                windup_mask)
-from drillscope.formats import reader_for
-from drillscope.params import PAPER_STRING
+from drillscope.io.formats import reader_for
+from drillscope.string.params import PAPER_STRING
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.csv"
 NATURAL = natural_period(PAPER_STRING)
@@ -81,7 +81,7 @@ def test_period_search_bounds_follow_the_sampling_and_the_string():
     assert period_lags(1.0, 13.6) == (4.0, pytest.approx(163.2))  # four samples at 1 Hz
     t = np.arange(0.0, 6.0, 0.001)  # 1 kHz, a 0.37 s oscillation: below the old 1.5 s floor
     x = np.maximum(0.0, np.sin(2 * np.pi * t / 0.37)) + np.random.default_rng(3).normal(0, 0.05, t.size)
-    from drillscope.detect import dominant_period
+    from drillscope.detect.windows import dominant_period
 
     assert dominant_period(t, x, period_lags(0.001, 0.3)) == pytest.approx(0.37, rel=0.005)
 
@@ -124,7 +124,7 @@ def _lab_rig(sample, with_torque: bool):
     speeds times λ, torques times λ² (inertias kept, stiffnesses times λ², dampings times
     λ: the same motion, faster), resampled to 1 kHz; the true bit speed as a measured
     ``downhole_speed``."""
-    from drillscope.log import Channel, Log
+    from drillscope.io.log import Channel, Log
 
     t, bit, surface, torque = sample
     lam = 16.15 / 0.37  # the sample's stick-slip period (16.15 s at 20 Hz, above) to the rig's
@@ -141,7 +141,7 @@ def _lab_rig(sample, with_torque: bool):
 
 @pytest.mark.parametrize("with_torque", [False, True])
 def test_measured_bit_speed_of_a_lab_rig_at_1khz(sample, by_rate, with_torque):
-    from drillscope.analysis import analyze, summary
+    from drillscope.pipeline.analysis import analyze, summary
 
     log, string, lam = _lab_rig(sample, with_torque)
     result = analyze(log, string)

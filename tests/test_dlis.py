@@ -14,8 +14,8 @@ from conftest import assert_one_sentence
 from corpus import check_broken
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.formats import plugins, reader_for
-from drillscope.mnemonics import parse_map_option
+from drillscope.io.formats import plugins, reader_for
+from drillscope.io.mnemonics import parse_map_option
 
 N = 400
 RPM = 2 * math.pi / 60

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import assert_cli_error, preset_simulation
-from drillscope.analysis import analyze
+from drillscope.pipeline.analysis import analyze
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.estimation import estimate
-from drillscope.log import Channel, Log
-from drillscope.sensornoise import noise_std
+from drillscope.estimation.estimator import estimate
+from drillscope.io.log import Channel, Log
+from drillscope.estimation.sensornoise import noise_std
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 

@@ -13,12 +13,12 @@ import pytest
 
 from conftest import preset_simulation
 from drillscope.errors import FormatError, ParameterError
-from drillscope.estimation import COLUMNS, estimate
-from drillscope.log import Channel, Log
-from drillscope.metrics import crossing_period, swing_index
-from drillscope.params import PAPER_STRING
-from drillscope.noise import Noise
-from drillscope.sensornoise import sensor_noise
+from drillscope.estimation.estimator import COLUMNS, estimate
+from drillscope.io.log import Channel, Log
+from drillscope.detect.metrics import crossing_period, swing_index
+from drillscope.string.params import PAPER_STRING
+from drillscope.io.noise import Noise
+from drillscope.estimation.sensornoise import sensor_noise
 
 STICK = 1.0  # rad/s
 

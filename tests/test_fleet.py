@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import assert_one_sentence, free_port
-from drillscope import pool
+from drillscope.pipeline import pool
 from drillscope.viewer import sinks as viewer_sinks
 from drillscope.cli import main
 from drillscope.errors import FormatError, ParameterError
@@ -30,7 +30,7 @@ def square_or_fail(x: int) -> int:
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_pool_keeps_order_and_isolates_failures(jobs):
     seen = []
-    outcomes = pool.run(square_or_fail, [0, 1, 2, 3, 4, 5], jobs=jobs, preload=("drillscope.pool",),
+    outcomes = pool.run(square_or_fail, [0, 1, 2, 3, 4, 5], jobs=jobs, preload=("drillscope.pipeline.pool",),
                         on_done=seen.append)
     assert [o.index for o in outcomes] == list(range(6)) and len(seen) == 6
     assert [o.value for o in outcomes] == [0, 1, 4, None, None, 25]
@@ -70,7 +70,7 @@ def test_fleet_local_pool_equals_serial_and_a_broken_log_is_reported(logs, tmp_p
     names = [p.name for p in logs]
     assert _summaries(tmp_path / "serial", names) == _summaries(tmp_path / "pool", names)
     fleet = json.loads((tmp_path / "pool" / "fleet.json").read_text())
-    assert fleet["schema"] == "drillscope.fleet/1" and fleet["logs_total"] == 4 and fleet["logs_failed"] == 0
+    assert fleet["schema"] == "drillscope.pipeline.fleet/1" and fleet["logs_total"] == 4 and fleet["logs_failed"] == 0
     by_name = {Path(e["path"]).name: e for e in fleet["logs"]}
     assert by_name["stick_slip.csv"]["worst"] in ("severe", "critical") and by_name["stick_slip.csv"]["worst_events"]
     assert by_name["no_stick_slip.mcap"]["severity"] == "none" and by_name["no_stick_slip.mcap"]["events"] == 0
@@ -165,7 +165,7 @@ def test_dask_runs_a_finished_log_again_after_its_worker_dies_and_it_is_not_fail
     import signal
 
     distributed = pytest.importorskip("distributed")
-    from drillscope.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
 
     log = SAMPLES / "no_stick_slip.csv"
     out = tmp_path / "res"

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from drillscope.errors import FormatError
-from drillscope.formats import ENTRY_POINT_GROUP, load_plugins, plugins, reader_for, writer_for
-from drillscope.log import Channel, Log
+from drillscope.io.formats import ENTRY_POINT_GROUP, load_plugins, plugins, reader_for, writer_for
+from drillscope.io.log import Channel, Log
 from drillscope.tomlio import atomic_write_bytes
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.friction import BAND_RULES, bit_torque, f_minus, f_plus
-from drillscope.model import pack_string
-from drillscope.params import PAPER_STRING
+from drillscope.sim.friction import BAND_RULES, bit_torque, f_minus, f_plus
+from drillscope.sim.model import pack_string
+from drillscope.string.params import PAPER_STRING
 
 P = pack_string(PAPER_STRING)
 WR = PAPER_STRING.wob * PAPER_STRING.R

@@ -9,9 +9,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from drillscope.errors import DrillscopeError
-from drillscope.formats import reader_for
-from drillscope.scenario import load_scenario
-from drillscope.params import load_string
+from drillscope.io.formats import reader_for
+from drillscope.sim.scenario import load_scenario
+from drillscope.string.params import load_string
 
 GOOD_CSV = (b"TIME,RPM,TQ (kN.m),HKLD (klbf)\n"
             + b"".join(f"{i * 0.5},{100 + i % 7},{30 + i % 5}.5,{200 + i}\n".encode() for i in range(40)))
@@ -84,8 +84,8 @@ def test_mutated_toml(edits):
 
 
 def _small_mcap() -> bytes:
-    from drillscope.log import Channel, Log
-    from drillscope.formats import writer_for
+    from drillscope.io.log import Channel, Log
+    from drillscope.io.formats import writer_for
     import numpy as np
 
     t = np.arange(200) * 0.01

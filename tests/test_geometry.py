@@ -13,9 +13,9 @@ from scipy.optimize import brentq
 from drillscope import load_string
 from drillscope.cli import main
 from drillscope.errors import ParameterError
-from drillscope.geometry import (Geometry, Section, chain_periods, continuum_periods, load_geometry,
+from drillscope.string.geometry import (Geometry, Section, chain_periods, continuum_periods, load_geometry,
                                  load_string_or_geometry, reduce)
-from drillscope.params import PAPER_STRING, DrillString
+from drillscope.string.params import PAPER_STRING, DrillString
 
 WELL = """
 [rig]

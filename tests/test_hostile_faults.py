@@ -13,7 +13,7 @@ import pytest
 
 from conftest import assert_cli_error
 from drillscope.cli import main
-from drillscope.formats import reader_for
+from drillscope.io.formats import reader_for
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
@@ -68,7 +68,7 @@ def test_non_finite_cell_does_not_spoil_the_analysis(inf_csv, tmp_path, capsys):
 
 
 def test_non_finite_values_in_mcap(tmp_path):
-    from drillscope.log import Channel, Log
+    from drillscope.io.log import Channel, Log
     from drillscope_mcap.layout import write_layout
 
     t = np.arange(400) * 0.05
@@ -158,10 +158,10 @@ def die_on_two(x: int) -> int:
 
 
 def test_a_dying_worker_takes_only_its_own_task():
-    from drillscope import pool
+    from drillscope.pipeline import pool
 
     seen = []
-    outcomes = pool.run(die_on_two, list(range(6)), jobs=2, preload=("drillscope.pool",), on_done=seen.append)
+    outcomes = pool.run(die_on_two, list(range(6)), jobs=2, preload=("drillscope.pipeline.pool",), on_done=seen.append)
     assert [o.value for o in outcomes] == [0, 1, None, 9, 16, 25]
     assert outcomes[2].internal and "the worker process died (killed by SIGKILL)" in outcomes[2].error
     assert sorted(o.index for o in seen) == list(range(6))  # each task reported once: none re-run after it finished
@@ -181,8 +181,8 @@ def test_a_job_run_again_takes_the_folder_its_run_finished(tmp_path):
     from dataclasses import replace
 
     from drillscope.errors import FormatError
-    from drillscope.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
-    from drillscope.outputs import MANIFEST
+    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.outputs import MANIFEST
 
     out = tmp_path / "res"
     job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),
@@ -232,7 +232,7 @@ LOG = SAMPLES / "no_stick_slip.csv"
 
 
 def test_force_removes_only_what_drillscope_wrote(tmp_path, capsys):
-    from drillscope.outputs import MANIFEST
+    from drillscope.pipeline.outputs import MANIFEST
 
     out = tmp_path / "res"
     assert _analyze(LOG, out) == 0
@@ -256,7 +256,7 @@ def test_force_removes_only_what_drillscope_wrote(tmp_path, capsys):
 
 def test_exclusive_claim_one_run_wins(tmp_path):
     from drillscope.errors import FormatError
-    from drillscope.outputs import atomic_folder
+    from drillscope.pipeline.outputs import atomic_folder
 
     out = tmp_path / "res"
     with atomic_folder(out) as first:
@@ -290,7 +290,7 @@ def test_stale_temporary_folders_of_dead_runs_are_removed(tmp_path):
     import subprocess
     import sys
 
-    from drillscope.outputs import OWNER
+    from drillscope.pipeline.outputs import OWNER
 
     out = tmp_path / "res"
     # a run killed while it wrote: its claim and its temporary folder, owned by a dead process
@@ -353,7 +353,7 @@ def test_read_only_location_is_one_sentence(tmp_path, capsys):
 def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch, capsys):
     import errno
 
-    from drillscope import analysis
+    from drillscope.pipeline import analysis
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")

@@ -22,7 +22,7 @@ import hostile_files as hf
 from conftest import assert_cli_error
 from drillscope.cli import main
 from drillscope.errors import DrillscopeError, FormatError
-from drillscope.formats import reader_for
+from drillscope.io.formats import reader_for
 from drillscope_mcap.scan import MAX_CHUNK_BYTES, ChunkRefused, decompress
 
 HERE = Path(__file__).parent
@@ -109,7 +109,7 @@ def bombs(tmp_path_factory):
 _READ_ALL = """
 import json, sys
 from drillscope.errors import DrillscopeError
-from drillscope.formats import reader_for
+from drillscope.io.formats import reader_for
 out = {}
 for name in sys.argv[1:]:
     for policy in ("strict", "lenient"):
@@ -152,7 +152,7 @@ def test_bomb_through_the_cli_exits_2(bombs, capsys):
 
 def test_bomb_in_another_recording_is_refused(bombs, tmp_path):
     # the decoders path (a channel map): mcap's reader would inflate the chunk itself
-    from drillscope.mnemonics import ColumnSpec
+    from drillscope.io.mnemonics import ColumnSpec
 
     cmap = {"surface_speed": ColumnSpec("/drillscope/surface.surface_speed", "rad/s"),
             "surface_torque": ColumnSpec("/drillscope/surface.surface_torque", "N·m")}

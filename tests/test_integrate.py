@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from conftest import after, preset_simulation
-from drillscope.integrate import integrate, integrate_reference
-from drillscope.metrics import crossing_period
-from drillscope.scenario import load_preset
+from drillscope.sim.integrate import integrate, integrate_reference
+from drillscope.detect.metrics import crossing_period
+from drillscope.sim.scenario import load_preset
 
 
 def _period_peak(t, states, t0=30.0):
@@ -87,7 +87,7 @@ def test_friction_rule_is_a_named_choice():
 
 def test_diverging_state_is_a_clear_error():
     from drillscope.errors import ScenarioError
-    from drillscope.integrate import initial_state
+    from drillscope.sim.integrate import initial_state
 
     sc = load_preset("pi")
     with pytest.raises(ScenarioError, match="the integration stopped near t = 0.000 s"):
@@ -122,7 +122,7 @@ def test_runs_from_read_only_install(tmp_path):
     env.update(PYTHONPATH=str(site), HOME=str(blocker / "home"), XDG_CACHE_HOME=str(blocker / "cache"),
                TMPDIR=str(tmp), PYTHONDONTWRITEBYTECODE="1")
     code = (
-        "from drillscope.scenario import load_preset; from drillscope.simulate import simulate;"
+        "from drillscope.sim.scenario import load_preset; from drillscope.sim.simulate import simulate;"
         "from drillscope._numba import cache_dir; import drillscope;"
         "sim = simulate(load_preset('pi').with_(duration=1.0));"
         "print(drillscope.__file__); print(cache_dir()); print(sim.trajectory.states[-1, 7])"

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from drillscope.discretize import STEP_RESOLUTION, discretize, step_classes
-from drillscope.kalman import kalman_filter, rts_smoother, steady_state
-from drillscope.params import PAPER_STRING
-from drillscope.statespace import state_model
+from drillscope.estimation.discretize import STEP_RESOLUTION, discretize, step_classes
+from drillscope.estimation.kalman import kalman_filter, rts_smoother, steady_state
+from drillscope.string.params import PAPER_STRING
+from drillscope.estimation.statespace import state_model
 
 
 def test_zoh_matches_the_integral_definition():

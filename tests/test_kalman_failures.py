@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.discretize import MAX_NORM_STEP, discretize
+from drillscope.estimation.discretize import MAX_NORM_STEP, discretize
 from drillscope.errors import ParameterError
-from drillscope.estimation import estimate
-from drillscope.kalman import steady_state
-from drillscope.log import Channel, Log
-from drillscope.params import PAPER_STRING
-from drillscope.statespace import state_model
+from drillscope.estimation.estimator import estimate
+from drillscope.estimation.kalman import steady_state
+from drillscope.io.log import Channel, Log
+from drillscope.string.params import PAPER_STRING
+from drillscope.estimation.statespace import state_model
 
 
 def _short_string(scale: float):

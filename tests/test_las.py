@@ -14,8 +14,8 @@ import pytest
 
 from corpus import check_broken
 from drillscope.cli import main
-from drillscope.formats import plugins, reader_for, writer_for
-from drillscope.log import Channel, Log
+from drillscope.io.formats import plugins, reader_for, writer_for
+from drillscope.io.log import Channel, Log
 
 BAD = Path(__file__).parent / "data" / "bad_las"
 RPM = 2 * math.pi / 60

@@ -1,4 +1,4 @@
-"""Long logs analysed in chunks (drillscope.longlog) give the whole-log analysis.
+"""Long logs analysed in chunks (drillscope.pipeline.longlog) give the whole-log analysis.
 
 The chunked path must reproduce, on the same file: the quality-control warnings and
 counts, the estimator's counts, every window's label and figures, the events, and the
@@ -16,14 +16,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from conftest import assert_cli_error
-from drillscope import fleet
+from drillscope.pipeline import fleet
 from drillscope.cli import main
-from drillscope.integrate import initial_state, integrate
-from drillscope.log import Channel, Log
+from drillscope.sim.integrate import initial_state, integrate
+from drillscope.io.log import Channel, Log
 from drillscope.report import envelope
 from drillscope.report.results import THIN_BINS, thin_rows
-from drillscope.scenario import load_preset
-from drillscope.strided import Strided, stride_for
+from drillscope.sim.scenario import load_preset
+from drillscope.io.strided import Strided, stride_for
 
 # Estimates of a chunk and of the whole log may differ by the start of the chunk's filter
 # (wide prior, one overlap of 50 filter time constants before the chunk: e^-50 of the start
@@ -185,7 +185,7 @@ def test_edge_cases_equal_the_whole_log(name: str, tmp_path: Path) -> None:
         np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=",".join(cols), comments="",
                    fmt="%.10g")
     else:  # the CSV reader wants a speed column; drillscope's MCAP layout takes the angle alone
-        from drillscope.formats import writer_for
+        from drillscope.io.formats import writer_for
 
         path = tmp_path / f"{name}.mcap"
         writer_for(path).write(Log(time=cols.pop("time [s]"), channels={

@@ -11,8 +11,8 @@ import pytest
 from conftest import assert_cli_error, preset_simulation
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.formats import reader_for, writer_for
-from drillscope.mnemonics import ColumnSpec, parse_map_option
+from drillscope.io.formats import reader_for, writer_for
+from drillscope.io.mnemonics import ColumnSpec, parse_map_option
 
 RPM = 2 * np.pi / 60
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.controllers import OpenLoop
-from drillscope.integrate import integrate, initial_state
-from drillscope.model import COUPLINGS, N_AUX, N_STATE, energy, pack_string, rhs
-from drillscope.params import PAPER_STRING
+from drillscope.sim.controllers import OpenLoop
+from drillscope.sim.integrate import integrate, initial_state
+from drillscope.sim.model import COUPLINGS, N_AUX, N_STATE, energy, pack_string, rhs
+from drillscope.string.params import PAPER_STRING
 
 
 @pytest.mark.parametrize("coupling", COUPLINGS)

@@ -1,4 +1,4 @@
-"""The model-fit check (drillscope.modelfit) on innovations whose answer is known, on the
+"""The model-fit check (drillscope.estimation.fit) on innovations whose answer is known, on the
 sample logs (the model they were simulated with fits) and on the real rig export with the
 paper's string (it does not)."""
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.analysis import analyze, summary
+from drillscope.pipeline.analysis import analyze, summary
 from drillscope.cli import main
-from drillscope.formats import reader_for
-from drillscope.modelfit import FitSums, fit_statistics, model_fit, std_scale
+from drillscope.io.formats import reader_for
+from drillscope.estimation.fit import FitSums, fit_statistics, model_fit, std_scale
 
 ROOT = Path(__file__).resolve().parents[1]
 PDC = ROOT.parent / "shared" / "data" / "pdc" / "SampleData1.csv"

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import assert_cli_error, assert_one_sentence
 from drillscope.errors import ParameterError
-from drillscope.params import PAPER_STRING, dump_string, load_string, string_from_tables
+from drillscope.string.params import PAPER_STRING, dump_string, load_string, string_from_tables
 
 DATA = Path(__file__).parent / "data" / "bad_strings"
 

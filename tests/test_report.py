@@ -19,13 +19,13 @@ import numpy as np
 import pytest
 
 from conftest import assert_one_sentence
-from drillscope.analysis import SCHEMA, analyze, summary, write_outputs
-from drillscope.detect import DetectorSettings
+from drillscope.pipeline.analysis import SCHEMA, analyze, summary, write_outputs
+from drillscope.detect.windows import DetectorSettings
 from drillscope.errors import FormatError
 from drillscope.report import COLOURS, Result, envelope, load_result, render_report, write_report
 from drillscope.report import SCHEMA as REPORT_SCHEMA
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = shutil.which("/usr/bin/chromium") or shutil.which("chromium")
@@ -194,7 +194,7 @@ def test_load_result_errors_are_one_sentence(analysed, tmp_path):
     out = tmp_path / "res"
     write_outputs(a, out)
     doc = json.loads((out / "summary.json").read_text())
-    for text in (json.dumps({**doc, "schema": "drillscope.validation/1"}), json.dumps([1, 2]), '{"schema": '):
+    for text in (json.dumps({**doc, "schema": "drillscope.pipeline.validation/1"}), json.dumps([1, 2]), '{"schema": '):
         (out / "summary.json").write_text(text)
         with pytest.raises(FormatError) as err:
             load_result(out)

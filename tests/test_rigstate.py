@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from conftest import assert_one_sentence
-from drillscope.detect import load_detector_settings
+from drillscope.detect.windows import load_detector_settings
 from drillscope.errors import ParameterError
-from drillscope.fleet import ReadOptions, read_log
-from drillscope.log import Channel, Log
-from drillscope.mnemonics import parse_map_option
-from drillscope.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,
+from drillscope.pipeline.fleet import ReadOptions, read_log
+from drillscope.io.log import Channel, Log
+from drillscope.io.mnemonics import parse_map_option
+from drillscope.detect.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,
                                  load_rig_state_settings)
 
 PDC = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pdc"

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.formats import reader_for
-from drillscope.metrics import crossing_period, swing_index
-from drillscope.mnemonics import parse_map_option
+from drillscope.io.formats import reader_for
+from drillscope.detect.metrics import crossing_period, swing_index
+from drillscope.io.mnemonics import parse_map_option
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 FILES = sorted(p for p in SAMPLES.iterdir() if p.suffix in (".csv", ".mcap"))

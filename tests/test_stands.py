@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.analysis import analyze, summary, write_outputs
-from drillscope.log import Channel, Log
-from drillscope.rigstate import DRILLING
-from drillscope.stands import PSI, mse, to_csv
+from drillscope.pipeline.analysis import analyze, summary, write_outputs
+from drillscope.io.log import Channel, Log
+from drillscope.detect.rigstate import DRILLING
+from drillscope.detect.stands import PSI, mse, to_csv
 
 STANDS = 4
 HOLE0 = 1500.0  # [m] hole depth at the start; the bit starts on bottom
@@ -135,7 +135,7 @@ def test_csv_tables_written(synthetic, tmp_path):
     assert to_csv([], ("stand",)).count("\n") == 1  # a header without rows
     import pyarrow.parquet as pq
 
-    from drillscope.estimation import COLUMNS
+    from drillscope.estimation.estimator import COLUMNS
 
     table = pq.read_table(tmp_path / "out" / "estimates.parquet")
     assert table.column_names == [*COLUMNS, "rig_state", "bit_depth", "hole_depth"]
@@ -144,7 +144,7 @@ def test_csv_tables_written(synthetic, tmp_path):
 
 
 def test_worst_stands_in_the_fleet_entry(synthetic):
-    from drillscope.fleet import worst_stands
+    from drillscope.pipeline.fleet import worst_stands
 
     _, doc, _ = synthetic
     worst = worst_stands(doc["stands"])

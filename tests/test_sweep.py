@@ -14,16 +14,17 @@ import pandas as pd
 import pytest
 
 from conftest import assert_one_sentence
-from drillscope import sweepmap, sweeprun
-from drillscope.detect import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
+from drillscope.pipeline import sweepmap
+from drillscope.pipeline import sweep as sweeprun
+from drillscope.detect.windows import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from drillscope.errors import FormatError, ScenarioError
-from drillscope.integrate import initial_state
-from drillscope.scenario import load_preset
-from drillscope.simulate import simulate
-from drillscope.metrics import classify_bit_speed
-from drillscope.sweep import SweepSpec, load_sweep, point_scenario
-from drillscope.sweepmap import map_figure
-from drillscope.sweeprun import run_sweep, write_sweep
+from drillscope.sim.integrate import initial_state
+from drillscope.sim.scenario import load_preset
+from drillscope.sim.simulate import simulate
+from drillscope.detect.metrics import classify_bit_speed
+from drillscope.sim.sweep import SweepSpec, load_sweep, point_scenario
+from drillscope.pipeline.sweepmap import map_figure
+from drillscope.pipeline.sweep import run_sweep, write_sweep
 
 #: the small map: 150 s runs from rest (as the pi preset), classified over the last 60 s
 SETPOINTS = [5.0, 12.0, 30.0]  # rad/s
@@ -198,7 +199,7 @@ def test_small_map_matches_direct_runs(small_spec, small_serial):
 
 
 def _at_least(level: str, severity: str) -> bool:
-    from drillscope.detect import SEVERITIES
+    from drillscope.detect.windows import SEVERITIES
 
     return SEVERITIES.index(severity) >= SEVERITIES.index(level)
 
@@ -238,16 +239,16 @@ def test_failed_point_is_reported_and_counted(tmp_path):
 
 
 def test_simulation_error_is_a_failed_point(monkeypatch):
-    import drillscope.simulate
+    import drillscope.sim.simulate
 
-    real = drillscope.simulate.simulate
+    real = drillscope.sim.simulate.simulate
 
     def flaky(scenario):
         if scenario.controller.setpoint > 20:
             raise RuntimeError("solver exploded")
         return real(scenario)
 
-    monkeypatch.setattr(drillscope.simulate, "simulate", flaky)
+    monkeypatch.setattr(drillscope.sim.simulate, "simulate", flaky)
     spec = SweepSpec(load_preset("pi").with_(duration=20.0, output_rate=10.0), {"setpoint": [10.0, 25.0]}, skip=5.0)
     result = run_sweep(spec, jobs=1)
     assert list(result.table.status) == ["ok", "failed"] and result.failed == 1
@@ -265,7 +266,7 @@ def test_write_sweep_files(small_serial, tmp_path):
     np.testing.assert_allclose(back.ssi, small_serial.table.ssi)
     assert list(back.severity) == list(small_serial.table.severity)
     doc = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
-    assert doc["schema"] == "drillscope.sweep/1" and doc["points"] == 6 and doc["failed"] == 0
+    assert doc["schema"] == "drillscope.sim.sweep/1" and doc["points"] == 6 and doc["failed"] == 0
     assert [a["name"] for a in doc["axes"]] == ["setpoint", "wob"] and doc["axes"][1]["unit"] == "N"
     assert doc["natural_period_s"] == pytest.approx(13.63, abs=0.01) and len(doc["rows"]) == 6
     assert doc["units"]["period_s"] == "s" and doc["skip_s"] == 90.0

@@ -9,7 +9,7 @@ import pytest
 
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.mnemonics import _vendor_table, match_columns, match_role, vendor_tables
+from drillscope.io.mnemonics import _vendor_table, match_columns, match_role, vendor_tables
 
 VOLVE_NAMES = ["Time", "TORQUE_MAX", "TORQUE_MIN", "TORQUE_AVG", "HKLD_MAX", "HKLD_AVG", "WOB_MIN", "WOB_AVG",
                "BIT_RPM_AVG", "MOTOR_RPM", "SURF_RPM", "Depth", "BITDEP", "FLOWOUTPC", "FLOWOUT", "RigActivityCode"]

@@ -26,19 +26,19 @@ rr = pytest.importorskip("rerun")
 
 from conftest import free_port  # noqa: E402
 from drillscope import viewer  # noqa: E402
-from drillscope.analysis import analyze, summary  # noqa: E402
+from drillscope.pipeline.analysis import analyze, summary  # noqa: E402
 from drillscope.errors import FormatError, ParameterError  # noqa: E402
-from drillscope.log import Channel, Log  # noqa: E402
-from drillscope.qc import find_gaps  # noqa: E402
-from drillscope.scenario import load_preset  # noqa: E402
-from drillscope.simulate import simulate  # noqa: E402
+from drillscope.io.log import Channel, Log  # noqa: E402
+from drillscope.io.qc import find_gaps  # noqa: E402
+from drillscope.sim.scenario import load_preset  # noqa: E402
+from drillscope.sim.simulate import simulate  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def short():  # type: ignore[no-untyped-def]
     """A 40 s, 20 Hz pi simulation, its log, analysis and summary (10 s windows: the default
     of three natural periods would make the whole log one wind-up window, unclassified)."""
-    from drillscope.detect import DetectorSettings
+    from drillscope.detect.windows import DetectorSettings
 
     sim = simulate(load_preset("pi").with_(duration=40.0, output_rate=20.0))
     log = sim.log()
@@ -112,7 +112,7 @@ def _values(batches: list[pa.RecordBatch], series: int) -> tuple[np.ndarray, np.
 # --------------------------------------------------------------------------- save
 
 def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type: ignore[no-untyped-def]
-    """drillscope.longlog sends each chunk's estimates as it goes, then the results: the
+    """drillscope.pipeline.longlog sends each chunk's estimates as it goes, then the results: the
     recording holds every sample of the table once, in order."""
     import json
 
@@ -120,8 +120,8 @@ def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type:
 
     from drillscope.cli import main
 
-    from drillscope.formats import writer_for
-    from drillscope.integrate import initial_state, integrate
+    from drillscope.io.formats import writer_for
+    from drillscope.sim.integrate import initial_state, integrate
 
     sc = load_preset("pi")
     run = integrate(sc.string, sc.controller, 400.0, 20.0, state0=initial_state())

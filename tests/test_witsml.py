@@ -16,7 +16,7 @@ from conftest import assert_cli_error, assert_one_sentence
 from corpus import check_broken
 from drillscope.cli import main
 from drillscope.errors import FormatError
-from drillscope.formats import plugins, reader_for
+from drillscope.io.formats import plugins, reader_for
 from drillscope_witsml.reader import read_witsml
 
 BAD = Path(__file__).parent / "data" / "bad_witsml"

@@ -33,6 +33,8 @@ Modules
     The matplotlib figures, as base64 PNG images.
 ``page``
     The HTML and its style sheet: :func:`render_report`.
+
+Imports: :mod:`drillscope.detect` and the stages below it; never the viewer or the pipeline.
 """
 
 from __future__ import annotations

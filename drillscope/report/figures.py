@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
-from ..detect import LABELS, SEVERITIES
+from ..detect.windows import LABELS, SEVERITIES
 from .decimation import _band, envelope
 from .values import (COLOURS, _DARK_TEXT, _Windows, _colour, _e, _events, _get, _real, _start, _thresholds, _windows,
                      _zone_name)

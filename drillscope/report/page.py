@@ -12,7 +12,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .. import __version__
-from ..detect import LABELS, SEVERITIES
+from ..detect.windows import LABELS, SEVERITIES
 from .figures import (_HALF_IN, _WIDTH_IN, _axis_for, _depth_png, _histogram_png, _img, _overview_png, _period_png,
                       _signals_png, _timeline_png)
 from .results import Result, order_results

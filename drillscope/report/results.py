@@ -18,7 +18,7 @@ from ..errors import FormatError
 from ..tomlio import atomic_write_bytes
 from .values import _start
 
-#: The summary schema this module reads (``drillscope.analysis.SCHEMA``, repeated here so
+#: The summary schema this module reads (``drillscope.pipeline.analysis.SCHEMA``, repeated here so
 #: that reading a report does not import the estimator).
 SCHEMA = "drillscope.summary/1"
 
@@ -133,7 +133,7 @@ def _batches(path: Path):  # type: ignore[no-untyped-def]
         import pyarrow as pa
         import pyarrow.csv as pacsv
 
-        from ..chunks import text_blocks
+        from ..io.chunks import text_blocks
 
         with open(path, "rb") as handle:
             names = pacsv.read_csv(pa.py_buffer(handle.readline())).column_names

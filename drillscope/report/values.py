@@ -16,7 +16,7 @@ from typing import Any, Iterable, Mapping
 
 import numpy as np
 
-from ..detect import SEVERITIES
+from ..detect.windows import SEVERITIES
 
 #: One colour per window label: the severity classes from green to dark red, the labels of
 #: unclassified windows in neutral greys.

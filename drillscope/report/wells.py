@@ -14,9 +14,9 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..detect import SEVERITIES
-from ..rigstate import STATES
-from ..units import si_factor
+from ..detect.windows import SEVERITIES
+from ..detect.rigstate import STATES
+from ..io.units import si_factor
 from .figures import _WIDTH_IN, _Axis, _figure, _img, _label_row, _png, _rects, _style
 from .values import COLOURS, _STICK_SLIP, _clock, _duration, _e, _get, _list, _num, _pct, _real, _start
 

@@ -18,6 +18,9 @@ Modules
     (chunked columns, breaks at gaps).
 ``blueprint``
     The default layout of the viewer.
+
+Imports: :mod:`drillscope.report` (its palette), :mod:`drillscope.detect` and the stages below
+it; never the pipeline.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ Series of one entity share its rows, which keeps a day at 100 Hz (8.64 million s
 under ten seconds to an ``.rrd``: a row costs its time and row id (24 bytes) plus 8 bytes
 per series. Values are float64, rerun's scalar type. A missing sample (NaN) of a
 single-series entity is an empty row, which rerun draws as a break in the line; so is an
-empty row put in the middle of every gap of the log (:attr:`drillscope.log.Log.gaps`).
+empty row put in the middle of every gap of the log (:attr:`drillscope.io.log.Log.gaps`).
 Scalars are sent in chunks of :data:`CHUNK_ROWS` rows with ``rr.send_columns``; styling
 (``rr.SeriesLines`` names, colours, widths, min-max aggregation when zoomed out) is
 logged once, static. Each entity is sent once per recording: logging an analysis of a
@@ -18,11 +18,11 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ..log import TRUTH_PREFIX
+from ..io.log import TRUTH_PREFIX
 from ..report import COLOURS
 from ..report.wells import STATE_COLOURS
 from .blueprint import _blueprint, plot_range
@@ -35,9 +35,21 @@ from .sinks import _Stream, _flush, _stream
 if TYPE_CHECKING:
     import rerun as rr
 
-    from ..analysis import Analysis
-    from ..log import Log
-    from ..simulate import Simulation
+    from ..io.log import Log
+    from ..sim.simulate import Simulation
+
+    from ..estimation.estimator import Estimates
+
+
+class AnalysisLike(Protocol):
+    """What :func:`log_analysis` and :func:`log_rig_states` read of an analysis (a
+    ``drillscope.pipeline.analysis.Analysis``): the log, its estimates and its rig states
+    (``drillscope.detect.rigstate.RigStates`` or None)."""
+
+    log: "Log"
+    estimates: "Estimates"
+    rig: Any
+
 
 #: Rows per chunk of ``rr.send_columns`` (2^16 to 2^18 were fastest in trials on a day at
 #: 100 Hz; 2^20 rows or whole columns took twice as long).
@@ -50,7 +62,7 @@ _PATH_POINTS = 200_000
 # colours 0xRRGGBBAA
 _GREY, _BLUE, _PALE_BLUE, _ORANGE = 0x8C8C8CFF, 0x1F5FBFFF, 0x7FA7E6B4, 0xF28C28FF
 _RED, _PALE_RED, _TRUTH, _CYAN = 0xC0392BFF, 0xE6948CB4, 0x4CD964FF, 0x33BBCCFF  # truth: bright on rerun's dark theme
-#: Window labels (drillscope.detect.LABELS) and their colours.
+#: Window labels (drillscope.detect.windows.LABELS) and their colours.
 LABEL_COLORS = {label: int(colour.lstrip("#"), 16) << 8 | 0xFF for label, colour in COLOURS.items()}
 
 
@@ -200,7 +212,7 @@ def _truth(log: "Log") -> list[_Series]:
 
 # --------------------------------------------------------------------------- analysis
 
-def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: dict[str, Any]) -> None:
+def log_analysis(rec: "rr.RecordingStream | None", analysis: AnalysisLike, doc: dict[str, Any]) -> None:
     """Send an analysis: surface channels, estimates with ±2σ bands, the causal filter's
     bit speed, ground truth (simulated logs), window severities, events and gaps, the
     summary's headline figures, and the default blueprint.
@@ -209,9 +221,10 @@ def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: di
     ----------
     rec : rerun.RecordingStream or None
         From :func:`open_stream` (``None`` does nothing).
-    analysis : drillscope.analysis.Analysis
+    analysis : AnalysisLike
+        A ``drillscope.pipeline.analysis.Analysis``.
     doc : dict
-        ``drillscope.analysis.summary(analysis)``.
+        ``drillscope.pipeline.analysis.summary(analysis)``.
     """
     if rec is None:
         return
@@ -221,15 +234,15 @@ def log_analysis(rec: "rr.RecordingStream | None", analysis: "Analysis", doc: di
     log_results(rec, doc, float(est["time_s"][0]), float(est["time_s"][-1]), log.start_time, log.source)
 
 
-def log_rig_states(rec: "rr.RecordingStream | None", analysis: "Analysis") -> None:
+def log_rig_states(rec: "rr.RecordingStream | None", analysis: AnalysisLike) -> None:
     """Send the rig state of every sample (a state timeline, a change where it changes) and
-    the bit and hole depth, when the analysis has them (drillscope.rigstate)."""
+    the bit and hole depth, when the analysis has them (drillscope.detect.rigstate)."""
     rig = analysis.rig
     if rec is None or rig is None or not rig.available:
         return
     import rerun as rr
 
-    from ..rigstate import STATES
+    from ..detect.rigstate import STATES
 
     stream = _stream(rec)
     t = analysis.log.time
@@ -250,9 +263,9 @@ def log_rig_states(rec: "rr.RecordingStream | None", analysis: "Analysis") -> No
 
 def log_estimates(rec: "rr.RecordingStream | None", log: "Log", est: dict[str, np.ndarray],
                   gaps: Sequence[tuple[float, float]], more: bool = False) -> None:
-    """Send a log's channels and its estimates (columns of drillscope.estimation.COLUMNS, the
+    """Send a log's channels and its estimates (columns of drillscope.estimation.estimator.COLUMNS, the
     same samples), breaking the lines at ``gaps`` [s]; with ``more``, the next piece of a
-    log sent in pieces (drillscope.longlog)."""
+    log sent in pieces (drillscope.pipeline.longlog)."""
     if rec is None:
         return
     stream = _stream(rec)
@@ -385,7 +398,7 @@ def log_simulation(rec: "rr.RecordingStream | None", sim: "Simulation") -> None:
     ----------
     rec : rerun.RecordingStream or None
         From :func:`open_stream` (``None`` does nothing).
-    sim : drillscope.simulate.Simulation
+    sim : drillscope.sim.simulate.Simulation
     """
     if rec is None:
         return

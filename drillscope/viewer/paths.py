@@ -32,7 +32,7 @@ entity                          content
 ``events/stick_slip``           one ``rr.TextLog`` per stick-slip event at its start
 ``events/gaps``                 one ``rr.TextLog`` per gap in the log at its start
 ``rig/state``                   the rig state of each sample as a state timeline
-                                (``rr.StateChange`` where it changes; drillscope.rigstate)
+                                (``rr.StateChange`` where it changes; drillscope.detect.rigstate)
 ``rig/depth``                   two series: bit depth and hole depth [m], when known
 ``collar/wall``                 simulations: the circle of radius ``Rh − R`` [m] where
                                 the collar centre touches the borehole wall (static)
@@ -43,7 +43,7 @@ entity                          content
 
 from __future__ import annotations
 
-from ..log import ROLES, TRUTH_PREFIX
+from ..io.log import ROLES, TRUTH_PREFIX
 
 #: The one timeline: seconds from the log start.
 TIMELINE = "time"

@@ -7,7 +7,7 @@ time, any common delimiter, decimal commas, headerless files through a channel m
 drillscope's layout: one header line of ``role [unit]`` columns, the first being ``time [s]``, then one
 row per sample, comma-separated, numbers in their shortest exact form (a round trip
 returns the same bits). Roles are the canonical ones of
-:data:`drillscope.log.ROLES` and units their SI units; ground truth columns start with
+:data:`drillscope.io.log.ROLES` and units their SI units; ground truth columns start with
 ``truth_``.
 """
 
@@ -16,9 +16,9 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from drillscope.chunks import CHUNK_ROWS, ChunkedLog
-from drillscope.log import Log
-from drillscope.mnemonics import ChannelMap
+from drillscope.io.chunks import CHUNK_ROWS, ChunkedLog
+from drillscope.io.log import Log
+from drillscope.io.mnemonics import ChannelMap
 from drillscope.tomlio import atomic_write_bytes
 
 from .reader import csv_chunks, read_csv_log
@@ -61,6 +61,6 @@ class CsvFormat:
 
     def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                rows: int = CHUNK_ROWS) -> ChunkedLog | None:
-        """The log in pieces of about ``rows`` rows (drillscope.chunks), or ``None`` for a
+        """The log in pieces of about ``rows`` rows (drillscope.io.chunks), or ``None`` for a
         layout only :meth:`read` handles."""
         return csv_chunks(path, channel_map, policy, rows, reader=self.name, version=self.version)

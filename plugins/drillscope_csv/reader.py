@@ -16,12 +16,12 @@ from typing import Iterator
 
 import numpy as np
 
-from drillscope import qc
-from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
+from drillscope.io import qc
+from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, Channel, Log, role_unit
-from drillscope.mnemonics import DEFAULT_UNITS, ChannelMap, match_columns, normalise_name
-from drillscope.units import si_factor
+from drillscope.io.log import ROLES, Channel, Log, role_unit
+from drillscope.io.mnemonics import DEFAULT_UNITS, ChannelMap, match_columns, normalise_name
+from drillscope.io.units import si_factor
 
 __all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
 
@@ -310,7 +310,7 @@ def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, st
 
 def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                  required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
-    """Read a CSV export into a :class:`~drillscope.log.Log` (SI units, quality-controlled).
+    """Read a CSV export into a :class:`~drillscope.io.log.Log` (SI units, quality-controlled).
 
     Parameters
     ----------
@@ -319,7 +319,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     channel_map : dict of role to ColumnSpec, optional
         Explicit columns and units; they take precedence over the mnemonic table.
     policy : str
-        ``strict`` (default) or ``lenient`` (drillscope.qc.POLICIES).
+        ``strict`` (default) or ``lenient`` (drillscope.io.qc.POLICIES).
     required : tuple of str
         Roles that must be found.
 
@@ -435,7 +435,7 @@ def _history(reader: str, version: str, kept: int, rows: int, layout: _Layout, p
 def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                rows: int = CHUNK_ROWS, required: tuple[str, ...] = REQUIRED, reader: str = "csv",
                version: str = "") -> ChunkedLog | None:
-    """:func:`read_csv_log` in pieces of about ``rows`` rows (drillscope.chunks), or
+    """:func:`read_csv_log` in pieces of about ``rows`` rows (drillscope.io.chunks), or
     ``None`` for a layout only the whole-file reader handles: white-space delimiters,
     decimal commas, and time stamps that are not elapsed numbers. Cells must be numbers
     (or empty, or null words pyarrow knows): a text cell is an error here under either

@@ -25,11 +25,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from drillscope import qc
+from drillscope.io import qc
 from drillscope.errors import FormatError
-from drillscope.log import Log
-from drillscope.mnemonics import ChannelMap, ColumnSpec, build_log, normalise_name, resolve_channels
-from drillscope.units import si_factor
+from drillscope.io.log import Log
+from drillscope.io.mnemonics import ChannelMap, ColumnSpec, build_log, normalise_name, resolve_channels
+from drillscope.io.units import si_factor
 
 __all__ = ["DlisFormat", "read_dlis", "REQUIRED"]
 
@@ -95,7 +95,7 @@ def _pick(frames: list[Any], spec: ColumnSpec | None, where: str) -> Any:
 
 def read_dlis(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
               required: Sequence[str] = REQUIRED, reader: str = "dlis", version: str = "") -> Log:
-    """Read one frame of a DLIS file into a :class:`~drillscope.log.Log`.
+    """Read one frame of a DLIS file into a :class:`~drillscope.io.log.Log`.
 
     Parameters
     ----------

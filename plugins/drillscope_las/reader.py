@@ -25,12 +25,12 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from drillscope import qc
+from drillscope.io import qc
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, Log
-from drillscope.mnemonics import ChannelMap, build_log, match_role, resolve_channels
+from drillscope.io.log import ROLES, Log
+from drillscope.io.mnemonics import ChannelMap, build_log, match_role, resolve_channels
 from drillscope.tomlio import atomic_write_bytes
-from drillscope.units import si_factor
+from drillscope.io.units import si_factor
 
 __all__ = ["read_las", "write_las", "is_las", "LasTableWriter", "REQUIRED", "NULL"]
 
@@ -100,7 +100,7 @@ def _numbers(values: np.ndarray, name: str, where: str, policy: str, warnings: l
 def _time_stamps(las: Any, where: str, policy: str) -> tuple[np.ndarray, datetime]:
     """A date-time index (with a ``DATE`` curve when the index is a clock time) as seconds
     after its first stamp, and that stamp; unreadable stamps NaN (dropped and counted by
-    :func:`drillscope.mnemonics.build_log`) under policy lenient."""
+    :func:`drillscope.io.mnemonics.build_log`) under policy lenient."""
     import pandas as pd
 
     stamps = pd.Series(las.curves[0].data, dtype="string").str.strip()
@@ -137,7 +137,7 @@ def _index_kind(las: Any, where: str) -> tuple[str, float]:
 
 def read_las(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
              required: Sequence[str] = REQUIRED, reader: str = "las", version: str = "") -> Log:
-    """Read a LAS file into a :class:`~drillscope.log.Log` (time- or depth-indexed).
+    """Read a LAS file into a :class:`~drillscope.io.log.Log` (time- or depth-indexed).
 
     Parameters
     ----------

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drillscope import qc
-from drillscope.chunks import CHUNK_ROWS, ChunkedLog
+from drillscope.io import qc
+from drillscope.io.chunks import CHUNK_ROWS, ChunkedLog
 from drillscope.errors import FormatError
-from drillscope.log import Log
-from drillscope.mnemonics import ChannelMap
+from drillscope.io.log import Log
+from drillscope.io.mnemonics import ChannelMap
 
 from .generic import read_generic
 from .layout import is_drillscope_layout, layout_chunks, read_layout, read_metadata, write_layout
@@ -61,7 +61,7 @@ class McapFormat:
 
     def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                rows: int = CHUNK_ROWS) -> ChunkedLog | None:
-        """drillscope's layout in pieces of about ``rows`` messages (drillscope.chunks);
+        """drillscope's layout in pieces of about ``rows`` messages (drillscope.io.chunks);
         ``None`` for other recordings (and with a channel map), which :meth:`read` reads."""
         path = Path(path)
         qc.check_policy(policy, str(path))

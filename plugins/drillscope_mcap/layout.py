@@ -14,10 +14,10 @@ from typing import Iterator
 
 import numpy as np
 
-from drillscope import qc
-from drillscope.chunks import CHUNK_ROWS, Chunk, ChunkedLog
+from drillscope.io import qc
+from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog
 from drillscope.errors import FormatError
-from drillscope.log import ROLES, TRUTH_PREFIX, Channel, Log, role_unit
+from drillscope.io.log import ROLES, TRUTH_PREFIX, Channel, Log, role_unit
 from drillscope.tomlio import shared_mode
 
 from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, gather_float64, iter_chunks, scan_messages
@@ -231,7 +231,7 @@ def _truth_on(t_ns: np.ndarray, parts: list[tuple[np.ndarray, np.ndarray]], coun
 
 def _checked_units(units: dict, warnings: list[str]) -> dict[str, str]:
     """The metadata's units that may be believed: drillscope's layout holds every role in
-    its SI unit (:func:`drillscope.log.role_unit`), so another unit for a known role, a unit
+    its SI unit (:func:`drillscope.io.log.role_unit`), so another unit for a known role, a unit
     that is not text, or one of more than 32 characters (or with control characters) for
     another channel is dropped with a warning and the role's SI unit used."""
     out: dict[str, str] = {}
@@ -266,7 +266,7 @@ def _missing_warnings(missing: dict[str, int]) -> list[str]:
 
 def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", version: str = "",
                   rows: int = CHUNK_ROWS) -> ChunkedLog:
-    """:func:`read_layout` in pieces of at least ``rows`` messages (drillscope.chunks). The
+    """:func:`read_layout` in pieces of at least ``rows`` messages (drillscope.io.chunks). The
     messages of each piece are put in time order; pieces must follow each other in time (a
     message older than the piece before it is a backward time step, where the whole-file
     reader sorts it in)."""

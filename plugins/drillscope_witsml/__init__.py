@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drillscope.log import Log
-from drillscope.mnemonics import ChannelMap
+from drillscope.io.log import Log
+from drillscope.io.mnemonics import ChannelMap
 
 from .reader import is_witsml, read_witsml
 

@@ -24,11 +24,11 @@ from xml.etree.ElementTree import ParseError
 
 import numpy as np
 
-from drillscope import qc
+from drillscope.io import qc
 from drillscope.errors import FormatError
-from drillscope.log import Log
-from drillscope.mnemonics import ChannelMap, build_log, resolve_channels
-from drillscope.units import si_factor
+from drillscope.io.log import Log
+from drillscope.io.mnemonics import ChannelMap, build_log, resolve_channels
+from drillscope.io.units import si_factor
 
 __all__ = ["read_witsml", "witsml_files", "is_witsml", "BLOCK_ROWS", "REQUIRED"]
 
@@ -337,7 +337,7 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
                 policy: str = "strict", required: Sequence[str] = REQUIRED, reader: str = "witsml",
                 version: str = "") -> Log:
     """Read a WITSML 1.x log (a file, a folder of chunk files, or a list of files) into a
-    :class:`~drillscope.log.Log`.
+    :class:`~drillscope.io.log.Log`.
 
     Parameters
     ----------

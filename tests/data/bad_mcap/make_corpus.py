@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drillscope.log import Channel, Log
+from drillscope.io.log import Channel, Log
 from drillscope_mcap.layout import write_layout
 
 HERE = Path(__file__).parent

@@ -1,0 +1,9 @@
+"""Detection: stage 4 of the data's path.
+
+Stick-slip windows, severity, periods and events (:mod:`.windows`) and small measurements on
+signals (:mod:`.metrics`).
+
+Imports: :mod:`drillscope.estimation.estimator`, :mod:`drillscope.sim` (for types only where
+needed), :mod:`drillscope.string`, :mod:`drillscope.io` and the root's shared tools; never
+the report, the viewer or the pipeline.
+"""

@@ -1,0 +1,90 @@
+"""Bit and hole depth from the travelling block, as a rig's depth-tracking system keeps them.
+
+While the string hangs off the hook, the bit moves with the block: lowering the block by
+``Δh`` lowers the bit by ``Δh``. While the string sits in the slips the block travels empty
+(up to pick the next stand, down after a connection) and the bit holds its depth. The hole
+depth is the deepest depth the bit has reached while it could be cutting (on bottom with
+circulation, or weight on bit); a bit below the hole depth less ``on_bottom_m`` is on bottom.
+
+:func:`track_depth` runs that bookkeeping sample by sample in one compiled loop (the
+on-bottom test needs the hole depth so far, and the hole deepens only on bottom). A missing
+block sample moves nothing; a gap in the log is bridged by the block's change across it
+when the string hangs on both sides.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._numba import njit
+
+__all__ = ["Depths", "track_depth"]
+
+
+@dataclass
+class Depths:
+    """Depths per sample.
+
+    Attributes
+    ----------
+    bit_depth, hole_depth : ndarray
+        Bit and hole depth [m] (measured depth, from ``start_depth`` at the first sample).
+    on_bottom : ndarray of bool
+        The bit within ``on_bottom_m`` of the hole depth (or below it).
+    """
+
+    bit_depth: np.ndarray
+    hole_depth: np.ndarray
+    on_bottom: np.ndarray
+
+
+@njit
+def _track(block, hanging, cutting, start_bit, start_hole, tol, bit, hole, on):  # type: ignore[no-untyped-def]
+    b = start_bit
+    h = start_hole
+    last = np.nan  # the last finite block height
+    for i in range(block.size):
+        x = block[i]
+        if x == x:
+            if hanging[i] and last == last:
+                b += last - x  # the block goes down: the bit goes down
+            last = x
+        on[i] = b >= h - tol
+        if on[i] and cutting[i] and b > h:
+            h = b
+        bit[i] = b
+        hole[i] = h
+
+
+def track_depth(block_height: np.ndarray, hanging: np.ndarray, cutting: np.ndarray, *, start_depth: float,
+                on_bottom_m: float, start_hole: float | None = None) -> Depths:
+    """Bit and hole depth from the block height.
+
+    Parameters
+    ----------
+    block_height : ndarray
+        Travelling-block height above the rig floor [m] (NaN where missing).
+    hanging : ndarray of bool
+        The string hangs off the hook (not in slips): the bit follows the block.
+    cutting : ndarray of bool
+        Where the bit, if on bottom, deepens the hole (circulating, or weight on bit).
+    start_depth : float
+        Bit depth at the first sample [m].
+    on_bottom_m : float
+        How far above the hole depth the bit still counts as on bottom [m].
+    start_hole : float, optional
+        Hole depth at the first sample [m] (default ``start_depth``: the bit on bottom).
+
+    Returns
+    -------
+    Depths
+    """
+    n = block_height.size
+    bit, hole, on = np.empty(n), np.empty(n), np.empty(n, dtype=np.bool_)
+    _track(np.ascontiguousarray(block_height, dtype=np.float64), np.ascontiguousarray(hanging, dtype=np.bool_),
+           np.ascontiguousarray(cutting, dtype=np.bool_), float(start_depth),
+           float(start_depth if start_hole is None else max(start_hole, start_depth)), float(on_bottom_m),
+           bit, hole, on)
+    return Depths(bit, hole, on)

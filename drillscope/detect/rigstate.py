@@ -1,0 +1,350 @@
+"""Rig states per sample, from the channels a log has.
+
+A sample is in one of :data:`STATES`:
+
+* ``in_slips``: the hook load is below the slips threshold (the hook carries only the
+  block and top drive; the string sits in the slips, as during a connection);
+* otherwise the string hangs off the hook, and with the bit on bottom (within
+  ``on_bottom_m`` of the hole depth, or weight on bit above its threshold) and
+  circulating: ``drilling`` when the rotary turns, ``sliding`` when it does not;
+* off bottom, with the block moving faster than ``trip_speed``: ``reaming`` when rotating,
+  else ``tripping_in`` (block going down) or ``tripping_out`` (going up); with the block
+  still: ``rotating_off_bottom``, ``circulating`` or ``static``;
+* ``unknown`` where the hook load (or a depth channel standing in for it) is missing.
+
+Every threshold is relative to what the log shows, or a documented constant, and each can
+be overridden in the ``[rig_state]`` table of the detector TOML (:class:`RigStateSettings`):
+
+* slips: the hook load splits at ``empty + slips_fraction·(string − empty)``, ``empty``
+  the 5th and ``string`` the 95th percentile of the finite hook load (the block's own
+  weight and the string weight off bottom), with a hysteresis ``slips_band`` wide;
+* circulation: any flow channel (``flow_in``, ``flow_out``, ``pump_strokes``,
+  ``standpipe_pressure``) above ``circulation_fraction`` of its own 95th percentile;
+* rotation: surface speed above ``rotating_speed`` (the detector's 0.5 rad/s, 4.8 rpm);
+* movement: the block speed, a centred difference over ``smoothing_s``, above
+  ``trip_speed``;
+* weight on bit (when the log has ``wob``): above ``wob_fraction`` of its 95th percentile.
+
+Where the log has no ``bit_depth`` and ``hole_depth`` channels, the depths come from the
+block (:mod:`drillscope.detect.blockdepth`), starting at ``start_depth``. A contractor's
+activity-code channel (``rig_activity``, WITS0 codes) is compared sample by sample
+(:func:`agreement`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .blockdepth import Depths, track_depth
+from ..errors import ParameterError
+from ..io.log import Log
+from ..io.strided import median_step
+from ..tomlio import read_toml
+
+__all__ = ["STATES", "DRILLING", "WITS_CODES", "STATE_WITS", "RigStateSettings", "RigStates", "classify_rig_states",
+           "load_rig_state_settings", "agreement", "connections", "runs"]
+
+STATES = ("drilling", "sliding", "reaming", "rotating_off_bottom", "circulating", "in_slips", "tripping_in",
+          "tripping_out", "static", "unknown")
+#: The states in which the bit cuts rock.
+DRILLING = ("drilling", "sliding")
+#: WITS0 rig-activity codes and their meaning (the codes the PDC sample carries).
+WITS_CODES = {2: "drilling", 3: "connection", 4: "reaming", 7: "condition / circulate", 8: "tripping in",
+              9: "tripping out"}
+#: The WITS0 code each state compares with (off-bottom rotation counts as reaming, sliding as drilling;
+#: ``static`` and ``unknown`` have none).
+STATE_WITS = {"drilling": 2, "sliding": 2, "in_slips": 3, "reaming": 4, "rotating_off_bottom": 4,
+              "circulating": 7, "tripping_in": 8, "tripping_out": 9}
+_FLOW_ROLES = ("flow_in", "flow_out", "pump_strokes", "standpipe_pressure")
+
+
+@dataclass(frozen=True)
+class RigStateSettings:
+    """Rig-state thresholds (the ``[rig_state]`` table of the detector TOML).
+
+    Attributes
+    ----------
+    slips_fraction : float
+        Where between the empty-hook and the string weight the slips threshold lies [-].
+    slips_band : float
+        Width of the hysteresis around it, as a share of the same span [-]: the string
+        hangs once the hook load rises above ``slips_fraction + slips_band/2`` and sits in
+        the slips once it falls below ``slips_fraction − slips_band/2`` (a stand picked up
+        in the elevator, or weight on bit, moves the hook load inside the band).
+    circulation_fraction : float
+        Share of a flow channel's 95th percentile above which the well circulates [-].
+    wob_fraction : float
+        Share of the WOB's 95th percentile above which the bit is on bottom [-].
+    rotating_speed : float
+        Surface speed above which the rotary turns [rad/s].
+    trip_speed : float
+        Block speed above which the string moves [m/s].
+    smoothing_s : float
+        Span of the centred difference that gives the block speed [s].
+    on_bottom_m : float
+        Height above the hole depth at which the bit still counts as on bottom [m].
+    min_drilling_s : float
+        Drilling runs shorter than this [s] (the bit tagging bottom during a connection) do
+        not end a connection.
+    bit_diameter : float or None
+        Bit diameter for MSE [m]; ``None`` takes twice the string's borehole radius ``Rh``.
+    """
+
+    slips_fraction: float = 0.2
+    slips_band: float = 0.1
+    circulation_fraction: float = 0.2
+    wob_fraction: float = 0.1
+    rotating_speed: float = 0.5
+    trip_speed: float = 0.02
+    smoothing_s: float = 5.0
+    on_bottom_m: float = 0.3
+    min_drilling_s: float = 60.0
+    bit_diameter: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON."""
+        return asdict(self)
+
+
+def load_rig_state_settings(path: str | Path | None) -> RigStateSettings:
+    """The ``[rig_state]`` table of the detector TOML at ``path`` (defaults where absent)."""
+    settings = RigStateSettings()
+    if path is None:
+        return settings
+    table = read_toml(path, ParameterError).get("rig_state", {})
+    if not isinstance(table, dict):
+        raise ParameterError(f"{path}: rig_state must be a table; write [rig_state] with its keys below.")
+    names = {f.name for f in fields(RigStateSettings)}
+    bad = set(table) - names
+    if bad:
+        raise ParameterError(f"{path}: [rig_state] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(names))}.")
+    values: dict[str, float] = {}
+    for key, value in table.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+            raise ParameterError(f"{path}: rig_state.{key} = {value!r} is impossible; give a positive number.")
+        if key.endswith("_fraction") and value >= 1:
+            raise ParameterError(f"{path}: rig_state.{key} = {value:g} is impossible; give a share between 0 and 1.")
+        values[key] = float(value)
+    return replace(settings, **values)  # type: ignore[arg-type]
+
+
+@dataclass
+class RigStates:
+    """Rig states and depths of one log.
+
+    Attributes
+    ----------
+    codes : ndarray of uint8
+        Per sample, the index into :data:`STATES`.
+    depths : Depths or None
+        Bit and hole depth per sample [m] (None when the log has neither depth channels nor
+        a block height).
+    depth_source : str or None
+        ``"block"`` (tracked from the block height), ``"channels"`` (the log's own) or None.
+    thresholds : dict
+        The thresholds used, in SI units (slips hook load [N], circulation levels, ...).
+    settings : RigStateSettings
+    available : bool
+        Whether the log has the channels for rig states at all (hook load or depths); when
+        it has not, every sample is ``unknown``.
+    min_drilling_samples : int
+        ``min_drilling_s`` in samples (:func:`connections`).
+    wob : ndarray or None
+        Weight on bit [N] on bottom, NaN elsewhere: the log's ``wob``, else the hook load's
+        drop below its last off-bottom value while the string hung (the driller's zeroing of
+        the weight indicator off bottom); None without either.
+    """
+
+    codes: np.ndarray
+    depths: Depths | None
+    depth_source: str | None
+    thresholds: dict[str, float]
+    settings: RigStateSettings
+    available: bool
+
+    def names(self) -> np.ndarray:
+        """The state name of each sample."""
+        return np.asarray(STATES, dtype=object)[self.codes]
+
+    min_drilling_samples: int = 1
+    wob: np.ndarray | None = None
+
+    def connections(self) -> np.ndarray:
+        """The connections (:func:`connections`) as ``(start, stop)`` sample indices."""
+        return connections(self.mask(DRILLING), self.mask(("in_slips",)), self.min_drilling_samples)
+
+    def mask(self, states: tuple[str, ...] | list[str]) -> np.ndarray:
+        """Samples in any of ``states``."""
+        return np.isin(self.codes, [STATES.index(s) for s in states])
+
+
+def _level(x: np.ndarray, fraction: float) -> float:
+    """``fraction`` of the 95th percentile of the finite values of ``x`` (NaN when none)."""
+    ok = x[np.isfinite(x)]
+    return float(fraction * np.percentile(ok, 95)) if ok.size else float("nan")
+
+
+def _speed(t: np.ndarray, x: np.ndarray, span: float) -> np.ndarray:
+    """Centred difference of ``x`` over about ``span`` [s] (missing samples take the last finite
+    value; NaN before the first)."""
+    n = x.size
+    if n < 2:
+        return np.zeros(n)
+    ok = np.isfinite(x)
+    idx = np.where(ok, np.arange(n), 0)
+    np.maximum.accumulate(idx, out=idx)
+    filled = np.where(ok[idx], x[idx], np.nan)
+    k = max(1, int(round(span / 2 / median_step(t))))
+    lo, hi = np.maximum(np.arange(n) - k, 0), np.minimum(np.arange(n) + k, n - 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return (filled[hi] - filled[lo]) / (t[hi] - t[lo])
+
+
+def _forward_fill(mask: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """``mask`` with each unknown sample taking the last known one (False before any)."""
+    idx = np.where(known, np.arange(mask.size), -1)
+    np.maximum.accumulate(idx, out=idx)
+    return np.where(idx >= 0, mask[np.maximum(idx, 0)], False)
+
+
+def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
+                        start_depth: float | None = None) -> RigStates:
+    """Rig state and depth of every sample of ``log``.
+
+    Parameters
+    ----------
+    log : Log
+    settings : RigStateSettings, optional
+    start_depth : float, optional
+        Bit depth at the first sample [m] for depths tracked from the block (default 0: the
+        depths are then measured from where the bit was at the first sample).
+    """
+    s = settings or RigStateSettings()
+    n, t = len(log), log.time
+    nan = np.full(n, np.nan)
+    has_depths = "bit_depth" in log and "hole_depth" in log
+    thresholds: dict[str, float] = {}
+    if "hook_load" not in log and not has_depths:
+        return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds, s, False)
+    with np.errstate(invalid="ignore"):
+        rotating = np.abs(log["surface_speed"]) > s.rotating_speed if "surface_speed" in log else np.zeros(n, bool)
+        circulating = np.zeros(n, bool)
+        for role in _FLOW_ROLES:
+            if role in log:
+                level = _level(log[role], s.circulation_fraction)
+                thresholds[f"{role}_circulating"] = level
+                circulating |= log[role] > level
+        wob_on = np.zeros(n, bool)
+        if "wob" in log:
+            thresholds["wob_on_bottom"] = _level(log["wob"], s.wob_fraction)
+            wob_on = log["wob"] > thresholds["wob_on_bottom"]
+        block = log["block_height"] if "block_height" in log else nan
+        if "hook_load" in log:
+            hook = log["hook_load"]
+            known = np.isfinite(hook)
+            empty, string = (np.percentile(hook[known], [5, 95]) if known.any() else (np.nan, np.nan))
+            span = string - empty
+            thresholds.update(empty_hook_load=float(empty), string_weight=float(string),
+                              slips_hook_load=float(empty + s.slips_fraction * span),
+                              hanging_on=float(empty + (s.slips_fraction + s.slips_band / 2) * span),
+                              hanging_off=float(empty + (s.slips_fraction - s.slips_band / 2) * span))
+            # a Schmitt trigger: the string hangs from above hanging_on until below hanging_off
+            decided = (hook >= thresholds["hanging_on"]) | (hook < thresholds["hanging_off"])
+            hanging = _forward_fill(hook >= thresholds["hanging_on"], decided)
+        else:  # depth channels only: the string counts as hanging throughout
+            known, hanging = np.ones(n, bool), np.ones(n, bool)
+        cutting = circulating | wob_on
+        if has_depths:
+            bit, hole = log["bit_depth"], log["hole_depth"]
+            depths = Depths(bit, hole, bit >= hole - s.on_bottom_m)
+            source = "channels"
+            speed = _speed(t, block, s.smoothing_s) if "block_height" in log else -_speed(t, bit, s.smoothing_s)
+        elif "block_height" in log:
+            depths = track_depth(block, hanging, cutting, start_depth=start_depth or 0.0,
+                                 on_bottom_m=s.on_bottom_m)
+            source = "block"
+            speed = _speed(t, block, s.smoothing_s)
+        else:
+            depths, source, speed = None, None, nan
+        on_bottom = (depths.on_bottom if depths is not None else np.zeros(n, bool)) | wob_on
+        moving = np.abs(speed) > s.trip_speed
+    code = np.full(n, STATES.index("static"), dtype=np.uint8)
+    off = ~(on_bottom & cutting)
+    rules = [  # later rules win
+        (off & ~moving & circulating, "circulating"),
+        (off & ~moving & rotating, "rotating_off_bottom"),
+        (off & moving & (speed < 0), "tripping_in"),
+        (off & moving & (speed > 0), "tripping_out"),
+        (off & moving & rotating, "reaming"),
+        (~off & ~rotating, "sliding"),
+        (~off & rotating, "drilling"),
+        (~hanging, "in_slips"),
+        (~known, "unknown"),
+    ]
+    for where, name in rules:
+        code[where] = STATES.index(name)
+    drilling = np.isin(code, [STATES.index(x) for x in DRILLING])
+    if "wob" in log:
+        wob = np.where(drilling, log["wob"], np.nan)
+    elif "hook_load" in log:
+        off_bottom = np.isin(code, [STATES.index(x) for x in ("reaming", "rotating_off_bottom", "circulating",
+                                                              "tripping_in", "tripping_out", "static")])
+        idx = np.where(off_bottom & known, np.arange(n), -1)
+        np.maximum.accumulate(idx, out=idx)
+        with np.errstate(invalid="ignore"):
+            wob = np.where(drilling & (idx >= 0), np.maximum(log["hook_load"][np.maximum(idx, 0)] - log["hook_load"], 0.0),
+                           np.nan)
+    else:
+        wob = None
+    return RigStates(code, depths, source, thresholds, s, True,
+                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob)
+
+
+def runs(mask: np.ndarray) -> np.ndarray:
+    """``(start, stop)`` sample indices of the runs of True in ``mask``, as an ``(k, 2)`` array."""
+    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return np.column_stack((np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def connections(drilling: np.ndarray, slips: np.ndarray, min_samples: int = 1) -> np.ndarray:
+    """Connections: each stretch between two drilling runs (of at least ``min_samples``
+    samples; shorter ones are part of the stretch) in which the string sat in the slips, as
+    ``(start, stop)`` sample indices of the stretch (an ``(k, 2)`` array)."""
+    r = runs(drilling)
+    r = r[r[:, 1] - r[:, 0] >= min_samples]
+    if len(r) < 2:
+        return np.empty((0, 2), dtype=np.int64)
+    between = np.column_stack((r[:-1, 1], r[1:, 0]))
+    count = np.concatenate(([0], np.cumsum(slips)))
+    return between[count[between[:, 1]] - count[between[:, 0]] > 0]
+
+
+def agreement(states: RigStates, activity: np.ndarray) -> dict[str, Any]:
+    """Compare the states with a contractor's WITS0 activity codes, sample by sample.
+
+    Only samples whose code is one of :data:`WITS_CODES` count (``0``, undefined, and other
+    codes are left out). Returns ``labelled`` (their number), ``agreement`` (the share where
+    the state's code, :data:`STATE_WITS`, is the contractor's), ``per_code`` (that share per
+    code, with the count) and the connections each side counts (:func:`connections`).
+    """
+    mapped = np.array([STATE_WITS.get(name, -1) for name in STATES])[states.codes]
+    with np.errstate(invalid="ignore"):
+        code = np.where(np.isfinite(activity), activity, -1).astype(np.int64)
+    labelled = np.isin(code, list(WITS_CODES))
+    per_code = {}
+    for c, meaning in WITS_CODES.items():
+        m = code == c
+        if m.any():
+            per_code[str(c)] = {"meaning": meaning, "samples": int(m.sum()), "agreement": float(np.mean(mapped[m] == c))}
+    n = int(labelled.sum())
+    return {
+        "labelled": n,
+        "agreement": float(np.mean(mapped[labelled] == code[labelled])) if n else None,
+        "per_code": per_code,
+        "connections": len(states.connections()),
+        "connections_activity": len(connections(code == 2, code == 3, states.min_drilling_samples)),
+    }

@@ -1,0 +1,274 @@
+"""Results per stand and per depth interval, and stick-slip over chosen rig states.
+
+A *stand* is the drilling between two connections (:meth:`RigStates.connections`): the log is
+cut at every connection, and each piece that holds drilling samples (``drilling`` or
+``sliding``) is one stand, from its first to its last drilling sample. A depth *interval* is
+one ``depth_step`` of bit depth, over the drilling samples whose bit depth lies in it.
+
+Each carries the time and depth it spans, its drilling time (the sum of its drilling
+samples' steps, so that the stands add up to the log's drilling time), the share of that
+time in each detector label (a sample takes its window's label), the median and 90th
+percentile SSI and the median period of the drilling windows whose middle lies in it (a
+window's state is the state most of its samples are in), the means of surface speed, WOB
+and surface torque over its rotary drilling samples (``drilling``; sliding turns the bit by a
+mud motor, whose torque the surface does not see), the WOB over all its drilling samples, the
+rate of penetration (the ``rop``
+channel's mean, else the depth drilled over the drilling time) and the mechanical specific
+energy after Teale (1965):
+
+    MSE = WOB / A + ω · T / (A · ROP)    [Pa]
+
+with ``A`` the bit area [m²], ``ω`` the rotary speed [rad/s], ``T`` the torque [N·m] and
+ROP in [m/s] (the means over the rotary drilling samples, ``ω·T`` averaged as a product;
+WOB from :attr:`RigStates.wob`, ROP the ``rop`` channel's mean over them, else the hole
+they deepened over their time). A stand or interval without rotary drilling has none.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+from .windows import LABELS, SEVERITIES, severity_of
+from ..io.log import Log
+from .rigstate import DRILLING, STATES, RigStates
+from ..io.units import si_factor
+
+__all__ = ["mse", "PSI", "sample_steps", "window_states", "stands", "intervals", "state_statistics", "to_csv", "FIELDS"]
+
+#: One pound-force per square inch [Pa].
+PSI = si_factor("psi", "Pa", "MSE")
+
+
+def mse(wob: float, omega: float, torque: float, rop: float, bit_diameter: float, omega_torque: float | None = None) -> float:
+    """Mechanical specific energy after Teale [Pa].
+
+    Parameters
+    ----------
+    wob : float
+        Weight on bit [N] (NaN: the thrust term is left out).
+    omega, torque : float
+        Rotary speed [rad/s] and torque [N·m].
+    rop : float
+        Rate of penetration [m/s].
+    bit_diameter : float
+        [m].
+    omega_torque : float, optional
+        The mean of ``ω·T`` [W] when known (else ``omega · torque``).
+    """
+    area = math.pi * bit_diameter ** 2 / 4
+    power = omega * torque if omega_torque is None else omega_torque
+    thrust = wob / area if math.isfinite(wob) else 0.0
+    if not (rop > 0 and math.isfinite(power)):
+        return math.nan
+    return thrust + power / (area * rop)
+
+
+def sample_steps(t: np.ndarray, gaps: Sequence[tuple[float, float]] = ()) -> np.ndarray:
+    """The time each sample stands for [s]: the step to the next one (the median step for the
+    last one, and for a step across a gap)."""
+    if t.size < 2:
+        return np.ones(t.size)
+    dt = np.diff(t)
+    step = float(np.median(dt))
+    out = np.append(dt, step)
+    for a, b in gaps:
+        out[(t >= a) & (t < b)] = step
+    return out
+
+
+def window_states(t: np.ndarray, codes: np.ndarray, windows: list[dict[str, Any]], surface_speed: np.ndarray | None,
+                  wob: np.ndarray | None) -> list[dict[str, Any]]:
+    """Per window: ``rig_state``, the state most of its samples are in; ``drilling_share``,
+    the share of its samples in drilling states; ``surface_speed_mean`` [rad/s] and
+    ``wob_mean`` [N] over those drilling samples (None without)."""
+    out = []
+    drilling = np.isin(codes, [STATES.index(s) for s in DRILLING])
+    for lo, hi in np.searchsorted(t, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
+        part = codes[lo:hi]
+        m = drilling[lo:hi]
+        speed = _mean(np.abs(surface_speed[lo:hi]), m) if surface_speed is not None and m.any() else math.nan
+        weight = _mean(wob[lo:hi], m) if wob is not None and m.any() else math.nan
+        out.append({
+            "rig_state": STATES[int(np.bincount(part, minlength=len(STATES)).argmax())] if part.size else "unknown",
+            "drilling_share": float(m.mean()) if part.size else 0.0,
+            "surface_speed_mean": speed if math.isfinite(speed) else None,
+            "wob_mean": weight if math.isfinite(weight) else None,
+        })
+    return out
+
+
+def _labels(t: np.ndarray, windows: list[dict[str, Any]]) -> np.ndarray:
+    """Per sample, the index into :data:`LABELS` of its window's label."""
+    idx = np.searchsorted([w["t_start"] for w in windows], t, side="right") - 1
+    labels = np.array([LABELS.index(w["severity"]) for w in windows], dtype=np.int64)
+    return labels[np.clip(idx, 0, len(windows) - 1)]
+
+
+def _mean(x: np.ndarray | None, m: np.ndarray) -> float:
+    if x is None:
+        return math.nan
+    v = x[m]
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else math.nan
+
+
+class _Context:
+    """What every stand and interval is computed from."""
+
+    def __init__(self, log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diameter: float) -> None:
+        self.t = log.time
+        self.dt = sample_steps(log.time, log.gaps)
+        self.drilling = rig.mask(DRILLING)
+        self.rotary = rig.mask(("drilling",))
+        self.connection = np.zeros(log.time.size, dtype=bool)
+        for a, b in rig.connections():
+            self.connection[a:b] = True
+        self.labels = _labels(log.time, windows) if windows else np.full(log.time.size, LABELS.index("gap"))
+        self.windows = windows
+        self.wmid = np.array([(w["t_start"] + w["t_end"]) / 2 for w in windows])
+        self.wdrill = np.array([w.get("rig_state") in DRILLING for w in windows], dtype=bool)
+        self.speed = np.abs(log["surface_speed"]) if "surface_speed" in log else None
+        self.torque = np.abs(log["surface_torque"]) if "surface_torque" in log else None
+        self.wob = rig.wob
+        self.rop = log["rop"] if "rop" in log else None
+        self.bit = rig.depths.bit_depth if rig.depths is not None else None
+        self.hole = rig.depths.hole_depth if rig.depths is not None else None
+        # the hole each sample deepens by [m]
+        self.gain = np.diff(self.hole, prepend=self.hole[:1]) if self.hole is not None else None
+        self.bit_diameter = bit_diameter
+
+    def entry(self, m: np.ndarray, depth_start: float, depth_end: float, drilled: float) -> dict[str, Any]:
+        """The figures over the drilling samples ``m`` (its time span from those outside
+        connections, when there are such)."""
+        idx = np.flatnonzero(m & ~self.connection)
+        idx = idx if idx.size else np.flatnonzero(m)
+        t0, t1 = float(self.t[idx[0]]), float(self.t[idx[-1]] + self.dt[idx[-1]])
+        drilling_s = float(self.dt[m].sum())
+        share = np.bincount(self.labels[m], weights=self.dt[m], minlength=len(LABELS)) / drilling_s
+        inside = self.wdrill & (self.wmid >= t0) & (self.wmid < t1)
+        ssi = [self.windows[i]["ssi"] for i in np.flatnonzero(inside) if self.windows[i]["ssi"] is not None]
+        periods = [self.windows[i]["period_s"] for i in np.flatnonzero(inside) if self.windows[i]["period_s"] is not None]
+        rop = _mean(self.rop, m)
+        if not math.isfinite(rop):
+            rop = drilled / drilling_s if drilling_s > 0 and math.isfinite(drilled) else math.nan
+        r = m & self.rotary
+        omega, torque, wob = _mean(self.speed, r), _mean(self.torque, r), _mean(self.wob, m)
+        power = _mean(self.speed * self.torque, r) if self.speed is not None and self.torque is not None else math.nan
+        rotary_s = float(self.dt[r].sum())
+        rotary_rop = _mean(self.rop, r)
+        if not math.isfinite(rotary_rop) and self.gain is not None and rotary_s > 0:
+            rotary_rop = float(self.gain[r].sum()) / rotary_s
+        energy = mse(_mean(self.wob, r), omega, torque, rotary_rop, self.bit_diameter, power)
+        return {
+            "t_start": t0, "t_end": t1, "depth_start_m": depth_start, "depth_end_m": depth_end, "drilled_m": drilled,
+            "duration_s": t1 - t0, "drilling_s": drilling_s, "sliding_s": float(self.dt[m & ~self.rotary].sum()),
+            "share": {label: float(s) for label, s in zip(LABELS, share)},
+            "ssi_median": float(np.median(ssi)) if ssi else None,
+            "ssi_p90": float(np.percentile(ssi, 90)) if ssi else None,
+            "period_s": float(np.median(periods)) if periods else None,
+            "windows": len(ssi),
+            "surface_speed_mean": omega, "rpm_mean": omega * 30 / math.pi,
+            "wob_mean": wob, "surface_torque_mean": torque, "rop_mean": rop, "rop_m_per_h": rop * 3600,
+            "rotary_rop": rotary_rop,
+            "mse_pa": energy, "mse_ksi": energy / PSI / 1000,
+        }
+
+
+def stands(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diameter: float) -> list[dict[str, Any]]:
+    """One entry per stand (module docstring), in time order; keys as in docs/formats.md."""
+    ctx = _Context(log, rig, windows, bit_diameter)
+    # cut at each connection's start: drilling blips inside a connection go with the next stand
+    cuts = [0, *(int(a) for a, _ in rig.connections()), len(log)]
+    out = []
+    for lo, hi in zip(cuts[:-1], cuts[1:]):
+        m = np.zeros(len(log), dtype=bool)
+        m[lo:hi] = ctx.drilling[lo:hi]
+        if not m.any():
+            continue
+        idx = np.flatnonzero(m)
+        if ctx.hole is None:
+            d0 = d1 = drilled = math.nan
+        else:  # the hole depth before the first drilling sample deepened it, and after the last
+            d0, d1 = float(ctx.hole[idx[0]] - ctx.gain[idx[0]]), float(ctx.hole[idx[-1]])
+            drilled = float(ctx.gain[m].sum())
+        out.append({"stand": len(out) + 1, **ctx.entry(m, d0, d1, drilled)})
+    return out
+
+
+def intervals(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diameter: float,
+              depth_step: float) -> list[dict[str, Any]]:
+    """One entry per ``depth_step`` [m] of bit depth with drilling in it, shallowest first."""
+    ctx = _Context(log, rig, windows, bit_diameter)
+    if ctx.bit is None or not ctx.drilling.any():
+        return []
+    with np.errstate(invalid="ignore"):
+        cell = np.floor(ctx.bit / depth_step)
+    out = []
+    for k in np.unique(cell[ctx.drilling & np.isfinite(cell)]):
+        m = ctx.drilling & (cell == k)
+        out.append({"depth_from_m": float(k * depth_step), "depth_to_m": float((k + 1) * depth_step),
+                    **ctx.entry(m, float(k * depth_step), float((k + 1) * depth_step), float(ctx.gain[m].sum()))})
+    return out
+
+
+def state_statistics(windows: list[dict[str, Any]], states: Sequence[str], thresholds: Sequence[float],
+                     events: list[dict[str, Any]]) -> dict[str, Any]:
+    """Severity over the classified windows whose ``rig_state`` is one of ``states``: the
+    median SSI and its class, the worst class, the time share per label (of those windows'
+    time), the median period and stick fraction (time-weighted), and the detector's events
+    that lie wholly in such windows."""
+    chosen = [w for w in windows if w.get("rig_state") in states]
+    classified = [w for w in chosen if w["severity"] in SEVERITIES]
+    total = sum(w["t_end"] - w["t_start"] for w in chosen)
+    share = {label: 0.0 for label in LABELS}
+    for w in chosen:
+        share[w["severity"]] += (w["t_end"] - w["t_start"]) / total
+    spans = [(w["t_start"], w["t_end"]) for w in chosen]
+    inside = [e for e in events if sum(max(0.0, min(b, e["t_end"]) - max(a, e["t_start"])) for a, b in spans)
+              >= 0.999 * (e["t_end"] - e["t_start"])]
+    if not classified:
+        return {"states": list(states), "windows": len(chosen), "time_s": total, "severity": None, "worst": None,
+                "ssi": None, "period_s": None, "stick_fraction": None, "severity_fraction": share, "events": inside}
+    ssi = float(np.median([w["ssi"] for w in classified]))
+    lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
+    periods = [w["period_s"] for w in classified if w["severity"] != "none" and w["period_s"] is not None]
+    return {
+        "states": list(states), "windows": len(chosen), "time_s": total,
+        "severity": severity_of(ssi, tuple(thresholds)),
+        "worst": max((w["severity"] for w in classified), key=SEVERITIES.index), "ssi": ssi,
+        "period_s": float(np.median(periods)) if periods else None,
+        "stick_fraction": float(np.sum(lengths * [w["stick_fraction"] for w in classified]) / lengths.sum()),
+        "severity_fraction": share, "events": inside,
+    }
+
+
+#: The columns of stands.csv after ``stand`` (intervals.csv: after ``depth_from_m``, ``depth_to_m``),
+#: before the ``share_<label>`` ones.
+FIELDS = ("t_start", "t_end", "depth_start_m", "depth_end_m", "drilled_m", "duration_s", "drilling_s", "sliding_s",
+          "ssi_median",
+          "ssi_p90", "period_s", "windows", "surface_speed_mean", "rpm_mean", "wob_mean", "surface_torque_mean",
+          "rop_mean", "rop_m_per_h", "rotary_rop", "mse_pa", "mse_ksi")
+
+
+def to_csv(rows: list[dict[str, Any]], first: Sequence[str]) -> str:
+    """Rows of :func:`stands` (``first`` = ``("stand",)``) or :func:`intervals` (``first`` =
+    ``("depth_from_m", "depth_to_m")``) as CSV text: the ``share`` entries become
+    ``share_<label>`` columns, missing values are empty; a header even without rows."""
+    fields = [*first, *FIELDS, *(f"share_{label}" for label in LABELS)]
+    flat = []
+    for row in rows:
+        r = {k: v for k, v in row.items() if k != "share"}
+        r.update({f"share_{k}": v for k, v in row.get("share", {}).items()})
+        flat.append(r)
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    for r in flat:
+        writer.writerow({k: "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v
+                         for k, v in r.items()})
+    return out.getvalue()

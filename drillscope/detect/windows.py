@@ -1,0 +1,705 @@
+"""Stick-slip detection: severity, period and events, window by window.
+
+Scale-free (docs/model.md, 13): every length and speed follows the log's sampling, the
+string's first natural period and the surface speed, unless the detector file sets an
+absolute one. The log is cut into consecutive windows of equal length (the last one takes
+the remainder). The default length is :attr:`DetectorSettings.periods` (three) stick-slip
+periods as computed, the period being the median over provisional windows of
+:data:`PROVISIONAL_PERIODS` natural periods that mostly rotate, are settled and past the
+wind-up, and swing at least as much as ``mild`` (or the string's first natural period when
+none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Not classified, but labelled:
+
+* ``gap``: the window overlaps a gap longer than the estimator's restart limit, or its gaps
+  add up to more than a tenth of it (shorter gaps are predicted through);
+* ``stopped``: the rotary is not turning (below ``rotating_share`` of the log's 90th
+  percentile of surface speed) for more than a tenth of it (missing samples do not count);
+* ``windup``: more than half of it lies after rotation starts and before the bit first
+  turns faster than :data:`BREAK_FREE_SHARE` of the surface speed (such samples are left
+  out of every window's statistics);
+* ``unsettled``: more than half its samples have an estimated bit-speed standard deviation
+  above twice the estimator's steady-state one (its start-up at the log start and after
+  restarts, and stretches without measurements; such samples are left out of every
+  window's statistics);
+* ``unresolved``: the log's step is longer than a :data:`RESOLVE_SAMPLES`-th of the first
+  natural period; the window keeps only its surface-only figures.
+
+Every other window gets, from bit speed (estimated or measured):
+
+* the swing index ``SSI = (max − min) / (2·mean)`` and its class: ``none`` < 0.2 ≤
+  ``mild`` < 0.5 ≤ ``moderate`` < 1.0 ≤ ``severe`` < 1.5 ≤ ``critical`` (thresholds
+  configurable);
+* the stick fraction (share of time below ``stick_share`` of the window's mean surface
+  speed, or ``stick_speed``), bit-speed minimum, mean and maximum, and the ratio of the
+  maximum to the mean surface speed;
+* the period from bit speed (``None`` for class ``none``) and, independently, from surface
+  torque (the first autocorrelation peak within :func:`period_lags` within 85 % of the
+  highest, refined by a parabola; ``None`` when the peak correlation is below 0.3: no
+  oscillation);
+* the surface-only indices of rig practice, each the median over the :func:`short_window`
+  (3 s) blocks (counted from the log start) inside the window: ``(Tmax − Tmin)/Tmean`` of
+  surface torque and ``(RPMmax − RPMmin)/RPMmean`` of surface speed.
+
+The overall severity is the class of the time-weighted median SSI of the classified
+windows. Events: runs of at least ``event_windows`` (two) consecutive windows classed
+above ``mild``, each with start, end, worst class and period (median of its windows).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..string.params import PAPER_STRING, DrillString
+from ..io.strided import median_step
+from ..tomlio import read_toml
+
+__all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
+           "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
+           "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
+           "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median"]
+
+SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
+#: Every window label: a severity class, or why the window is not classified.
+LABELS = (*SEVERITIES, "stopped", "gap", "unsettled", "windup", "unresolved")
+#: Samples whose bit-speed standard deviation exceeds this multiple of the estimator's
+#: steady-state one are "unsettled" (its start-up, at the log start and after restarts,
+#: and stretches predicted without measurements).
+UNSETTLED_STD = 2.0
+#: The period search runs from this many sample steps (or a quarter of the natural period,
+#: whichever is longer) ...
+PERIOD_MIN_SAMPLES = 4
+PERIOD_MIN_NATURAL = 0.25
+#: ... to this many natural periods (or half the samples' span, whichever is shorter).
+PERIOD_MAX_NATURAL = 12.0
+#: The period search's grid is at most this fraction of its shortest period (finer
+#: samples are kept as they are; the parabola refines below it).
+PERIOD_GRID = 1.0 / 30.0
+#: A log whose first natural period spans fewer sample steps than this cannot show the
+#: string's oscillation: its windows are ``unresolved``.
+RESOLVE_SAMPLES = 4.0
+#: Defaults of the speed-relative thresholds (documented in :class:`DetectorSettings`).
+STICK_SHARE = 0.1
+ROTATING_SHARE = 0.05
+ROTATING_PERCENTILE = 90.0
+#: The bit breaks free (ends a wind-up) once its speed exceeds this share of the surface speed.
+BREAK_FREE_SHARE = 0.5
+#: Rig practice's surface-index block [s], and the fewest samples such a block must hold.
+SHORT_WINDOW = 3.0
+SHORT_SAMPLES = 3
+_MIN_CORRELATION = 0.3
+_PEAK_SHARE = 0.85
+
+
+@dataclass(frozen=True)
+class DetectorSettings:
+    """Detector options (TOML tables ``[severity]`` and ``[detector]``).
+
+    Attributes
+    ----------
+    thresholds : tuple of 4 float
+        SSI lower bounds of ``mild``, ``moderate``, ``severe``, ``critical`` [-].
+    window_s : float or None
+        Window length [s]; ``None`` chooses ``periods`` stick-slip periods.
+    periods : float
+        Periods per window when the length is chosen.
+    stick_speed : float or None
+        Bit speed below which the bit counts as stuck [rad/s]; ``None``: ``stick_share``
+        of the window's mean surface speed.
+    stick_share : float
+        Share of the window's mean surface speed below which the bit is stuck [-].
+    short_window_s : float or None
+        Sub-window of the surface-only indices [s]; ``None``: rig practice's 3 s, or
+        three sample steps where that is longer.
+    event_windows : int
+        Consecutive windows above ``mild`` that make an event.
+    rotating_speed : float or None
+        Surface speed below which the rotary counts as stopped [rad/s]; ``None``:
+        ``rotating_share`` of the log's 90th percentile of the surface speed's magnitude.
+    rotating_share : float
+        Share of that percentile below which the rotary counts as stopped [-].
+    """
+
+    thresholds: tuple[float, float, float, float] = (0.2, 0.5, 1.0, 1.5)
+    window_s: float | None = None
+    periods: float = 3.0
+    stick_speed: float | None = None
+    stick_share: float = STICK_SHARE
+    short_window_s: float | None = None
+    event_windows: int = 2
+    rotating_speed: float | None = None
+    rotating_share: float = ROTATING_SHARE
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON."""
+        d = asdict(self)
+        d["thresholds"] = dict(zip(SEVERITIES[1:], self.thresholds))
+        return d
+
+
+def load_detector_settings(path: str | Path | None) -> DetectorSettings:
+    """Read detector settings from TOML; ``None`` gives the defaults.
+
+    ``[severity]`` takes ``mild``, ``moderate``, ``severe``, ``critical`` (SSI thresholds,
+    increasing); ``[detector]`` takes the other fields of :class:`DetectorSettings`.
+    """
+    settings = DetectorSettings()
+    if path is None:
+        return settings
+    doc = read_toml(path, ParameterError)
+    unknown = set(doc) - {"severity", "detector", "rig_state"}  # [rig_state]: drillscope.detect.rigstate
+    if unknown:
+        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity], [detector] and [rig_state].")
+    sev = doc.get("severity", {})
+    bad = set(sev) - set(SEVERITIES[1:])
+    if bad:
+        raise ParameterError(f"{path}: [severity] has unknown key {sorted(bad)[0]!r}; use mild, moderate, severe, critical.")
+    thresholds = tuple(_number(path, f"severity.{k}", sev.get(k, d)) for k, d in zip(SEVERITIES[1:], settings.thresholds))
+    if not all(0 < a < b for a, b in zip(thresholds, thresholds[1:])) or thresholds[0] <= 0:
+        raise ParameterError(f"{path}: [severity] thresholds {list(thresholds)} must be positive and increasing "
+                             "(mild < moderate < severe < critical).")
+    det = dict(doc.get("detector", {}))
+    fields = {"window_s", "periods", "stick_speed", "stick_share", "short_window_s", "event_windows", "rotating_speed",
+              "rotating_share"}
+    bad = set(det) - fields
+    if bad:
+        raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(fields))}.")
+    values = {k: _number(path, f"detector.{k}", v) for k, v in det.items()}
+    for k, v in values.items():
+        if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)) or (k.endswith("_share") and v >= 1):
+            raise ParameterError(f"{path}: detector.{k} = {v:g} is impossible; give a positive "
+                                 f"{'whole number' if k == 'event_windows' else 'number'}.")
+    if "event_windows" in values:
+        values["event_windows"] = int(values["event_windows"])
+    return replace(settings, thresholds=thresholds, **values)  # type: ignore[arg-type]
+
+
+def _number(path: str | Path, key: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise ParameterError(f"{path}: {key} = {value!r} is not a number; write a plain number.")
+    return float(value)
+
+
+def severity_of(ssi: float, thresholds: tuple[float, ...]) -> str:
+    """The severity class of a swing index."""
+    return SEVERITIES[int(np.searchsorted(np.asarray(thresholds), ssi, side="right"))]
+
+
+def stick_speed(settings: DetectorSettings, surface_mean: float) -> float:
+    """Bit speed [rad/s] below which the bit is stuck: ``settings.stick_speed``, else
+    ``stick_share`` of the mean surface speed ``surface_mean`` [rad/s]."""
+    return settings.stick_speed if settings.stick_speed is not None else settings.stick_share * abs(surface_mean)
+
+
+def natural_period(string: DrillString) -> float:
+    """First torsional natural period [s] of the string: undamped, top drive held, bit free
+    (the pipe, collar and bit inertias on kp, kc, kb)."""
+    M = np.diag([string.Jp, string.Jc, string.Jb])
+    k = (string.kp, string.kc, string.kb)
+    K = np.array([[k[0] + k[1], -k[1], 0.0], [-k[1], k[1] + k[2], -k[2]], [0.0, -k[2], k[2]]])
+    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
+    return float(2 * np.pi / np.sqrt(w2.min()))
+
+
+def period_lags(step: float, natural: float | None) -> tuple[float, float]:
+    """Shortest and longest period [s] the search considers on samples every ``step`` [s]
+    for a string of first natural period ``natural`` [s]: from :data:`PERIOD_MIN_SAMPLES`
+    steps (or :data:`PERIOD_MIN_NATURAL` natural periods, if longer) to
+    :data:`PERIOD_MAX_NATURAL` natural periods (unbounded without a string)."""
+    if natural is None or not natural > 0:
+        return PERIOD_MIN_SAMPLES * step, np.inf
+    return max(PERIOD_MIN_SAMPLES * step, PERIOD_MIN_NATURAL * natural), PERIOD_MAX_NATURAL * natural
+
+
+#: Provisional windows last this many natural periods: 120 s for the paper's string (whose
+#: first natural period is 13.63 s).
+PROVISIONAL_PERIODS = 120.0 / natural_period(PAPER_STRING)
+
+
+def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | None = None) -> float | None:
+    """Period [s] of the strongest oscillation of ``x`` within ``lags``, or ``None``.
+
+    ``lags`` (shortest, longest) defaults to :func:`period_lags` without a string; the
+    longest is also at most half the samples' span. The samples are resampled to their
+    median step, or to :data:`PERIOD_GRID` of the shortest lag where that is finer. After
+    the biased autocorrelation's first dip below zero, the first peak in the lag range that
+    reaches 85 % of the highest one (a periodic signal's peaks at T, 2T, ... are nearly
+    equal) is the period, refined by a parabola through it and its neighbours, if the
+    highest peak's correlation is at least 0.3.
+    """
+    ok = np.isfinite(x)
+    if ok.sum() < 8:
+        return None
+    t, x = t[ok], x[ok]
+    median = float(np.median(np.diff(t)))
+    if not median > 0:
+        return None
+    shortest, longest = lags if lags is not None else period_lags(median, None)
+    step = max(median, PERIOD_GRID * shortest)
+    grid = np.arange(t[0], t[-1], step)
+    y = np.interp(grid, t, x)
+    y = y - y.mean()
+    n = y.size
+    lo, hi = int(np.ceil(shortest / step)), min(int(longest / step) if np.isfinite(longest) else n, n // 2)
+    if hi <= lo + 1:
+        return None
+    spec = np.fft.rfft(y, 2 * n)
+    r = np.fft.irfft(spec * np.conj(spec))[:n]
+    if not r[0] > 0:
+        return None
+    r = r / r[0]
+    negative = np.flatnonzero(r[:hi + 1] < 0)  # the peak sought comes after the first dip below zero
+    if negative.size == 0:
+        return None
+    start = max(lo, int(negative[0]))
+    seg = r[start:hi + 1]
+    if seg.size < 3:
+        return None
+    best = float(seg.max())
+    if best < _MIN_CORRELATION:
+        return None
+    # the first local peak within _PEAK_SHARE of the highest: on a periodic signal the
+    # peaks at T, 2T, ... are nearly equal, and the highest may be a multiple
+    peaks = np.flatnonzero((seg[1:-1] >= seg[:-2]) & (seg[1:-1] > seg[2:]) & (seg[1:-1] >= _PEAK_SHARE * best)) + 1
+    if peaks.size == 0:
+        return None
+    lag = start + int(peaks[0])
+    a, b, c = r[lag - 1], r[lag], r[lag + 1]
+    denom = a - 2 * b + c
+    shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
+    return float((lag + shift) * step)
+
+
+@dataclass
+class Detection:
+    """Windows, overall figures and events of one log.
+
+    Attributes
+    ----------
+    windows : list of dict
+        Per window (keys as in docs/formats.md, ``summary.json``).
+    window_s : float
+        Window length used [s].
+    period_s, torque_period_s : float or None
+        Median stick-slip period over the windows, from bit speed and from surface torque [s].
+    natural_period_s : float
+        First torsional natural period of the string model [s].
+    overall : dict
+        ``severity``, ``worst``, ``ssi``, ``period_s``, ``stick_fraction``.
+    severity_fraction : dict of str to float
+        Share of the log's time in each label.
+    events : list of dict
+        Stick-slip episodes.
+    settings : DetectorSettings
+        With the rotating speed resolved (:func:`with_rotating_speed`).
+    notes : list of str
+        What the log cannot show and why (sentences without the final period).
+    """
+
+    windows: list[dict[str, Any]]
+    window_s: float
+    period_s: float | None
+    torque_period_s: float | None
+    natural_period_s: float
+    overall: dict[str, Any]
+    severity_fraction: dict[str, float]
+    events: list[dict[str, Any]] = field(default_factory=list)
+    settings: DetectorSettings = field(default_factory=DetectorSettings)
+    notes: list[str] = field(default_factory=list)
+
+
+def _median(values: list[float | None]) -> float | None:
+    v = [x for x in values if x is not None]
+    return float(np.median(v)) if v else None
+
+
+def _block_index(t: np.ndarray, x: np.ndarray, length: float, origin: float,
+                 start: float) -> tuple[np.ndarray, np.ndarray]:
+    """(max − min) / mean of ``x`` in the blocks ``[origin + k·length, origin + (k+1)·length)``
+    that start from ``start`` on and before ``t[-1]``; the block start times and the values
+    (NaN where a block has fewer than two samples or a non-positive mean). Missing samples
+    are left out."""
+    first = max(0, int(np.ceil((start - origin) / length - 1e-9)))
+    last = int(np.ceil((t[-1] - origin) / length - 1e-9))
+    starts = origin + length * np.arange(first, last)
+    if not starts.size:  # the samples end before the first block starts
+        return starts, starts.copy()
+    idx = np.searchsorted(t, starts)
+    ok = np.isfinite(x)
+    hi = np.maximum.reduceat(np.where(ok, x, -np.inf), idx)
+    lo = np.minimum.reduceat(np.where(ok, x, np.inf), idx)
+    total = np.add.reduceat(np.where(ok, x, 0.0), idx)
+    count = np.add.reduceat(ok.astype(np.int64), idx)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = total / count
+        value = (hi - lo) / mean
+    value[(count < 2) | ~(mean > 0) | (np.diff(np.append(idx, t.size)) == 0)] = np.nan
+    return starts, value
+
+
+def _median_in(starts: np.ndarray, values: np.ndarray, a: float, b: float, length: float) -> float | None:
+    """Median of the block values whose blocks lie inside ``[a, b]``."""
+    inside = values[(starts >= a - 1e-9) & (starts + length <= b + 1e-9)]
+    inside = inside[np.isfinite(inside)]
+    return float(np.median(inside)) if inside.size else None
+
+
+def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled: np.ndarray, stopped: np.ndarray,
+                  settings: DetectorSettings) -> dict[str, np.ndarray]:
+    """Per window (sample ranges ``idx[i]:idx[i+1]``, none empty at the front): counts of
+    settled, stopped and stuck samples, and the settled bit speed's min, mean and max. The
+    stick speed is ``settings.stick_speed``, else ``stick_share`` of the window's mean
+    surface speed."""
+    starts = np.minimum(idx[:-1], bit.size - 1)
+    settled_bit = np.where(settled, bit, 0.0)
+    count = np.add.reduceat(settled.astype(np.int64), starts)
+    finite = np.isfinite(surface)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        surface_mean = (np.add.reduceat(np.where(finite, surface, 0.0), starts)
+                        / np.add.reduceat(finite.astype(np.int64), starts))
+        bit_mean = np.add.reduceat(settled_bit, starts) / count  # where the surface speed is unknown
+        stick = np.array([stick_speed(settings, m if np.isfinite(m) else b) for m, b in zip(surface_mean, bit_mean)])
+        sizes = np.diff(np.append(starts, bit.size))
+        below = bit < np.repeat(stick, sizes)
+        return {
+            "settled": count,
+            "stopped": np.add.reduceat(stopped.astype(np.int64), starts),
+            "stuck": np.add.reduceat((settled & below).astype(np.int64), starts),
+            "min": np.minimum.reduceat(np.where(settled, bit, np.inf), starts),
+            "max": np.maximum.reduceat(np.where(settled, bit, -np.inf), starts),
+            "mean": np.add.reduceat(settled_bit, starts) / count,
+            "surface_mean": surface_mean,
+        }
+
+
+def _edges(t0: float, t1: float, length: float) -> np.ndarray:
+    count = max(1, int((t1 - t0) // length))
+    edges = t0 + np.arange(count + 1) * length
+    edges[-1] = t1
+    return edges
+
+
+def _overlaps(a: float, b: float, spans: list[tuple[float, float]]) -> float:
+    """Total length [s] of ``spans`` inside ``[a, b]``."""
+    return float(sum(max(0.0, min(b, y) - max(a, x)) for x, y in spans))
+
+
+def provisional_edges(t0: float, t1: float, natural: float | None = None) -> np.ndarray:
+    """Edges [s] of the provisional windows that choose the window length:
+    :data:`PROVISIONAL_PERIODS` natural periods ``natural`` [s] long (120 s without one)."""
+    return _edges(t0, t1, 120.0 if natural is None else PROVISIONAL_PERIODS * natural)
+
+
+def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edges: np.ndarray,
+                        settings: DetectorSettings, lags: tuple[float, float] | None = None,
+                        swing: bool = True) -> list[float | None]:
+    """Periods [s] of the provisional windows between ``edges`` that are mostly usable (nine
+    tenths rotating and settled; the rest is left out) and swing at least as much as
+    ``mild`` (unless not ``swing``: a surface torque's periods) (``None`` where such a
+    window shows no period). The arrays cover the samples from ``edges[0]`` on; the last
+    window takes the rest. ``lags`` bound the period search (:func:`period_lags`)."""
+    idx = np.searchsorted(t, edges)
+    idx[-1] = t.size
+    periods = []
+    for a, b in zip(idx[:-1], idx[1:]):
+        ok = usable[a:b]
+        x = bit[a:b][ok]
+        if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
+            continue
+        if not swing or (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
+            periods.append(dominant_period(t[a:b][ok], x, lags))
+    return periods
+
+
+#: A chosen window holds at least this many sample steps (it matters only where the
+#: natural period spans fewer than :data:`RESOLVE_SAMPLES` of them).
+WINDOW_MIN_SAMPLES = 12
+
+
+def window_length(periods: list[float | None], settings: DetectorSettings, natural: float,
+                  step: float = 0.0) -> tuple[float, float | None]:
+    """Window length [s]: the configured one, else ``periods`` times the median of the
+    provisional windows' periods (the natural period when there is none), at least
+    :data:`WINDOW_MIN_SAMPLES` steps ``step`` [s]; and that median."""
+    if settings.window_s is not None:
+        return settings.window_s, None
+    period = _median(periods)
+    return max(settings.periods * (period or natural), WINDOW_MIN_SAMPLES * step), period
+
+
+def resolves(natural: float, step: float) -> bool:
+    """Whether samples every ``step`` [s] resolve a first natural period ``natural`` [s]
+    (it spans at least :data:`RESOLVE_SAMPLES` steps)."""
+    return natural >= RESOLVE_SAMPLES * step
+
+
+def with_rotating_speed(settings: DetectorSettings, surface_speed: np.ndarray) -> DetectorSettings:
+    """The settings with an absolute ``rotating_speed`` [rad/s]: the configured one, else
+    ``rotating_share`` of the 90th percentile of ``|surface_speed|`` (finite samples; a
+    strided subsample of a long log will do)."""
+    if settings.rotating_speed is not None:
+        return settings
+    x = np.abs(surface_speed[np.isfinite(surface_speed)])
+    reference = float(np.percentile(x, ROTATING_PERCENTILE)) if x.size else 0.0
+    return replace(settings, rotating_speed=settings.rotating_share * reference)
+
+
+def short_window(settings: DetectorSettings, step: float, window: float) -> tuple[float | None, str | None]:
+    """The surface-only indices' block [s] (``short_window_s``, else rig practice's 3 s or
+    :data:`SHORT_SAMPLES` steps where that is longer), or ``None`` and why not: a block
+    must hold two steps at least and fit twice into a window."""
+    length = settings.short_window_s
+    if length is None:
+        length = max(SHORT_WINDOW, SHORT_SAMPLES * step)
+    if length < 2 * step:
+        return None, (f"the surface-only indices are unavailable: their {length:g} s blocks hold fewer than two "
+                      f"samples at {step:g} s steps")
+    if length > 0.5 * window:
+        return None, (f"the surface-only indices are unavailable: their {length:g} s blocks do not fit twice into "
+                      f"the {window:.4g} s windows")
+    return length, None
+
+
+def sample_masks(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
+                 steady_std: float | None, settings: DetectorSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample: settled (a known bit speed, not unsettled) and stopped (the rotary below
+    ``rotating_speed``, which must be resolved (:func:`with_rotating_speed`); a missing
+    sample is not a stop)."""
+    with np.errstate(invalid="ignore"):
+        stopped = np.abs(surface_speed) <= (settings.rotating_speed or 0.0)
+    if bit_speed_std is None:
+        return np.isfinite(bit_speed), stopped
+    reference = steady_std if steady_std is not None else float(np.median(bit_speed_std))
+    return bit_speed_std <= UNSETTLED_STD * reference, stopped
+
+
+def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.ndarray,
+                free: bool = False) -> tuple[np.ndarray, bool]:
+    """Per sample, whether the string is winding up: rotating since the log start (unless
+    ``free``: the bit had broken free before these samples) or its last stop, and the bit
+    not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
+    is free after the last sample (to carry into the next samples of the same log). Without
+    any surface speed there is no wind-up to tell."""
+    if not np.isfinite(surface_speed).any():
+        return np.zeros(bit_speed.size, bool), free
+    with np.errstate(invalid="ignore"):
+        breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
+    count = np.cumsum(breaks)
+    since_stop = count - np.maximum.accumulate(np.where(stopped, count, 0))
+    before_stop = ~np.logical_or.accumulate(stopped) if stopped.size else stopped
+    is_free = (since_stop > 0) | (before_stop & free)
+    windup = ~stopped & ~is_free
+    return windup, bool(is_free[-1]) if is_free.size else free
+
+
+def check_lengths(window: float, settings: DetectorSettings, step: float, where: str = "") -> None:
+    """Refuse a window shorter than two sample steps ``step`` [s]; ``where`` (the log's
+    file) starts the message."""
+    if not (np.isfinite(window) and window >= 2 * step):
+        raise ParameterError(f"{where + ': ' if where else ''}the window of {window:g} s is impossible for this log "
+                             f"(samples every {step:g} s); give a finite length of at least two sample steps "
+                             f"({2 * step:g} s) with --window, or window_s in the --detector file.")
+
+
+def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
+           natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
+           bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
+           restart_gap: float = 5.0, settings: DetectorSettings | None = None,
+           period_source: str = "bit_speed", where: str = "") -> Detection:
+    """Classify a log window by window.
+
+    Parameters
+    ----------
+    t : ndarray
+        Time from the log start [s].
+    bit_speed : ndarray
+        Bit speed, estimated or measured [rad/s].
+    surface_speed, surface_torque : ndarray
+        Surface channels [rad/s], [N·m] (NaN where missing).
+    natural_period_s : float
+        First natural period of the string model [s] (:func:`natural_period`).
+    gaps : list of (float, float), optional
+        Gaps of the log [s] (Log.gaps).
+    bit_speed_std : ndarray, optional
+        Standard deviation of an estimated bit speed [rad/s]; marks unsettled samples.
+    steady_std : float, optional
+        The estimator's steady-state bit-speed standard deviation [rad/s] (default: the
+        median of ``bit_speed_std``).
+    restart_gap : float
+        The estimator's restart limit [s]: a window that overlaps a longer gap, or whose
+        gaps add up to more than a tenth of it, is labelled ``gap``; shorter gaps were
+        predicted through and the window is classified.
+    settings : DetectorSettings, optional
+    period_source : str
+        ``bit_speed``, or ``surface_torque`` where the bit speed cannot be trusted (an
+        estimate whose model does not fit the log): whose provisional periods choose the
+        window length.
+    where : str
+        The log's file, for messages.
+    """
+    step = median_step(t) if t.size > 1 else 1.0
+    settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
+    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    windup, _ = windup_mask(bit_speed, surface_speed, stopped)
+    lags = period_lags(step, natural_period_s)
+    periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
+               provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,
+                                   settled & ~stopped & ~windup, provisional_edges(t[0], t[-1], natural_period_s),
+                                   settings, lags, swing=period_source != "surface_torque"))
+    window, _ = window_length(periods, settings, natural_period_s, step)
+    check_lengths(window, settings, step, where)
+    windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
+                               window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
+                               restart_gap=restart_gap, settings=settings, windup=windup, step=step,
+                               natural=natural_period_s)
+    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step)
+
+
+def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
+    """Edges [s] of the detection windows of a log from ``t0`` to ``t1`` (the last window
+    takes the remainder)."""
+    return _edges(t0, t1, window)
+
+
+_UNCLASSIFIED = dict.fromkeys(("ssi", "period_s", "torque_period_s", "stick_fraction", "bit_speed_min", "bit_speed_mean",
+                               "bit_speed_max", "max_surface_ratio", "torque_index", "rpm_index"))
+
+
+def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray,
+                     settled: np.ndarray, stopped: np.ndarray, edges: np.ndarray, *, origin: float,
+                     gaps: list[tuple[float, float]], restart_gap: float,
+                     settings: DetectorSettings, windup: np.ndarray | None = None, step: float | None = None,
+                     natural: float | None = None) -> list[dict[str, Any]]:
+    """The windows between ``edges`` (keys as in docs/formats.md). The arrays cover the
+    samples from ``edges[0]`` on (the last window takes the rest); the surface-only indices'
+    blocks are counted from ``origin``, the log start [s].
+
+    ``windup`` marks the samples of a wind-up (:func:`windup_mask`): left out of the
+    statistics, and a window more than half wound up is labelled ``windup``. ``step`` is
+    the log's median step [s] (default: of ``t``); where it does not resolve the first
+    natural period ``natural`` [s] (:func:`resolves`), the windows that would be classified
+    are ``unresolved`` and keep only their surface-only figures. ``settings.rotating_speed``
+    must be resolved (:func:`with_rotating_speed`)."""
+    idx = np.searchsorted(t, edges)
+    idx[-1] = t.size
+    step = step if step is not None else (median_step(t) if t.size > 1 else 1.0)
+    resolved = natural is None or resolves(natural, step)
+    lags = period_lags(step, natural)
+    window = float(edges[1] - edges[0]) if edges.size > 2 else float(edges[-1] - edges[0])
+    blocks, _ = short_window(settings, step, window)
+    if blocks is not None:
+        torque_blocks = _block_index(t, surface_torque, blocks, origin, float(edges[0]))
+        rpm_blocks = _block_index(t, surface_speed, blocks, origin, float(edges[0]))
+    windup = np.zeros(t.size, bool) if windup is None else windup
+    usable = settled & ~windup
+    stats = _window_stats(idx, bit_speed, surface_speed, usable, stopped, settings)
+    wound = np.add.reduceat(windup.astype(np.int64), np.minimum(idx[:-1], max(t.size - 1, 0))) if t.size else idx[:-1]
+    windows: list[dict[str, Any]] = []
+    for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
+        w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
+        n, n_ok = b - a, stats["settled"][i]
+        gap_time = _overlaps(float(ta), float(tb), gaps)
+        long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
+
+        def surface_only() -> dict[str, Any]:
+            return {"torque_period_s": dominant_period(t[a:b], surface_torque[a:b], lags),
+                    "torque_index": None if blocks is None else _median_in(*torque_blocks, ta, tb, blocks),
+                    "rpm_index": None if blocks is None else _median_in(*rpm_blocks, ta, tb, blocks)}
+
+        if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
+            w["severity"] = "gap"
+        elif stats["stopped"][i] > 0.1 * n:
+            w["severity"] = "stopped"
+        elif wound[i] > 0.5 * n:
+            w["severity"] = "windup"
+        elif n_ok < 0.5 * n:
+            w["severity"] = "unsettled"
+        elif not resolved:
+            w.update(_UNCLASSIFIED, severity="unresolved", **surface_only())
+        else:
+            mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
+            ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
+            if n_ok == n:
+                ts, bit = t[a:b], bit_speed[a:b]
+            else:
+                ok = usable[a:b]
+                ts, bit = t[a:b][ok], bit_speed[a:b][ok]
+            surface_mean = stats["surface_mean"][i]
+            severity = severity_of(ssi, settings.thresholds)
+            w.update(
+                severity=severity, ssi=ssi,
+                period_s=None if severity == "none" else dominant_period(ts, bit, lags),  # no oscillation, no period
+                stick_fraction=float(stats["stuck"][i] / n_ok),
+                bit_speed_min=float(lo), bit_speed_mean=float(mean), bit_speed_max=float(hi),
+                max_surface_ratio=float(hi / surface_mean) if surface_mean > 0 else None,
+                **surface_only(),
+            )
+        if w["severity"] not in (*SEVERITIES, "unresolved"):
+            w.update(_UNCLASSIFIED)
+        windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", *_UNCLASSIFIED)})
+    return windows
+
+
+def weighted_median(values: list[float], weights: list[float]) -> float | None:
+    """The lower weighted median: the smallest value whose share of the total weight, with
+    every smaller value's, reaches one half."""
+    if not values:
+        return None
+    order = np.argsort(values, kind="stable")
+    v, w = np.asarray(values, float)[order], np.asarray(weights, float)[order]
+    cum = np.cumsum(w)
+    return float(v[int(np.searchsorted(cum, 0.5 * cum[-1] - 1e-12 * abs(cum[-1])))])
+
+
+def summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
+              duration: float, step: float | None = None) -> Detection:
+    """The :class:`Detection` of classified ``windows``: overall figures (the severity of
+    the time-weighted median SSI), label shares, events, and the notes on what the log
+    cannot show at samples every ``step`` [s]."""
+    classified = [w for w in windows if w["severity"] in SEVERITIES]
+    lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
+    oscillating = [w for w in classified if w["severity"] != "none"]
+    if classified:
+        ssi = weighted_median([w["ssi"] for w in classified], list(lengths))
+        stick = float(np.sum(lengths * [w["stick_fraction"] for w in classified]) / lengths.sum())
+        worst = max((w["severity"] for w in classified), key=SEVERITIES.index)
+        overall = {"severity": severity_of(ssi, settings.thresholds), "worst": worst, "ssi": ssi,
+                   "period_s": _median([w["period_s"] for w in oscillating]), "stick_fraction": stick}
+    else:
+        overall = {"severity": None, "worst": None, "ssi": None, "period_s": None, "stick_fraction": None}
+    share = {label: 0.0 for label in LABELS}
+    for w in windows:
+        share[w["severity"]] += (w["t_end"] - w["t_start"]) / duration if duration > 0 else 0.0
+    events = []
+    run: list[dict[str, Any]] = []
+    for w in [*windows, {"severity": "none"}]:
+        if w["severity"] in SEVERITIES[2:]:
+            run.append(w)
+            continue
+        if len(run) >= settings.event_windows:
+            events.append({
+                "t_start": run[0]["t_start"], "t_end": run[-1]["t_end"],
+                "worst": max((r["severity"] for r in run), key=SEVERITIES.index),
+                "period_s": _median([r["period_s"] for r in run]),
+                "windows": len(run),
+            })
+        run = []
+    notes = []
+    if step is not None:
+        if not resolves(natural, step):
+            notes.append(f"samples every {step:g} s cannot resolve the string's first natural period of {natural:.3g} s "
+                         f"(it needs {RESOLVE_SAMPLES:g} samples a period, a step of {natural / RESOLVE_SAMPLES:.3g} s "
+                         "or less): the windows are unresolved, and only the surface-only indices are given")
+        _, why = short_window(settings, step, window)
+        if why is not None:
+            notes.append(why)
+    return Detection(
+        windows=windows, window_s=window,
+        period_s=_median([w["period_s"] for w in oscillating]),
+        torque_period_s=_median([w["torque_period_s"] for w in oscillating]),
+        natural_period_s=natural, overall=overall, severity_fraction=share, events=events, settings=settings,
+        notes=notes,
+    )

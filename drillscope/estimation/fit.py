@@ -1,0 +1,158 @@
+"""Model-fit check: does the string model explain the log?
+
+Where the model and its noise levels are right, the Kalman filter's normalised sequential
+innovations (:attr:`drillscope.estimation.estimator.Estimates.innovations`) are independent standard
+normal variables. Three statistics test that, over the whole log and per window:
+
+* the normalised innovation squared (NIS) per measured channel, ``mean(z²)``: 1 where the
+  model fits, far above where the string or the noise levels are wrong (the prediction
+  misses the measurements), below where the noise levels are too high;
+* the coverage of the measurement residuals: the share of ``|z| ≤ 2``, 95.4 % for a normal
+  variable;
+* whiteness: the lag-one autocorrelation of ``z``, 0 for independent innovations.
+
+The NIS is reported but not tested: a few spikes (which the reader flags and keeps) raise
+it a hundredfold on a log the model fits, while the coverage and the whiteness barely
+move. Measured (docs/model.md "Model fit"): on the simulated sample logs the NIS per
+channel is 0.87 to 1.00, the coverage 94 to 97 % and the lag-one autocorrelation at most
+0.24 in magnitude (0.54 on the validation sweep's 1 Hz case, whose bands are wide: NIS
+0.5, coverage 100 %); on the real rig export (1 Hz, the paper's string) they are 75, 76 %
+and −0.89. A fit is consistent when no channel's coverage is below :data:`COVERAGE_LOW`
+(lowered to the binomial 99.9 % interval where there are few samples) and, over the whole
+log, the autocorrelation is at most :data:`WHITENESS` in magnitude (a window's is too
+noisy to test). Bands wider than the innovations need (coverage above
+:data:`COVERAGE_HIGH`) are reported as ``conservative``, not as a misfit: they claim too
+little, not too much.
+
+Where the fit is inconsistent, the estimates' standard deviations are widened by
+``sqrt(NIS)`` (:func:`std_scale`) so that their ±2σ bands are not narrower than the
+innovations show.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
+           "window_slices", "std_scale"]
+
+#: Expected share of a normal variable within ±2 standard deviations [-].
+NORMAL_COVERAGE = 0.9545
+#: Least coverage of the measurement residuals of a consistent fit [-], lowered to the
+#: binomial 99.9 % interval where there are few samples; above :data:`COVERAGE_HIGH` the
+#: bands are wider than the innovations (reported as ``conservative``, not a misfit).
+COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
+#: Largest magnitude of the innovations' lag-one autocorrelation [-].
+WHITENESS = 0.75
+#: Two-sided probability of the intervals that widen the bounds for few samples.
+_LEVEL = 0.999
+
+
+def _coverage_bounds(n: int) -> tuple[float, float]:
+    """Coverage bounds for ``n`` samples (:data:`COVERAGE_LOW`, :data:`COVERAGE_HIGH`, or the
+    binomial interval of :data:`NORMAL_COVERAGE` where wider)."""
+    from scipy.stats import binom
+
+    if n < 1:
+        return 0.0, 1.0
+    tail = 0.5 * (1.0 - _LEVEL)
+    lo, hi = binom.ppf([tail, 1.0 - tail], n, NORMAL_COVERAGE) / n
+    return min(COVERAGE_LOW, float(lo)), max(COVERAGE_HIGH, float(hi))
+
+
+class FitSums:
+    """Running sums of normalised innovations, channel by channel, for logs given in pieces:
+    count, sum of squares, count within ±2, and the sums of consecutive finite pairs for the
+    lag-one autocorrelation (the last finite value is carried to the next piece)."""
+
+    def __init__(self, roles: tuple[str, ...]) -> None:
+        self.roles = tuple(roles)
+        m = len(self.roles)
+        self.n, self.z2, self.inside = np.zeros(m), np.zeros(m), np.zeros(m)
+        self.pairs = np.zeros((m, 6))  # count, Σx, Σy, Σx², Σy², Σxy
+        self.last = np.full(m, np.nan)
+
+    def add(self, z: np.ndarray) -> "FitSums":
+        """The next samples ``z`` (channels × samples, NaN where missing)."""
+        for r, zr in enumerate(np.atleast_2d(z)):
+            zr = zr[np.isfinite(zr)]
+            if not zr.size:
+                continue
+            self.n[r] += zr.size
+            self.z2[r] += float(zr @ zr)
+            self.inside[r] += int(np.count_nonzero(np.abs(zr) <= 2.0))
+            x = np.concatenate([self.last[r:r + 1][np.isfinite(self.last[r:r + 1])], zr[:-1]])
+            y = zr[zr.size - x.size:]
+            self.pairs[r] += (x.size, x.sum(), y.sum(), x @ x, y @ y, x @ y)
+            self.last[r] = zr[-1]
+        return self
+
+    def statistics(self, whole: bool = True) -> dict[str, Any]:
+        """The figures (:func:`fit_statistics`)."""
+        n = int(self.n.sum())
+        if n == 0:
+            return {"nis": None, "samples": 0, "coverage": {}, "consistent": None}
+        coverage = {role: float(c / k) if k else None for role, c, k in zip(self.roles, self.inside, self.n)}
+        ok, conservative = True, True
+        for role, k in zip(self.roles, self.n):
+            lo, hi = _coverage_bounds(int(k))
+            ok = ok and (coverage[role] is None or lo <= coverage[role])
+            conservative = conservative and coverage[role] is not None and coverage[role] > hi
+        out: dict[str, Any] = {"nis": float(self.z2.sum() / n), "samples": n, "coverage": coverage,
+                               "conservative": conservative}
+        if whole:
+            whiteness = {}
+            for role, (k, sx, sy, sxx, syy, sxy) in zip(self.roles, self.pairs):
+                vx, vy = sxx / k - (sx / k) ** 2 if k else 0.0, syy / k - (sy / k) ** 2 if k else 0.0
+                whiteness[role] = float((sxy / k - sx * sy / k**2) / np.sqrt(vx * vy)) if k > 1 and vx > 0 and vy > 0 else None
+            out["whiteness"] = whiteness
+            ok = ok and all(w is None or abs(w) <= WHITENESS for w in whiteness.values())
+        out["consistent"] = bool(ok)
+        return out
+
+
+def fit_statistics(z: np.ndarray, roles: tuple[str, ...], *, whole: bool = True) -> dict[str, Any]:
+    """The model-fit statistics of normalised innovations ``z`` (channels × samples, NaN
+    where missing) of the channels ``roles``; ``whole`` adds whiteness.
+
+    Returns
+    -------
+    dict
+        ``nis`` (mean NIS per channel [-], 1 expected), ``samples`` (finite innovations),
+        ``coverage`` (role to the share within ±2σ [-]), ``conservative`` (every coverage
+        above its upper bound: the bands are wider than they need be), ``whiteness`` (role to the lag-one
+        autocorrelation [-]; with ``whole``), ``consistent`` (bool, or ``None`` without
+        innovations): no coverage below its lower bound and, with ``whole``, every
+        whiteness within :data:`WHITENESS`.
+    """
+    return FitSums(roles).add(z).statistics(whole)
+
+
+def window_slices(t: np.ndarray, windows: list[dict[str, Any]], last: bool) -> list[slice]:
+    """The samples ``t_start <= t < t_end`` of each window (``last``: the final window of
+    the log, which takes its end sample too)."""
+    out = []
+    for i, w in enumerate(windows):
+        a = int(np.searchsorted(t, w["t_start"]))
+        b = t.size if last and i == len(windows) - 1 else int(np.searchsorted(t, w["t_end"]))
+        out.append(slice(a, b))
+    return out
+
+
+def model_fit(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The ``model_fit`` entry of a summary: the whole log's statistics
+    (:func:`fit_statistics`) and ``windows``, each window's (without whiteness)."""
+    doc = fit_statistics(z, roles)
+    doc["windows"] = [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
+    return doc
+
+
+def std_scale(fit: dict[str, Any]) -> float:
+    """The factor [-] that widens the estimates' standard deviations: ``sqrt(NIS)`` where the
+    fit is inconsistent and the NIS above 1, else 1."""
+    nis = fit.get("nis")
+    if fit.get("consistent") is False and nis is not None and nis > 1.0:
+        return float(np.sqrt(nis))
+    return 1.0

@@ -1,0 +1,96 @@
+"""Logs read in pieces: the optional streaming side of a format plugin.
+
+A format plugin may offer ``chunks(path, channel_map=None, policy="strict", rows=...)``
+returning a :class:`ChunkedLog`, or ``None`` when that file's layout cannot be streamed (the
+whole-log ``read`` still works). A :class:`ChunkedLog` is what ``read`` would return, but
+its samples arrive as :class:`Chunk` pieces, as many times as it is opened: the time axis
+cleaned (finite, increasing, from the first kept sample), every channel in SI. The
+quality control that needs the whole log (gaps, spikes, dead channels, rotating segments)
+is the core's (drillscope.pipeline.longlog), not the reader's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import numpy as np
+
+from .log import Channel
+
+__all__ = ["Chunk", "ChunkedLog", "CHUNK_ROWS", "text_blocks"]
+
+#: Rows a reader reads at a time, about.
+CHUNK_ROWS = 1 << 18
+
+
+@dataclass
+class Chunk:
+    """Consecutive samples of a log.
+
+    Attributes
+    ----------
+    time : ndarray
+        Seconds from the log's first kept sample, increasing (also across chunks).
+    values : dict of str to ndarray
+        Each channel's samples [SI], by role, as long as ``time``.
+    """
+
+    time: np.ndarray
+    values: dict[str, np.ndarray]
+
+
+@dataclass
+class ChunkedLog:
+    """A log read in pieces (module notes).
+
+    Attributes
+    ----------
+    channels : dict of str to Channel
+        Each role's unit and source naming, with empty values.
+    pieces : callable
+        Opens the file and yields its :class:`Chunk` pieces, then fills ``warnings`` and
+        ``history`` (a pass over the whole file: the counts of every repair it made).
+    source, reader : str
+        The file, and the plugin that reads it.
+    start_time : datetime or None
+        Absolute time of the first kept sample.
+    warnings, history : list of str
+        As :class:`~drillscope.io.log.Log`'s, complete after a whole pass.
+    metadata : dict
+    """
+
+    channels: dict[str, Channel]
+    pieces: Callable[["ChunkedLog"], Iterator[Chunk]]
+    source: str = ""
+    reader: str = ""
+    start_time: datetime | None = None
+    warnings: list[str] = field(default_factory=list)
+    history: list[str] = field(default_factory=list)
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __iter__(self) -> Iterator[Chunk]:
+        return self.pieces(self)
+
+    def __contains__(self, role: object) -> bool:
+        return role in self.channels
+
+
+def text_blocks(path: Path, header_rows: int, size: int) -> Iterator[bytes]:
+    """The lines of a text file after its first ``header_rows``, in blocks of about ``size``
+    bytes, each ending with a whole line (for parsing a block at a time: pyarrow's own
+    streaming CSV reader reads ahead as far as its consumer lags, up to the whole file)."""
+    with open(path, "rb") as handle:
+        for _ in range(header_rows):
+            handle.readline()
+        carry = b""
+        while data := handle.read(size):
+            text = carry + data
+            cut = text.rfind(b"\n") + 1
+            text, carry = text[:cut], text[cut:]
+            if text.strip():
+                yield text
+        if carry.strip():
+            yield carry

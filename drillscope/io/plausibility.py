@@ -1,0 +1,110 @@
+"""Plausibility checks at ingest: the mistakes that read without an error but are wrong.
+
+A unit label that is off (rpm written as rad/s, N·m written as kN·m) or a log that was
+linearly interpolated from a slower one reads cleanly and gives a confident, wrong answer
+(the issue-14 cases: rpm labelled rad/s classified "mild" where the truth is severe, N·m
+labelled kN·m SSI 12.5 "critical", 20 Hz interpolated to 1 kHz SSI 19.5). Each check here
+names the likely mistake and the evidence in one warning; nothing is changed. The limits are
+far outside drilling practice, so that a real log does not trip them:
+
+- surface speed while rotating: a top drive turns at most about 250-300 rpm (26-31 rad/s);
+  a median above :data:`SPEED_LIMIT` (40 rad/s, 382 rpm) is beyond any;
+- surface torque while rotating: top drives deliver up to about 100 kN·m; a median above
+  :data:`TORQUE_HIGH` (1 MN·m) is three orders too large for any, one below
+  :data:`TORQUE_LOW` (30 N·m) too small to turn a string;
+- linear interpolation: in measured data with noise, second differences are almost never
+  zero while the signal moves; in a log interpolated from one ``k`` times slower, all but one
+  in ``k`` are (exactly, up to rounding), with the knots ``k`` samples apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .log import Log
+
+__all__ = ["check", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE"]
+
+#: Median rotating surface speed above which no top drive turns [rad/s] (382 rpm).
+SPEED_LIMIT = 40.0
+#: Median rotating surface torque above which no top drive delivers [N·m].
+TORQUE_HIGH = 1.0e6
+#: Median rotating surface torque below which no string turns [N·m].
+TORQUE_LOW = 30.0
+#: Share of moving samples with a zero second difference that marks an interpolated log.
+LINEAR_SHARE = 0.6
+#: Speed above which the string counts as rotating for these checks [rad/s] (as drillscope.io.qc).
+_ROTATING = 0.5
+#: Samples looked at by the interpolation check (the first ones; consecutive samples are needed).
+_PREFIX = 1_000_000
+_RPM = 2.0 * np.pi / 60.0
+
+
+def check(log: Log) -> list[str]:
+    """The plausibility warnings of a log in SI units (empty when nothing looks wrong)."""
+    warnings: list[str] = []
+    if "surface_speed" not in log:
+        return warnings
+    speed = log["surface_speed"]
+    rotating = np.abs(speed) > _ROTATING  # False for NaN
+    if rotating.sum() >= 10:
+        warnings += _speed(log, float(np.median(np.abs(speed[rotating]))))
+        if "surface_torque" in log:
+            torque = np.abs(log["surface_torque"][rotating])
+            torque = torque[np.isfinite(torque)]
+            if torque.size >= 10:
+                warnings += _torque(log, float(np.median(torque)))
+    if log.time.size >= 200:
+        warnings += _interpolated(log, speed)
+    return warnings
+
+
+def _source_unit(log: Log, role: str) -> str:
+    unit = log.channels[role].source_unit
+    return unit if unit else log.channels[role].unit
+
+
+def _speed(log: Log, median: float) -> list[str]:
+    if median <= SPEED_LIMIT:
+        return []
+    unit = _source_unit(log, "surface_speed")
+    likely = (f"the column is likely in rpm labelled rad/s (as rpm: {median * _RPM:.3g} rad/s)"
+              if unit.replace(" ", "") == "rad/s" else f"check the column's unit ({unit})")
+    return [f"surface_speed: implausible (median {median:.4g} rad/s, {median / _RPM:.4g} rpm, while rotating, "
+            f"beyond any top drive: about 30 rad/s, 300 rpm); {likely}; give the unit with --map or in the header"]
+
+
+def _torque(log: Log, median: float) -> list[str]:
+    unit = _source_unit(log, "surface_torque")
+    if median > TORQUE_HIGH:
+        likely = ("the column is likely in N·m labelled kN·m" if unit.lower().startswith("kn")
+                  else "the unit is likely three orders too large")
+        return [f"surface_torque: implausible (median {median:.4g} N·m while rotating, above the {TORQUE_HIGH:.0e} "
+                f"N·m no top drive reaches); {likely}; give the unit with --map or in the header"]
+    if median < TORQUE_LOW:
+        likely = ("the column is likely in kN·m labelled N·m" if unit in ("N·m", "N.m", "Nm", "N*m")
+                  else "the unit is likely three orders too small")
+        return [f"surface_torque: implausible (median {median:.4g} N·m while rotating, below the {TORQUE_LOW:g} N·m "
+                f"that turns a string); {likely}; give the unit with --map or in the header"]
+    return []
+
+
+def _interpolated(log: Log, speed: np.ndarray) -> list[str]:
+    x = speed[:_PREFIX]
+    d1 = np.diff(x)
+    d2 = np.diff(x, 2)
+    scale = np.nanmax(np.abs(x)) if np.isfinite(x).any() else 0.0
+    moving = np.isfinite(d2) & (np.abs(d1[1:]) > 1e-9 * scale) & (np.abs(d1[:-1]) > 1e-9 * scale)
+    if moving.sum() < 100 or not scale > 0:
+        return []
+    flat = moving & (np.abs(d2) <= 1e-9 * scale)
+    share = float(flat.sum() / moving.sum())
+    if share < LINEAR_SHARE:
+        return []
+    knots = np.flatnonzero(moving & ~flat)
+    k = float(np.median(np.diff(knots))) if knots.size > 2 else float("nan")
+    rate = 1.0 / float(np.median(np.diff(log.time[:_PREFIX])))
+    slower = f"; the knots lie {k:.0f} samples apart, so the source was about {rate / k:.3g} Hz" if k == k else ""
+    return [f"surface_speed: {100 * share:.0f} % of the moving samples lie on straight lines (zero second "
+            f"differences){slower}: the log is likely a linear interpolation of a slower one at {rate:.4g} Hz, "
+            "and the estimator sees a smooth signal it cannot tell from the truth; analyze the original log"]

@@ -1,0 +1,380 @@
+"""Long logs in bounded memory: read, estimate and detect in time chunks.
+
+:func:`analyze_chunked` gives what :func:`drillscope.pipeline.analysis.analyze` and
+:func:`drillscope.pipeline.analysis.write_outputs` give for the whole log, from a
+:class:`~drillscope.io.chunks.ChunkedLog`, holding a few chunks at a time (docs/model.md, 14):
+
+1. **Scan** (a pass over the file): sample count and span, the strided subsamples of the
+   whole log (:mod:`drillscope.io.strided`: median step, sensor noise, spike limits, turning
+   direction), each channel's finite range, the rotating segments.
+2. **Estimate** (a second pass): the log is cut at every ``chunk_s`` seconds of the
+   provisional-window grid. Each chunk is estimated by :func:`drillscope.estimation.estimator.estimate`
+   with the whole log's settings over the chunk and an overlap of ``overlap`` seconds on
+   each side: the filter, started at the wide prior one overlap before the chunk, has
+   forgotten its start by the chunk's first sample, and the smoother, started at the filter
+   one overlap after the chunk's end, has forgotten its end by the chunk's last one, so each
+   chunk's estimates equal the whole log's to rounding (the overlap is 50 time constants of
+   the steady filter, at least 60 s). Gaps and spikes are found on the way, the table is
+   written chunk by chunk, and the detector's inputs are spilled to disk.
+3. **Detect** (over the spilled inputs): the window length from the provisional windows'
+   periods, then the windows in batches of whole windows.
+
+Modules: ``scan`` (the first pass), ``spans`` (where each chunk's estimate starts and ends,
+the samples kept meanwhile, what is carried across).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from ...io import qc
+from ..analysis import depth_role, document, source_entry, table, table_writer, window_depths
+from ...io.chunks import ChunkedLog
+from ...detect.windows import (DetectorSettings, check_lengths, classify_windows, natural_period, period_lags,
+                               provisional_edges, provisional_periods, resolves, sample_masks, summarise,
+                               window_edges, window_length, windup_mask, with_rotating_speed)
+from ...errors import FormatError
+from ..analysis import period_source
+from ...estimation.fit import FitSums, fit_statistics, std_scale, window_slices
+from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, estimate
+from ...io.log import Log
+from ...string.params import PAPER_STRING, DrillString
+from ...io.noise import Noise
+from .scan import Scan
+from .spans import (MIN_OVERLAP, OVERLAP_TIME_CONSTANTS, Buffer, chunk_bounds, complete_samples, gaps_and_spikes,
+                    held_torque, left_start, merge_spans, overlap_for, padded, right_end)
+
+__all__ = ["analyze_chunked", "Scan", "overlap_for", "MIN_OVERLAP", "OVERLAP_TIME_CONSTANTS"]
+
+
+def _fixed_mmap_threshold(size: int = 128 << 10) -> None:
+    """Have glibc map every allocation above ``size`` bytes on its own (``mallopt``).
+
+    A chunked analysis allocates and frees arrays of the same sizes chunk after chunk; with
+    glibc's adaptive threshold (which rises to the largest block freed) they come from the
+    heap instead, which fragments: +1.5 MB of resident memory per chunk, measured. A no-op
+    where the C library is not glibc."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.mallopt(-3, size)  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        pass
+
+
+@dataclass
+class _Settings:
+    """What every chunk of one log is estimated and detected with."""
+
+    log: ChunkedLog
+    string: DrillString
+    model: str
+    smoother: bool
+    levels: Noise
+    detector: DetectorSettings
+    step: float
+    restart_gap: float
+    overlap: float
+    bounds: np.ndarray
+    per: int
+    provisional: np.ndarray
+    backwards: bool
+    measured_bit: bool
+    depth: str | None
+
+    @property
+    def natural(self) -> float:
+        """The string's first natural period [s]."""
+        return natural_period(self.string)
+
+    @property
+    def measured(self) -> list[str]:
+        return [r for r in ("surface_speed", "surface_angle") if r in self.log]
+
+    @property
+    def need(self) -> int:
+        """Samples with every measured channel that an overlap holds."""
+        return int(math.ceil(self.overlap / self.step))
+
+
+class _Estimation:
+    """The second pass: chunks estimated as their data arrive (module notes), the table
+    written and the detector's inputs spilled chunk by chunk, the counts summed."""
+
+    def __init__(self, s: _Settings, folder: Path, table_format: str, recording: Any) -> None:
+        self.s, self.recording = s, recording
+        self.spill = folder / ".spill"
+        self.spill.mkdir()
+        self.writer = table_writer(folder / f"estimates.{table_format}", table_format)
+        self.buffer = Buffer()
+        self.free = False  # the bit broke free before this chunk (detect.windup_mask)
+        self.torque_periods: list[float | None] = []  # the windows' periods where the model does not fit
+        self.fit: FitSums | None = None  # the normalised innovations' sums (drillscope.estimation.fit)
+        self.held = math.nan  # the last finite torque before the buffer's samples
+        self.gaps: list[tuple[float, float]] = []
+        self.blind: list[tuple[float, float]] = []
+        self.periods: list[float | None] = []
+        self.settings: Any = None  # the estimator's (the same for every chunk)
+        self.totals = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
+                                     "covariance_propagated", "samples_unestimated"), 0)
+
+    def run(self, pieces: ChunkedLog, spike_limits: dict[str, float]) -> dict[str, int]:
+        """Read the log again, estimate every chunk; return the spike counts."""
+        s = self.s
+        spikes = dict.fromkeys(spike_limits, 0)
+        tail: dict[str, np.ndarray] = {}
+        k = 0
+        try:
+            for piece in pieces:
+                gaps_and_spikes(piece, tail, qc.GAP_FACTOR * s.step, spike_limits, self.gaps, spikes)
+                self.buffer.append({"time": piece.time, **piece.values})
+                while k < s.bounds.size - 2 and self._ready(s.bounds[k + 1]):
+                    self._chunk(k, last=False)
+                    k += 1
+            while k < s.bounds.size - 1:
+                self._chunk(k, last=k == s.bounds.size - 2)
+                k += 1
+        finally:
+            self.writer.close()
+        self.blind = merge_spans(self.blind)
+        return spikes
+
+    def _ready(self, edge: float) -> bool:
+        """Whether the buffer holds all that the chunk ending at ``edge`` needs after it."""
+        s = self.s
+        if self.buffer.last_time() < edge + s.overlap:
+            return False
+        cols = self.buffer.columns()
+        t = cols["time"]
+        return right_end(t, complete_samples(cols, s.measured), edge, s.overlap, s.need, s.restart_gap, False) < t.size
+
+    def _chunk(self, k: int, last: bool) -> None:
+        s = self.s
+        cols = self.buffer.columns()
+        t = cols.get("time", np.empty(0))
+        complete = complete_samples(cols, s.measured)
+        lo = int(np.searchsorted(t, left_start(t, complete, s.bounds[k], s.overlap, s.need, s.restart_gap)))
+        hi = t.size if last else right_end(t, complete, s.bounds[k + 1], s.overlap, s.need, s.restart_gap, True)
+        a = int(np.searchsorted(t, s.bounds[k])) - lo
+        b = (t.size if last else int(np.searchsorted(t, s.bounds[k + 1]))) - lo
+        sub = Log(time=t[lo:hi], channels={role: replace(s.log.channels[role], values=v[lo:hi])
+                                           for role, v in cols.items() if role != "time"}, source=s.log.source)
+        raw_torque = sub["surface_torque"] if "surface_torque" in sub else None
+        sub = held_torque(sub, self.held)
+        following = math.inf if last else left_start(t, complete, s.bounds[k + 1], s.overlap, s.need, s.restart_gap)
+        cut = int(np.searchsorted(t, following))  # what the next chunk does not need
+        if raw_torque is not None and (finite := np.flatnonzero(np.isfinite(cols["surface_torque"][:cut]))).size:
+            self.held = float(cols["surface_torque"][finite[-1]])
+        self.buffer.drop_before(following)
+        if b <= a:  # the chunk lies in a gap
+            return
+        est = _estimate_span(padded(sub, s.restart_gap), s.string, s.model, s.smoother, s.levels, s.restart_gap,
+                             s.step, a, b)
+        self.settings = self.settings or est.settings
+        _tally(self.totals, est, sub, raw_torque, a, b, first=k == 0)
+        self.blind.extend(span for span in est.blind if span[0] < sub.time[-1])  # not the padding's
+        interior = {name: v[a:b] for name, v in est.columns.items()}
+        self.writer.write_table(table(interior))
+        from ...viewer import log_estimates
+
+        log_estimates(self.recording, Log(time=interior["time_s"], channels={
+            role: replace(ch, values=ch.values[a:b]) for role, ch in sub.channels.items()}), interior, self.gaps,
+            more=True)
+        sign = -1.0 if s.backwards else 1.0
+        bit = sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"]
+        det = {"time": interior["time_s"], "bit": sign * bit, "surface": sign * interior["surface_speed"],
+               "torque": sign * interior["surface_torque"],
+               "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
+        if s.depth is not None:
+            det["depth"] = sub[s.depth][a:b]
+        self.fit = self.fit or FitSums(est.settings.measured)
+        self.fit.add(est.innovations[:, a:b])
+        for r, z in enumerate(est.innovations[:, a:b]):
+            det[f"z{r}"] = z
+        np.savez(self.spill / f"{k:06d}.npz", **det)
+        if s.detector.window_s is None and resolves(s.natural, s.step):
+            settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
+                                            self.settings.steady_bit_speed_std, s.detector)
+            windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free)
+            edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
+            usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural)
+            self.periods.extend(provisional_periods(det["time"], det["bit"], usable, edges, s.detector, lags))
+            self.torque_periods.extend(provisional_periods(det["time"], det["torque"], usable, edges, s.detector, lags,
+                                                           swing=False))
+
+
+def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | None = None,
+                    model: str = "chain", smoother: bool = True, noise: Noise | None = None,
+                    detector: DetectorSettings | None = None, use_downhole: bool = True,
+                    string_source: str = "paper", table_format: str = "parquet",
+                    recording: Any = None) -> dict[str, Any]:
+    """Analyze a log chunk by chunk into ``folder`` (``summary.json`` and the estimates
+    table); return the summary. See the module notes.
+
+    Parameters
+    ----------
+    log : ChunkedLog
+        The log, read in pieces (drillscope.io.chunks).
+    folder : Path
+        An empty folder to write into (the caller makes it appear atomically).
+    chunk_s : float
+        Chunk length [s], rounded to whole 120 s provisional windows.
+    string, model, smoother, noise, detector, use_downhole, string_source
+        As :func:`drillscope.pipeline.analysis.analyze`.
+    table_format : str
+        ``parquet`` or ``csv``.
+    recording : rerun.RecordingStream, optional
+        Where to stream the log and its estimates chunk by chunk, then the results
+        (drillscope.viewer; ``None``: nowhere).
+    """
+    from ...viewer import log_results
+
+    string = string or PAPER_STRING
+    where = log.source or "the log"
+    _fixed_mmap_threshold()
+    scan = Scan(log)
+    for piece in log:
+        scan.add(piece)
+    if scan.n < 2:
+        raise FormatError(f"{where}: {scan.n} sample; the estimator needs at least two.")
+    if "surface_torque" not in log or ("surface_speed" not in log and "surface_angle" not in log):
+        raise FormatError(f"{where}: the estimator needs surface_torque and surface_speed (or surface_angle); map "
+                          "them with --map ROLE=COLUMN:UNIT.")
+    reader_warnings, history = list(log.warnings), list(log.history)
+    step = scan.median_step()
+    restart_gap = max(RESTART_GAP, 5.0 * step)
+    given = noise or Noise()
+    levels = Noise(*(g if g > 0 else m for g, m in zip(_fields(given), _fields(scan.noise()))))
+    overlap = max(overlap_for(string, model, step, levels, log.channels), 2.0 * restart_gap)
+    if not math.isfinite(overlap):
+        raise FormatError(f"{where}: the estimator does not settle for this string and log; analyze it whole "
+                          "(--chunk off).")
+    natural = natural_period(string)
+    bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
+    s = _Settings(log, string, model, smoother, levels,
+                  with_rotating_speed(detector or DetectorSettings(), scan.direction.values()), step, restart_gap,
+                  overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
+                  use_downhole and "downhole_speed" in log, depth_role(log))
+    second = _Estimation(s, folder, table_format, recording)
+    spikes = second.run(log, scan.spike_limits())
+    if second.settings is None:
+        raise FormatError(f"{where}: no two samples lie within {overlap:.4g} s of each other; there is nothing to "
+                          "estimate.")
+    est_settings = replace(second.settings, noise={
+        "speed": levels.speed, "torque": levels.torque, "angle": levels.angle,
+        "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
+    fit = second.fit.statistics() if second.fit is not None else None
+    torque_first = period_source(fit, s.measured_bit) == "surface_torque"
+    window, _ = window_length(second.torque_periods if torque_first else second.periods, s.detector, natural, step)
+    check_lengths(window, s.detector, step, where)
+    windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
+                                          sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
+                                          est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
+                                          est_settings.measured)
+    if fit is not None:
+        fit = {**fit, "windows": per_window}
+        fit["std_scale"] = std_scale(fit)
+    shutil.rmtree(second.spill)
+    length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
+    history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
+                   f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
+    doc = document(
+        source=source_entry(log), samples=scan.n, duration=scan.t_last,
+        warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
+                  *count_warnings(second.totals, len(second.blind), restart_gap)],
+        history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
+        settings=est_settings, counts=second.totals, string_source=string_source,
+        detection=summarise(windows, window, natural, s.detector, scan.t_last, step),
+        bit_speed_source="downhole_speed" if s.measured_bit else "estimate",
+        depth=None if s.depth is None else (s.depth, depths), fit=fit)
+    log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
+    return doc
+
+
+def _fields(noise: Noise) -> tuple[float, float, float]:
+    return noise.speed, noise.torque, noise.angle
+
+
+def _estimate_span(sub: Log, string: DrillString, model: str, smoother: bool, levels: Noise, restart_gap: float,
+                   step: float, a: int, b: int) -> Estimates:
+    """:func:`estimate` of one chunk with its overlaps; a chunk with no measurement at all
+    is left unestimated (NaN), as the whole log's estimate leaves such a run."""
+    has = [np.isfinite(sub[r]).any() for r in ("surface_torque", "surface_speed", "surface_angle") if r in sub]
+    if all(has):
+        return estimate(sub, string, model, smoother=smoother, noise=levels, restart_gap=restart_gap,
+                        median_step=step)
+    raise FormatError(f"{sub.source}: the chunk from {sub.time[a]:g} s to {sub.time[b - 1]:g} s holds no valid "
+                      "surface_torque or surface_speed sample; analyze the log whole (--chunk off), which leaves "
+                      "such runs unestimated.")
+
+
+def _tally(totals: dict[str, int], est: Estimates, sub: Log, raw_torque: np.ndarray | None, a: int, b: int,
+           first: bool) -> None:
+    """Add the counts of samples ``a:b`` of a chunk's estimate (the overlaps not counted);
+    ``raw_torque`` is the chunk's torque as read (before :func:`held_torque`)."""
+    n_blind = int(np.count_nonzero(np.isnan(est["bit_speed"][a:b])))
+    inside = (lambda idx: int(np.count_nonzero((idx >= a) & (idx < b))))
+    totals["samples_unestimated"] += n_blind
+    if "surface_speed" in sub:
+        totals["speed_missing_predicted"] += int(np.count_nonzero(~np.isfinite(sub["surface_speed"][a:b]))) - n_blind
+    if raw_torque is not None:
+        totals["torque_held"] += int(np.count_nonzero(~np.isfinite(raw_torque[a:b])))
+    totals["restarts"] += inside(est.starts) - (1 if first and a == 0 else 0)
+    totals["irregular_steps"] += inside(est.irregular)
+    totals["covariance_propagated"] += inside(est.propagated)
+
+
+def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:
+    for path in sorted(spill.glob("*.npz")):
+        with np.load(path) as data:
+            yield {name: data[name] for name in data.files}
+
+
+def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], restart_gap: float,
+            settings: DetectorSettings, steady_std: float, measured_bit: bool, step: float,
+            natural: float, roles: tuple[str, ...]) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
+    """The windows between ``edges`` from the spilled detector inputs, a batch of whole
+    windows at a time; each window's median depth (when spilled) and model-fit figures
+    (drillscope.estimation.fit, of the measured ``roles``). The wind-up state is carried from
+    batch to batch."""
+    windows: list[dict[str, Any]] = []
+    depths: list[float] = []
+    fits: list[dict[str, Any]] = []
+    buffer = Buffer()
+    i = 0  # first window not yet classified
+    free = [False]  # the bit broke free before the batch
+
+    def batch(j: int, last: bool) -> None:
+        cols = buffer.columns()
+        end = cols["time"].size if last else int(np.searchsorted(cols["time"], edges[j]))
+        part = {name: v[:end] for name, v in cols.items()}
+        settled, stopped = sample_masks(part["bit"], part["surface"], None if measured_bit else part["std"],
+                                        steady_std, settings)
+        windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0])
+        found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
+                                 edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
+                                 windup=windup, step=step, natural=natural)
+        windows.extend(found)
+        z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
+        fits.extend(fit_statistics(z[:, cut], roles, whole=False) for cut in window_slices(part["time"], found, last))
+        if "depth" in part:
+            depths.extend(window_depths(part["time"], part["depth"], found))
+        buffer.drop_before(edges[j] if not last else math.inf)
+
+    for piece in _spilled(spill):
+        buffer.append(piece)
+        done = int(np.searchsorted(edges, buffer.last_time(), "right")) - 1  # edges reached
+        j = min(done, edges.size - 2)  # the last window waits for the end
+        if j > i:
+            batch(j, last=False)
+            i = j
+    batch(edges.size - 1, last=True)
+    return windows, depths, fits

@@ -1,0 +1,458 @@
+"""Simulation scenarios: what to simulate, read from TOML.
+
+A scenario file::
+
+    [scenario]
+    name = "pi"
+    description = "PI on top-drive speed, paper Fig. 7"
+    duration = 150.0          # s
+    output_rate = 100.0       # Hz
+    seed = 1                  # sensor-noise seed
+
+    [controller]
+    kind = "pi"               # "pi", "lqg" or "open"
+    setpoint = 11.6           # rad/s
+    kp = 2e4                  # N·m·s/rad (pi)
+    ki = 4e3                  # N·m/rad (pi)
+    torque_limit = 1e5        # N·m
+
+    [noise]                   # standard deviations of the logged surface channels
+    speed = 0.05236           # rad/s
+    torque = 500.0            # N·m
+    angle = 0.0               # rad
+
+    [initial]
+    start = "rest"            # "rest" (the paper) or "steady" (wound up at the set-point)
+    collar = [0.03, 0.0, 0.0, 0.0]   # x, y [m], ẋ, ẏ [m/s]
+    # angles = [φr, φp, φc, φb] [rad], speeds = [φ̇r, φ̇p, φ̇c, φ̇b] [rad/s] override
+
+    [string]                  # overrides of the drill-string parameters (drillscope.string.params)
+    [friction]
+
+    [solver]
+    rtol = 1e-6
+    rule = "mean"             # friction band rule: "mean", "lower", "sliding"
+    coupling = "consistent"   # eccentric coupling of eq (4): "consistent" or "paper"
+
+A scenario may give the string by its geometry (drillscope.string.geometry) under
+``[geometry]`` (``[geometry.rig]``, ``[geometry.mud]``, ``[geometry.bit]``,
+``[[geometry.section]]``) and a depth schedule; the duration then follows from the
+schedule, and the log carries ``bit_depth`` and ``hole_depth``::
+
+    [schedule]
+    start_depth = 1000.0      # m, bit on bottom at the start
+    rop = 5.0                 # m/s while drilling (compressed in time)
+    stand = 500.0             # m drilled between connections
+    stands = 4                # stands drilled
+    connection = 20.0         # s per connection: rotation stopped, bit off bottom
+    lift = 2.0                # m the bit is lifted off bottom at a connection
+
+All values are SI. Presets ship in ``drillscope/sim/presets/`` (:func:`preset_names`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .controllers import LQG, PI, Controller, OpenLoop
+from ..errors import ParameterError, ScenarioError
+from .friction import BAND_RULES
+from .integrate import DEFAULT_RTOL, initial_state
+from .model import COUPLINGS
+from ..io.noise import Noise
+from ..string.geometry import Geometry, geometry_from_doc, reduce
+from ..string.params import PAPER_STRING, DrillString, string_from_tables
+from ..tomlio import read_toml
+
+__all__ = ["Noise", "Scenario", "load_scenario", "load_preset", "preset_names", "scenario_from_dict"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything :func:`drillscope.sim.simulate.simulate` needs.
+
+    Attributes
+    ----------
+    name, description : str
+    duration : float
+        Simulated time [s].
+    output_rate : float
+        Sample rate of the written log [Hz].
+    controller : OpenLoop, PI or LQG
+    string : DrillString
+    state0 : tuple of float
+        Initial state (19 entries, drillscope.sim.model layout).
+    noise : Noise
+    seed : int
+        Seed of the sensor-noise generator.
+    rtol : float
+        Integrator tolerance.
+    rule, coupling : str
+        Friction band rule and eccentric coupling.
+    geometry : Geometry or None
+        The string's geometry when the scenario gives one (``string`` is then its chain at
+        the schedule's start depth).
+    schedule : Schedule or None
+        The depth schedule (with ``geometry``).
+    """
+
+    name: str
+    duration: float
+    output_rate: float
+    controller: Controller
+    string: DrillString = PAPER_STRING
+    state0: tuple[float, ...] = field(default_factory=lambda: tuple(initial_state()))
+    noise: Noise = Noise()
+    seed: int = 0
+    rtol: float = DEFAULT_RTOL
+    rule: str = "mean"
+    coupling: str = "consistent"
+    description: str = ""
+    geometry: Geometry | None = None
+    schedule: "Schedule | None" = None
+
+    def with_(self, **changes: Any) -> "Scenario":
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """A compressed drilling schedule: stands drilled at a rate of penetration, with a
+    connection (rotation stopped, bit lifted off bottom) between stands.
+
+    Attributes
+    ----------
+    start_depth : float
+        Hole and bit depth at the start [m].
+    rop : float
+        Rate of penetration while drilling [m/s].
+    stand : float
+        Length drilled between connections [m].
+    stands : int
+        Stands drilled.
+    connection : float
+        Time of each connection [s].
+    lift : float
+        Height the bit is lifted off bottom during a connection [m].
+    """
+
+    start_depth: float
+    rop: float
+    stand: float
+    stands: int
+    connection: float
+    lift: float = 2.0
+
+    @property
+    def duration(self) -> float:
+        """Length of the schedule [s]."""
+        return self.stands * self.stand / self.rop + (self.stands - 1) * self.connection
+
+    def phases(self) -> list[tuple[float, float, bool]]:
+        """``(start [s], end [s], drilling)`` of each stand and connection, in order."""
+        out, t = [], 0.0
+        for i in range(self.stands):
+            out.append((t, t + self.stand / self.rop, True))
+            t += self.stand / self.rop
+            if i < self.stands - 1:
+                out.append((t, t + self.connection, False))
+                t += self.connection
+        return out
+
+    def depths(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hole depth and bit depth [m] at times ``t`` [s]."""
+        hole = np.full(t.shape, self.start_depth)
+        bit = hole.copy()
+        drilled = 0.0
+        for a, b, drilling in self.phases():
+            inside = (t >= a) & (t <= b)
+            if drilling:
+                hole[inside] = self.start_depth + drilled + self.rop * (t[inside] - a)
+                bit[inside] = hole[inside]
+                drilled += self.stand
+                hole[t > b] = bit[t > b] = self.start_depth + drilled
+            else:
+                bit[inside & (t > a) & (t < b)] -= self.lift
+        return hole, bit
+
+
+def _schedule(r: "_Reader") -> Schedule:
+    stands = r.data.get("stands", 1)
+    if isinstance(stands, bool) or not isinstance(stands, int) or stands < 1:
+        raise ScenarioError(f"{r.where('stands')} = {stands!r} must be a whole number >= 1.")
+    for key in ("start_depth", "rop", "stand"):
+        if key not in r.data:
+            raise ScenarioError(f"{r.source}: [schedule] has no {key}; add {key} = <number> (SI units).")
+    sched = Schedule(start_depth=r.number("start_depth", 0.0, ">0", "m"), rop=r.number("rop", 0.0, ">0", "m/s"),
+                     stand=r.number("stand", 0.0, ">0", "m"), stands=stands,
+                     connection=r.number("connection", 0.0, ">=0", "s"), lift=r.number("lift", 2.0, ">=0", "m"))
+    if sched.lift >= sched.start_depth:
+        raise ScenarioError(f"{r.where('lift')} = {sched.lift:g} m lifts the bit out of the hole; give less than "
+                            f"the start depth {sched.start_depth:g} m.")
+    return sched
+
+
+_TABLES: dict[str, set[str]] = {
+    "scenario": {"name", "description", "duration", "output_rate", "seed"},
+    "controller": {"kind", "setpoint", "kp", "ki", "torque_limit", "anti_windup", "torque",
+                   "Qc", "Rc", "Qn", "Rn"},
+    "noise": {"speed", "torque", "angle"},
+    "initial": {"start", "angles", "speeds", "collar"},
+    "string": set(),
+    "friction": set(),
+    "solver": {"rtol", "rule", "coupling"},
+    "geometry": set(),
+    "schedule": {"start_depth", "rop", "stand", "stands", "connection", "lift"},
+}
+_CONTROLLER_KEYS = {
+    "pi": {"kind", "setpoint", "kp", "ki", "torque_limit", "anti_windup"},
+    "lqg": {"kind", "setpoint", "Qc", "Rc", "Qn", "Rn", "torque_limit", "anti_windup"},
+    "open": {"kind", "torque", "torque_limit"},
+}
+
+
+class _Reader:
+    """Typed access to one table with errors that name the file, table and key."""
+
+    def __init__(self, source: str, table: str, data: Mapping[str, Any]):
+        self.source, self.table, self.data = source, table, data
+
+    def where(self, key: str) -> str:
+        return f"{self.source}: [{self.table}] {key}"
+
+    def number(self, key: str, default: float, rule: str, unit: str) -> float:
+        value = self.data.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ScenarioError(f"{self.where(key)} = {value!r} is not a finite number; give it in {unit}.")
+        value = float(value)
+        ok = {">0": value > 0, ">=0": value >= 0}[rule]
+        if not ok:
+            need = "positive" if rule == ">0" else "zero or positive"
+            raise ScenarioError(f"{self.where(key)} = {value:g} is impossible; it must be {need} [{unit}].")
+        return value
+
+    def choice(self, key: str, default: str, options: tuple[str, ...]) -> str:
+        value = self.data.get(key, default)
+        if value not in options:
+            raise ScenarioError(f"{self.where(key)} = {value!r} is unknown; use one of {', '.join(options)}.")
+        return str(value)
+
+    def vector(self, key: str, length: int, unit: str) -> tuple[float, ...] | None:
+        if key not in self.data:
+            return None
+        value = self.data[key]
+        if (
+            not isinstance(value, list)
+            or len(value) != length
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ):
+            raise ScenarioError(f"{self.where(key)} must be a list of {length} finite numbers [{unit}].")
+        return tuple(float(v) for v in value)
+
+    def text(self, key: str, default: str) -> str:
+        value = self.data.get(key, default)
+        if not isinstance(value, str):
+            raise ScenarioError(f"{self.where(key)} = {value!r} is not a string; quote it.")
+        return value
+
+
+def _controller(r: _Reader) -> Controller:
+    kind = r.choice("kind", "pi", tuple(_CONTROLLER_KEYS))
+    extra = sorted(set(r.data) - _CONTROLLER_KEYS[kind])
+    if extra:
+        raise ScenarioError(
+            f"{r.where(extra[0])} does not apply to a {kind!r} controller; "
+            f"use {', '.join(sorted(_CONTROLLER_KEYS[kind] - {'kind'}))}."
+        )
+    limit = r.number("torque_limit", 1e5, ">0", "N·m")
+    aw = r.data.get("anti_windup", True)
+    if not isinstance(aw, bool):
+        raise ScenarioError(f"{r.where('anti_windup')} = {aw!r} is not true or false.")
+    if kind == "open":
+        return OpenLoop(torque=r.number("torque", 0.0, ">=0", "N·m"), torque_limit=limit)
+    setpoint = r.number("setpoint", 11.6, ">0", "rad/s")
+    if kind == "pi":
+        return PI(setpoint=setpoint, kp=r.number("kp", PI.kp, ">=0", "N·m·s/rad"),
+                  ki=r.number("ki", PI.ki, ">=0", "N·m/rad"), torque_limit=limit, anti_windup=aw)
+    qc = r.vector("Qc", 4, "-") or LQG.Qc
+    rn = r.vector("Rn", 2, "-") or LQG.Rn
+    for key, vec in (("Qc", qc), ("Rn", rn)):
+        if min(vec) < 0 or (key == "Rn" and min(vec) <= 0):
+            raise ScenarioError(f"{r.where(key)} = {list(vec)} has an impossible weight; weights must be positive.")
+    return LQG(setpoint=setpoint, Qc=qc, Rc=r.number("Rc", LQG.Rc, ">0", "-"),
+               Qn=r.number("Qn", LQG.Qn, ">=0", "-"), Rn=rn, torque_limit=limit, anti_windup=aw)
+
+
+def steady_state(string: DrillString, speed: float, rule: str = "mean") -> np.ndarray:
+    """Plant state rotating steadily at ``speed`` [rad/s], the string wound up to carry
+    the bit torque of the friction law at that speed (lateral motion at rest, centred)."""
+    from .friction import bit_torque
+    from .model import pack_string
+
+    p = pack_string(string)
+    # at steady speed T_d = T_b; solve T_d = T_b(T_d) by fixed point (T_b depends on T_d
+    # only through the branch choice, which settles in a few iterations)
+    td = string.wob * string.R
+    for _ in range(50):
+        tb, _tf = bit_torque(speed, td, string.wob * string.R, string.Jb, p, BAND_RULES.index(rule))
+        if abs(tb - td) < 1e-9 * max(1.0, abs(td)):
+            break
+        td = tb
+    t_bit = td + string.cm * speed  # torque in the collar-to-bit spring
+    s = initial_state(collar=(0.0, 0.0, 0.0, 0.0))
+    s[2] = t_bit / string.kb
+    s[1] = s[2] + t_bit / string.kc
+    s[0] = s[1] + t_bit / string.kp
+    s[4:8] = speed
+    return s
+
+
+def settle_controller(state: np.ndarray, string: DrillString, controller: Controller) -> None:
+    """Set the controller states so that a steady start needs no controller transient."""
+    torque = string.cr * state[4] + string.kp * (state[0] - state[1])
+    if isinstance(controller, PI) and controller.ki > 0:
+        state[12] = torque / controller.ki
+    elif isinstance(controller, LQG):
+        state[12] = torque / controller.design(string)[1].K[0]
+        state[14:19] = (state[0], state[3], state[4], state[7], torque - string.cr * state[4])
+
+
+def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_string: DrillString = PAPER_STRING) -> Scenario:
+    """Build a validated :class:`Scenario` from a parsed TOML document.
+
+    Parameters
+    ----------
+    doc : mapping
+        The parsed file.
+    source : str
+        File name for error messages.
+    base_string : DrillString
+        Parameters that the ``[string]`` and ``[friction]`` tables override.
+
+    Raises
+    ------
+    ScenarioError
+        With one sentence naming the file, the table, the key and the fix.
+    """
+    for table, value in doc.items():
+        if table not in _TABLES:
+            raise ScenarioError(f"{source}: unknown table [{table}]; use {', '.join('[' + t + ']' for t in _TABLES)}.")
+        if not isinstance(value, Mapping):
+            raise ScenarioError(f"{source}: {table} must be a table, written [{table}].")
+        allowed = _TABLES[table]
+        extra = sorted(set(value) - allowed) if allowed and table != "controller" else []
+        if extra:
+            raise ScenarioError(f"{source}: [{table}] has unknown key {extra[0]!r}; use {', '.join(sorted(allowed))}.")
+    t = {name: _Reader(source, name, doc.get(name, {})) for name in _TABLES}
+    sc = t["scenario"]
+    geometry, schedule = _geometry(doc, source, t)
+    if schedule is not None:
+        if "duration" in sc.data:
+            raise ScenarioError(f"{source}: [scenario] duration is set by the [schedule]; remove duration.")
+    elif "duration" not in sc.data:
+        raise ScenarioError(f"{source}: [scenario] has no duration; add duration = <seconds>.")
+    seed = sc.data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ScenarioError(f"{sc.where('seed')} = {seed!r} must be a whole number >= 0.")
+    rate = sc.number("output_rate", 100.0, ">0", "Hz")
+    try:
+        if geometry is not None and schedule is not None:
+            base_string = reduce(geometry, schedule.start_depth).string
+        string = string_from_tables(doc.get("string", {}), doc.get("friction", {}), base=base_string, source=source)
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    controller = _controller(t["controller"])
+    solver = t["solver"]
+    rtol = solver.number("rtol", DEFAULT_RTOL, ">0", "-")
+    if rtol > 1e-2:
+        raise ScenarioError(f"{solver.where('rtol')} = {rtol:g} is too loose; use a value <= 1e-2.")
+    rule = solver.choice("rule", "mean", BAND_RULES)
+    init = t["initial"]
+    start = init.choice("start", "rest", ("rest", "steady"))
+    if start == "steady":
+        if isinstance(controller, OpenLoop):
+            raise ScenarioError(f"{init.where('start')} = 'steady' needs a set-point; use a pi or lqg controller.")
+        state = steady_state(string, controller.setpoint, rule)
+    else:
+        state = initial_state()
+    for key, lo, unit in (("angles", 0, "rad"), ("speeds", 4, "rad/s"), ("collar", 8, "m, m/s")):
+        vec = init.vector(key, 4, unit)
+        if vec is not None:
+            state[lo:lo + 4] = vec
+    if math.hypot(state[8], state[9]) > string.clearance:
+        raise ScenarioError(
+            f"{init.where('collar')} puts the collar {math.hypot(state[8], state[9]):g} m off centre, "
+            f"beyond the clearance Rh - R = {string.clearance:g} m; start it inside the borehole."
+        )
+    if start == "steady":
+        settle_controller(state, string, controller)
+    noise = t["noise"]
+    return Scenario(
+        name=sc.text("name", Path(source).stem),
+        description=sc.text("description", ""),
+        duration=schedule.duration if schedule is not None else sc.number("duration", 0.0, ">0", "s"),
+        output_rate=rate,
+        controller=controller,
+        string=string,
+        state0=tuple(float(v) for v in state),
+        noise=Noise(noise.number("speed", 0.0, ">=0", "rad/s"), noise.number("torque", 0.0, ">=0", "N·m"),
+                    noise.number("angle", 0.0, ">=0", "rad")),
+        seed=seed,
+        rtol=rtol,
+        rule=rule,
+        coupling=solver.choice("coupling", "consistent", COUPLINGS),
+        geometry=geometry,
+        schedule=schedule,
+    )
+
+
+def _geometry(doc: Mapping[str, Any], source: str,
+              tables: Mapping[str, "_Reader"]) -> tuple[Geometry | None, Schedule | None]:
+    """The ``[geometry]`` and ``[schedule]`` of a scenario (both or neither)."""
+    if ("geometry" in doc) != ("schedule" in doc):
+        have, need = ("geometry", "schedule") if "geometry" in doc else ("schedule", "geometry")
+        raise ScenarioError(f"{source}: has a [{have}] but no [{need}]; a depth schedule needs the string's "
+                            f"geometry and the other way round, add [{need}].")
+    if "geometry" not in doc:
+        return None, None
+    if "string" in doc:
+        raise ScenarioError(f"{source}: has both [string] and [geometry]; give the string one way, remove one.")
+    try:
+        geometry = geometry_from_doc(doc["geometry"], f"{source} [geometry]")
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    schedule = _schedule(tables["schedule"])
+    try:
+        geometry.lengths(schedule.start_depth - schedule.lift)
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
+    return geometry, schedule
+
+
+def load_scenario(path: str | os.PathLike[str], base_string: DrillString = PAPER_STRING) -> Scenario:
+    """Read a scenario TOML file (see the module docstring for the format)."""
+    return scenario_from_dict(read_toml(path, ScenarioError), str(path), base_string)
+
+
+def preset_names() -> list[str]:
+    """Names of the bundled scenario presets."""
+    folder = resources.files("drillscope.sim") / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_preset(name: str, base_string: DrillString = PAPER_STRING) -> Scenario:
+    """Load a bundled preset by name (``pi``, ``lqg``, ...)."""
+    if name not in preset_names():
+        raise ScenarioError(f"no preset named {name!r}; use one of {', '.join(preset_names())}.")
+    resource = resources.files("drillscope.sim") / "presets" / f"{name}.toml"
+    import tomllib
+
+    return scenario_from_dict(tomllib.loads(resource.read_text("utf-8")), f"preset {name}", base_string)
