@@ -37,6 +37,7 @@ def _sha(data: bytes) -> str:
 
 
 def _table_digest(path: Path) -> str:
+    import pyarrow as pa
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
@@ -46,7 +47,11 @@ def _table_digest(path: Path) -> str:
                              sort_keys=True).encode())
     for name in table.column_names:
         digest.update(name.encode())
-        digest.update(np.ascontiguousarray(table.column(name).to_numpy()).tobytes())
+        column = table.column(name)
+        if column.type in (pa.string(), pa.large_string()):  # text (the rig state): the values, not object pointers
+            digest.update("\x1f".join("" if v is None else v for v in column.to_pylist()).encode())
+        else:
+            digest.update(np.ascontiguousarray(column.to_numpy()).tobytes())
     return digest.hexdigest()
 
 
@@ -101,6 +106,9 @@ def digests(work: Path, day_hours: float, rig: Path | None) -> dict[str, str]:
         runs.append(("day", csv, ["--viewer", "none"]))
     found = {}
     for name, log, extra in runs:
+        if log.parent != work:  # analysed by file name from the work folder: the same in every checkout
+            (work / log.name).write_bytes(log.read_bytes())
+            log = work / log.name
         out = work / f"out-{name}"
         _analyze(log, out, *extra)
         for path in sorted(out.iterdir()):
@@ -116,9 +124,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--day", type=float, default=24.0, help="hours of the simulated 100 Hz log (0: none)")
     parser.add_argument("--rig", type=Path, default=ROOT.parent / "shared" / "data" / "pdc" / "SampleData1.csv",
                         help="the real rig export (skipped when absent)")
+    parser.add_argument("--work", type=Path, help="an empty folder to analyse in, kept afterwards (default: a temporary one)")
     args = parser.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        found = digests(Path(tmp), args.day, args.rig)
+    if args.work is not None:
+        args.work.mkdir(parents=True)
+        found = digests(args.work.resolve(), args.day, args.rig)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            found = digests(Path(tmp), args.day, args.rig)
     args.out.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
     print(f"{len(found)} outputs digested into {args.out}")
     if args.compare is None:

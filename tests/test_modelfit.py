@@ -16,7 +16,7 @@ from drillscope.io.formats import reader_for
 from drillscope.estimation.fit import FitSums, fit_statistics, model_fit, std_scale
 
 ROOT = Path(__file__).resolve().parents[1]
-PDC = ROOT.parent / "shared" / "data" / "pdc" / "SampleData1.csv"
+PDC = ROOT / "sample_logs" / "pdc" / "SampleData1.csv"  # the bundled copy (sample_logs/pdc/README.md)
 
 
 def test_white_unit_innovations_are_consistent_and_misfits_are_not():
@@ -79,7 +79,7 @@ def test_a_simulated_log_fits_its_model(lqg):
     assert all(w["model_fit"]["consistent"] for w in lqg["windows"])
 
 
-@pytest.mark.skipif(not PDC.exists(), reason="../shared/data/pdc is absent: the real rig log cannot be tested")
+@pytest.mark.skipif(not PDC.exists(), reason="sample_logs/pdc is absent: the real rig log cannot be tested")
 def test_real_rig_export_with_the_default_string_does_not_fit(tmp_path):
     part = tmp_path / "pdc.csv"  # the first 6 hours: enough to tell, a quarter of the time
     with PDC.open() as src:

@@ -17,7 +17,7 @@ from drillscope.io.mnemonics import parse_map_option
 from drillscope.detect.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,
                                  load_rig_state_settings)
 
-PDC = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "pdc"
+PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc"  # the bundled copy (sample_logs/pdc/README.md)
 PDC_MAP = ["time=1:s", "block_height=2:ft", "flow_out=3:%", "hook_load=4:klbf", "surface_speed=5:rpm",
            "pump_strokes=6:1/min", "standpipe_pressure=8:psi", "surface_torque=9:ft.lbf", "rig_activity=13:-"]
 

@@ -1,7 +1,9 @@
 """Detection: stage 4 of the data's path.
 
-Stick-slip windows, severity, periods and events (:mod:`.windows`) and small measurements on
-signals (:mod:`.metrics`).
+Stick-slip windows, severity, periods and events (:mod:`.windows`), small measurements on
+signals (:mod:`.metrics`), rig states per sample (:mod:`.rigstate`), depth tracked from the
+block (:mod:`.blockdepth`) and results per stand and per depth interval with MSE
+(:mod:`.stands`).
 
 Imports: :mod:`drillscope.estimation.estimator`, :mod:`drillscope.sim` (for types only where
 needed), :mod:`drillscope.string`, :mod:`drillscope.io` and the root's shared tools; never
