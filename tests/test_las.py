@@ -146,7 +146,7 @@ EXPECTED = {
     "broken_header": "lasio cannot read it",
 }
 LENIENT = {
-    "non_numeric_cell": (3, "TQ: 1 non-numeric cells set missing (first at data row 2)"),
+    "non_numeric_cell": (3, "TQ: 1 non-numeric cell set missing (first at data row 2)"),
     "time_goes_back": (2, "time: 1 row with a backward time step dropped (first at data row 3)"),
     "bad_timestamp": (2, "time: 1 row without a time stamp dropped"),
 }

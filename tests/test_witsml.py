@@ -242,7 +242,7 @@ EXPECTED = {
 }
 #: what policy lenient makes of the files it can repair: rows kept, and a warning
 LENIENT = {
-    "non_numeric_cell": (3, "TORQUE_AVG: 1 non-numeric cells set missing"),
+    "non_numeric_cell": (3, "TORQUE_AVG: 1 non-numeric cell set missing"),
     "ragged_row": (2, "1 data rows with the wrong number of cells skipped"),
     "bad_time": (2, "time: 1 row without a time stamp dropped"),
     "time_goes_back": (2, "time: 1 row with a backward time step dropped (first at data row 3)"),

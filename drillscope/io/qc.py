@@ -7,6 +7,8 @@ changed.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .._numba import kernel_input, njit
@@ -116,6 +118,38 @@ class TimeOrder:
         if self.repeated:
             warnings.append(f"time: {counted(self.repeated, 'row')} with a repeated time stamp dropped (first kept)")
         return warnings
+
+
+def number_cells(text: Any, null_words: tuple[str, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+    """Text cells as float64, and which of them are not numbers.
+
+    Parameters
+    ----------
+    text : pandas.Series of str
+        The cells, stripped, with ``.`` as the decimal mark; missing cells are NA.
+    null_words : tuple of str
+        Lower-case words that mean "missing" in this format (not counted as bad).
+
+    Returns
+    -------
+    values : numpy.ndarray
+        The numbers, NaN where a cell is missing, empty or not a number.
+    bad : numpy.ndarray of bool
+        Cells that hold text that is not a number (for the reader to refuse or count).
+    """
+    import pandas as pd
+
+    values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
+    filled = text.fillna("")
+    bad = np.isnan(values) & text.notna().to_numpy() & (filled != "").to_numpy()
+    if null_words:
+        bad &= ~filled.str.lower().isin(list(null_words)).to_numpy()
+    return values, bad
+
+
+def non_numeric_warning(label: str, bad: np.ndarray, first_at: str) -> str:
+    """The lenient policy's warning for cells set missing because they are not numbers."""
+    return f"{label}: {counted(int(bad.sum()), 'non-numeric cell')} set missing (first at {first_at})"
 
 
 def counted(n: int, noun: str, plural: str | None = None) -> str:

@@ -349,14 +349,13 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         text = col.astype("string").str.strip()
         if decimal == ",":
             text = text.str.replace(",", ".", regex=False)
-        values = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
-        bad = np.isnan(values) & text.notna().to_numpy() & (text.fillna("") != "").to_numpy()
+        values, bad = qc.number_cells(text)
         if bad.any():
             k = int(np.argmax(bad))
             if policy == "strict":
                 raise FormatError(f"{path}: line {line_of[k]}, {label}: {text.iloc[k]!r} is not a number; fix the "
                                   "cell, or read with policy lenient to treat such cells as missing.")
-            warnings.append(f"{label}: {qc.counted(int(bad.sum()), 'non-numeric cell')} set missing (first at line {line_of[k]})")
+            warnings.append(qc.non_numeric_warning(label, bad, f"line {line_of[k]}"))
         return [values]
 
     # time axis

@@ -85,15 +85,13 @@ def _numbers(values: np.ndarray, name: str, where: str, policy: str, warnings: l
     import pandas as pd
 
     cells = pd.Series(values, dtype="string").str.strip()
-    out = pd.to_numeric(cells, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
-    bad = np.isnan(out) & cells.notna().to_numpy() & (cells.fillna("") != "").to_numpy()
-    bad &= ~cells.fillna("").str.lower().isin(["nan", "null"]).to_numpy()
+    out, bad = qc.number_cells(cells, null_words=("nan", "null"))
     if bad.any():
         k = int(np.argmax(bad))
         if policy == "strict":
             raise FormatError(f"{where}: data row {k + 1}, {name}: {cells.iloc[k]!r} is not a number; fix the cell, "
                               "or read with policy lenient to set such cells missing.")
-        warnings.append(f"{name}: {int(bad.sum())} non-numeric cells set missing (first at data row {k + 1})")
+        warnings.append(qc.non_numeric_warning(name, bad, f"data row {k + 1}"))
     return out
 
 

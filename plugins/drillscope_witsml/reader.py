@@ -440,7 +440,7 @@ def _merge(indexed: list[tuple[_Piece, np.ndarray]],
         if lacking:
             warnings.append(f"{piece.where}: no curve for {', '.join(lacking)}; {piece.rows} rows left missing there")
         for j, n in piece.bad_cells.items():
-            warnings.append(f"{piece.where}: {piece.names[j]}: {n} non-numeric cells set missing")
+            warnings.append(f"{piece.where}: {piece.names[j]}: {qc.counted(n, 'non-numeric cell')} set missing")
         if piece.skipped:
             warnings.append(f"{piece.where}: {piece.skipped} data rows with the wrong number of cells skipped")
     return names, roles
