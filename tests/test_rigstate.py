@@ -70,6 +70,31 @@ def test_states_from_hook_load_block_and_flow():
     assert len(connections(rs.mask(("drilling",)), rs.mask(("in_slips",)))) == 0  # one drilling run only
 
 
+def test_tripping_and_on_bottom_rules_follow_the_physics():
+    """A bit on bottom that neither turns nor deepens the hole only circulates; a string
+    pulled on the hook with pumps off trips (rotating or not), its pause at the top too."""
+    a, b, c, d, e = 200, 300, 60, 100, 60  # [s] drill, circulate on bottom, slips, pull a stand, slips
+    block = np.concatenate([20 - 0.01 * np.arange(a), np.full(b, 18.0), np.linspace(18, 19, c),
+                            19 + 0.25 * np.arange(40), np.full(d - 40, 29.0), np.linspace(29, 30, e)])
+    hook = np.concatenate([np.full(a + b, 400e3), np.full(c, 150e3), np.full(d, 400e3), np.full(e, 150e3)])
+    speed = np.concatenate([np.full(a, 10.0), np.zeros(b + c), np.full(40, 3.0), np.zeros(d - 40 + e)])
+    pumps = np.concatenate([np.full(a + b, 1.5), np.zeros(c + d + e)])
+    rs = classify_rig_states(_log(block_height=block, hook_load=hook, surface_speed=speed, pump_strokes=pumps),
+                             start_depth=1000.0)
+    names = rs.names()
+    assert set(names[5:a - 5]) == {"drilling"}
+    # advance_s = 120 s: within 60 s of the last deepening the bit still counts as sliding
+    assert set(names[a + 61:a + b - 5]) == {"circulating"}
+    pull = names[a + b + c + 3:a + b + c + d - 3]
+    assert set(pull) == {"tripping_out"}  # rotating at 3 rad/s, then still at the top: a stand pulled
+    assert set(names[a + b + c + d + 3:]) == {"in_slips"}
+    settings = RigStateSettings(trip_fraction=0.99)  # the stand's 10 m are 0.96 of the block's stroke
+    names = classify_rig_states(_log(block_height=block, hook_load=hook, surface_speed=speed, pump_strokes=pumps),
+                                settings, start_depth=1000.0).names()
+    assert set(names[a + b + c + 3:a + b + c + 38]) == {"tripping_out"}  # moving, pumps off: not reaming
+    assert set(names[a + b + c + 45:a + b + c + d - 3]) == {"static"}
+
+
 @pytest.fixture(scope="module")
 def pdc(tmp_path_factory):  # type: ignore[no-untyped-def]
     """The PDC export with its WITS0 codes appended as a 13th column, read as in the README."""
@@ -89,14 +114,19 @@ def test_pdc_states_against_the_contractors_codes(pdc):
     log, rs = pdc
     a = agreement(rs, log["rig_activity"])
     assert a["labelled"] == 42_653  # the 42 655 coded rows less the two repeated time stamps dropped
-    # measured 81.5 %: drilling 94 %, connections 99.7 %, reaming 84 %, circulating 81 %; the
-    # contractor's "tripping in" is mostly slow lowering with pumps on and the weight on bit of
-    # sliding (a wash-down the block and hook load cannot tell from drilling) and its "tripping
-    # out" mostly the string standing still at the top of a stand: 7 % and 12 %. The issue
-    # asks for 90 %: not met (docs/model.md, rig states)
-    assert a["agreement"] == pytest.approx(0.815, abs=0.01)
+    # measured 82.4 %: drilling 93.5 %, connections 99.7 %, reaming 84.2 %, circulating
+    # 87.6 %, tripping in 7.0 %, tripping out 26.9 %. The contractor's "tripping in" is mostly
+    # three stretches the surface channels show as sliding (3 663 of its 4 617 samples: the
+    # bit deeper than it has ever been, weight on bit, the standpipe pressure per squared pump
+    # rate 1.2 to 1.9 times the off-bottom circulation's, as in the slides it codes drilling)
+    # and its "tripping out" the string still at the top of a stand with pumps on. The issue
+    # asks for 90 %: not met (docs/model.md, section 15, has the confusion matrix). The
+    # bounds: 0.5 % (about 200 samples) each side of the measured share, and each code's
+    # share 1 % below its measured one, so that a rule change that moves a few hundred
+    # samples shows here
+    assert a["agreement"] == pytest.approx(0.824, abs=0.005)
     per = {int(c): v["agreement"] for c, v in a["per_code"].items()}
-    assert per[2] > 0.92 and per[3] > 0.97 and per[4] > 0.8 and per[7] > 0.78
+    assert per[2] > 0.925 and per[3] > 0.987 and per[4] > 0.832 and per[7] > 0.866 and per[9] > 0.259
     assert a["connections"] == a["connections_activity"] == 15
 
 

@@ -280,3 +280,67 @@ def test_report_review_in_chromium_at_1400_px(synthetic, tmp_path):
         assert count(COLOURS[label]) > 200, label
     background = shot[0, 0]
     assert (np.abs(shot[:, -40:] - background).max() <= 8)  # the right margin is empty: nothing overflows
+
+
+@pytest.fixture(scope="module")
+def well():  # type: ignore[no-untyped-def]
+    """The `well` preset (issue 15's depth schedule: four stands of 500 m with 20 s connections,
+    rotation stopped and the bit 2 m off bottom), its surface log with the log's own bit and
+    hole depth and no hook load, analysed from the first sample."""
+    from drillscope.pipeline.validation import _surface_log
+    from drillscope.sim.scenario import load_preset
+    from drillscope.sim.simulate import simulate
+
+    scenario = load_preset("well")
+    sim = simulate(scenario).log()
+    analysis = analyze(_surface_log(sim, 0.0), scenario.geometry)
+    return scenario, sim, analysis, summary(analysis)
+
+
+def _overlap(a: float, b: float, c: float, d: float) -> float:
+    return max(0.0, min(b, d) - max(a, c))
+
+
+def test_stands_on_the_simulated_depth_schedule(well):  # type: ignore[no-untyped-def]
+    from drillscope.detect.windows import SEVERITIES
+
+    scenario, sim, analysis, doc = well
+    sched = scenario.schedule
+    drilled = [(a, b) for a, b, drilling in sched.phases() if drilling]
+    pauses = [(a, b) for a, b, drilling in sched.phases() if not drilling]
+    assert len(doc["stands"]) == sched.stands and len(doc["rig_state"]["connections"]) == len(pauses) == 3
+    for k, (s, (a, b)) in enumerate(zip(doc["stands"], drilled)):
+        # the log's own depths: the stand's ends are its first and last on-bottom sample's
+        # hole depth, exact to the 0.01 s sample's 0.033 m; the issue's bound is 0.5 m
+        assert s["depth_start_m"] == pytest.approx(sched.start_depth + k * sched.stand, abs=0.5)
+        assert s["depth_end_m"] == pytest.approx(sched.start_depth + (k + 1) * sched.stand, abs=0.5)
+        # and its time to a sample or two (the bit leaves and reaches bottom at a phase edge)
+        assert s["t_start"] == pytest.approx(a, abs=0.05) and s["t_end"] == pytest.approx(b, abs=0.05)
+    for (a, b), (c0, c1) in zip(pauses, doc["rig_state"]["connections"]):
+        assert c0 == pytest.approx(a, abs=0.05) and c1 == pytest.approx(b, abs=0.05)
+    names, t = analysis.rig.names(), analysis.log.time
+    for a, b in pauses:  # no connection sample is drilling
+        assert not np.isin(names[(t > a + 0.05) & (t < b)], DRILLING).any()
+    # the wind-ups, from the simulator's truth: from each start of rotation (the log's start
+    # and each connection's end) until the bit first turns faster than half the top drive
+    # (measured: 3.6, 5.0, 6.7 and 8.6 s)
+    bit, top = sim["truth_bit_speed"], sim["truth_surface_speed"]
+    windups = []
+    for start in (0.0, *(b for _, b in pauses)):
+        free = np.flatnonzero((sim.time > start + 0.05) & (bit > 0.5 * np.abs(top)))
+        windups.append((start, float(sim.time[free[0]])))
+    assert all(1.0 < b - a < 15.0 for a, b in windups)
+    busy = pauses + windups
+    assert doc["by_state"]["states"] == list(DRILLING) and doc["by_state"]["severity"] in SEVERITIES
+    for w in doc["windows"]:
+        # a window with a class in the drilling statistics lies mostly outside every
+        # connection and wind-up (the wind-up samples in it are left out of its statistics)
+        if w["rig_state"] in DRILLING and w["severity"] in SEVERITIES:
+            inside = sum(_overlap(w["t_start"], w["t_end"], a, b) for a, b in busy)
+            assert inside <= 0.5 * (w["t_end"] - w["t_start"]), w
+    for e in doc["by_state"]["events"]:  # no stick-slip event begins in a connection
+        assert not any(a <= e["t_start"] < b for a, b in pauses), e
+    # the stands hold the log's drilling time, and the drilling is all the stick-slip there is
+    drilling_s = sum(doc["rig_state"]["time_s"][s] for s in DRILLING)
+    assert sum(s["drilling_s"] for s in doc["stands"]) == pytest.approx(drilling_s, rel=1e-12)
+    assert drilling_s == pytest.approx(sum(b - a for a, b in drilled), abs=0.1)

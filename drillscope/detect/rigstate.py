@@ -5,12 +5,20 @@ A sample is in one of :data:`STATES`:
 * ``in_slips``: the hook load is below the slips threshold (the hook carries only the
   block and top drive; the string sits in the slips, as during a connection);
 * otherwise the string hangs off the hook, and with the bit on bottom (within
-  ``on_bottom_m`` of the hole depth, or weight on bit above its threshold) and
-  circulating: ``drilling`` when the rotary turns, ``sliding`` when it does not;
-* off bottom, with the block moving faster than ``trip_speed``: ``reaming`` when rotating,
-  else ``tripping_in`` (block going down) or ``tripping_out`` (going up); with the block
-  still: ``rotating_off_bottom``, ``circulating`` or ``static``;
+  ``on_bottom_m`` of the hole depth, or weight on bit above its threshold) and cutting
+  (circulating, weight on bit, or the log's own hole depth deepening): ``drilling`` when
+  the rotary turns, ``sliding`` when it does not and the hole deepens within ``advance_s``
+  (a bit on bottom that neither turns nor advances is only circulating);
+* off bottom, with the block moving faster than ``trip_speed``: ``reaming`` when rotating
+  and circulating (or rotating, in a log without a flow channel), else ``tripping_in`` (block going down) or ``tripping_out`` (going up);
+  with the block still: ``rotating_off_bottom``, ``circulating`` or ``static``;
+* a stand run in or pulled: a stretch on the hook between two slips periods, pumps off
+  and no drilling in it, over which the block travels at least ``trip_fraction`` of its
+  stroke, is ``tripping_in`` or ``tripping_out`` throughout, its pauses included;
 * ``unknown`` where the hook load (or a depth channel standing in for it) is missing.
+
+Without a hook load the slips cannot be seen: a connection is then the bit off bottom with
+the rotary stopped between two drilling runs (:meth:`RigStates.connections`).
 
 Every threshold is relative to what the log shows, or a documented constant, and each can
 be overridden in the ``[rig_state]`` table of the detector TOML (:class:`RigStateSettings`):
@@ -59,6 +67,8 @@ WITS_CODES = {2: "drilling", 3: "connection", 4: "reaming", 7: "condition / circ
 #: ``static`` and ``unknown`` have none).
 STATE_WITS = {"drilling": 2, "sliding": 2, "in_slips": 3, "reaming": 4, "rotating_off_bottom": 4,
               "circulating": 7, "tripping_in": 8, "tripping_out": 9}
+#: Off-bottom states without rotation: where a log without hook load may sit in the slips.
+STILL_OFF_BOTTOM = ("static", "circulating", "tripping_in", "tripping_out")
 _FLOW_ROLES = ("flow_in", "flow_out", "pump_strokes", "standpipe_pressure")
 
 
@@ -90,6 +100,13 @@ class RigStateSettings:
     min_drilling_s : float
         Drilling runs shorter than this [s] (the bit tagging bottom during a connection) do
         not end a connection.
+    advance_s : float
+        Span [s] centred on a sample within which the hole must deepen for a bit on bottom
+        without rotation to count as sliding (else it is circulating or static).
+    trip_fraction : float
+        Share of the block's stroke (its 5th to 95th percentile of height) a pumps-off
+        stretch on the hook between two slips periods must travel to be a stand run in or
+        pulled [-].
     bit_diameter : float or None
         Bit diameter for MSE [m]; ``None`` takes twice the string's borehole radius ``Rh``.
     """
@@ -103,6 +120,8 @@ class RigStateSettings:
     smoothing_s: float = 5.0
     on_bottom_m: float = 0.3
     min_drilling_s: float = 60.0
+    advance_s: float = 120.0
+    trip_fraction: float = 0.3
     bit_diameter: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
@@ -157,6 +176,8 @@ class RigStates:
         Weight on bit [N] on bottom, NaN elsewhere: the log's ``wob``, else the hook load's
         drop below its last off-bottom value while the string hung (the driller's zeroing of
         the weight indicator off bottom); None without either.
+    hook_load : bool
+        Whether the log has a hook load (else the slips cannot be seen: :meth:`connections`).
     """
 
     codes: np.ndarray
@@ -172,10 +193,14 @@ class RigStates:
 
     min_drilling_samples: int = 1
     wob: np.ndarray | None = None
+    hook_load: bool = True
 
     def connections(self) -> np.ndarray:
-        """The connections (:func:`connections`) as ``(start, stop)`` sample indices."""
-        return connections(self.mask(DRILLING), self.mask(("in_slips",)), self.min_drilling_samples)
+        """The connections (:func:`connections`) as ``(start, stop)`` sample indices. Without a
+        hook load the slips cannot be seen, and the bit off bottom with the rotary stopped
+        stands in for them (the string hung still between two stands)."""
+        slips = self.mask(("in_slips",)) if self.hook_load else self.mask(STILL_OFF_BOTTOM)
+        return connections(self.mask(DRILLING), slips, self.min_drilling_samples)
 
     def mask(self, states: tuple[str, ...] | list[str]) -> np.ndarray:
         """Samples in any of ``states``."""
@@ -188,6 +213,13 @@ def _level(x: np.ndarray, fraction: float) -> float:
     return float(fraction * np.percentile(ok, 95)) if ok.size else float("nan")
 
 
+def _centred(t: np.ndarray, span: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample, the indices about ``span/2`` [s] before and after it (clipped to the log)."""
+    n = t.size
+    k = max(1, int(round(span / 2 / median_step(t))))
+    return np.maximum(np.arange(n) - k, 0), np.minimum(np.arange(n) + k, n - 1)
+
+
 def _speed(t: np.ndarray, x: np.ndarray, span: float) -> np.ndarray:
     """Centred difference of ``x`` over about ``span`` [s] (missing samples take the last finite
     value; NaN before the first)."""
@@ -198,10 +230,18 @@ def _speed(t: np.ndarray, x: np.ndarray, span: float) -> np.ndarray:
     idx = np.where(ok, np.arange(n), 0)
     np.maximum.accumulate(idx, out=idx)
     filled = np.where(ok[idx], x[idx], np.nan)
-    k = max(1, int(round(span / 2 / median_step(t))))
-    lo, hi = np.maximum(np.arange(n) - k, 0), np.minimum(np.arange(n) + k, n - 1)
+    lo, hi = _centred(t, span)
     with np.errstate(invalid="ignore", divide="ignore"):
         return (filled[hi] - filled[lo]) / (t[hi] - t[lo])
+
+
+def _advancing(t: np.ndarray, hole: np.ndarray, span: float) -> np.ndarray:
+    """Whether the hole deepens within about ``span`` [s] centred on each sample."""
+    if hole.size < 2:
+        return np.zeros(hole.size, bool)
+    lo, hi = _centred(t, span)
+    with np.errstate(invalid="ignore"):
+        return hole[hi] > hole[lo]
 
 
 def _forward_fill(mask: np.ndarray, known: np.ndarray) -> np.ndarray:
@@ -270,16 +310,21 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             speed = _speed(t, block, s.smoothing_s)
         else:
             depths, source, speed = None, None, nan
+        # the hole deepens only while the bit cuts: a log's own hole depth rising shows it
+        advancing = _advancing(t, depths.hole_depth, s.advance_s) if depths is not None else np.zeros(n, bool)
+        if has_depths:
+            cutting = cutting | advancing
         on_bottom = (depths.on_bottom if depths is not None else np.zeros(n, bool)) | wob_on
         moving = np.abs(speed) > s.trip_speed
     code = np.full(n, STATES.index("static"), dtype=np.uint8)
-    off = ~(on_bottom & cutting)
+    pumps_seen = any(role in log for role in _FLOW_ROLES)  # else circulation is unknown, not off
+    off = ~(on_bottom & cutting & (rotating | advancing))
     rules = [  # later rules win
         (off & ~moving & circulating, "circulating"),
         (off & ~moving & rotating, "rotating_off_bottom"),
         (off & moving & (speed < 0), "tripping_in"),
         (off & moving & (speed > 0), "tripping_out"),
-        (off & moving & rotating, "reaming"),
+        (off & moving & rotating & (circulating | (not pumps_seen)), "reaming"),
         (~off & ~rotating, "sliding"),
         (~off & rotating, "drilling"),
         (~hanging, "in_slips"),
@@ -287,6 +332,8 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
     ]
     for where, name in rules:
         code[where] = STATES.index(name)
+    if "block_height" in log and pumps_seen:
+        _trip_runs(code, block, hanging & known, circulating, s.trip_fraction)
     drilling = np.isin(code, [STATES.index(x) for x in DRILLING])
     if "wob" in log:
         wob = np.where(drilling, log["wob"], np.nan)
@@ -301,7 +348,36 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
     else:
         wob = None
     return RigStates(code, depths, source, thresholds, s, True,
-                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob)
+                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob, "hook_load" in log)
+
+
+def _trip_runs(code: np.ndarray, block: np.ndarray, hanging: np.ndarray, circulating: np.ndarray,
+               fraction: float) -> None:
+    """Mark, in place, the stands run in or pulled: a stretch on the hook between two slips
+    periods, pumps off throughout, no drilling in it, over which the block travels at least
+    ``fraction`` of its stroke (its 5th to 95th percentile of height); its off-bottom samples,
+    pauses included, are ``tripping_in`` (block net down) or ``tripping_out``."""
+    ok = np.isfinite(block)
+    if not ok.any():
+        return
+    lo, hi = np.percentile(block[ok], [5, 95])
+    stroke = hi - lo
+    if not stroke > 0:
+        return
+    off_codes = [STATES.index(x) for x in ("static", "tripping_in", "tripping_out", "reaming", "rotating_off_bottom",
+                                           "circulating")]
+    for a, b in runs(hanging):
+        if a == 0 or b == code.size:  # not between two slips periods
+            continue
+        seg = slice(a, b)
+        if circulating[seg].any() or not np.isin(code[seg], off_codes).all():
+            continue
+        fin = np.flatnonzero(ok[seg])
+        if fin.size < 2:
+            continue
+        travel = block[a + fin[-1]] - block[a + fin[0]]
+        if abs(travel) >= fraction * stroke:
+            code[seg] = STATES.index("tripping_out" if travel > 0 else "tripping_in")
 
 
 def runs(mask: np.ndarray) -> np.ndarray:
