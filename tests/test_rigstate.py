@@ -116,10 +116,10 @@ def test_pdc_states_against_the_contractors_codes(pdc):
     assert a["labelled"] == 42_653  # the 42 655 coded rows less the two repeated time stamps dropped
     # measured 82.4 %: drilling 93.5 %, connections 99.7 %, reaming 84.2 %, circulating
     # 87.6 %, tripping in 7.0 %, tripping out 26.9 %. The contractor's "tripping in" is mostly
-    # three stretches the surface channels show as sliding (3 663 of its 4 617 samples: the
-    # bit deeper than it has ever been, weight on bit, the standpipe pressure per squared pump
-    # rate 1.2 to 1.9 times the off-bottom circulation's, as in the slides it codes drilling)
-    # and its "tripping out" the string still at the top of a stand with pumps on. The issue
+    # drilling by every surface channel (3 663 of its 4 617 samples; two slides: the bit deeper
+    # than it has ever been, weight on bit, the standpipe pressure per squared pump rate 1.52
+    # and 1.25 times the off-bottom circulation's, as in the slides it codes drilling) and its
+    # "tripping out" mostly the string still at the top of a stand with pumps on. The issue
     # asks for 90 %: not met (docs/model.md, section 15, has the confusion matrix). The
     # bounds: 0.5 % (about 200 samples) each side of the measured share, and each code's
     # share 1 % below its measured one, so that a rule change that moves a few hundred
