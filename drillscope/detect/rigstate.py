@@ -68,7 +68,7 @@ WITS_CODES = {2: "drilling", 3: "connection", 4: "reaming", 7: "condition / circ
 STATE_WITS = {"drilling": 2, "sliding": 2, "in_slips": 3, "reaming": 4, "rotating_off_bottom": 4,
               "circulating": 7, "tripping_in": 8, "tripping_out": 9}
 #: Off-bottom states without rotation: where a log without hook load may sit in the slips.
-STILL_OFF_BOTTOM = ("static", "circulating", "tripping_in", "tripping_out")
+_STILL_OFF_BOTTOM = ("static", "circulating", "tripping_in", "tripping_out")
 _FLOW_ROLES = ("flow_in", "flow_out", "pump_strokes", "standpipe_pressure")
 
 
@@ -199,7 +199,7 @@ class RigStates:
         """The connections (:func:`connections`) as ``(start, stop)`` sample indices. Without a
         hook load the slips cannot be seen, and the bit off bottom with the rotary stopped
         stands in for them (the string hung still between two stands)."""
-        slips = self.mask(("in_slips",)) if self.hook_load else self.mask(STILL_OFF_BOTTOM)
+        slips = self.mask(("in_slips",)) if self.hook_load else self.mask(_STILL_OFF_BOTTOM)
         return connections(self.mask(DRILLING), slips, self.min_drilling_samples)
 
     def mask(self, states: tuple[str, ...] | list[str]) -> np.ndarray:
