@@ -88,7 +88,7 @@ def test_tripping_and_on_bottom_rules_follow_the_physics():
     pull = names[a + b + c + 3:a + b + c + d - 3]
     assert set(pull) == {"tripping_out"}  # rotating at 3 rad/s, then still at the top: a stand pulled
     assert set(names[a + b + c + d + 3:]) == {"in_slips"}
-    settings = RigStateSettings(trip_fraction=0.99)  # the stand's 10 m are 0.96 of the block's stroke
+    settings = RigStateSettings(trip_fraction=0.99)  # the stand's 10 m are 0.88 of the block's stroke
     names = classify_rig_states(_log(block_height=block, hook_load=hook, surface_speed=speed, pump_strokes=pumps),
                                 settings, start_depth=1000.0).names()
     assert set(names[a + b + c + 3:a + b + c + 38]) == {"tripping_out"}  # moving, pumps off: not reaming
