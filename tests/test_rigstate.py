@@ -95,6 +95,45 @@ def test_tripping_and_on_bottom_rules_follow_the_physics():
     assert set(names[a + b + c + 45:a + b + c + d - 3]) == {"static"}
 
 
+def test_what_the_log_cannot_show_is_not_classified():
+    """A log's own depths put the bit 3 km off bottom: a WOB reading there is no drilling; a
+    hook load that barely moves (a string barely in the hole) shows no slips, and says so."""
+    n = 400
+    rng = np.random.default_rng(5)
+    hook = 640e3 + 70e3 * (np.arange(n) % 100 < 50) + rng.normal(0, 2e3, n)  # block weight, +11 %
+    channels = {"bit_depth": np.full(n, 30.0), "hole_depth": np.full(n, 3500.0), "hook_load": hook,
+                "wob": np.full(n, 20e3), "surface_speed": np.full(n, 5.0), "pump_strokes": np.full(n, 1.5)}
+    rs = classify_rig_states(_log(**channels))
+    assert set(rs.names()) == {"rotating_off_bottom"}  # rotating and circulating, far off bottom
+    assert not rs.hook_load and "cannot be told from the string on the hook" in rs.notes[0]
+    assert "min_string_share = 0.2" in rs.notes[0]
+    # the same hook load without depth channels: nothing can be tracked, every sample unknown
+    del channels["bit_depth"], channels["hole_depth"]
+    channels["block_height"] = np.linspace(20, 10, n)
+    rs = classify_rig_states(_log(**channels))
+    assert not rs.available and set(rs.names()) == {"unknown"} and "every sample is unknown" in rs.notes[0]
+
+
+def test_volve_chunk_end_of_well_is_not_drilling():
+    """The Volve WITSML chunk (not shipped: ../shared beside the project): end-of-well work
+    with the bit above 4 m in a 3 510 m hole, hook load 641 to 712 kN (5th to 95th
+    percentile), a WOB channel reading -58 to 68 kN (5th to 95th): measured on the code before, 1 635 of
+    its 3 605 samples were `drilling` and 950 `in_slips`; now none of either, and a note."""
+    path = Path(__file__).resolve().parents[2] / "shared" / "data" / "volve" / "F-4_GenTime_00022.xml"
+    if not path.is_file():
+        pytest.skip("the Volve chunk is not beside the project")
+    log = read_log(path, ReadOptions(parse_map_option([]), "lenient"))
+    rs = classify_rig_states(log)
+    names = rs.names()
+    assert len(names) == 3605 and not np.isin(names, ["drilling", "sliding", "in_slips"]).any()
+    assert not rs.hook_load and len(rs.notes) == 1
+    # the contractor's codes there are 14 and 114 (in slips, circulating, and rotating for
+    # 114): what the surface shows is rotation and circulation off bottom
+    code = log["rig_activity"]
+    rotating = np.isin(code, [114, 117, 113])
+    assert np.mean(np.isin(names[rotating], ["rotating_off_bottom", "reaming"])) > 0.9
+
+
 @pytest.fixture(scope="module")
 def pdc(tmp_path_factory):  # type: ignore[no-untyped-def]
     """The PDC export with its WITS0 codes appended as a 13th column, read as in the README."""

@@ -25,13 +25,17 @@ be overridden in the ``[rig_state]`` table of the detector TOML (:class:`RigStat
 
 * slips: the hook load splits at ``empty + slips_fraction·(string − empty)``, ``empty``
   the 5th and ``string`` the 95th percentile of the finite hook load (the block's own
-  weight and the string weight off bottom), with a hysteresis ``slips_band`` wide;
+  weight and the string weight off bottom), with a hysteresis ``slips_band`` wide; where
+  ``string − empty`` is less than ``min_string_share`` of ``empty`` the slips cannot be
+  seen and no sample is called in slips (:attr:`RigStates.notes` says so);
 * circulation: any flow channel (``flow_in``, ``flow_out``, ``pump_strokes``,
   ``standpipe_pressure``) above ``circulation_fraction`` of its own 95th percentile;
 * rotation: surface speed above ``rotating_speed`` (the detector's 0.5 rad/s, 4.8 rpm);
 * movement: the block speed, a centred difference over ``smoothing_s``, above
   ``trip_speed``;
-* weight on bit (when the log has ``wob``): above ``wob_fraction`` of its 95th percentile.
+* weight on bit (when the log has ``wob``): above ``wob_fraction`` of its 95th percentile,
+  which puts the bit on bottom only where the depths are tracked from the block (a log's
+  own bit and hole depth say where the bit is).
 
 Where the log has no ``bit_depth`` and ``hole_depth`` channels, the depths come from the
 block (:mod:`drillscope.detect.blockdepth`), starting at ``start_depth``. A contractor's
@@ -41,7 +45,7 @@ activity-code channel (``rig_activity``, WITS0 codes) is compared sample by samp
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -107,6 +111,11 @@ class RigStateSettings:
         Share of the block's stroke (its 5th to 95th percentile of height) a pumps-off
         stretch on the hook between two slips periods must travel to be a stand run in or
         pulled [-].
+    min_string_share : float
+        The least span of the hook load (its 5th to 95th percentile) that shows the slips, as
+        a share of its 5th percentile (the travelling equipment's weight) [-]: below it the
+        string's weight does not show (a string barely in the hole, or a log that never sets
+        the slips) and no sample is called in slips.
     bit_diameter : float or None
         Bit diameter for MSE [m]; ``None`` takes twice the string's borehole radius ``Rh``.
     """
@@ -122,6 +131,7 @@ class RigStateSettings:
     min_drilling_s: float = 60.0
     advance_s: float = 120.0
     trip_fraction: float = 0.3
+    min_string_share: float = 0.2
     bit_diameter: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
@@ -177,7 +187,10 @@ class RigStates:
         drop below its last off-bottom value while the string hung (the driller's zeroing of
         the weight indicator off bottom); None without either.
     hook_load : bool
-        Whether the log has a hook load (else the slips cannot be seen: :meth:`connections`).
+        Whether the log has a hook load that shows the slips (else they cannot be seen:
+        :meth:`connections`).
+    notes : list of str
+        What the log cannot show and why (sentences without the final period).
     """
 
     codes: np.ndarray
@@ -194,6 +207,7 @@ class RigStates:
     min_drilling_samples: int = 1
     wob: np.ndarray | None = None
     hook_load: bool = True
+    notes: list[str] = field(default_factory=list)
 
     def connections(self) -> np.ndarray:
         """The connections (:func:`connections`) as ``(start, stop)`` sample indices. Without a
@@ -283,11 +297,25 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             thresholds["wob_on_bottom"] = _level(log["wob"], s.wob_fraction)
             wob_on = log["wob"] > thresholds["wob_on_bottom"]
         block = log["block_height"] if "block_height" in log else nan
-        if "hook_load" in log:
+        notes: list[str] = []
+        slips_seen = "hook_load" in log
+        if slips_seen:
             hook = log["hook_load"]
             known = np.isfinite(hook)
             empty, string = (np.percentile(hook[known], [5, 95]) if known.any() else (np.nan, np.nan))
             span = string - empty
+            if not span >= s.min_string_share * abs(empty):
+                slips_seen = False
+                notes.append(f"the hook load spans only {span / 1e3:.4g} kN (its 5th to 95th percentile, from "
+                             f"{empty / 1e3:.4g} kN), less than min_string_share = {s.min_string_share:g} of its "
+                             "lowest level: the string in the slips cannot be told from the string on the hook, so "
+                             "no sample is called in slips" +
+                             (" and connections are the bit off bottom with the rotary stopped" if has_depths else
+                              ", and without bit and hole depth channels every sample is unknown"))
+                if not has_depths:
+                    return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds, s,
+                                     False, hook_load=False, notes=notes)
+        if slips_seen:
             thresholds.update(empty_hook_load=float(empty), string_weight=float(string),
                               slips_hook_load=float(empty + s.slips_fraction * span),
                               hanging_on=float(empty + (s.slips_fraction + s.slips_band / 2) * span),
@@ -314,7 +342,10 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
         advancing = _advancing(t, depths.hole_depth, s.advance_s) if depths is not None else np.zeros(n, bool)
         if has_depths:
             cutting = cutting | advancing
-        on_bottom = (depths.on_bottom if depths is not None else np.zeros(n, bool)) | wob_on
+        # weight on bit puts a bit on bottom whose depth is tracked from the block; a log's own
+        # bit and hole depth say it themselves (a WOB reading with the bit far off bottom is a
+        # sensor's offset)
+        on_bottom = (depths.on_bottom if depths is not None else np.zeros(n, bool)) | (wob_on & (not has_depths))
         moving = np.abs(speed) > s.trip_speed
     code = np.full(n, STATES.index("static"), dtype=np.uint8)
     pumps_seen = any(role in log for role in _FLOW_ROLES)  # else circulation is unknown, not off
@@ -348,7 +379,7 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
     else:
         wob = None
     return RigStates(code, depths, source, thresholds, s, True,
-                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob, "hook_load" in log)
+                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob, slips_seen, notes)
 
 
 def _trip_runs(code: np.ndarray, block: np.ndarray, hanging: np.ndarray, circulating: np.ndarray,

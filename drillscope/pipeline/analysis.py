@@ -330,6 +330,7 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
         "time_fraction": {s: float(c / total) if total > 0 else 0.0 for s, c in zip(STATES, counts)},
         "connections": [[float(log.time[a]), float(log.time[min(b, len(log) - 1)])] for a, b in rig.connections()],
         "activity": agreement(rig, log["rig_activity"]) if "rig_activity" in log else None,
+        "notes": rig.notes,
     }
     if rig.depths is not None:
         entry.update(bit_depth_end_m=float(rig.depths.bit_depth[-1]), hole_depth_end_m=float(rig.depths.hole_depth[-1]))
@@ -373,8 +374,8 @@ def summary(analysis: Analysis) -> dict[str, Any]:
     block = role is None and rig is not None and rig.depth_source == "block"
     doc = document(
         source=source_entry(log), samples=len(log), duration=float(t[-1] - t[0]) if t.size else 0.0,
-        warnings=[*log.warnings, *est.warnings], history=log.history, gaps=log.gaps, rotating=log.rotating,
-        settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
+        warnings=[*log.warnings, *est.warnings, *(f"rig states: {n}" for n in (rig.notes if rig is not None else ()))],
+        history=log.history, gaps=log.gaps, rotating=log.rotating, settings=est.settings, counts=est.counts, string_source=analysis.string_source, detection=det,
         bit_speed_source=analysis.bit_speed_source,
         depth=(("block", window_depths(t, rig.depths.bit_depth, det.windows)) if block  # type: ignore[union-attr]
                else None if role is None else (role, window_depths(t, log[role], det.windows))),
