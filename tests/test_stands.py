@@ -318,6 +318,7 @@ def test_stands_on_the_simulated_depth_schedule(well):  # type: ignore[no-untype
         assert s["t_start"] == pytest.approx(a, abs=0.05) and s["t_end"] == pytest.approx(b, abs=0.05)
     for (a, b), (c0, c1) in zip(pauses, doc["rig_state"]["connections"]):
         assert c0 == pytest.approx(a, abs=0.05) and c1 == pytest.approx(b, abs=0.05)
+    assert any("no hook load" in w for w in doc["warnings"]) and doc["rig_state"]["notes"]
     names, t = analysis.rig.names(), analysis.log.time
     for a, b in pauses:  # no connection sample is drilling
         assert not np.isin(names[(t > a + 0.05) & (t < b)], DRILLING).any()

@@ -325,6 +325,9 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             hanging = _forward_fill(hook >= thresholds["hanging_on"], decided)
         else:  # depth channels only: the string counts as hanging throughout
             known, hanging = np.ones(n, bool), np.ones(n, bool)
+            if "hook_load" not in log:
+                notes.append("the log has no hook load: the slips cannot be seen, so no sample is called in slips "
+                             "and connections are the bit off bottom with the rotary stopped")
         cutting = circulating | wob_on
         if has_depths:
             bit, hole = log["bit_depth"], log["hole_depth"]
