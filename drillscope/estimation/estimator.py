@@ -720,6 +720,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         est.counts["restarts_at_stops"] = 0
         return est
     columns = {name: np.empty(t.size) for name in COLUMNS}
+    innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
@@ -730,6 +731,9 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
                         restart_gap=restart_gap, **options)
         for name in COLUMNS:  # the stretch's own samples, as each is done (one table in memory)
             columns[name][a:b] = part.columns[name][a - ea:b - ea]
+        if innovations is None:
+            innovations = np.full((part.innovations.shape[0], t.size), np.nan)
+        innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
         settings.append(part.settings)
@@ -737,7 +741,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         del part
     return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
                    np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
-                   bounds[1:-1])
+                   bounds[1:-1], innovations)
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -764,9 +768,11 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
             given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
-            irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray) -> Estimates:
-    """One :class:`Estimates` from the stretches' table and settings, with the whole log's
-    counts and the restarts at the edges of stops (``stops``, sample indices)."""
+            irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray,
+            innovations: np.ndarray | None = None) -> Estimates:
+    """One :class:`Estimates` from the stretches' table, settings and normalised innovations
+    (each stretch's own samples), with the whole log's counts and the restarts at the edges
+    of stops (``stops``, sample indices)."""
     _, n_held, _ = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
     blind, starts = _restarts(t, y, classes, restart_gap)
@@ -789,4 +795,5 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
     if stops.size:
         warnings.append(f"estimator: restarted at both ends of {stops.size // 2} stops of the top drive longer than "
                         f"{restart_gap:g} s (connections)")
-    return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments)
+    return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments,
+                     innovations=innovations if innovations is not None else np.zeros((0, 0)))
