@@ -54,7 +54,7 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import FormatError, ParameterError
 from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
@@ -298,6 +298,9 @@ class Reduction:
         (``Σ 4 Lᵢ/cᵢ`` over the sections).
     inertia_scale : float
         The factor [-] on the string's lumped inertias that matches the first period.
+    bit_share : float
+        The bit element's share [-] of the string's torsional compliance (the other two
+        elements share the rest equally).
     """
 
     depth: float
@@ -306,21 +309,60 @@ class Reduction:
     continuum_periods: np.ndarray
     quarter_wave: float
     inertia_scale: float
+    bit_share: float = 1.0 / 3.0
 
 
 def _element_inertias(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray,
-                      parts: int = 3) -> np.ndarray:
-    """Inertia [kg·m²] of each of ``parts`` elements of equal compliance, from the top down."""
+                      shares: np.ndarray) -> np.ndarray:
+    """Inertia [kg·m²] of each element, from the top down, the elements taking the shares
+    ``shares`` (summing to 1) of the string's torsional compliance."""
     flex = lengths / rigidity
     edges = np.concatenate([[0.0], np.cumsum(flex)])  # compliance at each section's end
-    cuts = np.linspace(0.0, edges[-1], parts + 1)
+    cuts = np.concatenate([[0.0], np.cumsum(shares)]) * edges[-1]
     # inertia accumulated along the compliance coordinate is piecewise linear in it
     acc = np.concatenate([[0.0], np.cumsum(lengths * inertia)])
     return np.diff(np.interp(cuts, edges, acc))
 
 
+#: Range of the bit element's share of the string's compliance that :func:`reduce` searches
+#: (the other two elements share the rest equally); 1/3 is the equal split.
+BIT_SHARE_RANGE = (0.05, 1.0 / 3.0)
+
+
+def _fitted_chain(geometry: Geometry, lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray,
+                  target: float, bit_share: float) -> tuple[DrillString, float]:
+    """The chain whose bit element takes ``bit_share`` of the compliance, its inertias scaled
+    by the one factor that gives it the first period ``target`` [s]; and that factor."""
+    total = float(np.sum(lengths / rigidity))
+    shares = np.array([0.5 * (1.0 - bit_share), 0.5 * (1.0 - bit_share), bit_share])
+    kp, kc, kb = 1.0 / (shares * total)
+    elem = _element_inertias(lengths, rigidity, inertia, shares)
+    nodes = np.array([elem[0] / 2 + elem[1] / 2, elem[1] / 2 + elem[2] / 2, elem[2] / 2])
+    bottom = geometry.sections[0]
+    depth = float(np.sum(lengths))
+    lateral = dict(m=bottom.mass_per_length(geometry.mud_density) * geometry.lengths(depth)[0],
+                   R=bottom.od / 2.0, Rh=geometry.bit_diameter / 2.0, e0=0.0)
+    base = replace(PAPER_STRING, friction=geometry.friction)
+
+    def chain(scale: float) -> DrillString:
+        Jp, Jc, Jb = scale * nodes + np.array([0.0, 0.0, geometry.bit_inertia])
+        return replace(base, Jr=geometry.top_drive_inertia + scale * elem[0] / 2, Jp=float(Jp), Jc=float(Jc),
+                       Jb=float(Jb), kp=float(kp), kc=float(kc), kb=float(kb), **lateral)
+
+    def miss(log_scale: float) -> float:
+        return math.log(chain_periods(chain(math.exp(log_scale)))[0] / target)
+
+    # the chain's period grows as the square root of the scale (exactly so without a bit inertia)
+    scale = math.exp(brentq(miss, -20.0, 20.0, xtol=1e-13))
+    return chain(scale), scale
+
+
 def reduce(geometry: Geometry, depth: float) -> Reduction:
     """The paper's chain (Jr, Jp, Jc, Jb, kp, kc, kb and dampings) at bit depth ``depth`` [m].
+
+    The bit element's share of the compliance (:data:`BIT_SHARE_RANGE`) is the one whose
+    chain, its first period matched, comes nearest the continuum's second period
+    (docs/model.md, 16).
 
     Raises
     ------
@@ -329,32 +371,20 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
     """
     lengths, rigidity, inertia = geometry.pieces(depth)
     target = continuum_periods(lengths, rigidity, inertia, geometry.bit_inertia)
-    k = 3.0 / float(np.sum(lengths / rigidity))
-    elem = _element_inertias(lengths, rigidity, inertia)
-    nodes = np.array([elem[0] / 2 + elem[1] / 2, elem[1] / 2 + elem[2] / 2, elem[2] / 2])
-    bottom = geometry.sections[0]
-    lateral = dict(m=bottom.mass_per_length(geometry.mud_density) * geometry.lengths(depth)[0],
-                   R=bottom.od / 2.0, Rh=geometry.bit_diameter / 2.0, e0=0.0)
-    base = replace(PAPER_STRING, friction=geometry.friction)
 
-    def chain(scale: float) -> DrillString:
-        Jp, Jc, Jb = scale * nodes + np.array([0.0, 0.0, geometry.bit_inertia])
-        return replace(base, Jr=geometry.top_drive_inertia + scale * elem[0] / 2, Jp=float(Jp), Jc=float(Jc),
-                       Jb=float(Jb), kp=k, kc=k, kb=k, **lateral)
+    def second_miss(share: float) -> float:
+        chain, _ = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
+        return abs(math.log(chain_periods(chain)[1] / target[1]))
 
-    def miss(log_scale: float) -> float:
-        return math.log(chain_periods(chain(math.exp(log_scale)))[0] / target[0])
-
-    # the chain's period grows as the square root of the scale (exactly so without a bit inertia)
-    log_scale = brentq(miss, -20.0, 20.0, xtol=1e-13)
-    scale = math.exp(log_scale)
-    lumped = chain(scale)
+    share = float(minimize_scalar(second_miss, bounds=BIT_SHARE_RANGE, method="bounded",
+                                  options={"xatol": 1e-4}).x)
+    lumped, scale = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
     tau = 2.0 * geometry.damping_ratio * target[0] / (2 * np.pi)
-    lumped = replace(lumped, cr=geometry.top_drive_damping, cp=tau * k, cc=tau * k, cb=tau * k,
+    lumped = replace(lumped, cr=geometry.top_drive_damping, cp=tau * lumped.kp, cc=tau * lumped.kc, cb=tau * lumped.kb,
                      cm=geometry.mud_damping, wob=geometry.wob)
     quarter = float(4.0 * np.sum(lengths * np.sqrt(inertia / rigidity)))
     return Reduction(depth=float(depth), string=lumped, periods=chain_periods(lumped)[:2],
-                     continuum_periods=target, quarter_wave=quarter, inertia_scale=scale)
+                     continuum_periods=target, quarter_wave=quarter, inertia_scale=scale, bit_share=share)
 
 
 # ---------------------------------------------------------------------------------------------
