@@ -233,17 +233,15 @@ def simulate(seed: int = 15) -> dict[str, np.ndarray]:
             setpoint[m] = f if p.kind in ("startup", "up") else 1.0 - f
             if p.kind == "startup":
                 setpoint[m] = np.minimum(1.0, 2.0 * f)
-    # the bit lifted 2 m at connections
-    depth_bit = depth.copy()
+    depth_bit = depth  # the bit lifted 2 m at connections
     k_pipe, j_pipe = _tube(PIPE[1], PIPE[2])
     k_bha, j_bha = _tube(BHA[1], BHA[2])
     n = PIPE_ELEMENTS + BHA_ELEMENTS
     theta, omega = np.zeros(n + 1), np.zeros(n + 1)
     out = np.empty((3, t.size))
-    steps = int(round(1.0 / (RATE * DT)))
-    _run(theta, omega, k_pipe, k_bha * 1.0, j_pipe, j_bha, PIPE_ELEMENTS, BHA_ELEMENTS,
-         depth_bit + 0.0, mode, setpoint, steps, 1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION),
-         np.array([MUD_DRAG, MATERIAL_DAMPING, TOP_DRIVE_DAMPING, BIT_MUD_DAMPING, TOP_DRIVE_INERTIA, BHA[0]]), out)
+    steps = round(1.0 / (RATE * DT))
+    _run(theta, omega, k_pipe, k_bha, j_pipe, j_bha, PIPE_ELEMENTS, BHA_ELEMENTS, depth_bit, mode, setpoint, steps,
+         1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION), np.array([MUD_DRAG, MATERIAL_DAMPING, TOP_DRIVE_DAMPING, BIT_MUD_DAMPING, TOP_DRIVE_INERTIA, BHA[0]]), out)
     rng = np.random.default_rng(seed)
     kinds = {"startup": 1, "drill": 0, "down": 2, "hold": 3, "up": 4}
     code = np.empty(t.size, np.int64)

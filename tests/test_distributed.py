@@ -1,0 +1,143 @@
+"""The geometry reduction and depth tracking against an independent distributed string
+(tests/distributed_string.py: a 180-element finite-difference wave equation with its own
+damping, bit friction and controller), read back from its field CSV as a rig's log."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import distributed_string as ds
+import numpy as np
+import pytest
+
+from drillscope.detect.windows import SEVERITIES, UNSETTLED_STD, severity_of
+from drillscope.io.formats import reader_for
+from drillscope.pipeline.analysis import analyze
+from drillscope.pipeline.validation import Tolerances, compare, stage_figures
+from drillscope.string.geometry import load_geometry
+from drillscope.string.params import PAPER_STRING
+
+#: Stick-slip classes: a window so labelled at a connection is a false alarm.
+STICK_SLIP = ("moderate", "severe", "critical")
+
+
+class _Schedule:
+    """The distributed run's phases in the form drillscope.pipeline.validation.stage_figures reads."""
+
+    def __init__(self, log: Any) -> None:
+        self.log = log
+
+    def phases(self) -> list[tuple[float, float, bool]]:
+        return [(p.t0, p.t1, p.kind == "drill") for p in ds.schedule()]
+
+    def depths(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return (np.interp(t, self.log.time, self.log["hole_depth"]),
+                np.interp(t, self.log.time, self.log["bit_depth"]))
+
+
+@pytest.fixture(scope="module")
+def field(tmp_path_factory):  # type: ignore[no-untyped-def]
+    folder = tmp_path_factory.mktemp("distributed")
+    csv, geometry = folder / "distributed_well.csv", folder / "string.toml"
+    csv.write_text(ds.field_csv(ds.simulate()), encoding="utf-8")
+    geometry.write_text(ds.geometry_toml(), encoding="utf-8")
+    log = reader_for(csv).read(csv)
+    assert "downhole_speed" not in log  # the truth column is not read as a measurement
+    true = np.loadtxt(csv, delimiter=",", skiprows=1, usecols=5) * 2 * np.pi / 60  # rpm -> rad/s
+    return log, true, load_geometry(geometry)
+
+
+def _figures(log: Any, true: np.ndarray, string: Any) -> dict[str, Any]:
+    """The analysis of the surface channels with ``string``; its windows with their true
+    SSI and class (the detector's rule on the true bit speed over the same window), the
+    stages' figures and whether each window lies mostly in a connection."""
+    result = analyze(log, string, use_downhole=False, string_source="test")
+    figures = compare(result, true, low_rate=False, tolerances=Tolerances(margin=0.0))
+    est, det, t = result.estimates, result.detection, log.time
+    settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
+    classified = np.zeros(t.size, bool)
+    for w in det.windows:
+        if w["severity"] in SEVERITIES:
+            classified[np.searchsorted(t, w["t_start"]):np.searchsorted(t, w["t_end"])] = True
+    sched = _Schedule(log)
+    figures["stages"] = stage_figures(type("Run", (), {"schedule": sched})(), t, true, est["bit_speed"],
+                                      settled & classified)
+    connections = [(p.t0, p.t1) for p in ds.schedule() if p.kind in ("down", "hold", "up")]
+    windows = []
+    for w in det.windows:
+        m = (t >= w["t_start"]) & (t < w["t_end"])
+        seg = true[m]
+        true_ssi = float((seg.max() - seg.min()) / (2 * seg.mean()))
+        span = w["t_end"] - w["t_start"]
+        inside = sum(max(0.0, min(b, w["t_end"]) - max(a, w["t_start"])) for a, b in connections)
+        windows.append({"label": w["severity"], "ssi": w["ssi"], "true_ssi": true_ssi,
+                        "true_class": severity_of(true_ssi, det.settings.thresholds),
+                        "connection": inside > 0.5 * span})
+    figures["window_list"] = windows
+    return figures
+
+
+@pytest.fixture(scope="module")
+def geometry_figures(field):  # type: ignore[no-untyped-def]
+    log, true, geometry = field
+    return _figures(log, true, geometry)
+
+
+def test_the_distributed_log_sticks_and_slips_at_every_depth(field) -> None:  # type: ignore[no-untyped-def]
+    """The log exercises what the check claims: the bit sticks (speed exactly 0) in every
+    drilling stage, the depth channels reach every stage, the rig's CSV units were read."""
+    log, true, _ = field
+    t = log.time
+    for p in ds.schedule():
+        if p.kind == "drill":
+            m = (t >= p.t0) & (t < p.t1)
+            assert np.mean(true[m] == 0.0) > 0.1  # stuck a tenth of the time or more
+            assert true[m].max() > 2.0 * 10.5  # slips above twice the setpoint
+            assert log["bit_depth"][m][0] == pytest.approx(p.depth0, abs=0.05)
+    # 10.5 rad/s (100 rpm) read from rpm; torque from kN·m (tens of kN·m, not tens of N·m)
+    drilling = log["surface_speed"][(t > 60) & (t < 120)]
+    assert np.median(drilling) == pytest.approx(10.5, rel=0.02)
+    assert 3e3 < np.median(log["surface_torque"][(t > 60) & (t < 120)]) < 3e4
+
+
+def test_distributed_must_show(geometry_figures) -> None:  # type: ignore[no-untyped-def]
+    """The issue's bounds against an independent distributed string, with the geometry file:
+    stage periods within 10 % (measured: within 2.6 %), stage bit-speed RMS at most 20 % of
+    the mean bit speed (measured 8.2, 9.3, 13.4 and 15.8 % at 1,200 to 3,600 m), no window
+    lying mostly in a connection called stick-slip (all six are ``stopped``)."""
+    f = geometry_figures
+    assert len(f["stages"]) == 4
+    for stage in f["stages"]:
+        assert stage["period_error"] <= 0.10
+        assert stage["rms_share"] <= 0.20
+        assert len(stage["periods_s"]) >= 3
+    periods = [np.median(s["periods_s"]) for s in f["stages"]]
+    assert periods == sorted(periods)  # 2.8 s at 1,200 m to 6.7 s at 3,600 m
+    at_connections = [w for w in f["window_list"] if w["connection"]]
+    assert len(at_connections) >= 3
+    assert not [w for w in at_connections if w["label"] in STICK_SLIP]
+
+
+@pytest.mark.xfail(strict=True, reason="2 of 31 windows miss (docs/model.md 16): the estimate dips to -4 rad/s "
+                                       "in sticks at 2,800-3,600 m, inflating the SSI")
+def test_distributed_every_window_class(geometry_figures) -> None:  # type: ignore[no-untyped-def]
+    """Every classified window's class as the truth's (no margin at the thresholds)."""
+    wrong = [w for w in geometry_figures["window_list"] if w["label"] in SEVERITIES and w["label"] != w["true_class"]]
+    assert not wrong
+
+
+def test_distributed_class_agreement_as_measured(geometry_figures) -> None:  # type: ignore[no-untyped-def]
+    """What is met today: 29 of the 31 classified windows get the true class, the two
+    others overestimated (1.52 for 1.40, 1.61 for 1.29)."""
+    f = geometry_figures
+    assert f["eligible_windows"] >= 30
+    assert f["class_agreement"] >= 29 / 31
+
+
+def test_paper_string_misses_the_distributed_well(field, geometry_figures) -> None:  # type: ignore[no-untyped-def]
+    """The same log with the paper's lumped string: the bit speed is far off (the test can
+    fail: the geometry is what brings the stages within bounds)."""
+    log, true, _ = field
+    paper = _figures(log, true, PAPER_STRING)
+    assert max(s["rms_share"] for s in paper["stages"]) > 0.20
+    assert max(s["rms_share"] for s in paper["stages"]) > 2 * max(s["rms_share"] for s in geometry_figures["stages"])
