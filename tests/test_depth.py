@@ -17,7 +17,8 @@ from drillscope.string.geometry import reduce
 from drillscope.string.params import PAPER_STRING
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
-from drillscope.pipeline.validation import _surface_log, validate_scenario
+from drillscope.estimation.fit import fit_statistics
+from drillscope.pipeline.validation import Tolerances, _surface_log, validate_scenario
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +60,34 @@ def test_well_must_show(tracked) -> None:  # type: ignore[no-untyped-def]
         assert len(stage["periods_s"]) >= 3
     periods = [np.median(s["periods_s"]) for s in r["stages"]]
     assert periods == sorted(periods)  # the period grows with depth (4.0 to 7.6 s)
+
+
+def test_well_every_window_class_without_margin(well) -> None:  # type: ignore[no-untyped-def]
+    """The issue asks for every window's class, not only those 10 % from a threshold: with
+    no margin all 31 classified windows of the `well` preset get the true class (measured;
+    the SSI within 2.8 %). With the equal-compliance reduction 2 of 29 did not (true 1.47
+    and 1.49 called 1.50 and 1.51)."""
+    scenario, log = well
+    r = validate_scenario(scenario, sim_log=log, tolerances=Tolerances(margin=0.0))
+    assert r["eligible_windows"] >= 25
+    assert r["class_agreement"] == 1.0
+
+
+def test_depth_tracking_joins_the_innovations(well, tracked) -> None:  # type: ignore[no-untyped-def]
+    """Each stretch's own normalised innovations are joined into one row per measured
+    channel, so the model-fit check runs on geometry strings (it was missing: no
+    innovations). On the `well` preset (57 stretches, six restarts at stops) the fit is
+    consistent: coverage 94.6 % (a normal variable's 95.4 %; the fit's own bounds are
+    90-99 %), lag-one autocorrelation 0.08."""
+    scenario, sim_log = well
+    log = _surface_log(sim_log, 30.0)
+    est = estimate_along_depth(log, scenario.geometry)
+    assert len(est.segments) > 10
+    assert est.innovations.shape == (len(est.settings.measured), len(log))
+    assert np.isfinite(est.innovations).all()  # every sample measured: every innovation present
+    fit = fit_statistics(est.innovations, est.settings.measured)
+    assert fit["consistent"] and 0.93 <= fit["coverage"]["surface_speed"] <= 0.97
+    assert tracked["model_fit_consistent"] is True  # the analysis reports the fit
 
 
 def test_paper_string_misses_on_the_well(well, tracked) -> None:  # type: ignore[no-untyped-def]
