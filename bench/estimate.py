@@ -11,7 +11,8 @@ take over an hour). Both are single-threaded, so samples per second are per core
 drillscope's figures are taken with numpy's transparent-huge-page advice off, as the
 ``drillscope`` command runs (drillscope.cli.main), and again with numpy's default: on a
 kernel that defragments on madvise, the first touch of huge pages stalls on compaction,
-while later calls in the same process reuse them.
+while later calls in the same process reuse them. OpenBLAS runs single-threaded, as the
+``drillscope`` command sets it (``OPENBLAS_NUM_THREADS=1`` unless the caller set it).
 
 A last row times depth tracking: the same log with a bit depth drilled from 3000 m at
 10 m/h, estimated with a string geometry rebuilt every 1 % of depth (30 m) against the
@@ -116,6 +117,7 @@ else:
 
 def _run(kind: str, hugepage_advice: bool = False) -> dict[str, float]:
     env = dict(os.environ, NUMPY_MADVISE_HUGEPAGE="1" if hugepage_advice else "0")
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the drillscope command sets it (drillscope.cli.main)
     out = subprocess.run([sys.executable, "-c", _CHILD, str(HOURS), kind, str(BASELINE_SAMPLES),
                           str(Path(__file__).resolve().parent)],
                          capture_output=True, text=True, check=True, env=env)

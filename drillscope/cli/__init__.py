@@ -27,9 +27,14 @@ def main(argv: Optional[list[str]] = None) -> int:
     process (``NUMPY_MADVISE_HUGEPAGE=0``, read when numpy is first imported): a command
     touches its large arrays once, and where the kernel defragments on madvise (the
     common ``defrag=madvise`` setting) the first touch of huge pages stalls on compaction.
-    Measured in docs/performance.md.
+    Measured in docs/performance.md. Likewise OpenBLAS runs single-threaded
+    (``OPENBLAS_NUM_THREADS=1``): drillscope's matrices have at most a dozen rows, where
+    BLAS threads only add their wake-ups, on a loaded machine milliseconds a call (depth
+    tracking, which solves a Riccati equation per string, ran 80 to 150 % slower than one
+    string with them, 0 to 2 % without; docs/model.md, 16).
     """
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if argv is None:  # the command line, not a test: a kill unwinds like Ctrl-C (temporary files removed)
         import signal
 

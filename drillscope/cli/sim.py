@@ -264,7 +264,8 @@ def string_command(
         rows.append({"depth_m": r.depth, "string": string_tables(r.string)["string"],
                      "natural_periods_s": [float(x) for x in r.periods],
                      "continuum_periods_s": [float(x) for x in r.continuum_periods],
-                     "quarter_wave_s": r.quarter_wave, "inertia_scale": r.inertia_scale})
+                     "quarter_wave_s": r.quarter_wave, "inertia_scale": r.inertia_scale,
+                     "bit_share": r.bit_share})
     if as_json:
         typer.echo(json.dumps({"geometry": str(path), "depths": rows}, indent=2))
         return

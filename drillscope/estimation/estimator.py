@@ -566,6 +566,8 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
 # ---------------------------------------------------------------------------------------------
 # Depth tracking: a string geometry rebuilt as the bit depth changes (docs/model.md, 16)
 
+#: The estimated columns of the table (the others are the logged channels).
+_ESTIMATED = tuple(COLUMNS)[3:]
 #: A new string is built when the bit depth has moved this fraction of the depth [-].
 DEPTH_STEP = 0.01
 #: Each depth segment is estimated with this much of its neighbours' samples on each side
@@ -719,7 +721,8 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
         est.counts["restarts_at_stops"] = 0
         return est
-    columns = {name: np.empty(t.size) for name in COLUMNS}
+    # the estimates only: the logged channels (time, speed, torque) are the whole log's (_joined)
+    columns = {name: np.empty(t.size) for name in _ESTIMATED}
     innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
@@ -729,10 +732,10 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         eb = min(int(bounds[k + 1]), int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right")))
         part = estimate(_part(log, ea, eb), red.string, model, noise=levels, median_step=median,
                         restart_gap=restart_gap, **options)
-        for name in COLUMNS:  # the stretch's own samples, as each is done (one table in memory)
+        for name in _ESTIMATED:  # the stretch's own samples, as each is done (one table in memory)
             columns[name][a:b] = part.columns[name][a - ea:b - ea]
-        if innovations is None:
-            innovations = np.full((part.innovations.shape[0], t.size), np.nan)
+        if innovations is None:  # the stretches cover the log: every sample is written
+            innovations = np.empty((part.innovations.shape[0], t.size))
         innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
@@ -773,8 +776,11 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
     """One :class:`Estimates` from the stretches' table, settings and normalised innovations
     (each stretch's own samples), with the whole log's counts and the restarts at the edges
     of stops (``stops``, sample indices)."""
-    _, n_held, _ = _input(log)
+    torque, n_held, _ = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
+    logged = {"time_s": t, "surface_speed": speed if speed is not None else np.gradient(y[:, 0], t),
+              "surface_torque": torque}
+    columns = {name: logged[name] if name in logged else columns[name] for name in COLUMNS}
     blind, starts = _restarts(t, y, classes, restart_gap)
     gap_restarts = int(starts.size - 1)
     starts = np.union1d(starts, stops).astype(np.int64)

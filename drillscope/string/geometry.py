@@ -28,13 +28,15 @@ of the bit-rock law, as in a lumped string file).
 **Reduction** (:func:`reduce`). At a bit depth D the string is a continuum of sections,
 each with torsional rigidity ``G·Ip`` and inertia per length ``ρ·t·Ip + ρ_mud·Ip,bore``
 (``Ip = π/32 (od⁴ − id⁴)``, ``t`` the tool-joint factor on the steel, the mud in the bore
-rotating with the pipe). It is cut into three elements of equal torsional compliance, so
-that the chain's springs ``kp = kc = kb`` carry the string's static twist exactly; each
-element's inertia is split half to each end (the top half of the first element joins the
-top drive, the bit and its inertia take the bottom half of the last), and the inertias of
-the string are then scaled by one factor so that the chain's first natural frequency, top
-drive held, equals the continuum's (found by a transfer matrix, :func:`continuum_periods`).
-The stiff BHA thereby falls in the last element and rotates nearly rigidly with the bit.
+rotating with the pipe). It is cut into three elements, the bit element taking a share
+``b`` of the string's torsional compliance and the two above ``(1 − b)/2`` each, so that
+the chain's springs in series carry the string's static twist exactly; each element's
+inertia is split half to each end (the top half of the first element joins the top drive,
+the bit and its inertia take the bottom half of the last), and the inertias of the string
+are then scaled by one factor so that the chain's first natural frequency, top drive held,
+equals the continuum's (found by a transfer matrix, :func:`continuum_periods`); ``b``
+(from 0.05 to 1/3) is the one whose chain then comes nearest the continuum's second period.
+The stiff BHA falls in the last element and rotates nearly rigidly with the bit.
 Damping is stiffness-proportional, ``c = τ·k`` with ``τ = 2 ζ / ω₁``: the first mode keeps
 the damping ratio ``ζ`` of the paper's string (0.0457 from its cp, cc, cb, top drive held),
 whose top-drive damping cr and mud damping cm are the defaults too. The collar's lateral
