@@ -656,14 +656,27 @@ def depth_segments(t: np.ndarray, depth: np.ndarray, step: float = DEPTH_STEP,
     a, n = 0, t.size
     while a < n:
         ref = depth[a]
-        off = np.flatnonzero(np.abs(depth[a:] - ref) > step * ref)
+        off = _first_off(depth, a, step * ref)
         late = int(np.searchsorted(t, t[a] + min_duration))
-        b = n if off.size == 0 else max(a + int(off[0]), late)
+        b = n if off < 0 else max(off, late)
         b = n if b >= n or t[-1] - t[min(b, n - 1)] < min_duration else b  # no short tail
         part = depth[a:b]
         out.append((a, b, 0.5 * float(part.min() + part.max())))
         a = b
     return out
+
+
+def _first_off(depth: np.ndarray, a: int, tol: float) -> int:
+    """The first sample from ``a`` whose depth is more than ``tol`` [m] from ``depth[a]``, or
+    -1: looked for in blocks that double, so that cutting a long log costs about one pass
+    over it, not one pass over the rest of the log per stretch."""
+    ref, size = depth[a], 4096
+    while a < depth.size:
+        off = np.flatnonzero(np.abs(depth[a:a + size] - ref) > tol)
+        if off.size:
+            return a + int(off[0])
+        a, size = a + size, 2 * size
+    return -1
 
 
 def _part(log: Log, a: int, b: int) -> Log:
