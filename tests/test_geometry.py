@@ -123,6 +123,21 @@ def test_reduction_keeps_static_stiffness_and_inertia_order(well: Path) -> None:
     assert 2.0 < periods[0] < 4.0 and 5.5 < periods[2] < 8.0
 
 
+def test_bit_share_brings_the_second_period_near(well: Path) -> None:
+    """The bit element's share of the compliance is chosen for the second period: for the
+    5-inch string over 230 m of collars the chain's second period is 3.2 to 8.1 % long from
+    1,000 to 6,000 m (measured; bound 9 %), where the equal split left it 9.5 to 41 % long
+    (41 % at 1,200 m), and the share grows with depth as the pipe outweighs the collars."""
+    geo = load_geometry(well)
+    shares = []
+    for depth in (1000.0, 1200.0, 2000.0, 3600.0, 6000.0):
+        r = reduce(geo, depth)
+        assert r.periods[0] == pytest.approx(r.continuum_periods[0], rel=1e-9)
+        assert 1.0 < r.periods[1] / r.continuum_periods[1] < 1.09
+        shares.append(r.bit_share)
+    assert shares == sorted(shares) and 0.05 < shares[0] < shares[-1] < 1 / 3
+
+
 def test_imperial_units_through_the_unit_layer(tmp_path: Path) -> None:
     text = (WELL.replace("density = 1200.0", 'density = "10.0 ppg"').replace("od = 0.127", 'od = "5 in"')
             .replace("length = 230.0", 'length = "754.6 ft"'))
