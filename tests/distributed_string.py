@@ -29,8 +29,9 @@ top-drive controller and time stepping.
   connection: bit lifted 2 m, rotation ramped down and the top drive held by its brake
   while the string is run to the next depth (the pipe elements stretched over 5 s at rest),
   then rotation ramped up off bottom and the bit set down.
-* **Integration**: semi-implicit (symplectic) Euler at :data:`DT` (below a tenth of the
-  stability limit of the stiffest element), samples taken every 10 ms (100 Hz).
+* **Integration**: semi-implicit (symplectic) Euler at :data:`DT`, an eighth of the
+  stability limit ``2/ω_max = dx/c`` of the shortest element (the pipe's 6 m at 1,200 m)
+  or less, samples taken every 10 ms (100 Hz).
 
 The log (:func:`field_csv`) is what a rig records: top-drive speed [rpm] and torque
 [kN·m] with sensor noise, bit and hole depth [m], and the true bit speed in a column the
@@ -121,7 +122,7 @@ def schedule() -> list[Phase]:
     return out
 
 
-@njit(cache=True)
+@njit
 def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, depth_at, mode_at, setpoint_at,
          steps_per_sample, dt, ctrl, fric, damp, out):  # pragma: no cover - compiled
     """Step the string sample by sample; ``out[:, s]`` gets top speed, motor torque and bit speed."""
