@@ -566,6 +566,8 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
 # ---------------------------------------------------------------------------------------------
 # Depth tracking: a string geometry rebuilt as the bit depth changes (docs/model.md, 16)
 
+#: The estimated columns of the table (the others are the logged channels).
+_ESTIMATED = tuple(COLUMNS)[3:]
 #: A new string is built when the bit depth has moved this fraction of the depth [-].
 DEPTH_STEP = 0.01
 #: Each depth segment is estimated with this much of its neighbours' samples on each side
@@ -654,14 +656,27 @@ def depth_segments(t: np.ndarray, depth: np.ndarray, step: float = DEPTH_STEP,
     a, n = 0, t.size
     while a < n:
         ref = depth[a]
-        off = np.flatnonzero(np.abs(depth[a:] - ref) > step * ref)
+        off = _first_off(depth, a, step * ref)
         late = int(np.searchsorted(t, t[a] + min_duration))
-        b = n if off.size == 0 else max(a + int(off[0]), late)
+        b = n if off < 0 else max(off, late)
         b = n if b >= n or t[-1] - t[min(b, n - 1)] < min_duration else b  # no short tail
         part = depth[a:b]
         out.append((a, b, 0.5 * float(part.min() + part.max())))
         a = b
     return out
+
+
+def _first_off(depth: np.ndarray, a: int, tol: float) -> int:
+    """The first sample from ``a`` whose depth is more than ``tol`` [m] from ``depth[a]``, or
+    -1: looked for in blocks that double, so that cutting a long log costs about one pass
+    over it, not one pass over the rest of the log per stretch."""
+    ref, size = depth[a], 4096
+    while a < depth.size:
+        off = np.flatnonzero(np.abs(depth[a:a + size] - ref) > tol)
+        if off.size:
+            return a + int(off[0])
+        a, size = a + size, 2 * size
+    return -1
 
 
 def _part(log: Log, a: int, b: int) -> Log:
@@ -719,7 +734,9 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         est.settings = replace(est.settings, noise={**est.settings.noise, "measured_on_log": _measured(given, angle)})
         est.counts["restarts_at_stops"] = 0
         return est
-    columns = {name: np.empty(t.size) for name in COLUMNS}
+    # the estimates only: the logged channels (time, speed, torque) are the whole log's (_joined)
+    columns = {name: np.empty(t.size) for name in _ESTIMATED}
+    innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
@@ -728,8 +745,11 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         eb = min(int(bounds[k + 1]), int(np.searchsorted(t, t[b - 1] + DEPTH_OVERLAP, side="right")))
         part = estimate(_part(log, ea, eb), red.string, model, noise=levels, median_step=median,
                         restart_gap=restart_gap, **options)
-        for name in COLUMNS:  # the stretch's own samples, as each is done (one table in memory)
+        for name in _ESTIMATED:  # the stretch's own samples, as each is done (one table in memory)
             columns[name][a:b] = part.columns[name][a - ea:b - ea]
+        if innovations is None:  # the stretches cover the log: every sample is written
+            innovations = np.empty((part.innovations.shape[0], t.size))
+        innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
         settings.append(part.settings)
@@ -737,7 +757,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         del part
     return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
                    np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
-                   bounds[1:-1])
+                   bounds[1:-1], innovations)
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -764,11 +784,16 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
             given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
-            irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray) -> Estimates:
-    """One :class:`Estimates` from the stretches' table and settings, with the whole log's
-    counts and the restarts at the edges of stops (``stops``, sample indices)."""
-    _, n_held, _ = _input(log)
+            irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray,
+            innovations: np.ndarray | None = None) -> Estimates:
+    """One :class:`Estimates` from the stretches' table, settings and normalised innovations
+    (each stretch's own samples), with the whole log's counts and the restarts at the edges
+    of stops (``stops``, sample indices)."""
+    torque, n_held, _ = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
+    logged = {"time_s": t, "surface_speed": speed if speed is not None else np.gradient(y[:, 0], t),
+              "surface_torque": torque}
+    columns = {name: logged[name] if name in logged else columns[name] for name in COLUMNS}
     blind, starts = _restarts(t, y, classes, restart_gap)
     gap_restarts = int(starts.size - 1)
     starts = np.union1d(starts, stops).astype(np.int64)
@@ -789,4 +814,5 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
     if stops.size:
         warnings.append(f"estimator: restarted at both ends of {stops.size // 2} stops of the top drive longer than "
                         f"{restart_gap:g} s (connections)")
-    return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments)
+    return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments,
+                     innovations=innovations if innovations is not None else np.zeros((0, 0)))
