@@ -43,7 +43,7 @@ from ..io.qc import counted
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME"]
+__all__ = ["estimate", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
 FRICTION_TIME = 400.0
@@ -72,6 +72,8 @@ COLUMNS: dict[str, str] = {
     "twist": "rad",
     "twist_std": "rad",
 }
+#: The standard-deviation columns of :data:`COLUMNS`.
+STD_COLUMNS = tuple(name for name in COLUMNS if name.endswith("_std"))
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,17 @@ class Estimates:
         frame = pd.DataFrame(self.columns)
         frame.attrs["units"] = dict(COLUMNS)
         return frame
+
+
+def scaled(est: Estimates, factor: float) -> Estimates:
+    """``est`` with its standard deviations (:data:`STD_COLUMNS` and the settings'
+    ``steady_bit_speed_std``) multiplied by ``factor`` [-] (drillscope.estimation.fit.applied_scale);
+    ``est`` itself where the factor is 1."""
+    if factor == 1.0:
+        return est
+    columns = {name: col * factor if name in STD_COLUMNS else col for name, col in est.columns.items()}
+    settings = replace(est.settings, steady_bit_speed_std=est.settings.steady_bit_speed_std * factor)
+    return replace(est, columns=columns, settings=settings)
 
 
 def _hold(u: np.ndarray) -> tuple[np.ndarray, int]:

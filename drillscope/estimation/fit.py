@@ -27,6 +27,19 @@ little, not too much.
 Where the fit is inconsistent, the estimates' standard deviations are widened by
 ``sqrt(NIS)`` (:func:`std_scale`) so that their ±2σ bands are not narrower than the
 innovations show.
+
+The bands are calibrated from the innovations too (:func:`band_scale`): the bit speed's
+error lives at time scales of the string's torsion (a fraction of its first natural period
+and longer), where a sample's innovation is mostly sensor noise at high rates and tells
+nothing of it. Sums of the normalised innovations over blocks of :data:`BAND_BLOCK`
+natural periods, divided by the root of the block length, are standard normal where the
+model's prediction errors at those time scales are what it claims; their mean square is
+the long-run variance of the innovations, and its root scales the reported standard
+deviations: above 1 where a dynamic the model leaves out (a friction jump ringing through
+a lightly damped string) makes the prediction miss coherently for many samples, below 1
+where the friction random walk claims more wander than the bit shows (smooth drilling).
+The upper one-sided :data:`BAND_LEVEL` confidence bound of that variance is used, so a short
+log is not narrowed by chance. Measured on the validation sweep (docs/model.md, 12).
 """
 
 from __future__ import annotations
@@ -36,7 +49,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
-           "window_slices", "std_scale"]
+           "window_slices", "std_scale", "band_scale", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
+           "BAND_LEVEL", "applied_scale"]
 
 #: Expected share of a normal variable within ±2 standard deviations [-].
 NORMAL_COVERAGE = 0.9545
@@ -48,6 +62,19 @@ COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
 WHITENESS = 0.75
 #: Two-sided probability of the intervals that widen the bounds for few samples.
 _LEVEL = 0.999
+#: Length of the innovation blocks of :func:`band_scale` [natural periods]: 1.36 s for the
+#: paper's string (13.6 s), short against a stick-slip cycle, long against a sample at 10 Hz
+#: and faster.
+BAND_BLOCK = 0.1
+#: Fewest samples in a block of :func:`band_scale`: below (a log sampled at 3 Hz or slower
+#: for the paper's string) a block's sum is its few samples' sensor noise, and the bands are
+#: left as the model gives them (scale 1).
+BAND_MIN_SAMPLES = 5
+#: Fewest blocks :func:`band_scale` estimates a variance from (a chi-square of 20 degrees of
+#: freedom: about ±30 % on the variance at one standard deviation).
+BAND_MIN_BLOCKS = 20
+#: Confidence level of the upper bound of the long-run variance that :func:`band_scale` uses.
+BAND_LEVEL = 0.95
 
 
 def _coverage_bounds(n: int) -> tuple[float, float]:
@@ -156,3 +183,36 @@ def std_scale(fit: dict[str, Any]) -> float:
     if fit.get("consistent") is False and nis is not None and nis > 1.0:
         return float(np.sqrt(nis))
     return 1.0
+
+
+def band_scale(z: np.ndarray, step: float, natural_period: float) -> float:
+    """The factor [-] that calibrates the estimates' standard deviations (module notes):
+    the root of the upper :data:`BAND_LEVEL` confidence bound of the long-run variance of the
+    normalised innovations ``z`` (channels × samples, NaN where missing; the largest over
+    the channels), from sums over blocks of :data:`BAND_BLOCK` ``natural_period`` [s] of
+    samples every ``step`` [s]; 1 where a block holds fewer than :data:`BAND_MIN_SAMPLES`
+    samples or a channel fewer than :data:`BAND_MIN_BLOCKS` blocks."""
+    from scipy.stats import chi2
+
+    if not (step > 0 and natural_period > 0 and np.isfinite(natural_period)):
+        return 1.0
+    b = int(round(BAND_BLOCK * natural_period / step))
+    if b < BAND_MIN_SAMPLES:
+        return 1.0
+    worst = 0.0
+    for zr in np.atleast_2d(z):
+        zr = zr[np.isfinite(zr)]
+        k = zr.size // b
+        if k < BAND_MIN_BLOCKS:
+            continue
+        sums = zr[: k * b].reshape(k, b).sum(axis=1) / np.sqrt(b)
+        worst = max(worst, float(sums @ sums) / float(chi2.ppf(1.0 - BAND_LEVEL, k)))
+    return float(np.sqrt(worst)) if worst > 0 else 1.0
+
+
+def applied_scale(fit: dict[str, Any]) -> float:
+    """The factor [-] the reported standard deviations are multiplied by: the calibration
+    ``band_scale``, or where the fit is inconsistent ``std_scale`` if that is larger (the
+    bands are then at least as wide as the innovations' spread)."""
+    calibration = float(fit.get("band_scale", 1.0))
+    return max(calibration, std_scale(fit)) if fit.get("consistent") is False else calibration

@@ -22,10 +22,10 @@ from .. import __version__
 from ..detect.windows import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from ..errors import FormatError, ParameterError
 from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
-                                    estimate_along_depth)
+                                    estimate_along_depth, scaled)
 from ..string.geometry import Geometry
 from ..io.log import Log
-from ..estimation.fit import fit_statistics, model_fit, std_scale
+from ..estimation.fit import applied_scale, band_scale, fit_statistics, model_fit, std_scale
 from ..io.noise import Noise
 from .outputs import atomic_folder, check_folder
 from ..string.params import PAPER_STRING, DrillString
@@ -67,8 +67,10 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed; where that estimate's model does not
     fit the log (drillscope.estimation.fit), the surface torque's periods choose the window
-    length. ``model_fit`` holds the fit's figures and ``std_scale``, the factor by which the
-    estimates' standard deviations fall short (drillscope.estimation.fit.std_scale). A string
+    length. ``model_fit`` holds the fit's figures, ``std_scale`` (the factor by which the
+    estimates' standard deviations fall short where the fit is inconsistent), ``band_scale``
+    (their calibration from the innovations' long-run variance) and ``applied_scale``, the
+    factor the estimates' standard deviations were multiplied by (drillscope.estimation.fit). A string
     that turns backwards (negative median surface speed) is classified with every sign
     flipped. A string geometry is rebuilt at the log's bit depth as it changes, or taken at
     the fixed ``depth`` [m] (:func:`drillscope.estimation.estimator.estimate_along_depth`). Rig
@@ -95,7 +97,6 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
-    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
     detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
@@ -105,6 +106,10 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if fit is not None:
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
+        fit["band_scale"] = band_scale(est.innovations, est.settings.median_step, natural)
+        fit["applied_scale"] = applied_scale(fit)
+        est = scaled(est, fit["applied_scale"])  # uniform: the detector's settled samples are the same
+    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
     rig = classify_rig_states(log, rig_state, start_depth=start_depth)
     if rig.available:
         speed = log["surface_speed"] if "surface_speed" in log else None
@@ -350,8 +355,8 @@ def misfit_sentence(fit: dict[str, Any]) -> str:
     coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
     return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
             f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
-            f"±2σ bands are about {fit.get('std_scale', 1.0):.3g} times too narrow; rely on the surface-only indices, or give the "
-            "string with --string.")
+            f"±2σ bands are widened {fit.get('applied_scale', fit.get('std_scale', 1.0)):.3g} times; rely on the surface-only "
+            "indices, or give the string with --string.")
 
 
 def surface_indices(windows: list[dict[str, Any]]) -> dict[str, float | None]:
