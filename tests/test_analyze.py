@@ -132,20 +132,25 @@ def test_sweep_periods_within_3_percent(sweep_results):
 
 
 def test_sweep_reports_the_smoothers_coverage(sweep_results):
-    # the share of true bit speeds inside the smoother's ±2σ band: measured 29 % (a lightly
-    # damped string, whose estimate lags) to 100 % (smooth drilling, whose band is wide),
-    # median 93 %; the issue asks for 85-99 %, which the median meets and the extremes do not
-    cov = [r["coverage"] for r in sweep_results]
-    assert all(0.0 <= c <= 1.0 for c in cov) and 0.85 <= float(np.median(cov)) <= 0.99
+    # the share of true bit speeds inside the smoother's ±2σ band, in every case within the
+    # issue's 85-99 % since the bands are calibrated by the innovations' long-run variance
+    # (drillscope.estimation.fit.band_scale): measured 89.7 % (light-sp33-kick0.2) to 99.0 %
+    # (sp30-wob400k), median 95.9 %; before, 29 % (a lightly damped string, whose estimate
+    # rings after each slip) to 100 % (smooth drilling), 16 of 24 inside. The seeds are fixed,
+    # so the thin margin at 99 % is a measured figure, not chance
+    cov = {r["scenario"]: r["coverage"] for r in sweep_results}
+    assert {k: c for k, c in cov.items() if not 0.85 <= c <= 0.99} == {}
+    assert 0.93 <= float(np.median(list(cov.values()))) <= 0.97  # centred on the nominal 95.4 %
 
 
 def test_sweep_every_figure_within_tolerance(sweep_results):
     # smoother RMS, window SSI errors (15 % where the bit sticks, 0.1 absolute below),
     # period and classes (drillscope.pipeline.validation.Tolerances gives each reason)
     # one known miss: light-sp20-kick0.2's window SSI is 15.5 % off (bound 15 %) since the
-    # windows are no longer rounded to whole seconds (16.90 s, was 17 s): its estimate of the
-    # lightly damped string lags (filter RMS 31 rad/s, ±2σ coverage 29 %), an estimator
-    # limit that window placement only exposes
+    # windows are no longer rounded to whole seconds (16.90 s, was 17 s): in the stick
+    # phases of the lightly damped string the estimate rings below zero (window minima of
+    # −5 to −22 rad/s against a true 0.01 to 0.14 rad/s), which widens the estimated swing;
+    # measured why in docs/model.md 12 ("The known miss")
     misses = {r["scenario"]: [k for k, v in r["passed"].items() if not v] for r in sweep_results if not r["ok"]}
     assert misses == {"light-sp20-kick0.2": ["ssi_error"]}
 

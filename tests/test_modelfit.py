@@ -8,12 +8,16 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from drillscope.pipeline.analysis import analyze, summary
 from drillscope.cli import main
 from drillscope.io.formats import reader_for
-from drillscope.estimation.fit import FitSums, fit_statistics, model_fit, std_scale
+from drillscope.estimation.estimator import estimate
+from drillscope.estimation.fit import (BAND_MIN_BLOCKS, FitSums, applied_scale, band_scale, fit_statistics, model_fit,
+                                     std_scale)
+from drillscope.io.mnemonics import parse_map_option
 
 ROOT = Path(__file__).resolve().parents[1]
 PDC = ROOT / "sample_logs" / "pdc" / "SampleData1.csv"  # the bundled copy (sample_logs/pdc/README.md)
@@ -38,6 +42,39 @@ def test_white_unit_innovations_are_consistent_and_misfits_are_not():
     # unit variance, so the coverage is right; only the whiteness (0.9 ± 0.01) tells
     assert coloured["whiteness"]["a"] == pytest.approx(0.9, abs=0.02) and coloured["consistent"] is False
     assert std_scale(fit_statistics(3 * z, ("a", "b"))) == pytest.approx(3.0, rel=0.02) and std_scale(good) == 1.0
+
+
+def test_band_scale_is_the_long_run_spread_of_the_innovations():
+    rng = np.random.default_rng(7)
+    z = rng.normal(size=(1, 200_000))
+    # 100 Hz, natural period 13.6 s: blocks of 136 samples, 1470 of them; the variance of
+    # white unit innovations is 1 ± 0.037 (chi-square, 1470 degrees of freedom) and its upper
+    # 95 % bound 1.064 times that, so the scale is 1.03 ± 0.02
+    white = band_scale(z, 0.01, 13.6)
+    assert 0.97 < white < 1.10
+    # noise levels twice too high: the innovations are half as wide, so is the scale
+    assert band_scale(0.5 * z, 0.01, 13.6) == pytest.approx(0.5 * white, rel=1e-12)
+    # the innovations of a model that misses a slow dynamic: unit variance, so the NIS and
+    # the per-sample coverage pass, but AR(1) with 0.9 has a long-run variance of
+    # (1 + 0.9) / (1 - 0.9) = 19, 17.7 over blocks of 136 samples: a scale of 4.2 (± 0.2)
+    e = rng.normal(size=z.size) * np.sqrt(1 - 0.9**2)
+    ar = np.empty(z.size)
+    ar[0] = e[0]
+    for k in range(1, ar.size):
+        ar[k] = 0.9 * ar[k - 1] + e[k]
+    assert fit_statistics(ar[None], ("a",), whole=False)["consistent"] and 3.8 < band_scale(ar[None], 0.01, 13.6) < 4.8
+    # too few samples in a block (1 Hz: one sample per 1.36 s block) or too few blocks: the
+    # model's own bands (scale 1)
+    assert band_scale(3 * z, 1.0, 13.6) == 1.0
+    assert band_scale(3 * z[:, : 136 * (BAND_MIN_BLOCKS - 1)], 0.01, 13.6) == 1.0
+    # missing innovations are left out, not counted as zeros
+    holes = 2 * z.copy()
+    holes[0, ::3] = np.nan
+    assert band_scale(holes, 0.01, 13.6) == pytest.approx(2.0, rel=0.1)
+    # applied: the calibration, or the misfit's sqrt(NIS) where the fit is inconsistent and that is wider
+    assert applied_scale({"consistent": True, "nis": 9.0, "band_scale": 0.6}) == 0.6
+    assert applied_scale({"consistent": False, "nis": 9.0, "band_scale": 0.6}) == pytest.approx(3.0)
+    assert applied_scale({"consistent": False, "nis": 9.0, "band_scale": 4.0}) == 4.0
 
 
 def test_running_sums_equal_the_whole():
@@ -90,6 +127,23 @@ def test_real_rig_export_with_the_default_string_does_not_fit(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     fit = doc["model_fit"]
     assert fit["consistent"] is False and fit["nis"] > 10 and fit["std_scale"] > 3
+    # the bands are widened by sqrt(NIS) (the 1 Hz log is too slow for the long-run
+    # calibration: scale 1) in the estimates table, which the report draws from, and in the
+    # summary's steady standard deviation; the misfit sentence says so
+    assert fit["band_scale"] == 1.0 and fit["applied_scale"] == pytest.approx(fit["std_scale"], rel=1e-12)
+    log = reader_for(part).read(part, channel_map=parse_map_option(["time=1:s", "surface_speed=5:rpm",
+                                                                    "surface_torque=9:ft.lbf"]))
+    raw = estimate(log)
+    table = pq.read_table(out / "estimates.parquet")
+    for name in ("bit_speed_std", "friction_torque_std", "twist_std"):
+        np.testing.assert_allclose(table.column(name).to_numpy(), raw[name] * fit["applied_scale"], rtol=1e-9)
+    np.testing.assert_allclose(table.column("bit_speed").to_numpy(), raw["bit_speed"], rtol=1e-12)  # means unchanged
+    assert doc["estimator"]["steady_bit_speed_std"] == pytest.approx(raw.settings.steady_bit_speed_std
+                                                                     * fit["applied_scale"], rel=1e-9)
+    assert f"bands are widened {fit['applied_scale']:.3g} times" in doc["warnings"][0]
+    # the recording draws the analysis' own estimates: the same widened columns
+    analysis = analyze(log)
+    np.testing.assert_allclose(analysis.estimates["bit_speed_std"], table.column("bit_speed_std").to_numpy(), rtol=1e-12)
     # the estimate's classes are withheld, the surface-only indices lead, and the misfit is
     # the first warning and the first sentence of the report
     assert doc["overall"]["severity"] is None and doc["overall"]["withheld"] == doc["warnings"][0]
