@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
-           "window_slices", "std_scale", "band_scale", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
+           "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
            "BAND_LEVEL", "applied_scale"]
 
 #: Expected share of a normal variable within ±2 standard deviations [-].
@@ -94,12 +94,17 @@ class FitSums:
     count, sum of squares, count within ±2, and the sums of consecutive finite pairs for the
     lag-one autocorrelation (the last finite value is carried to the next piece)."""
 
-    def __init__(self, roles: tuple[str, ...]) -> None:
+    def __init__(self, roles: tuple[str, ...], block: int = 0) -> None:
         self.roles = tuple(roles)
         m = len(self.roles)
         self.n, self.z2, self.inside = np.zeros(m), np.zeros(m), np.zeros(m)
         self.pairs = np.zeros((m, 6))  # count, Σx, Σy, Σx², Σy², Σxy
         self.last = np.full(m, np.nan)
+        # band_scale's blocks of ``block`` finite samples: their count and the sum of their
+        # squared sums over √block, and the samples of the block not yet full
+        self.block = int(block)
+        self.blocks, self.block_squares = np.zeros(m), np.zeros(m)
+        self.rest: list[np.ndarray] = [np.zeros(0) for _ in range(m)]
 
     def add(self, z: np.ndarray) -> "FitSums":
         """The next samples ``z`` (channels × samples, NaN where missing)."""
@@ -114,7 +119,24 @@ class FitSums:
             y = zr[zr.size - x.size:]
             self.pairs[r] += (x.size, x.sum(), y.sum(), x @ x, y @ y, x @ y)
             self.last[r] = zr[-1]
+            if self.block > 0:
+                zb = np.concatenate([self.rest[r], zr])
+                k = zb.size // self.block
+                sums = zb[: k * self.block].reshape(k, self.block).sum(axis=1) / np.sqrt(self.block)
+                self.blocks[r] += k
+                self.block_squares[r] += float(sums @ sums)
+                self.rest[r] = zb[k * self.block:]
         return self
+
+    def band_scale(self) -> float:
+        """:func:`band_scale` of the samples added (with ``block`` from :func:`band_block`)."""
+        from scipy.stats import chi2
+
+        if self.block < BAND_MIN_SAMPLES:
+            return 1.0
+        worst = max((q / float(chi2.ppf(1.0 - BAND_LEVEL, k)) for q, k in zip(self.block_squares, self.blocks)
+                     if k >= BAND_MIN_BLOCKS), default=0.0)
+        return float(np.sqrt(worst)) if worst > 0 else 1.0
 
     def statistics(self, whole: bool = True) -> dict[str, Any]:
         """The figures (:func:`fit_statistics`)."""
@@ -185,29 +207,23 @@ def std_scale(fit: dict[str, Any]) -> float:
     return 1.0
 
 
+def band_block(step: float, natural_period: float) -> int:
+    """Samples [-] in a block of :func:`band_scale`: :data:`BAND_BLOCK` ``natural_period``
+    [s] of samples every ``step`` [s] (0 where either is unknown)."""
+    if not (step > 0 and natural_period > 0 and np.isfinite(natural_period)):
+        return 0
+    return int(round(BAND_BLOCK * natural_period / step))
+
+
 def band_scale(z: np.ndarray, step: float, natural_period: float) -> float:
     """The factor [-] that calibrates the estimates' standard deviations (module notes):
     the root of the upper :data:`BAND_LEVEL` confidence bound of the long-run variance of the
-    normalised innovations ``z`` (channels × samples, NaN where missing; the largest over
-    the channels), from sums over blocks of :data:`BAND_BLOCK` ``natural_period`` [s] of
-    samples every ``step`` [s]; 1 where a block holds fewer than :data:`BAND_MIN_SAMPLES`
-    samples or a channel fewer than :data:`BAND_MIN_BLOCKS` blocks."""
-    from scipy.stats import chi2
-
-    if not (step > 0 and natural_period > 0 and np.isfinite(natural_period)):
-        return 1.0
-    b = int(round(BAND_BLOCK * natural_period / step))
-    if b < BAND_MIN_SAMPLES:
-        return 1.0
-    worst = 0.0
-    for zr in np.atleast_2d(z):
-        zr = zr[np.isfinite(zr)]
-        k = zr.size // b
-        if k < BAND_MIN_BLOCKS:
-            continue
-        sums = zr[: k * b].reshape(k, b).sum(axis=1) / np.sqrt(b)
-        worst = max(worst, float(sums @ sums) / float(chi2.ppf(1.0 - BAND_LEVEL, k)))
-    return float(np.sqrt(worst)) if worst > 0 else 1.0
+    normalised innovations ``z`` (channels × samples, NaN where missing, left out; the
+    largest over the channels), from sums over blocks of :func:`band_block` samples every
+    ``step`` [s]; 1 where a block holds fewer than :data:`BAND_MIN_SAMPLES` samples or every
+    channel fewer than :data:`BAND_MIN_BLOCKS` blocks."""
+    z = np.atleast_2d(z)
+    return FitSums(tuple(str(r) for r in range(z.shape[0])), band_block(step, natural_period)).add(z).band_scale()
 
 
 def applied_scale(fit: dict[str, Any]) -> float:

@@ -22,7 +22,7 @@ from .. import __version__
 from ..detect.windows import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from ..errors import FormatError, ParameterError
 from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
-                                    estimate_along_depth, scaled)
+                                    estimate_along_depth, scaled, STD_COLUMNS)
 from ..string.geometry import Geometry
 from ..io.log import Log
 from ..estimation.fit import applied_scale, band_scale, fit_statistics, model_fit, std_scale
@@ -440,6 +440,45 @@ def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-un
     import pyarrow.csv as pacsv
 
     return pacsv.CSVWriter(path, schema)
+
+
+def rescale_table(path: Path, fmt: str, factor: float) -> bool:
+    """Multiply the standard deviations (drillscope.estimation.estimator.STD_COLUMNS) of the
+    estimates table at ``path`` by ``factor`` [-] in place, a row group (or a block of text)
+    at a time through a file beside it: a table written in chunks before the model-fit
+    check was known (drillscope.pipeline.longlog). False, and the table left as it is, for
+    a plugin's format, which drillscope cannot read back."""
+    import os
+
+    import pyarrow as pa
+
+    if fmt not in TABLE_FORMATS:
+        return False
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        source = pq.ParquetFile(path)
+        names = source.schema_arrow.names
+        pieces = (source.read_row_group(i) for i in range(source.num_row_groups))
+    else:
+        import pyarrow.csv as pacsv
+
+        with path.open("rb") as f:
+            names = f.readline().decode("utf-8").strip().replace('"', "").split(",")
+        types = {name: pa.string() if name == "rig_state" else pa.float64() for name in names}
+        pieces = pacsv.open_csv(path, convert_options=pacsv.ConvertOptions(column_types=types))
+    rig = "rig_state" in names
+    scratch = path.with_name(path.name + ".scaling")
+    writer = table_writer(scratch, fmt, rig)
+    try:
+        for piece in pieces:
+            columns = {name: piece.column(name).to_numpy(zero_copy_only=False) for name in names}
+            columns.update({name: columns[name] * factor for name in STD_COLUMNS})
+            writer.write_table(table(columns, rig))
+    finally:
+        writer.close()
+    os.replace(scratch, path)
+    return True
 
 
 def write_summary(doc: dict[str, Any], folder: Path) -> None:

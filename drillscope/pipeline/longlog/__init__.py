@@ -34,14 +34,14 @@ from typing import Any, Iterator
 import numpy as np
 
 from ...io import qc
-from ..analysis import depth_role, document, source_entry, table, table_writer, window_depths
+from ..analysis import depth_role, document, rescale_table, source_entry, table, table_writer, window_depths
 from ...io.chunks import ChunkedLog
 from ...detect.windows import (DetectorSettings, check_lengths, classify_windows, natural_period, period_lags,
                                provisional_edges, provisional_periods, resolves, sample_masks, summarise,
                                window_edges, window_length, windup_mask, with_rotating_speed)
 from ...errors import FormatError
 from ..analysis import period_source
-from ...estimation.fit import FitSums, fit_statistics, std_scale, window_slices
+from ...estimation.fit import FitSums, applied_scale, band_block, fit_statistics, std_scale, window_slices
 from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, estimate
 from ...io.log import Log
 from ...string.params import PAPER_STRING, DrillString
@@ -195,7 +195,7 @@ class _Estimation:
                "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
-        self.fit = self.fit or FitSums(est.settings.measured)
+        self.fit = self.fit or FitSums(est.settings.measured, band_block(s.step, s.natural))
         self.fit.add(est.innovations[:, a:b])
         for r, z in enumerate(est.innovations[:, a:b]):
             det[f"z{r}"] = z
@@ -282,6 +282,13 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     if fit is not None:
         fit = {**fit, "windows": per_window}
         fit["std_scale"] = std_scale(fit)
+        fit["band_scale"] = second.fit.band_scale()  # type: ignore[union-attr]
+        fit["applied_scale"] = applied_scale(fit)
+        # the table was written before the fit was known; the recording keeps the model's bands
+        if fit["applied_scale"] != 1.0 and rescale_table(folder / f"estimates.{table_format}", table_format,
+                                                         fit["applied_scale"]):
+            est_settings = replace(est_settings,
+                                   steady_bit_speed_std=est_settings.steady_bit_speed_std * fit["applied_scale"])
     shutil.rmtree(second.spill)
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
