@@ -88,6 +88,12 @@ def test_running_sums_equal_the_whole():
     assert pieces["samples"] == whole["samples"] and pieces["coverage"] == whole["coverage"]
     assert pieces["nis"] == pytest.approx(whole["nis"], rel=1e-12)
     assert pieces["whiteness"]["a"] == pytest.approx(whole["whiteness"]["a"], rel=1e-9, abs=1e-12)
+    # band_scale's block sums carried across pieces (a chunked analysis) equal the whole's;
+    # 3 times too narrow innovations in 5000 samples: 71 blocks of 50 (100 Hz, 5 s period)
+    blocks = FitSums(("a",), 50)
+    for part in np.array_split(3 * z, 9, axis=1):
+        blocks.add(part)
+    assert blocks.band_scale() == pytest.approx(band_scale(3 * z, 0.01, 5.0), rel=1e-12) and blocks.band_scale() > 2.5
     t = np.arange(5000.0)
     fit = model_fit(t, z, ("a",), [{"t_start": 0.0, "t_end": 2500.0}, {"t_start": 2500.0, "t_end": 4999.0}])
     assert sum(w["samples"] for w in fit["windows"]) == whole["samples"]
