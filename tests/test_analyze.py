@@ -134,10 +134,10 @@ def test_sweep_periods_within_3_percent(sweep_results):
 def test_sweep_reports_the_smoothers_coverage(sweep_results):
     # the share of true bit speeds inside the smoother's ±2σ band, in every case within the
     # issue's 85-99 % since the bands are calibrated by the innovations' long-run variance
-    # (drillscope.estimation.fit.band_scale): measured 89.7 % (light-sp33-kick0.2) to 99.0 %
-    # (sp30-wob400k), median 95.9 %; before, 29 % (a lightly damped string, whose estimate
-    # rings after each slip) to 100 % (smooth drilling), 16 of 24 inside. The seeds are fixed,
-    # so the thin margin at 99 % is a measured figure, not chance
+    # (drillscope.estimation.fit.band_scale): measured 87.5 % (light-sp33-kick0.2) to 98.2 %
+    # (sp30-wob400k), median 94.9 %; before, 29 % (a lightly damped string, whose estimate
+    # rings after each slip) to 100 % (smooth drilling), 16 of 24 inside. The seeds are fixed:
+    # the margins (2.5 and 0.8 points) are measured figures, not chance
     cov = {r["scenario"]: r["coverage"] for r in sweep_results}
     assert {k: c for k, c in cov.items() if not 0.85 <= c <= 0.99} == {}
     assert 0.93 <= float(np.median(list(cov.values()))) <= 0.97  # centred on the nominal 95.4 %

@@ -19,7 +19,8 @@ def test_validate_against_a_measured_channel(tmp_path, capsys):
     doc = json.loads(out.read_text())
     (r,) = doc["logs"]
     assert r["truth"] == "truth_bit_speed" and r["rate_hz"] == pytest.approx(20.0) and doc["ok"]
-    # the figures of the simulated validation, and the smoother's ±2σ coverage (91 % here)
+    # the figures of the simulated validation, and the smoother's ±2σ coverage (93.9 % here, 90.6 %
+    # before the bands were calibrated by the innovations, drillscope.estimation.fit.band_scale)
     for key in ("filter_rms", "smoother_rms", "coverage", "class_agreement", "period_agreement", "period_error"):
         assert r[key] is not None, key
     assert 0.85 <= r["coverage"] <= 0.99 and r["smoother_rms"] <= r["smoother_rms_limit"]

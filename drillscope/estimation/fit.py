@@ -73,8 +73,10 @@ BAND_MIN_SAMPLES = 5
 #: Fewest blocks :func:`band_scale` estimates a variance from (a chi-square of 20 degrees of
 #: freedom: about ±30 % on the variance at one standard deviation).
 BAND_MIN_BLOCKS = 20
-#: Confidence level of the upper bound of the long-run variance that :func:`band_scale` uses.
-BAND_LEVEL = 0.95
+#: Confidence level of the upper bound of the long-run variance that :func:`band_scale` uses:
+#: chosen on the validation sweep and the presets from 0.5, 0.8 and 0.95 as the one with the
+#: most even margins to 85 and 99 % coverage (docs/model.md, 12).
+BAND_LEVEL = 0.8
 
 
 def _coverage_bounds(n: int) -> tuple[float, float]:
