@@ -214,7 +214,7 @@ def band_block(step: float, natural_period: float) -> int:
     [s] of samples every ``step`` [s] (0 where either is unknown)."""
     if not (step > 0 and natural_period > 0 and np.isfinite(natural_period)):
         return 0
-    return int(round(BAND_BLOCK * natural_period / step))
+    return round(BAND_BLOCK * natural_period / step)
 
 
 def band_scale(z: np.ndarray, step: float, natural_period: float) -> float:
