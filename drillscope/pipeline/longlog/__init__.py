@@ -285,10 +285,14 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         fit["band_scale"] = second.fit.band_scale()  # type: ignore[union-attr]
         fit["applied_scale"] = applied_scale(fit)
         # the table was written before the fit was known; the recording keeps the model's bands
-        if fit["applied_scale"] != 1.0 and rescale_table(folder / f"estimates.{table_format}", table_format,
-                                                         fit["applied_scale"]):
-            est_settings = replace(est_settings,
-                                   steady_bit_speed_std=est_settings.steady_bit_speed_std * fit["applied_scale"])
+        if fit["applied_scale"] != 1.0:
+            if rescale_table(folder / f"estimates.{table_format}", table_format, fit["applied_scale"]):
+                est_settings = replace(est_settings,
+                                       steady_bit_speed_std=est_settings.steady_bit_speed_std * fit["applied_scale"])
+            else:
+                reader_warnings.append(f"The estimates table ({table_format}, a plugin's format, cannot be read back) "
+                                       f"keeps the model's ±2σ bands; scale them by {fit['applied_scale']:.3g} "
+                                       "(model_fit.applied_scale), or analyze the log whole (--chunk off).")
     shutil.rmtree(second.spill)
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
