@@ -27,6 +27,19 @@ little, not too much.
 Where the fit is inconsistent, the estimates' standard deviations are widened by
 ``sqrt(NIS)`` (:func:`std_scale`) so that their ±2σ bands are not narrower than the
 innovations show.
+
+The bands are calibrated from the innovations too (:func:`band_scale`): the bit speed's
+error lives at time scales of the string's torsion (a fraction of its first natural period
+and longer), where a sample's innovation is mostly sensor noise at high rates and tells
+nothing of it. Sums of the normalised innovations over blocks of :data:`BAND_BLOCK`
+natural periods, divided by the root of the block length, are standard normal where the
+model's prediction errors at those time scales are what it claims; their mean square is
+the long-run variance of the innovations, and its root scales the reported standard
+deviations: above 1 where a dynamic the model leaves out (a friction jump ringing through
+a lightly damped string) makes the prediction miss coherently for many samples, below 1
+where the friction random walk claims more wander than the bit shows (smooth drilling).
+The upper one-sided :data:`BAND_LEVEL` confidence bound of that variance is used, so a short
+log is not narrowed by chance. Measured on the validation sweep (docs/model.md, 12).
 """
 
 from __future__ import annotations
@@ -36,7 +49,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
-           "window_slices", "std_scale"]
+           "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
+           "BAND_LEVEL", "applied_scale"]
 
 #: Expected share of a normal variable within ±2 standard deviations [-].
 NORMAL_COVERAGE = 0.9545
@@ -48,6 +62,21 @@ COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
 WHITENESS = 0.75
 #: Two-sided probability of the intervals that widen the bounds for few samples.
 _LEVEL = 0.999
+#: Length of the innovation blocks of :func:`band_scale` [natural periods]: 1.36 s for the
+#: paper's string (13.6 s), short against a stick-slip cycle, long against a sample at 10 Hz
+#: and faster.
+BAND_BLOCK = 0.1
+#: Fewest samples in a block of :func:`band_scale`: below (a log sampled at 3 Hz or slower
+#: for the paper's string) a block's sum is its few samples' sensor noise, and the bands are
+#: left as the model gives them (scale 1).
+BAND_MIN_SAMPLES = 5
+#: Fewest blocks :func:`band_scale` estimates a variance from (a chi-square of 20 degrees of
+#: freedom: about ±30 % on the variance at one standard deviation).
+BAND_MIN_BLOCKS = 20
+#: Confidence level of the upper bound of the long-run variance that :func:`band_scale` uses:
+#: chosen on the validation sweep and the presets from 0.5, 0.8 and 0.95 as the one with the
+#: most even margins to 85 and 99 % coverage (docs/model.md, 12).
+BAND_LEVEL = 0.8
 
 
 def _coverage_bounds(n: int) -> tuple[float, float]:
@@ -67,12 +96,17 @@ class FitSums:
     count, sum of squares, count within ±2, and the sums of consecutive finite pairs for the
     lag-one autocorrelation (the last finite value is carried to the next piece)."""
 
-    def __init__(self, roles: tuple[str, ...]) -> None:
+    def __init__(self, roles: tuple[str, ...], block: int = 0) -> None:
         self.roles = tuple(roles)
         m = len(self.roles)
         self.n, self.z2, self.inside = np.zeros(m), np.zeros(m), np.zeros(m)
         self.pairs = np.zeros((m, 6))  # count, Σx, Σy, Σx², Σy², Σxy
         self.last = np.full(m, np.nan)
+        # band_scale's blocks of ``block`` finite samples: their count and the sum of their
+        # squared sums over √block, and the samples of the block not yet full
+        self.block = int(block)
+        self.blocks, self.block_squares = np.zeros(m), np.zeros(m)
+        self.rest: list[np.ndarray] = [np.zeros(0) for _ in range(m)]
 
     def add(self, z: np.ndarray) -> "FitSums":
         """The next samples ``z`` (channels × samples, NaN where missing)."""
@@ -87,7 +121,24 @@ class FitSums:
             y = zr[zr.size - x.size:]
             self.pairs[r] += (x.size, x.sum(), y.sum(), x @ x, y @ y, x @ y)
             self.last[r] = zr[-1]
+            if self.block > 0:
+                zb = np.concatenate([self.rest[r], zr])
+                k = zb.size // self.block
+                sums = zb[: k * self.block].reshape(k, self.block).sum(axis=1) / np.sqrt(self.block)
+                self.blocks[r] += k
+                self.block_squares[r] += float(sums @ sums)
+                self.rest[r] = zb[k * self.block:]
         return self
+
+    def band_scale(self) -> float:
+        """:func:`band_scale` of the samples added (with ``block`` from :func:`band_block`)."""
+        from scipy.stats import chi2
+
+        if self.block < BAND_MIN_SAMPLES:
+            return 1.0
+        worst = max((q / float(chi2.ppf(1.0 - BAND_LEVEL, k)) for q, k in zip(self.block_squares, self.blocks)
+                     if k >= BAND_MIN_BLOCKS), default=0.0)
+        return float(np.sqrt(worst)) if worst > 0 else 1.0
 
     def statistics(self, whole: bool = True) -> dict[str, Any]:
         """The figures (:func:`fit_statistics`)."""
@@ -156,3 +207,30 @@ def std_scale(fit: dict[str, Any]) -> float:
     if fit.get("consistent") is False and nis is not None and nis > 1.0:
         return float(np.sqrt(nis))
     return 1.0
+
+
+def band_block(step: float, natural_period: float) -> int:
+    """Samples [-] in a block of :func:`band_scale`: :data:`BAND_BLOCK` ``natural_period``
+    [s] of samples every ``step`` [s] (0 where either is unknown)."""
+    if not (step > 0 and natural_period > 0 and np.isfinite(natural_period)):
+        return 0
+    return round(BAND_BLOCK * natural_period / step)
+
+
+def band_scale(z: np.ndarray, step: float, natural_period: float) -> float:
+    """The factor [-] that calibrates the estimates' standard deviations (module notes):
+    the root of the upper :data:`BAND_LEVEL` confidence bound of the long-run variance of the
+    normalised innovations ``z`` (channels × samples, NaN where missing, left out; the
+    largest over the channels), from sums over blocks of :func:`band_block` samples every
+    ``step`` [s]; 1 where a block holds fewer than :data:`BAND_MIN_SAMPLES` samples or every
+    channel fewer than :data:`BAND_MIN_BLOCKS` blocks."""
+    z = np.atleast_2d(z)
+    return FitSums(tuple(str(r) for r in range(z.shape[0])), band_block(step, natural_period)).add(z).band_scale()
+
+
+def applied_scale(fit: dict[str, Any]) -> float:
+    """The factor [-] the reported standard deviations are multiplied by: the calibration
+    ``band_scale``, or where the fit is inconsistent ``std_scale`` if that is larger (the
+    bands are then at least as wide as the innovations' spread)."""
+    calibration = float(fit.get("band_scale", 1.0))
+    return max(calibration, std_scale(fit)) if fit.get("consistent") is False else calibration

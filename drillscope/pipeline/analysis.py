@@ -22,10 +22,10 @@ from .. import __version__
 from ..detect.windows import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
 from ..errors import FormatError, ParameterError
 from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
-                                    estimate_along_depth)
+                                    estimate_along_depth, scaled, STD_COLUMNS)
 from ..string.geometry import Geometry
 from ..io.log import Log
-from ..estimation.fit import fit_statistics, model_fit, std_scale
+from ..estimation.fit import applied_scale, band_scale, fit_statistics, model_fit, std_scale
 from ..io.noise import Noise
 from .outputs import atomic_folder, check_folder
 from ..string.params import PAPER_STRING, DrillString
@@ -67,8 +67,10 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed; where that estimate's model does not
     fit the log (drillscope.estimation.fit), the surface torque's periods choose the window
-    length. ``model_fit`` holds the fit's figures and ``std_scale``, the factor by which the
-    estimates' standard deviations fall short (drillscope.estimation.fit.std_scale). A string
+    length. ``model_fit`` holds the fit's figures, ``std_scale`` (the factor by which the
+    estimates' standard deviations fall short where the fit is inconsistent), ``band_scale``
+    (their calibration from the innovations' long-run variance) and ``applied_scale``, the
+    factor the estimates' standard deviations were multiplied by (drillscope.estimation.fit). A string
     that turns backwards (negative median surface speed) is classified with every sign
     flipped. A string geometry is rebuilt at the log's bit depth as it changes, or taken at
     the fixed ``depth`` [m] (:func:`drillscope.estimation.estimator.estimate_along_depth`). Rig
@@ -95,7 +97,6 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
-    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
     detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
@@ -105,6 +106,10 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if fit is not None:
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
+        fit["band_scale"] = band_scale(est.innovations, est.settings.median_step, natural)
+        fit["applied_scale"] = applied_scale(fit)
+        est = scaled(est, fit["applied_scale"])  # uniform: the detector's settled samples are the same
+    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
     rig = classify_rig_states(log, rig_state, start_depth=start_depth)
     if rig.available:
         speed = log["surface_speed"] if "surface_speed" in log else None
@@ -351,8 +356,8 @@ def misfit_sentence(fit: dict[str, Any]) -> str:
     coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
     return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
             f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
-            f"±2σ bands are about {fit.get('std_scale', 1.0):.3g} times too narrow; rely on the surface-only indices, or give the "
-            "string with --string.")
+            f"±2σ bands are widened {fit.get('applied_scale', fit.get('std_scale', 1.0)):.3g} times; rely on the surface-only "
+            "indices, or give the string with --string.")
 
 
 def surface_indices(windows: list[dict[str, Any]]) -> dict[str, float | None]:
@@ -436,6 +441,45 @@ def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-un
     import pyarrow.csv as pacsv
 
     return pacsv.CSVWriter(path, schema)
+
+
+def rescale_table(path: Path, fmt: str, factor: float) -> bool:
+    """Multiply the standard deviations (drillscope.estimation.estimator.STD_COLUMNS) of the
+    estimates table at ``path`` by ``factor`` [-] in place, a row group (or a block of text)
+    at a time through a file beside it: a table written in chunks before the model-fit
+    check was known (drillscope.pipeline.longlog). False, and the table left as it is, for
+    a plugin's format, which drillscope cannot read back."""
+    import os
+
+    import pyarrow as pa
+
+    if fmt not in TABLE_FORMATS:
+        return False
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        source = pq.ParquetFile(path)
+        names = source.schema_arrow.names
+        pieces = (source.read_row_group(i) for i in range(source.num_row_groups))
+    else:
+        import pyarrow.csv as pacsv
+
+        with path.open("rb") as f:
+            names = f.readline().decode("utf-8").strip().replace('"', "").split(",")
+        types = {name: pa.string() if name == "rig_state" else pa.float64() for name in names}
+        pieces = pacsv.open_csv(path, convert_options=pacsv.ConvertOptions(column_types=types))
+    rig = "rig_state" in names
+    scratch = path.with_name(path.name + ".scaling")
+    writer = table_writer(scratch, fmt, rig)
+    try:
+        for piece in pieces:
+            columns = {name: piece.column(name).to_numpy(zero_copy_only=False) for name in names}
+            columns.update({name: columns[name] * factor for name in STD_COLUMNS})
+            writer.write_table(table(columns, rig))
+    finally:
+        writer.close()
+    os.replace(scratch, path)
+    return True
 
 
 def write_summary(doc: dict[str, Any], folder: Path) -> None:
