@@ -90,8 +90,9 @@ def cache_dir() -> str:
 
 
 def njit(func):  # type: ignore[no-untyped-def]
-    """``numba.njit`` with drillscope's settings: cached, numpy error model."""
-    return numba.njit(cache=True, error_model="numpy")(func)
+    """``numba.njit`` with drillscope's settings: cached, numpy error model, without the GIL
+    (the filter and smoother run split over threads, drillscope.estimation.split)."""
+    return numba.njit(cache=True, error_model="numpy", nogil=True)(func)
 
 
 def njit_inline(func):  # type: ignore[no-untyped-def]

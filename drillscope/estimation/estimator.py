@@ -35,7 +35,8 @@ from ..io import strided
 from .discretize import discretize, step_classes
 from ..errors import FormatError, ParameterError
 from ..string.geometry import Geometry, reduce
-from .kalman import kalman_filter, rts_smoother, steady_state
+from .kalman import steady_state
+from .split import filter_and_smooth
 from ..io.log import Log
 from ..string.params import PAPER_STRING, DrillString
 from ..io.noise import Noise
@@ -375,10 +376,10 @@ def estimate(
     X0, P0 = _prior(sm, string, levels, ref, torque, y, starts)
     H = np.stack([sm.bit_speed, sm.friction, sm.twist])
 
-    filtered = kalman_filter(y, u, classes, disc, idx, R, X0, P0, steady, H, variances=not smoother)
+    # split over the cores where the filter's convergence proves it exact (drillscope.estimation.split)
+    filtered, bit_filtered, _ = filter_and_smooth(y, u, classes, disc, idx, R, X0, P0, steady, H, smoother)
     propagated = np.flatnonzero(filtered.slot >= 0)
-    bit_filtered = filtered.mean[0].copy()
-    mean, var = rts_smoother(filtered, classes, disc, steady, H) if smoother else (filtered.mean, filtered.var)
+    mean, var = filtered.mean, filtered.var
     columns = _table(t, ref, torque, mean, var, bit_filtered, blind)
 
     n_blind = sum(b - a for a, b in blind)  # without any measurement: not predicted through

@@ -23,7 +23,7 @@ from .._numba import njit, njit_inline
 from .discretize import Discrete
 from ..errors import ParameterError
 
-__all__ = ["Steady", "steady_state", "FilterResult", "kalman_filter", "rts_smoother", "STEADY_TOL"]
+__all__ = ["Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors", "rts_smoother", "STEADY_TOL"]
 
 #: Relative agreement with the steady-state covariance at which the loops switch to it.
 STEADY_TOL = 1e-10
@@ -231,7 +231,8 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
     """Filter into ``hf``, ``vf`` (nh, N), ``nu`` (m, N, zeros) and ``z`` (m, N, NaN: the
     normalised sequential innovations of the samples whose covariance is propagated),
     allocated by numpy (which asks for transparent huge pages: far fewer page faults on
-    first touch)."""
+    first touch). Segment ``j`` starts at mean ``X0[j]`` and covariance ``P0[j]`` (a piece of
+    a split log starts at the steady one, drillscope.estimation.split)."""
     N, m = y.shape
     n = X0.shape[1]
     nh = H.shape[0]
@@ -261,7 +262,7 @@ def _forward(y, u, classes, Ad, Bd, Qd, idx, R, X0, P0, K_ss, Pp_ss, Pf_ss, H, t
             for i in range(n):
                 xp[i] = X0[seg, i]
                 for j in range(n):
-                    P[i, j] = P0[i, j]
+                    P[i, j] = P0[seg, i, j]
             seg += 1
             steady = False
         elif c == 0:
@@ -384,7 +385,8 @@ def _backward(hf, vf, nu, classes, Ad, Qd, slot, p_store, d_store, K_ss, Pf_ss, 
     ``δ_{k+1} = xf_{k+1} − xp_{k+1}`` is the filter's update at ``k + 1`` (``K ν`` where
     steady), so the filtered states themselves are never stored.
     """
-    nh, N = hf.shape
+    nh = hf.shape[0]
+    N = classes.shape[0]  # the samples smoothed: all of ``hf``'s, or its first (a split piece, estimation.split)
     n = Pf_ss.shape[0]
     m = nu.shape[0]
     vs_ss = np.empty(nh)
@@ -535,18 +537,30 @@ def kalman_filter(y: np.ndarray, u: np.ndarray, classes: np.ndarray, disc: Discr
     normalized = np.full(y.shape[::-1], np.nan)
     idx = np.asarray(idx, dtype=np.int64)
     out = _forward(y, np.ascontiguousarray(u, dtype=np.float64), classes, disc.Ad, disc.Bd, disc.Qd,
-                   idx, np.asarray(R, dtype=np.float64), X0, P0, steady.K, steady.Pp,
+                   idx, np.asarray(R, dtype=np.float64), X0, segment_priors(P0, X0.shape[0]), steady.K, steady.Pp,
                    steady.Pf, H, STEADY_TOL, mean, var, innovation, normalized)
     result = FilterResult(mean, var, innovation, normalized, *out)
+    finish_filter(result, idx, R, steady, H, variances)
+    return result
+
+
+def segment_priors(P0: np.ndarray, segments: int) -> np.ndarray:
+    """``P0`` for each of ``segments`` (the filter kernel's layout, shape (segments, n, n))."""
+    return np.repeat(np.asarray(P0, dtype=np.float64)[None], segments, axis=0)  # a writeable copy: one kernel type
+
+
+def finish_filter(result: FilterResult, idx: np.ndarray, R: np.ndarray, steady: Steady, H: np.ndarray,
+                  variances: bool) -> None:
+    """Fill in, in place, what the filter kernel leaves to numpy at the steady samples
+    (``slot < 0``): their normalised innovations and, with ``variances``, their variances."""
     # the steady samples' innovations (prior covariance Pp): whitened by the Cholesky factor
     # of their covariance, which is what the sequential updates do
     at_steady = result.slot < 0
     S = steady.Pp[np.ix_(idx, idx)] + np.diag(R)
-    normalized[:, at_steady] = np.linalg.solve(np.linalg.cholesky(S), innovation[:, at_steady])
+    result.normalized[:, at_steady] = np.linalg.solve(np.linalg.cholesky(S), result.innovation[:, at_steady])
     if variances:
         steady_var = np.einsum("ai,ij,aj->a", H, steady.Pf, H)
         result.var[:, at_steady] = steady_var[:, None]
-    return result
 
 
 def rts_smoother(result: FilterResult, classes: np.ndarray, disc: Discrete, steady: Steady,

@@ -73,6 +73,17 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def share_cores(workers: int) -> None:
+    """In a worker process: give the estimator's threads (drillscope.estimation.split) the
+    cores this process may use divided by the ``workers`` running at once, at least one,
+    unless ``DRILLSCOPE_THREADS`` is set already: the processes of a fleet already use the
+    cores, so their threads do not oversubscribe them."""
+    from ..estimation.split import THREADS_ENV
+
+    if not os.environ.get(THREADS_ENV):
+        os.environ[THREADS_ENV] = str(max(1, default_jobs() // max(1, workers)))
+
+
 def scheduler_address(option: str | None) -> str | None:
     """The Dask scheduler address from the option, else from ``DRILLSCOPE_SCHEDULER``
     (``tcp://host:port``, or ``host:port``).
@@ -144,7 +155,7 @@ def _run_local(func: Callable[[T], R], items: Sequence[T], workers: int, preload
     context = mp.get_context("forkserver")
     context.set_forkserver_preload(list(preload))
     outcomes: dict[int, Outcome[R]] = {}
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=share_cores, initargs=(workers,))
     try:
         futures = {pool.submit(_call, func, item): i for i, item in enumerate(items)}
         for future in as_completed(futures):
@@ -187,7 +198,8 @@ def _run_isolated(func: Callable[[T], R], items: Sequence[T], left: list[int], w
         while queue or running:
             while queue and len(running) < workers:
                 i = queue.pop(0)
-                one = ProcessPoolExecutor(max_workers=1, mp_context=context)
+                one = ProcessPoolExecutor(max_workers=1, mp_context=context, initializer=share_cores,
+                                          initargs=(workers,))
                 future = one.submit(_call, func, items[i])
                 running[future] = (i, one, list(one._processes.values()))
             finished, _ = wait(list(running), return_when=FIRST_COMPLETED)
