@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import drillscope.estimation.estimator as estimator
-from drillscope.estimation import split
+from drillscope.estimation import estimator, split
 from drillscope.estimation.estimator import estimate
 from drillscope.io.formats import reader_for
 

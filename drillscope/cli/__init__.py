@@ -27,9 +27,13 @@ def main(argv: Optional[list[str]] = None) -> int:
     process (``NUMPY_MADVISE_HUGEPAGE=0``, read when numpy is first imported): a command
     touches its large arrays once, and where the kernel defragments on madvise (the
     common ``defrag=madvise`` setting) the first touch of huge pages stalls on compaction.
-    Measured in docs/performance.md.
+    Measured in docs/performance.md. glibc's allocator is set likewise
+    (drillscope.pipeline.memory).
     """
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
+    from ..pipeline.memory import tune_allocator
+
+    tune_allocator()  # freed arrays reused, not faulted in again (drillscope.pipeline.memory)
     if argv is None:  # the command line, not a test: a kill unwinds like Ctrl-C (temporary files removed)
         import signal
 

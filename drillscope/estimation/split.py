@@ -31,16 +31,34 @@ from __future__ import annotations
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 
 from ..errors import ParameterError
 from .discretize import Discrete
-from .kalman import (STEADY_TOL, FilterResult, Steady, _backward, _forward, finish_filter, kalman_filter, rts_smoother,
-                     segment_priors)
+from .kalman import (
+    STEADY_TOL,
+    FilterResult,
+    Steady,
+    _backward,
+    _forward,
+    finish_filter,
+    kalman_filter,
+    rts_smoother,
+    segment_priors,
+)
 
-__all__ = ["THREADS_ENV", "FORGET_TOL", "AGREE_TOL", "MIN_PIECE", "threads", "forgetting", "cuts",
-           "filter_and_smooth"]
+__all__ = [
+    "AGREE_TOL",
+    "FORGET_TOL",
+    "MIN_PIECE",
+    "THREADS_ENV",
+    "cuts",
+    "filter_and_smooth",
+    "forgetting",
+    "threads",
+]
 
 #: Environment variable giving the estimator's threads (a fleet's pool sets it per worker).
 THREADS_ENV = "DRILLSCOPE_THREADS"
@@ -232,7 +250,7 @@ def _split(y: np.ndarray, u: np.ndarray, classes: np.ndarray, disc: Discrete, id
     with ThreadPoolExecutor(max_workers=len(plan)) as pool:
         for future in [pool.submit(run, piece, i == 0) for i, piece in enumerate(plan)]:
             future.result()
-    if not all(_agree(left, right, smoother) for left, right in zip(plan, plan[1:])):
+    if not all(_agree(left, right, smoother) for left, right in pairwise(plan)):
         return None
     slots, covariance, update, stored = [], [], [], 0
     for i, piece in enumerate(plan):

@@ -46,28 +46,12 @@ from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, esti
 from ...io.log import Log
 from ...string.params import PAPER_STRING, DrillString
 from ...io.noise import Noise
+from ..memory import tune_allocator
 from .scan import Scan
 from .spans import (MIN_OVERLAP, OVERLAP_TIME_CONSTANTS, Buffer, chunk_bounds, complete_samples, gaps_and_spikes,
                     held_torque, left_start, merge_spans, overlap_for, padded, right_end)
 
 __all__ = ["analyze_chunked", "Scan", "overlap_for", "MIN_OVERLAP", "OVERLAP_TIME_CONSTANTS"]
-
-
-def _fixed_mmap_threshold(size: int = 128 << 10) -> None:
-    """Have glibc map every allocation above ``size`` bytes on its own (``mallopt``).
-
-    A chunked analysis allocates and frees arrays of the same sizes chunk after chunk; with
-    glibc's adaptive threshold (which rises to the largest block freed) they come from the
-    heap instead, which fragments: +1.5 MB of resident memory per chunk, measured. A no-op
-    where the C library is not glibc."""
-    import ctypes
-    import ctypes.util
-
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        libc.mallopt(-3, size)  # M_MMAP_THRESHOLD
-    except (OSError, AttributeError):
-        pass
 
 
 @dataclass
@@ -239,7 +223,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
 
     string = string or PAPER_STRING
     where = log.source or "the log"
-    _fixed_mmap_threshold()
+    tune_allocator()  # the same arrays chunk after chunk: reused, not faulted in again (pipeline.memory)
     scan = Scan(log)
     for piece in log:
         scan.add(piece)
