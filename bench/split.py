@@ -5,7 +5,8 @@ built in memory. In one fresh process, with numpy's huge-page advice off as the
 ``drillscope`` command runs, ``drillscope.estimate`` (the whole table) is called with
 ``DRILLSCOPE_THREADS=1`` (**baseline**: serial) and ``=2`` (split, drillscope.estimation.split),
 alternately, three times each; the filter-and-smoother stage is timed inside each call.
-The ratio is the stage's best serial time over its best split time; the stitched bit speed
+The ratio is the stage's best serial wall time over its best split wall time (its CPU time
+is printed too: on a loaded machine the second thread waits for a core); the stitched bit speed
 is compared with the serial one (the tests bound it by 1e-9 rad/s). Minor page faults per
 call come from ``getrusage``.
 
@@ -37,10 +38,14 @@ log = Log(time=t, channels=channels, source="pi, a day")
 stage = []
 real = split.filter_and_smooth
 
+def cpu():
+    use = resource.getrusage(resource.RUSAGE_SELF)
+    return use.ru_utime + use.ru_stime
+
 def timed(*args, **kwargs):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), cpu()
     out = real(*args, **kwargs)
-    stage.append((time.perf_counter() - t0, out[2]))
+    stage.append((time.perf_counter() - t0, out[2], cpu() - c0))
     return out
 
 E.filter_and_smooth = timed
@@ -53,7 +58,7 @@ for threads in (1, 2, 1, 2, 1, 2):
     t0 = time.perf_counter()
     est = E.estimate(log)
     whole = time.perf_counter() - t0
-    runs[threads].append({"estimate_s": whole, "stage_s": stage[-1][0], "pieces": stage[-1][1],
+    runs[threads].append({"estimate_s": whole, "stage_s": stage[-1][0], "pieces": stage[-1][1], "stage_cpu_s": stage[-1][2],
                           "minor_faults": resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults})
     bits[threads] = est["bit_speed"]
     del est
@@ -71,7 +76,8 @@ def main() -> dict[str, object]:
     print(f"{HOURS:g} h at 100 Hz: {got['n']} samples; split into {got['runs']['2'][0]['pieces']} pieces")
     for k in ("1", "2"):
         for r in got["runs"][k]:
-            print(f"  threads {k}: filter + smoother {r['stage_s']:6.3f} s, estimate {r['estimate_s']:6.3f} s, "
+            print(f"  threads {k}: filter + smoother {r['stage_s']:6.3f} s ({r['stage_cpu_s']:6.3f} s CPU), "
+                  f"estimate {r['estimate_s']:6.3f} s, "
                   f"{r['minor_faults']} minor page faults")
     print(f"largest difference of the stitched bit speed from the serial one: {got['max_diff']:.3g} rad/s")
     result = {
@@ -82,6 +88,8 @@ def main() -> dict[str, object]:
         "samples": got["n"],
         "stage_serial_s": round(best["1"], 3),
         "stage_split_s": round(best["2"], 3),
+        "stage_cpu_serial_s": round(min(r["stage_cpu_s"] for r in got["runs"]["1"]), 3),
+        "stage_cpu_split_s": round(min(r["stage_cpu_s"] for r in got["runs"]["2"]), 3),
         "estimate_serial_s": round(whole["1"], 3),
         "estimate_split_s": round(whole["2"], 3),
         "max_diff_rad_s": got["max_diff"],

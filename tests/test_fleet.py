@@ -187,3 +187,24 @@ def test_dask_runs_a_finished_log_again_after_its_worker_dies_and_it_is_not_fail
     assert error is None and not internal, error
     assert value == {"summary": json.loads(before["summary.json"]), "notes": []}
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before and out.stat().st_ino == inode
+
+
+def estimator_threads(_: int) -> str:
+    import os
+
+    from drillscope.estimation.split import THREADS_ENV
+
+    return os.environ.get(THREADS_ENV, "")
+
+
+def test_workers_share_the_cores_among_their_threads(monkeypatch):
+    """Each of ``--jobs`` local workers gives the estimator's split the cores over the
+    workers (no oversubscription; drillscope.estimation.split), unless the user set it."""
+    from drillscope.estimation.split import THREADS_ENV
+
+    monkeypatch.delenv(THREADS_ENV, raising=False)
+    outcomes = pool.run(estimator_threads, [0, 1, 2], jobs=2, preload=("drillscope.pipeline.pool",))
+    assert {o.value for o in outcomes} == {str(max(1, pool.default_jobs() // 2))}
+    monkeypatch.setenv(THREADS_ENV, "3")  # (the forkserver keeps the environment it started with: checked here)
+    pool.share_cores(2)
+    assert estimator_threads(0) == "3"

@@ -130,3 +130,35 @@ def test_threads_setting(monkeypatch: pytest.MonkeyPatch) -> None:
         split.threads()
     monkeypatch.delenv(split.THREADS_ENV)
     assert split.threads() >= 1
+
+
+_ONE_COMPILE = """
+import os, sys
+sys.path.insert(0, sys.argv[1])
+from numba.core.registry import CPUDispatcher
+from drillscope.estimation import kalman, split
+from drillscope.estimation.estimator import estimate
+from test_split import _long_log
+split.MIN_PIECE = 5000
+log = _long_log()
+for threads in ("1", "2"):
+    os.environ[split.THREADS_ENV] = threads
+    for smoother in (True, False):
+        estimate(log, smoother=smoother)
+for attr, obj in vars(kalman).items():
+    if isinstance(obj, CPUDispatcher) and len(obj.signatures) > 1:
+        print(attr, obj.signatures)
+"""
+
+
+def test_the_pieces_use_the_serial_kernels_specialisation() -> None:
+    """A piece's arrays (views, copies, the per-segment priors) have the serial run's types,
+    so the split compiles nothing more (tests/test_compile_once.py's rule; its sample logs
+    are too short to be split)."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _ONE_COMPILE, str(Path(__file__).resolve().parent)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout == ""

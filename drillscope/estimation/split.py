@@ -19,7 +19,8 @@ over the overlap, so the piece before it (exact there) must have propagated no c
 over ``[s − n, s + m)``, the piece itself none from its cut on, and the two pieces' filtered
 and smoothed rows must agree within :data:`AGREE_TOL` around the cut; otherwise, or where
 no cut lies in a long enough steady run (gaps, restarts, irregular steps, a short log), the
-log is filtered and smoothed serially. docs/model.md, 12 and tests/test_split.py.
+log is filtered and smoothed serially. Tested in tests/test_split.py; measured in
+docs/performance.md ("Estimator").
 
 Threads: ``DRILLSCOPE_THREADS`` if set, else the cores this process may use divided by the
 local worker processes of a fleet (drillscope.pipeline.pool sets the variable in each
