@@ -13,9 +13,10 @@ fixes (``mallopt``):
   columns) are still mapped on their own. Fixing it also stops glibc's adaptive threshold
   (which rises to the largest block freed), under which same-sized arrays came from the heap
   one chunk and were mapped the next, and fragmented it (docs/performance.md, "Long logs").
-* ``M_TRIM_THRESHOLD`` at :data:`TRIM_THRESHOLD` and ``M_TOP_PAD`` at :data:`TOP_PAD`: freed
-  heap memory is kept for the next allocation rather than returned and faulted in again;
-  the resident memory stays at the heap's high-water mark, which the peak already counts.
+* ``M_TRIM_THRESHOLD`` at :data:`TRIM_THRESHOLD`: freed heap memory is kept for the next
+  allocation rather than returned and faulted in again; the resident memory stays at the
+  heap's high-water mark, which the peak already counts. (A 64 MB ``M_TOP_PAD`` as well
+  saved a tenth of the remaining faults of a chunked day for 36 MB more peak: not set.)
 
 A user's ``GLIBC_TUNABLES`` naming ``glibc.malloc`` settings is left alone. Measured in
 docs/performance.md ("Long logs in bounded memory").
@@ -26,15 +27,13 @@ from __future__ import annotations
 import os
 import sys
 
-__all__ = ["tune_allocator", "MMAP_THRESHOLD", "TRIM_THRESHOLD", "TOP_PAD"]
+__all__ = ["MMAP_THRESHOLD", "TRIM_THRESHOLD", "tune_allocator"]
 
-_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 #: Allocations above this are mapped on their own [bytes] (glibc's largest on 64-bit).
 MMAP_THRESHOLD = 32 << 20
 #: Free memory at the heap's top kept rather than returned to the system [bytes].
 TRIM_THRESHOLD = 1 << 30
-#: Extra memory asked for whenever the heap grows [bytes].
-TOP_PAD = 64 << 20
 
 _done: list[bool] = []
 
@@ -58,6 +57,6 @@ def _set() -> bool:
         libc = ctypes.CDLL("libc.so.6")
         libc.gnu_get_libc_version  # glibc's: musl and others have no such symbol  # noqa: B018
         return all(libc.mallopt(option, value) == 1 for option, value in (
-            (_M_MMAP_THRESHOLD, MMAP_THRESHOLD), (_M_TRIM_THRESHOLD, TRIM_THRESHOLD), (_M_TOP_PAD, TOP_PAD)))
+            (_M_MMAP_THRESHOLD, MMAP_THRESHOLD), (_M_TRIM_THRESHOLD, TRIM_THRESHOLD)))
     except (OSError, AttributeError):
         return False
