@@ -159,6 +159,6 @@ def test_the_pieces_use_the_serial_kernels_specialisation() -> None:
     import sys
 
     done = subprocess.run([sys.executable, "-c", _ONE_COMPILE, str(Path(__file__).resolve().parent)],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout == ""
