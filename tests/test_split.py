@@ -162,3 +162,17 @@ def test_the_pieces_use_the_serial_kernels_specialisation() -> None:
                           capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout == ""
+
+
+def test_a_failed_stitch_check_falls_back_to_serial(pieces_run: list[int], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where the pieces disagree around a cut (here: any disagreement at all is too much),
+    the log is filtered and smoothed serially, bit for bit the serial answer."""
+    log = _long_log()
+    monkeypatch.setenv(split.THREADS_ENV, "1")
+    serial = estimate(log)
+    monkeypatch.setenv(split.THREADS_ENV, "2")
+    monkeypatch.setattr(split, "AGREE_TOL", -1.0)
+    again = estimate(log)
+    assert pieces_run == [1, 1]
+    for name, a in serial.columns.items():
+        np.testing.assert_array_equal(a, again.columns[name])
