@@ -31,10 +31,14 @@ def main(argv: Optional[list[str]] = None) -> int:
     (``OPENBLAS_NUM_THREADS=1``): drillscope's matrices have at most a dozen rows, where
     BLAS threads only add their wake-ups, on a loaded machine milliseconds a call (depth
     tracking, which solves a Riccati equation per string, ran 80 to 150 % slower than one
-    string with them, 0 to 2 % without; docs/model.md, 16).
+    string with them, 0 to 2 % without; docs/model.md, 16). glibc's allocator is set
+    likewise (drillscope.pipeline.memory).
     """
     os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from ..pipeline.memory import tune_allocator
+
+    tune_allocator()  # freed arrays reused, not faulted in again (drillscope.pipeline.memory)
     if argv is None:  # the command line, not a test: a kill unwinds like Ctrl-C (temporary files removed)
         import signal
 
