@@ -19,13 +19,15 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .. import __version__
-from ..detect.windows import Detection, DetectorSettings, detect, natural_period, with_rotating_speed
+from ..detect.windows import (Detection, DetectorSettings, detect, dominant_period, natural_period, period_lags,
+                              with_rotating_speed)
 from ..errors import FormatError, ParameterError
 from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
                                     estimate_along_depth)
 from ..string.geometry import Geometry
 from ..io.log import Log
 from ..estimation.fit import fit_statistics, model_fit, std_scale
+from ..estimation.identify import Identification, identify
 from ..io.noise import Noise
 from .outputs import atomic_folder, check_folder
 from ..string.params import PAPER_STRING, DrillString
@@ -33,7 +35,7 @@ from ..detect.rigstate import DRILLING, STATES, RigStates, RigStateSettings, agr
 from ..detect.stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
 from ..io.strided import median_step, stride_for
 
-__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
+__all__ = ["Analysis", "analyze", "identify_log", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
 
 SCHEMA = "drillscope.summary/1"
 TABLE_FORMATS = ("parquet", "csv")
@@ -55,14 +57,20 @@ class Analysis:
     start_depth: float | None = None
     model_fit: dict[str, Any] | None = None
     measured_comparison: dict[str, Any] | None = None
+    identification: Identification | None = None
 
 
 def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: str = "chain", smoother: bool = True,
             noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
             string_source: str = "paper", depth: float | None = None, rig_state: RigStateSettings | None = None,
             start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
-            depth_step: float = 10.0) -> Analysis:
+            depth_step: float = 10.0, identify_string: bool = False) -> Analysis:
     """Estimate, detect and tell the rig states.
+
+    With ``identify_string`` the string is first identified from the log (:func:`identify_log`,
+    starting from ``string``) and, where the log pins it down, the log is analysed with the
+    identified string and noise levels (a geometry then gives one lumped string at the bit
+    depth); where it does not, with ``string``, and the summary says why.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
     ``use_downhole``), else the estimated bit speed; where that estimate's model does not
@@ -78,6 +86,14 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     length.
     """
     string = string or PAPER_STRING
+    identification = None
+    if identify_string:
+        identification = identify_log(log, string, depth=depth, string_given=string_source != "paper")
+        if identification.identifiable:
+            string, depth = identification.string, None
+            string_source = f"identified from the log (start: {string_source})"
+            if noise is None or (noise.speed <= 0 and noise.torque <= 0):
+                noise = Noise(identification.noise.speed, identification.noise.torque)
     measured = use_downhole and "downhole_speed" in log
     estimable = "surface_torque" in log and ("surface_speed" in log or "surface_angle" in log)
     if isinstance(string, Geometry):
@@ -113,7 +129,43 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     diameter = rig.settings.bit_diameter or (string.bit_diameter if isinstance(string, Geometry) else 2 * string.Rh)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig=rig,
                     states=tuple(states), depth_step=depth_step, bit_diameter=diameter, start_depth=start_depth,
-                    model_fit=fit, measured_comparison=comparison)
+                    model_fit=fit, measured_comparison=comparison, identification=identification)
+
+
+def torque_oscillation_period(log: Log, natural: float) -> float | None:
+    """Period [s] of the surface torque's strongest oscillation while the top drive turns
+    (:func:`drillscope.detect.windows.dominant_period` over the lags the detector searches
+    for a string of first natural period ``natural`` [s]), or ``None``."""
+    t = np.asarray(log.time, dtype=np.float64)
+    torque = np.asarray(log["surface_torque"], dtype=np.float64)
+    if "surface_speed" in log:
+        torque = np.where(np.abs(np.nan_to_num(log["surface_speed"])) >= 0.5, torque, np.nan)
+    if len(log) < 8:
+        return None
+    return dominant_period(t, torque, period_lags(median_step(t), natural))
+
+
+def identify_log(log: Log, string: DrillString | Geometry | None = None, *, depth: float | None = None,
+                 string_given: bool | None = None) -> Identification:
+    """Identify the string from ``log`` (drillscope.estimation.identify), starting from
+    ``string`` (a geometry reduced at ``depth`` [m], else at the median bit depth of the log),
+    with the period of the surface torque's oscillation for the second start and the check.
+    ``string_given``: the start is the user's (not scaled to the log); by default, when
+    ``string`` is given."""
+    from ..estimation.estimator import string_depth
+    from ..string.geometry import reduce
+
+    string_given = string is not None if string_given is None else string_given
+    if isinstance(string, Geometry):
+        bit_depth, _ = string_depth(log, depth)
+        start = reduce(string, float(np.nanmedian(bit_depth))).string
+    else:
+        if depth is not None and string is not None:
+            raise ParameterError(f"a bit depth ({depth:g} m) applies to a string geometry; the string given is "
+                                 "lumped, so leave out --depth or give a geometry file with --string.")
+        start = string or PAPER_STRING
+    period = torque_oscillation_period(log, natural_period(start)) if "surface_torque" in log else None
+    return identify(log, start, torque_period_s=period, scale_start=not string_given)
 
 
 def segments_natural_period(segments: Sequence[DepthSegment]) -> float:

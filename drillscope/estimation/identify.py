@@ -1,0 +1,486 @@
+"""The string learned from the log: maximum likelihood over the Kalman filter's innovations.
+
+Where the string's parameters are unknown (no geometry, or a geometry that does not fit the
+log: drillscope.estimation.fit), a few physical parameters of the ``chain`` estimator model
+are chosen to make the log most likely. For parameters ``θ`` the steady-state Kalman filter
+(drillscope.estimation.kalman, every (re)start from the steady prior covariance) predicts
+each surface-speed sample from the torque before it; its innovations ``ν_k`` are independent
+normal with covariance ``S`` where the model is right, and the negative log-likelihood is::
+
+    NLL(θ) = ½ Σ_k (log det S + ν_kᵀ S⁻¹ ν_k)
+
+over the samples after a burn-in of :data:`BURN_IN_PERIODS` natural periods of the start
+string at each (re)start (the same samples for every ``θ``, so that the objective is
+smooth).
+
+Parameters (all positive, estimated as logarithms within :data:`BOUNDS`, relative to the
+start string, docs/model.md section 17):
+
+* ``stiffness``: factor on the three springs ``kp, kc, kb``;
+* ``string_inertia``: factor on the pipe, collar and bit inertias ``Jp, Jc, Jb``;
+* ``top_drive_inertia``: factor on ``Jr``;
+* ``bit_inertia``: a further factor on ``Jb``;
+* ``damping``: factor on the damping ratio of the string's dampers ``cp, cc, cb`` (they
+  scale with ``sqrt(k·J)`` as the stiffness and inertia do);
+* ``speed_noise``: the surface-speed sensor noise [rad/s];
+* ``torque_noise``: the surface-torque noise [N·m] (input noise of the filter);
+* ``friction_noise``: factor on the intensities of the bit-rock torque's random walk and
+  of its drift (the estimator's default weights of drillscope.estimation.estimator).
+
+Start: the given string (a geometry reduced at the bit depth) or the paper's, its weight
+on bit set so that ``W·R`` is the median surface torque of the turning samples (the bit-rock
+torque's scale sets the default friction weights and the prior); with a period of the surface
+torque's oscillation, the paper's string's stiffness is also tried scaled so that its first
+natural period is that period, and the better start wins. The bounded quasi-Newton method
+L-BFGS-B of scipy.optimize minimises the NLL; the standard errors of the log-parameters come
+from the inverse of the NLL's Hessian (central differences) at the optimum.
+
+Long logs are cut to their turning stretches (the top drive held by the brake at a
+connection is a plant the model does not describe), decimated to a step of at most
+:data:`STEP_PERIODS` of the start's first natural period (speed sampled, torque averaged
+over the step), and at most :data:`MAX_SAMPLES` samples of the most oscillating stretch are
+used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from ..errors import FormatError, ParameterError
+from ..io.log import Log
+from ..io.noise import Noise
+from ..io.strided import median_step
+from ..string.geometry import chain_periods
+from ..string.params import PAPER_STRING, DrillString
+from .discretize import discretize, step_classes
+from .estimator import STOP_SPEED, _hold, _initial_mean, stop_runs, weights
+from .kalman import kalman_filter, steady_state
+from .sensornoise import noise_std
+from .statespace import state_model
+
+__all__ = ["Identification", "identify", "PARAMETERS", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS", "BURN_IN_PERIODS",
+           "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters"]
+
+#: The identified parameters, in order (module notes).
+PARAMETERS = ("stiffness", "string_inertia", "top_drive_inertia", "bit_inertia", "damping", "speed_noise",
+              "torque_noise", "friction_noise")
+#: Bounds of each parameter as a factor on its start value [-], either way: a string's
+#: stiffness and inertia known to a factor of 20; the top drive's inertia (the rig's, from
+#: its data sheet) to 2; the bit's share of the lower string's inertia and the damping
+#: ratio to 3; the noise levels to 1000.
+BOUNDS = {"stiffness": 20.0, "string_inertia": 20.0, "top_drive_inertia": 2.0, "bit_inertia": 3.0,
+          "damping": 3.0, "speed_noise": 1000.0, "torque_noise": 1000.0, "friction_noise": 1000.0}
+#: Samples the likelihood is evaluated on, at most.
+MAX_SAMPLES = 6000
+#: Decimated step at most this share of the start's first natural period [-].
+STEP_PERIODS = 1.0 / 40.0
+#: Innovations left out after each (re)start, in natural periods of the start [-].
+BURN_IN_PERIODS = 1.0
+#: Least turning span, in natural periods of the start, that identification needs [-].
+MIN_PERIODS = 5.0
+#: Largest standard error of the log-stiffness and log-inertia for an identified string [-]
+#: (a factor e^0.3 = 1.35 on the first natural period at one sigma, 1.16).
+IDENTIFIABLE_STD = 0.3
+#: Relative change of the NLL at which the optimiser stops.
+_FTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The identified string and the fit's figures.
+
+    Attributes
+    ----------
+    string : DrillString
+        The identified string (the start string where not identifiable).
+    start : DrillString
+        The string the search started from.
+    noise : Noise
+        Identified sensor-noise levels (speed [rad/s], torque [N·m]).
+    friction_q, friction_rate_q : float
+        Identified intensities of the bit-rock torque's random walk [N²·m²/s] and of its
+        drift [N²·m²/s³].
+    parameters : dict of str to float
+        Each of :data:`PARAMETERS`: the factor on the start (or the level, for the noises).
+    log_std : dict of str to float
+        Standard error of each parameter's logarithm [-] (inverse Hessian; NaN where the
+        Hessian is singular).
+    natural_period_s, natural_period_std_s, start_natural_period_s : float
+        First natural period of the identified string, its standard error, and the start's [s].
+    torque_period_s : float or None
+        Period of the surface torque's oscillation [s] (given by the caller).
+    nll, start_nll : float
+        Negative log-likelihood per sample at the optimum and at the start [-].
+    samples, decimation : int
+        Samples in the likelihood and the decimation factor.
+    step_s : float
+        Step of the decimated log [s].
+    span_s : float
+        Turning time the likelihood covers [s].
+    converged : bool
+        Whether the optimiser met its tolerance.
+    identifiable : bool
+        Whether the data pin the string down (converged, stiffness and inertias within
+        :data:`IDENTIFIABLE_STD`, no parameter on a bound).
+    reasons : list of str
+        Why not, as sentences (empty when identifiable).
+    evaluations : int
+        Likelihood evaluations.
+    """
+
+    string: DrillString
+    start: DrillString
+    noise: Noise
+    friction_q: float
+    friction_rate_q: float
+    parameters: dict[str, float]
+    log_std: dict[str, float]
+    natural_period_s: float
+    natural_period_std_s: float
+    start_natural_period_s: float
+    torque_period_s: float | None
+    nll: float
+    start_nll: float
+    samples: int
+    decimation: int
+    step_s: float
+    span_s: float
+    converged: bool
+    identifiable: bool
+    reasons: list[str] = field(default_factory=list)
+    evaluations: int = 0
+
+    def period_check(self) -> dict[str, Any]:
+        """The identified first natural period against the surface torque's oscillation:
+        ``ratio`` (torque period over natural period [-]) and ``agrees`` (``None`` without a
+        torque period): stick-slip oscillates at or somewhat above the first natural period,
+        so a ratio from :data:`PERIOD_RATIO` is consistent."""
+        if self.torque_period_s is None:
+            return {"torque_period_s": None, "ratio": None, "agrees": None}
+        ratio = self.torque_period_s / self.natural_period_s
+        return {"torque_period_s": self.torque_period_s, "ratio": ratio,
+                "agrees": bool(PERIOD_RATIO[0] <= ratio <= PERIOD_RATIO[1])}
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON (the ``identify`` entry of a summary)."""
+        def num(x: float) -> float | None:
+            return float(x) if x is not None and math.isfinite(x) else None
+
+        return {
+            "identifiable": self.identifiable, "converged": self.converged, "reasons": list(self.reasons),
+            "natural_period_s": num(self.natural_period_s), "natural_period_std_s": num(self.natural_period_std_s),
+            "start_natural_period_s": num(self.start_natural_period_s),
+            "period_check": {k: (num(v) if isinstance(v, float) else v) for k, v in self.period_check().items()},
+            "parameters": {k: num(v) for k, v in self.parameters.items()},
+            "log_std": {k: num(v) for k, v in self.log_std.items()},
+            "noise": {"speed": self.noise.speed, "torque": self.noise.torque},
+            "friction_q": self.friction_q, "friction_rate_q": self.friction_rate_q,
+            "nll_per_sample": num(self.nll), "start_nll_per_sample": num(self.start_nll),
+            "samples": self.samples, "decimation": self.decimation, "step_s": self.step_s, "span_s": self.span_s,
+            "evaluations": self.evaluations,
+        }
+
+
+#: Ratio of the torque's oscillation period to the first natural period that agrees with a
+#: stick-slip oscillation of the string [-]: from 0.8 (a slip phase of about one natural
+#: period, the period estimate's spread) to 4 (long stick phases at low speed).
+PERIOD_RATIO = (0.8, 4.0)
+
+
+def apply_parameters(start: DrillString, factors: dict[str, float]) -> DrillString:
+    """The start string with the physical factors of ``factors`` applied (missing ones are 1):
+    ``stiffness`` on kp, kc, kb; ``string_inertia`` on Jp, Jc and Jb; ``bit_inertia`` on Jb
+    besides; ``top_drive_inertia`` on Jr; ``damping`` on cp, cc, cb besides the factor
+    ``sqrt(stiffness · string_inertia)`` that keeps every mode's damping ratio when the
+    string's stiffness and inertia scale."""
+    f = {name: float(factors.get(name, 1.0)) for name in PARAMETERS[:5]}
+    k, j = f["stiffness"], f["string_inertia"]
+    c = f["damping"] * math.sqrt(k * j)
+    return replace(start, kp=start.kp * k, kc=start.kc * k, kb=start.kb * k,
+                   Jp=start.Jp * j, Jc=start.Jc * j, Jb=start.Jb * j * f["bit_inertia"],
+                   Jr=start.Jr * f["top_drive_inertia"], cp=start.cp * c, cc=start.cc * c, cb=start.cb * c)
+
+
+@dataclass(frozen=True)
+class _Data:
+    """The decimated turning samples the likelihood is evaluated on."""
+
+    y: np.ndarray  # (N, 1) surface speed
+    u: np.ndarray  # (N,) torque held over each step
+    torque: np.ndarray  # (N,) torque samples (for the prior)
+    classes: np.ndarray  # step classes, -1 at each (re)start
+    steps: np.ndarray
+    starts: np.ndarray
+    counted: np.ndarray  # bool (N,): samples after the burn-in
+    step: float
+    decimation: int
+    span: float
+
+
+def _turning_pieces(t: np.ndarray, speed: np.ndarray, restart_gap: float) -> list[tuple[int, int]]:
+    """Sample ranges where the top drive turns (the log cut at its stops and gaps)."""
+    out = []
+    for a, b in stop_runs(t, speed, restart_gap):
+        s = speed[a:b]
+        if np.isfinite(s).any() and np.nanmedian(np.abs(s)) >= STOP_SPEED:
+            gaps = np.flatnonzero(np.diff(t[a:b]) > restart_gap) + 1
+            edges = [0, *gaps.tolist(), b - a]
+            out += [(a + lo, a + hi) for lo, hi in zip(edges[:-1], edges[1:]) if hi - lo > 2]
+    return out
+
+
+def _decimated(t: np.ndarray, speed: np.ndarray, torque: np.ndarray, factor: int) -> tuple[np.ndarray, ...]:
+    """Every ``factor``-th sample: the speed sampled, the torque averaged over the step that
+    centres on it (an anti-alias filter on the input)."""
+    if factor == 1:
+        return t, speed, torque
+    n = (t.size // factor) * factor
+    kernel = np.ones(factor) / factor
+    held, _ = _hold(torque)
+    smooth = np.convolve(held, kernel, mode="same")
+    return t[:n:factor], speed[:n:factor], smooth[:n:factor]
+
+
+def _prepare(log: Log, start_period: float, where: str, max_samples: int) -> _Data:
+    """Cut, decimate and window the log for the likelihood (module notes)."""
+    t = np.asarray(log.time, dtype=np.float64)
+    speed = np.asarray(log["surface_speed"], dtype=np.float64)
+    torque = np.asarray(log["surface_torque"], dtype=np.float64)
+    h = median_step(t)
+    restart_gap = max(5.0, 5.0 * h)
+    factor = max(1, int(math.floor(STEP_PERIODS * start_period / h)))
+    step = h * factor
+    pieces = []
+    for a, b in _turning_pieces(t, speed, restart_gap):
+        td, sd, qd = _decimated(t[a:b], speed[a:b], torque[a:b], factor)
+        if td.size > 2:
+            pieces.append((td, sd, qd))
+    span = float(sum(p[0][-1] - p[0][0] for p in pieces))
+    need = MIN_PERIODS * start_period
+    if span < need:
+        raise FormatError(f"{where}: the top drive turns for {span:.4g} s, too short to identify the string "
+                          f"(at least {MIN_PERIODS:g} natural periods, {need:.4g} s, are needed); give a longer log "
+                          "or the string with --string.")
+    # keep the most oscillating stretch of max_samples (largest torque variance per piece window)
+    total = sum(p[0].size for p in pieces)
+    if total > max_samples:
+        best, best_var = None, -1.0
+        for i, (td, sd, qd) in enumerate(pieces):
+            n = min(td.size, max_samples)
+            for a in range(0, td.size - n + 1, max(1, n // 4)):
+                v = float(np.nanvar(qd[a:a + n])) * n
+                if v > best_var:
+                    best, best_var = (i, a, n), v
+        i, a, n = best  # type: ignore[misc]
+        td, sd, qd = pieces[i]
+        pieces = [(td[a:a + n], sd[a:a + n], qd[a:a + n])]
+        span = float(td[a + n - 1] - td[a])
+    ts = [p[0] for p in pieces]
+    offsets = np.cumsum([0] + [p.size for p in ts])
+    tt = np.concatenate(ts)
+    classes, steps, _ = step_classes(tt, restart_gap, step)
+    starts = offsets[:-1]
+    classes[starts] = -1
+    y = np.concatenate([p[1] for p in pieces])
+    q, _ = _hold(np.concatenate([p[2] for p in pieces]))
+    u = np.empty_like(q)
+    u[:-1] = 0.5 * (q[:-1] + q[1:])
+    u[-1] = q[-1]
+    u[offsets[1:] - 1] = q[offsets[1:] - 1]
+    counted = np.isfinite(y)
+    for a, b in zip(offsets[:-1], offsets[1:]):
+        burn = tt[a:b] < tt[a] + BURN_IN_PERIODS * start_period
+        counted[a:b] &= ~burn
+    if counted.sum() < 50:
+        raise FormatError(f"{where}: only {int(counted.sum())} turning samples after the filter's start-up, too few "
+                          "to identify the string; give a longer log or the string with --string.")
+    return _Data(y[:, None], u, q, classes, steps, starts.astype(np.int64), counted, step, factor, span)
+
+
+class _Objective:
+    """The NLL per counted sample as a function of the log-parameters."""
+
+    def __init__(self, data: _Data, start: DrillString, noise0: Noise) -> None:
+        self.data, self.start, self.noise0 = data, start, noise0
+        self.evaluations = 0
+        self.n = int(data.counted.sum())
+
+    def values(self, theta: np.ndarray) -> dict[str, float]:
+        """The factors of :data:`PARAMETERS` from the log-parameters (the first two are the
+        logarithms of the factors on the first natural period and on the impedance
+        ``sqrt(k·J)``)."""
+        factors = dict(zip(PARAMETERS, np.exp(theta)))
+        period, impedance = factors["stiffness"], factors["string_inertia"]
+        factors["stiffness"], factors["string_inertia"] = impedance / period, impedance * period
+        return factors
+
+    def parts(self, theta: np.ndarray) -> tuple[DrillString, Noise, float, float]:
+        f = self.values(theta)
+        # both friction intensities scale with (W·R)²: the factor on them is a factor √f on W
+        string = replace(apply_parameters(self.start, f), wob=self.start.wob * math.sqrt(f["friction_noise"]))
+        noise = Noise(self.noise0.speed * f["speed_noise"], self.noise0.torque * f["torque_noise"])
+        q, qr, _, _ = weights(string, "chain", ("surface_speed",), noise, self.data.step)
+        return string, noise, q, qr
+
+    def __call__(self, theta: np.ndarray) -> float:
+        self.evaluations += 1
+        d = self.data
+        string, noise, q, qr = self.parts(theta)
+        sm = state_model(string, "chain")
+        idx = np.array([sm.states.index("surface_speed")], dtype=np.int64)
+        _, _, R, input_std = weights(string, "chain", ("surface_speed",), noise, d.step, q, qr)
+        try:
+            disc = discretize(sm.A, sm.B, sm.noise_intensity(q, qr), d.steps, input_std)
+            steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
+        except (ParameterError, np.linalg.LinAlgError, ValueError):
+            return 1e6
+        X0 = np.stack([_initial_mean(sm, string, float(np.nan_to_num(d.y[a, 0])), float(d.torque[a]), 0.0)
+                       for a in d.starts])
+        res = kalman_filter(d.y, d.u, d.classes, disc, idx, R, X0, steady.Pp, steady, sm.bit_speed[None, :],
+                            variances=False)
+        z = res.normalized[0]
+        use = d.counted & (res.slot < 0) & np.isfinite(z)
+        n = int(use.sum())
+        if n < 0.5 * self.n:
+            return 1e6
+        S = float(steady.Pp[idx[0], idx[0]] + R[0])
+        if not (S > 0 and np.isfinite(S)):
+            return 1e6
+        value = 0.5 * (float(z[use] @ z[use]) / n + math.log(S))
+        return value if math.isfinite(value) else 1e6
+
+
+def _hessian(f: Any, x: np.ndarray, h: float = 1e-2) -> np.ndarray:
+    """Central-difference Hessian of ``f`` at ``x`` (step ``h`` on each log-parameter)."""
+    n = x.size
+    H = np.zeros((n, n))
+    f0 = f(x)
+    E = np.eye(n) * h
+    for i in range(n):
+        fp, fm = f(x + E[i]), f(x - E[i])
+        H[i, i] = (fp - 2 * f0 + fm) / h**2
+        for j in range(i + 1, n):
+            H[i, j] = H[j, i] = (f(x + E[i] + E[j]) - f(x + E[i] - E[j]) - f(x - E[i] + E[j])
+                                 + f(x - E[i] - E[j])) / (4 * h**2)
+    return H
+
+
+def _first_period(string: DrillString) -> float:
+    return float(chain_periods(string)[0])
+
+
+def identify(log: Log, start: DrillString | None = None, *, torque_period_s: float | None = None,
+             max_samples: int = MAX_SAMPLES, scale_start: bool | None = None) -> Identification:
+    """Identify the string's stiffness, inertias, damping and noise levels from a log.
+
+    Parameters
+    ----------
+    log : Log
+        Needs ``surface_speed`` [rad/s] and ``surface_torque`` [N·m].
+    start : DrillString, optional
+        The string to start from (a geometry reduced at the bit depth); the paper's by
+        default, scaled to the log (module notes).
+    torque_period_s : float, optional
+        Period of the surface torque's oscillation [s] (drillscope.detect.windows.dominant_period
+        of it; the detector's stage, which this one may not import): a second start, and the
+        check of the identified first natural period.
+    max_samples : int
+        Samples the likelihood is evaluated on, at most.
+    scale_start : bool, optional
+        Scale the start's weight on bit to the log's torque and try the torque period's
+        stiffness (default: only when ``start`` is not given).
+
+    Returns
+    -------
+    Identification
+
+    Raises
+    ------
+    FormatError
+        A log without surface speed or torque, or too short to identify a string from.
+    """
+    from scipy.optimize import minimize
+
+    where = log.source or "the log"
+    for role in ("surface_speed", "surface_torque"):
+        if role not in log or not np.isfinite(log[role]).any():
+            raise FormatError(f"{where}: no {role} channel with a valid sample, which identification needs; map it "
+                              f"with --map {role}=COLUMN:UNIT.")
+    if len(log) < 10:
+        raise FormatError(f"{where}: {len(log)} samples, too few to identify the string; give a longer log.")
+    scale_start = start is None if scale_start is None else scale_start
+    start = start or PAPER_STRING
+    speed = np.asarray(log["surface_speed"], dtype=np.float64)
+    torque = np.asarray(log["surface_torque"], dtype=np.float64)
+    turning = np.abs(np.nan_to_num(speed)) >= STOP_SPEED
+    if scale_start:
+        level = float(np.nanmedian(np.abs(torque[turning]))) if turning.any() else 0.0
+        if level > 0 and np.isfinite(level):
+            start = replace(start, wob=level / start.R)
+    starts = [start]
+    if scale_start and torque_period_s is not None and torque_period_s > 0:
+        # the stiffness that puts the first natural period at the torque's period
+        ratio = (_first_period(start) / torque_period_s) ** 2
+        starts.append(replace(start, kp=start.kp * ratio, kc=start.kc * ratio, kb=start.kb * ratio))
+    periods = [_first_period(s) for s in starts]
+    data = _prepare(log, min(periods), where, max_samples)
+    t = np.asarray(log.time, dtype=np.float64)
+    h = median_step(t)
+    noise0 = Noise(max(noise_std(speed[turning] if turning.any() else speed), 1e-3),
+                   max(noise_std(torque[turning] if turning.any() else torque), 1.0))
+    if not np.nanstd(data.y) > 10 * noise0.speed and not np.nanstd(data.torque) > 10 * noise0.torque:
+        raise FormatError(f"{where}: the surface speed and torque do not move beyond their noise while the top drive "
+                          "turns (no oscillation), so the string cannot be identified from this log; give it with "
+                          "--string.")
+    best = None
+    for s in starts:
+        obj = _Objective(data, s, noise0)
+        f0 = obj(np.zeros(len(PARAMETERS)))
+        if best is None or f0 < best[1]:
+            best = (obj, f0)
+    obj, start_nll = best  # type: ignore[misc]
+    bounds = [(-math.log(BOUNDS[p]), math.log(BOUNDS[p])) for p in PARAMETERS]
+    result = minimize(obj, np.zeros(len(PARAMETERS)), method="L-BFGS-B", bounds=bounds,
+                      options={"ftol": _FTOL, "maxiter": 300, "eps": 1e-4})
+    theta = np.asarray(result.x)
+    nll = float(result.fun)
+    try:
+        H = _hessian(obj, theta) * obj.n  # the NLL per sample times the samples: the total NLL's Hessian
+        cov = np.linalg.inv(H)
+        std = np.sqrt(np.where(np.diag(cov) > 0, np.diag(cov), np.nan))
+    except np.linalg.LinAlgError:
+        cov, std = np.full((theta.size, theta.size), np.nan), np.full(theta.size, np.nan)
+    string, noise, q, qr = obj.parts(theta)
+    period = _first_period(string)
+    # standard error of the log-period by the delta method
+    grad = np.zeros(theta.size)
+    for i in range(5):
+        e = np.zeros(theta.size)
+        e[i] = 1e-4
+        grad[i] = (math.log(_first_period(obj.parts(theta + e)[0])) - math.log(_first_period(obj.parts(theta - e)[0]))) / 2e-4
+    var = float(grad @ cov @ grad) if np.isfinite(cov).all() else float("nan")
+    period_std = period * math.sqrt(var) if var >= 0 else float("nan")
+    names = list(PARAMETERS)
+    factors = obj.values(theta)
+    values = {**factors, "speed_noise": noise.speed, "torque_noise": noise.torque}
+    reasons = []
+    converged = bool(result.success) and nll < 1e5
+    if not converged:
+        reasons.append(f"the optimiser did not converge ({result.message})")
+    on_bound = [p for p, x, (lo, hi) in zip(names, theta, bounds) if p in PARAMETERS[:2] and min(x - lo, hi - x) < 1e-3]
+    if on_bound:
+        reasons.append(f"{', '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the start")
+    loose = [p for p, s in zip(names, std) if p in PARAMETERS[:2] and not s <= IDENTIFIABLE_STD]
+    if loose:
+        reasons.append(f"the log does not pin down the {' and '.join(p.replace('_', ' ') for p in loose)} (standard "
+                       f"error of the log-factor above {IDENTIFIABLE_STD:g})")
+    return Identification(
+        string=string, start=obj.start, noise=noise, friction_q=q, friction_rate_q=qr, parameters=values,
+        log_std=dict(zip(names, (float(s) for s in std))), natural_period_s=period, natural_period_std_s=period_std,
+        start_natural_period_s=_first_period(obj.start), torque_period_s=torque_period_s, nll=nll,
+        start_nll=float(start_nll), samples=obj.n, decimation=data.decimation, step_s=data.step, span_s=data.span,
+        converged=converged, identifiable=not reasons, reasons=reasons, evaluations=obj.evaluations)
