@@ -66,25 +66,33 @@ __all__ = ["Identification", "identify", "PARAMETERS", "BOUNDS", "MAX_SAMPLES", 
            "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters"]
 
 #: The identified parameters, in order (module notes).
-PARAMETERS = ("stiffness", "string_inertia", "top_drive_inertia", "bit_inertia", "damping", "speed_noise",
+PARAMETERS = ("period", "impedance", "top_drive_inertia", "bit_inertia", "damping", "speed_noise",
               "torque_noise", "friction_noise")
+#: The parameters identified by default; the others are held at the start (module notes:
+#: set free, they run to their bounds on stick-slip logs).
+FREE = ("period", "speed_noise", "torque_noise", "friction_noise")
 #: Bounds of each parameter as a factor on its start value [-], either way: a string's
-#: stiffness and inertia known to a factor of 20; the top drive's inertia (the rig's, from
+#: first natural period and impedance known to a factor of 20; the top drive's inertia (the rig's, from
 #: its data sheet) to 2; the bit's share of the lower string's inertia and the damping
 #: ratio to 3; the noise levels to 1000.
-BOUNDS = {"stiffness": 20.0, "string_inertia": 20.0, "top_drive_inertia": 2.0, "bit_inertia": 3.0,
+BOUNDS = {"period": 20.0, "impedance": 20.0, "top_drive_inertia": 2.0, "bit_inertia": 3.0,
           "damping": 3.0, "speed_noise": 1000.0, "torque_noise": 1000.0, "friction_noise": 1000.0}
 #: Samples the likelihood is evaluated on, at most.
 MAX_SAMPLES = 6000
 #: Decimated step at most this share of the start's first natural period [-].
-STEP_PERIODS = 1.0 / 40.0
+STEP_PERIODS = 1.0 / 200.0
 #: Innovations left out after each (re)start, in natural periods of the start [-].
 BURN_IN_PERIODS = 1.0
 #: Least turning span, in natural periods of the start, that identification needs [-].
 MIN_PERIODS = 5.0
-#: Largest standard error of the log-stiffness and log-inertia for an identified string [-]
-#: (a factor e^0.3 = 1.35 on the first natural period at one sigma, 1.16).
-IDENTIFIABLE_STD = 0.3
+#: Largest standard error of the log-period (and log-impedance, when free) for an
+#: identified string [-]: 0.1, the first natural period known to 10 % at one sigma.
+IDENTIFIABLE_STD = 0.1
+#: The speed or the torque must vary by this many times its noise level [-] for a log to
+#: show the string (a standard deviation of 3 noise levels: the string moves the signals).
+OSCILLATION = 3.0
+#: Points of the coarse scan of the period factor over its bounds before the optimiser.
+SCAN_POINTS = 13
 #: Relative change of the NLL at which the optimiser stops.
 _FTOL = 1e-9
 
@@ -100,7 +108,8 @@ class Identification:
     start : DrillString
         The string the search started from.
     noise : Noise
-        Identified sensor-noise levels (speed [rad/s], torque [N·m]).
+        Identified sensor-noise levels per sample of the log (speed [rad/s], torque [N·m]:
+        the decimated log's torque noise times the square root of the decimation).
     friction_q, friction_rate_q : float
         Identified intensities of the bit-rock torque's random walk [N²·m²/s] and of its
         drift [N²·m²/s³].
@@ -193,12 +202,13 @@ PERIOD_RATIO = (0.8, 4.0)
 
 def apply_parameters(start: DrillString, factors: dict[str, float]) -> DrillString:
     """The start string with the physical factors of ``factors`` applied (missing ones are 1):
-    ``stiffness`` on kp, kc, kb; ``string_inertia`` on Jp, Jc and Jb; ``bit_inertia`` on Jb
-    besides; ``top_drive_inertia`` on Jr; ``damping`` on cp, cc, cb besides the factor
-    ``sqrt(stiffness · string_inertia)`` that keeps every mode's damping ratio when the
-    string's stiffness and inertia scale."""
+    ``period`` ``p`` and ``impedance`` ``m`` give the factors ``m / p`` on the springs kp,
+    kc, kb and ``m · p`` on the inertias Jp, Jc, Jb (every natural period of the string
+    scales by ``p``, its impedance ``sqrt(k·J)`` by ``m``); ``bit_inertia`` is a further
+    factor on Jb, ``top_drive_inertia`` one on Jr; the dampers cp, cc, cb scale by ``m``
+    (which keeps every mode's damping ratio) and by ``damping``."""
     f = {name: float(factors.get(name, 1.0)) for name in PARAMETERS[:5]}
-    k, j = f["stiffness"], f["string_inertia"]
+    k, j = f["impedance"] / f["period"], f["impedance"] * f["period"]
     c = f["damping"] * math.sqrt(k * j)
     return replace(start, kp=start.kp * k, kc=start.kc * k, kb=start.kb * k,
                    Jp=start.Jp * j, Jc=start.Jc * j, Jb=start.Jb * j * f["bit_inertia"],
@@ -233,16 +243,23 @@ def _turning_pieces(t: np.ndarray, speed: np.ndarray, restart_gap: float) -> lis
     return out
 
 
-def _decimated(t: np.ndarray, speed: np.ndarray, torque: np.ndarray, factor: int) -> tuple[np.ndarray, ...]:
-    """Every ``factor``-th sample: the speed sampled, the torque averaged over the step that
-    centres on it (an anti-alias filter on the input)."""
-    if factor == 1:
-        return t, speed, torque
-    n = (t.size // factor) * factor
-    kernel = np.ones(factor) / factor
+def _resampled(t: np.ndarray, speed: np.ndarray, torque: np.ndarray, factor: int,
+               step: float) -> tuple[np.ndarray, ...]:
+    """The piece on a regular grid of ``step`` [s] from its first sample: the speed
+    interpolated (sampled, where the log is regular and ``step`` a multiple of its step),
+    the torque averaged over ``factor`` samples centred on each (an anti-alias filter on the
+    input) and interpolated; NaN where a speed sample is missing on both sides."""
     held, _ = _hold(torque)
-    smooth = np.convolve(held, kernel, mode="same")
-    return t[:n:factor], speed[:n:factor], smooth[:n:factor]
+    if factor > 1:
+        held = np.convolve(held, np.ones(factor) / factor, mode="same")
+    grid = t[0] + step * np.arange(int(math.floor((t[-1] - t[0]) / step + 1e-9)) + 1)
+    ok = np.isfinite(speed)
+    sd = np.interp(grid, t[ok], speed[ok]) if ok.sum() >= 2 else np.full(grid.size, np.nan)
+    # a grid point whose neighbouring samples are both missing stays missing
+    k = np.clip(np.searchsorted(t, grid), 1, t.size - 1)
+    near = ok[k] | ok[k - 1] | (np.abs(t[np.minimum(k, t.size - 1)] - grid) < 1e-9 * step)
+    sd[~near] = np.nan
+    return grid, sd, np.interp(grid, t, held)
 
 
 def _prepare(log: Log, start_period: float, where: str, max_samples: int) -> _Data:
@@ -256,7 +273,7 @@ def _prepare(log: Log, start_period: float, where: str, max_samples: int) -> _Da
     step = h * factor
     pieces = []
     for a, b in _turning_pieces(t, speed, restart_gap):
-        td, sd, qd = _decimated(t[a:b], speed[a:b], torque[a:b], factor)
+        td, sd, qd = _resampled(t[a:b], speed[a:b], torque[a:b], factor, step)
         if td.size > 2:
             pieces.append((td, sd, qd))
     span = float(sum(p[0][-1] - p[0][0] for p in pieces))
@@ -265,20 +282,18 @@ def _prepare(log: Log, start_period: float, where: str, max_samples: int) -> _Da
         raise FormatError(f"{where}: the top drive turns for {span:.4g} s, too short to identify the string "
                           f"(at least {MIN_PERIODS:g} natural periods, {need:.4g} s, are needed); give a longer log "
                           "or the string with --string.")
-    # keep the most oscillating stretch of max_samples (largest torque variance per piece window)
-    total = sum(p[0].size for p in pieces)
-    if total > max_samples:
-        best, best_var = None, -1.0
-        for i, (td, sd, qd) in enumerate(pieces):
-            n = min(td.size, max_samples)
-            for a in range(0, td.size - n + 1, max(1, n // 4)):
-                v = float(np.nanvar(qd[a:a + n])) * n
-                if v > best_var:
-                    best, best_var = (i, a, n), v
-        i, a, n = best  # type: ignore[misc]
-        td, sd, qd = pieces[i]
-        pieces = [(td[a:a + n], sd[a:a + n], qd[a:a + n])]
-        span = float(td[a + n - 1] - td[a])
+    # keep the most oscillating stretches, max_samples in all (the pieces of largest torque variance)
+    if sum(p[0].size for p in pieces) > max_samples:
+        order = sorted(range(len(pieces)), key=lambda i: -float(np.nanvar(pieces[i][2])))
+        kept, budget = [], max_samples
+        for i in order:
+            if budget < 3:
+                break
+            n = min(budget, pieces[i][0].size)
+            kept.append((i, n))
+            budget -= n
+        pieces = [tuple(x[:n] for x in pieces[i]) for i, n in sorted(kept)]
+        span = float(sum(p[0][-1] - p[0][0] for p in pieces))
     ts = [p[0] for p in pieces]
     offsets = np.cumsum([0] + [p.size for p in ts])
     tt = np.concatenate(ts)
@@ -304,18 +319,15 @@ def _prepare(log: Log, start_period: float, where: str, max_samples: int) -> _Da
 class _Objective:
     """The NLL per counted sample as a function of the log-parameters."""
 
-    def __init__(self, data: _Data, start: DrillString, noise0: Noise) -> None:
-        self.data, self.start, self.noise0 = data, start, noise0
+    def __init__(self, data: _Data, start: DrillString, noise0: Noise, free: tuple[str, ...]) -> None:
+        self.data, self.start, self.noise0, self.free = data, start, noise0, free
         self.evaluations = 0
         self.n = int(data.counted.sum())
 
     def values(self, theta: np.ndarray) -> dict[str, float]:
-        """The factors of :data:`PARAMETERS` from the log-parameters (the first two are the
-        logarithms of the factors on the first natural period and on the impedance
-        ``sqrt(k·J)``)."""
-        factors = dict(zip(PARAMETERS, np.exp(theta)))
-        period, impedance = factors["stiffness"], factors["string_inertia"]
-        factors["stiffness"], factors["string_inertia"] = impedance / period, impedance * period
+        """The factors of :data:`PARAMETERS` from the free log-parameters ``theta``."""
+        factors = dict.fromkeys(PARAMETERS, 1.0)
+        factors.update(zip(self.free, np.exp(theta)))
         return factors
 
     def parts(self, theta: np.ndarray) -> tuple[DrillString, Noise, float, float]:
@@ -374,8 +386,9 @@ def _first_period(string: DrillString) -> float:
 
 
 def identify(log: Log, start: DrillString | None = None, *, torque_period_s: float | None = None,
-             max_samples: int = MAX_SAMPLES, scale_start: bool | None = None) -> Identification:
-    """Identify the string's stiffness, inertias, damping and noise levels from a log.
+             max_samples: int = MAX_SAMPLES, scale_start: bool | None = None,
+             free: tuple[str, ...] = FREE) -> Identification:
+    """Identify the string's first natural period and the noise levels from a log.
 
     Parameters
     ----------
@@ -386,13 +399,15 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
         default, scaled to the log (module notes).
     torque_period_s : float, optional
         Period of the surface torque's oscillation [s] (drillscope.detect.windows.dominant_period
-        of it; the detector's stage, which this one may not import): a second start, and the
-        check of the identified first natural period.
+        of it; the detector's stage, which this one may not import), for the check of the
+        identified first natural period.
     max_samples : int
         Samples the likelihood is evaluated on, at most.
     scale_start : bool, optional
-        Scale the start's weight on bit to the log's torque and try the torque period's
-        stiffness (default: only when ``start`` is not given).
+        Scale the start's weight on bit to the log's torque (default: only when ``start``
+        is not given).
+    free : tuple of str
+        The parameters of :data:`PARAMETERS` to identify; the others keep their start value.
 
     Returns
     -------
@@ -401,11 +416,19 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     Raises
     ------
     FormatError
-        A log without surface speed or torque, or too short to identify a string from.
+        A log without surface speed or torque, too short to identify a string from, or
+        whose speed and torque do not move beyond their noise.
+    ParameterError
+        An unknown parameter in ``free``.
     """
     from scipy.optimize import minimize
 
     where = log.source or "the log"
+    unknown = [p for p in free if p not in PARAMETERS]
+    if unknown or not free:
+        raise ParameterError(f"cannot identify {unknown[0] if unknown else 'nothing'!r}; free parameters are "
+                             f"{', '.join(PARAMETERS)}.")
+    free = tuple(p for p in PARAMETERS if p in free)
     for role in ("surface_speed", "surface_torque"):
         if role not in log or not np.isfinite(log[role]).any():
             raise FormatError(f"{where}: no {role} channel with a valid sample, which identification needs; map it "
@@ -421,66 +444,73 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
         level = float(np.nanmedian(np.abs(torque[turning]))) if turning.any() else 0.0
         if level > 0 and np.isfinite(level):
             start = replace(start, wob=level / start.R)
-    starts = [start]
-    if scale_start and torque_period_s is not None and torque_period_s > 0:
-        # the stiffness that puts the first natural period at the torque's period
-        ratio = (_first_period(start) / torque_period_s) ** 2
-        starts.append(replace(start, kp=start.kp * ratio, kc=start.kc * ratio, kb=start.kb * ratio))
-    periods = [_first_period(s) for s in starts]
-    data = _prepare(log, min(periods), where, max_samples)
-    t = np.asarray(log.time, dtype=np.float64)
-    h = median_step(t)
-    noise0 = Noise(max(noise_std(speed[turning] if turning.any() else speed), 1e-3),
-                   max(noise_std(torque[turning] if turning.any() else torque), 1.0))
-    if not np.nanstd(data.y) > 10 * noise0.speed and not np.nanstd(data.torque) > 10 * noise0.torque:
+    start_period = _first_period(start)
+    data = _prepare(log, start_period, where, max_samples)
+    on = turning if turning.any() else np.ones_like(turning)
+    # the noise levels at the start: measured on the log, the torque's averaged over the decimation
+    noise0 = Noise(max(noise_std(speed[on]), 1e-3), max(noise_std(torque[on]) / math.sqrt(data.decimation), 1.0))
+    if not (np.nanstd(data.y) > OSCILLATION * noise0.speed or np.nanstd(data.torque) > OSCILLATION * noise0.torque):
         raise FormatError(f"{where}: the surface speed and torque do not move beyond their noise while the top drive "
                           "turns (no oscillation), so the string cannot be identified from this log; give it with "
                           "--string.")
-    best = None
-    for s in starts:
-        obj = _Objective(data, s, noise0)
-        f0 = obj(np.zeros(len(PARAMETERS)))
-        if best is None or f0 < best[1]:
-            best = (obj, f0)
-    obj, start_nll = best  # type: ignore[misc]
-    bounds = [(-math.log(BOUNDS[p]), math.log(BOUNDS[p])) for p in PARAMETERS]
-    result = minimize(obj, np.zeros(len(PARAMETERS)), method="L-BFGS-B", bounds=bounds,
-                      options={"ftol": _FTOL, "maxiter": 300, "eps": 1e-4})
+    obj = _Objective(data, start, noise0, free)
+    zero = np.zeros(len(free))
+    start_nll = obj(zero)
+    bounds = [(-math.log(BOUNDS[p]), math.log(BOUNDS[p])) for p in free]
+    x0 = zero.copy()
+    if "period" in free:  # a coarse scan of the period first: the likelihood has local minima along it
+        i = free.index("period")
+        best = start_nll
+        for lp in np.linspace(bounds[i][0], bounds[i][1], SCAN_POINTS):
+            trial = zero.copy()
+            trial[i] = lp
+            value = obj(trial)
+            if value < best:
+                best, x0 = value, trial
+    result = minimize(obj, x0, method="L-BFGS-B", bounds=bounds, options={"ftol": _FTOL, "maxiter": 200, "eps": 1e-4})
     theta = np.asarray(result.x)
     nll = float(result.fun)
     try:
         H = _hessian(obj, theta) * obj.n  # the NLL per sample times the samples: the total NLL's Hessian
         cov = np.linalg.inv(H)
-        std = np.sqrt(np.where(np.diag(cov) > 0, np.diag(cov), np.nan))
     except np.linalg.LinAlgError:
-        cov, std = np.full((theta.size, theta.size), np.nan), np.full(theta.size, np.nan)
+        cov = np.full((theta.size, theta.size), np.nan)
+    diag = np.diag(cov)
+    std = np.sqrt(np.where(diag > 0, diag, np.nan))
     string, noise, q, qr = obj.parts(theta)
+    noise = Noise(noise.speed, noise.torque * math.sqrt(data.decimation))  # per sample of the log, not its averages
     period = _first_period(string)
-    # standard error of the log-period by the delta method
-    grad = np.zeros(theta.size)
-    for i in range(5):
+    grad = np.zeros(theta.size)  # the log-period's gradient, for its standard error (delta method)
+    for i in range(theta.size):
         e = np.zeros(theta.size)
         e[i] = 1e-4
-        grad[i] = (math.log(_first_period(obj.parts(theta + e)[0])) - math.log(_first_period(obj.parts(theta - e)[0]))) / 2e-4
+        grad[i] = (math.log(_first_period(obj.parts(theta + e)[0]))
+                   - math.log(_first_period(obj.parts(theta - e)[0]))) / 2e-4
     var = float(grad @ cov @ grad) if np.isfinite(cov).all() else float("nan")
     period_std = period * math.sqrt(var) if var >= 0 else float("nan")
-    names = list(PARAMETERS)
     factors = obj.values(theta)
-    values = {**factors, "speed_noise": noise.speed, "torque_noise": noise.torque}
+    values = {**factors, "stiffness": factors["impedance"] / factors["period"],
+              "string_inertia": factors["impedance"] * factors["period"], "speed_noise": noise.speed,
+              "torque_noise": noise.torque}
+    log_std = {p: (float(s) if p in free else 0.0) for p, s in zip(free, std)}
+    log_std = {p: log_std.get(p, 0.0) for p in PARAMETERS}
     reasons = []
     converged = bool(result.success) and nll < 1e5
     if not converged:
         reasons.append(f"the optimiser did not converge ({result.message})")
-    on_bound = [p for p, x, (lo, hi) in zip(names, theta, bounds) if p in PARAMETERS[:2] and min(x - lo, hi - x) < 1e-3]
+    on_bound = [p for p, x, (lo, hi) in zip(free, theta, bounds) if p in ("period", "impedance")
+                and min(x - lo, hi - x) < 1e-3]
     if on_bound:
-        reasons.append(f"{', '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the start")
-    loose = [p for p, s in zip(names, std) if p in PARAMETERS[:2] and not s <= IDENTIFIABLE_STD]
+        reasons.append(f"the {' and '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the start")
+    loose = [p for p in ("period", "impedance") if p in free and not log_std[p] <= IDENTIFIABLE_STD]
     if loose:
-        reasons.append(f"the log does not pin down the {' and '.join(p.replace('_', ' ') for p in loose)} (standard "
-                       f"error of the log-factor above {IDENTIFIABLE_STD:g})")
+        reasons.append(f"the log does not pin down the {' and '.join(loose)} (standard error of the log-factor "
+                       f"above {IDENTIFIABLE_STD:g})")
+    if nll >= start_nll - 1e-12 and any(abs(x) > 1e-9 for x in theta):
+        reasons.append("the optimiser found nothing more likely than the start")
     return Identification(
-        string=string, start=obj.start, noise=noise, friction_q=q, friction_rate_q=qr, parameters=values,
-        log_std=dict(zip(names, (float(s) for s in std))), natural_period_s=period, natural_period_std_s=period_std,
-        start_natural_period_s=_first_period(obj.start), torque_period_s=torque_period_s, nll=nll,
+        string=string, start=start, noise=noise, friction_q=q, friction_rate_q=qr, parameters=values,
+        log_std=log_std, natural_period_s=period, natural_period_std_s=period_std,
+        start_natural_period_s=start_period, torque_period_s=torque_period_s, nll=nll,
         start_nll=float(start_nll), samples=obj.n, decimation=data.decimation, step_s=data.step, span_s=data.span,
         converged=converged, identifiable=not reasons, reasons=reasons, evaluations=obj.evaluations)
