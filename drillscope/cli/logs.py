@@ -208,6 +208,7 @@ def analyze(
     as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
     force: bool = typer.Option(False, "--force", help="Replace existing output folders."),
+    identify: bool = typer.Option(False, "--identify", help="Identify the string from the log first (starting from --string), and analyze with it where the log pins it down."),
 ) -> None:
     """Estimate bit speed and friction from surface data, classify stick-slip, write the results.
 
@@ -284,7 +285,8 @@ def analyze(
         string=drill_string, string_source=str(string) if string else "paper", depth=depth, model=model,
         smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
         table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s,
-        rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step)
+        rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step,
+        identify=identify)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
     token = run_token()  # a job Dask runs again finds the folder it finished by this (drillscope.pipeline.fleet)
     batch = [AnalyzeJob(path.absolute(), target, read, options, str(path), token)
@@ -406,3 +408,83 @@ def list_plugins() -> None:
     for plugin in installed().values():
         can = "read, write" if callable(getattr(plugin, "write", None)) else "read"
         typer.echo(f"{plugin.name:10s} {plugin.version:10s} {', '.join(plugin.suffixes):12s} {can}  ({type(plugin).__module__})")
+
+
+@app.command("identify")
+@_guarded
+def identify_command(
+    log_path: Path = typer.Argument(..., metavar="LOG", help="Log file to identify the string from."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
+    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
+    reader_name: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML to start from, lumped or a geometry (default: the paper's, scaled to the log)."),
+    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string (default: the log's median bit depth)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="String TOML to write (default <log stem>.string.toml here)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the identification's figures as JSON."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
+) -> None:
+    """Identify the string (first natural period, noise levels) from a log by maximum likelihood, write it as a string TOML."""
+    from ..errors import FormatError
+    from ..io.formats import reader_for
+    from ..pipeline.analysis import identify_log
+    from ..string.geometry import load_string_or_geometry
+    from ..tomlio import atomic_write_bytes
+
+    target = out or Path(f"{log_path.stem}.string.toml")
+    if target.is_dir():
+        raise FormatError(f"{target}: is a folder; give --out a file name such as string.toml.")
+    if target.exists() and not force:
+        raise FormatError(f"{target}: already exists; pass --force to replace it, or choose another --out.")
+    if not target.parent.is_dir():
+        raise FormatError(f"{target.parent}: no such folder for --out; create it or choose another path.")
+    start = load_string_or_geometry(string) if string is not None else None
+    reader = reader_for(log_path, reader_name)
+    log = reader.read(log_path, channel_map=_channel_spec(mapping, channel_map), policy=policy)
+    if log.metadata.get("index") == "depth":
+        raise FormatError(f"{log_path}: is indexed by depth, not time; identification needs a time log.")
+    ident = identify_log(log, start, depth=depth)
+    if not ident.identifiable:
+        raise FormatError(f"{log_path}: the string cannot be identified from this log ({'; '.join(ident.reasons)}); "
+                          "nothing was written, give the string with --string.")
+    try:
+        atomic_write_bytes(target, identified_toml(ident, str(log_path), str(string) if string else "").encode("utf-8"))
+    except OSError as exc:
+        raise FormatError(f"{target}: cannot be written ({exc.strerror}); check the folder and its permissions.") from None
+    doc = {"source": str(log_path), "out": str(target), **ident.as_dict()}
+    if as_json:
+        typer.echo(json.dumps(doc, indent=1))
+        return
+    from ..pipeline.analysis import identify_sentence
+
+    typer.echo(_shown(f"{log_path}: {identify_sentence(ident)}."))
+    typer.echo(f"analyze with it: drillscope analyze {_shown(log_path)} --string {_shown(target)} "
+               f"--speed-noise {ident.noise.speed:.4g} --torque-noise {ident.noise.torque:.4g}")
+    typer.echo(f"wrote {_shown(target)}")
+
+
+def identified_toml(ident: Any, source: str, start: str) -> str:
+    """The string TOML of an identification (``--string`` reads it back), its figures as
+    comments above the tables."""
+    import tomli_w
+
+    from ..string.params import string_tables
+
+    check = ident.period_check()
+    std = ident.log_std
+    lines = [
+        f"# drillscope identify: the string learned from {source} (docs/model.md, section 17)",
+        f"# start: {start or 'the paper string, weight on bit scaled to the log torque'}",
+        f"# first natural period {ident.natural_period_s:.6g} s, standard error {ident.natural_period_std_s:.3g} s "
+        f"(start {ident.start_natural_period_s:.6g} s)",
+        "# surface torque period: " + ("none found" if check["torque_period_s"] is None else
+                                        f"{check['torque_period_s']:.6g} s, {check['ratio']:.3g} times the natural "
+                                        f"period ({'consistent' if check['agrees'] else 'not consistent'} with stick-slip)"),
+        "# factors on the start (standard error of the log-factor): "
+        + ", ".join(f"{k} {ident.parameters[k]:.4g} ({std[k]:.2g})" for k in ("period", "impedance")),
+        f"# noise levels identified: --speed-noise {ident.noise.speed:.4g} --torque-noise {ident.noise.torque:.4g}",
+        f"# {ident.samples} samples at {ident.step_s:.4g} s over {ident.span_s:.6g} s turning, "
+        f"negative log-likelihood per sample {ident.nll:.6g} (start {ident.start_nll:.6g})",
+        "",
+    ]
+    return "\n".join(lines) + tomli_w.dumps(string_tables(ident.string))

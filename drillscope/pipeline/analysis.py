@@ -437,7 +437,29 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in est.segments]
     if analysis.measured_comparison is not None:
         doc["measured_comparison"] = _clean(analysis.measured_comparison)
+    if analysis.identification is not None:
+        ident = analysis.identification
+        doc["identify"] = _clean(ident.as_dict())
+        sentence = identify_sentence(ident)
+        if ident.identifiable:
+            doc["history"].append(sentence)
+        else:  # what the log cannot show comes first
+            doc["warnings"] = [sentence, *doc["warnings"]]
     return doc
+
+
+def identify_sentence(ident: Identification) -> str:
+    """What identification found (or why it found nothing), as one sentence."""
+    if not ident.identifiable:
+        return (f"The string could not be identified from this log ({'; '.join(ident.reasons)}), so it is analysed "
+                "with the string it started from; give the string with --string.")
+    check = ident.period_check()
+    torque = ("no oscillation of the surface torque to check it against" if check["agrees"] is None else
+              f"the surface torque oscillates every {check['torque_period_s']:.4g} s, "
+              f"{check['ratio']:.3g} times it ({'consistent with' if check['agrees'] else 'not consistent with'} "
+              "stick-slip of this string)")
+    return (f"string identified from the log: first natural period {ident.natural_period_s:.4g} ± "
+            f"{ident.natural_period_std_s:.2g} s (the start's {ident.start_natural_period_s:.4g} s), {torque}")
 
 
 #: Columns the estimates table gains when the log has rig states, and their units: the state

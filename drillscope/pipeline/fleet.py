@@ -63,7 +63,8 @@ class AnalyzeOptions:
     (drillscope.pipeline.longlog), 0 for the whole log at once, ``None`` for whole logs unless the
     file is larger than :data:`AUTO_CHUNK_BYTES`, then chunks of :data:`AUTO_CHUNK_S`.
     ``rig_state``, ``start_depth`` [m], ``states`` and ``depth_step`` [m] go to
-    :func:`drillscope.pipeline.analysis.analyze` (rig states, depth, stands and depth intervals).
+    :func:`drillscope.pipeline.analysis.analyze` (rig states, depth, stands and depth intervals);
+    ``identify`` identifies the string from the log first (``analyze --identify``; whole logs only).
     """
 
     string: DrillString | Geometry = PAPER_STRING
@@ -83,6 +84,7 @@ class AnalyzeOptions:
     start_depth: float | None = None
     states: tuple[str, ...] = DRILLING
     depth_step: float = 10.0
+    identify: bool = False
 
 
 @dataclass(frozen=True)
@@ -223,13 +225,19 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
         return done
     opts = job.options
     if (pieces := chunked_log(job)) is not None:
+        if opts.identify:
+            from ..errors import ParameterError
+
+            raise ParameterError(f"{job.source or job.path}: --identify needs the whole log, and this one is analysed "
+                                 "in chunks; identify the string from a part of it with drillscope identify, then "
+                                 "analyze with --string, or give --chunk off.")
         return _analyze_chunked(job, *pieces)
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
                        detector=opts.detector, string_source=opts.string_source, depth=opts.depth,
                        rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
-                       depth_step=opts.depth_step)
+                       depth_step=opts.depth_step, identify_string=opts.identify)
     notes: list[str] = []
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis
