@@ -132,3 +132,28 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "no oscillation" in err and "Traceback" not in err
     assert not (tmp_path / "s.toml").exists()
+
+
+@pytest.mark.skipif(not PDC.exists(), reason="sample_logs/pdc is absent: the real rig log cannot be tested")
+def test_real_rig_export_identified_is_physical(tmp_path):
+    import pyarrow.parquet as pq
+
+    part = tmp_path / "pdc.csv"  # the first 6 hours, as the model-fit test (test_modelfit.py)
+    with PDC.open() as src:
+        part.write_text("".join(line for _, line in zip(range(21600), src)))
+    out = tmp_path / "out"
+    assert main(["analyze", str(part), *PDC_MAP, "--identify", "--out", str(out), "--viewer", "none", "--quiet",
+                 "--no-report"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    ident = doc["identify"]
+    # measured: first natural period 5.47 ± 0.07 s (the paper's string: 13.6 s), a plausible
+    # string for a bit near 900 m; with it the model fits (coverage 97 %, the default string 77 %)
+    assert ident["identifiable"] is True and ident["natural_period_std_s"] < 0.1 * ident["natural_period_s"]
+    assert doc["model_fit"]["consistent"] is True
+    table = pq.read_table(out / "estimates.parquet").to_pydict()
+    bit, surface = np.array(table["bit_speed"]), np.array(table["surface_speed"])
+    turning = np.abs(surface) >= 0.5
+    inside = (bit[turning] >= -0.5 * surface[turning]) & (bit[turning] <= 3.0 * surface[turning])
+    # the test of a physical estimate: 99 % of turning samples (measured 99.9 %; 97.1 %
+    # with the default string, whose estimate swings from -110 to +74 rad/s)
+    assert inside.mean() >= 0.99

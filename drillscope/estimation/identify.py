@@ -93,6 +93,8 @@ IDENTIFIABLE_STD = 0.1
 OSCILLATION = 3.0
 #: Points of the coarse scan of the period factor over its bounds before the optimiser.
 SCAN_POINTS = 13
+#: Curvature of the NLL, as a share of the largest, below which a direction counts as flat [-].
+FLAT = 1e-6
 #: Relative change of the NLL at which the optimiser stops.
 _FTOL = 1e-9
 
@@ -381,6 +383,21 @@ def _hessian(f: Any, x: np.ndarray, h: float = 1e-2) -> np.ndarray:
     return H
 
 
+def _covariance(H: np.ndarray) -> np.ndarray:
+    """The inverse of the NLL's Hessian ``H`` over the directions the likelihood bends
+    along: directions flatter than :data:`FLAT` of the steepest (a noise level the log
+    does not feel) are held at the optimum, not inverted; NaN where the Hessian bends
+    down along a direction that is not flat (the optimum is not a minimum)."""
+    if not np.isfinite(H).all():
+        return np.full(H.shape, np.nan)
+    w, V = np.linalg.eigh(0.5 * (H + H.T))
+    top = float(np.abs(w).max(initial=0.0))
+    if top <= 0 or (w < -FLAT * top).any():
+        return np.full(H.shape, np.nan)
+    keep = w > FLAT * top
+    return (V[:, keep] / w[keep]) @ V[:, keep].T
+
+
 def _first_period(string: DrillString) -> float:
     return float(chain_periods(string)[0])
 
@@ -470,11 +487,8 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     result = minimize(obj, x0, method="L-BFGS-B", bounds=bounds, options={"ftol": _FTOL, "maxiter": 200, "eps": 1e-4})
     theta = np.asarray(result.x)
     nll = float(result.fun)
-    try:
-        H = _hessian(obj, theta) * obj.n  # the NLL per sample times the samples: the total NLL's Hessian
-        cov = np.linalg.inv(H)
-    except np.linalg.LinAlgError:
-        cov = np.full((theta.size, theta.size), np.nan)
+    H = _hessian(obj, theta) * obj.n  # the NLL per sample times the samples: the total NLL's Hessian
+    cov = _covariance(H)
     diag = np.diag(cov)
     std = np.sqrt(np.where(diag > 0, diag, np.nan))
     string, noise, q, qr = obj.parts(theta)
