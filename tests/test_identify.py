@@ -12,7 +12,7 @@ from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.estimation.identify import identify
 from drillscope.io.log import Channel, Log
-from drillscope.pipeline.analysis import analyze, identify_log, summary
+from drillscope.pipeline.analysis import analyze, summary
 from drillscope.pipeline.validation import _surface_log, compare
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
@@ -40,12 +40,12 @@ def _case(name: str):
 
 @pytest.fixture(scope="module", params=sorted(HELD_BACK))
 def held_back(request):
-    scenario, sim, log, true = _case(request.param)
+    scenario, _, log, true = _case(request.param)
     return scenario, log, true, analyze(log, identify_string=True)
 
 
 def test_held_back_first_natural_period_within_five_percent(held_back):
-    scenario, log, true, result = held_back
+    scenario, _, _, result = held_back
     ident = result.identification
     truth = chain_periods(scenario.string)[0]
     assert ident.identifiable, ident.reasons
@@ -68,7 +68,7 @@ def test_held_back_bit_speed_better_than_with_the_default_string(held_back):
     identified = compare(result, true, low_rate=False)["smoother_rms"]
     default = compare(analyze(log), true, low_rate=False)["smoother_rms"]
     with_truth = compare(analyze(log, scenario.string), true, low_rate=False)["smoother_rms"]
-    # measured (docs/model.md 17): identified 1.58 and 1.77 rad/s, the paper's string 2.0 to 3.4,
+    # measured (docs/model.md 17): identified 1.58 and 1.77 rad/s, the paper's string 4.54 and 6.22,
     # the true string 0.86 and 0.53; the 1.5 times the true string's is not reached (the
     # impedance is held at the start's, section 17), so the test asks only for the gain
     assert identified < default
@@ -76,7 +76,7 @@ def test_held_back_bit_speed_better_than_with_the_default_string(held_back):
 
 
 def test_summary_carries_the_identification(held_back):
-    scenario, log, true, result = held_back
+    _, _, _, result = held_back
     doc = summary(result)
     assert doc["identify"]["identifiable"] is True
     assert doc["estimator"]["string"].startswith("identified from the log")
@@ -84,12 +84,12 @@ def test_summary_carries_the_identification(held_back):
 
 
 def test_written_string_reads_back(tmp_path):
-    scenario, sim, log, _ = _case("soft_heavy")
+    scenario, _, log, _ = _case("soft_heavy")
     path = tmp_path / "log.csv"
     with path.open("w") as f:
         f.write("time,speed,torque\n")
         for row in zip(log.time, log["surface_speed"], log["surface_torque"]):
-            f.write("%.4f,%.6f,%.3f\n" % row)
+            f.write("{:.4f},{:.6f},{:.3f}\n".format(*row))
     out = tmp_path / "string.toml"
     args = ["identify", str(path), "--map", "time=time:s", "--map", "surface_speed=speed:rad/s", "--map",
             "surface_torque=torque:N.m", "--out", str(out), "--json"]
