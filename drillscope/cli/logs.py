@@ -153,6 +153,10 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_row("stick-slip period", num(o["period_s"], ".2f", " s"))
     table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
     table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
+    if "identify" in doc:  # analyze --identify
+        ident = doc["identify"]
+        table.add_row("string identified", f"yes, ± {num(ident['natural_period_std_s'], '.2g', ' s')}" if ident["identifiable"]
+                      else "no (see the first warning)")
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
     table.add_row("windows", f"{counted(len(doc['windows']), 'window')} of {num(doc['detector']['window_s'], '.4g', ' s')}")
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
