@@ -157,3 +157,19 @@ def test_real_rig_export_identified_is_physical(tmp_path):
     # the test of a physical estimate: 99 % of turning samples (measured 99.9 %; 97.1 %
     # with the default string, whose estimate swings from -110 to +74 rad/s)
     assert inside.mean() >= 0.99
+
+
+def test_not_identifiable_leads_the_warnings_and_keeps_the_start(held_back, monkeypatch):
+    import drillscope.estimation.identify as identify_module
+
+    scenario, log, _, _ = held_back
+    if scenario.string.kp > PAPER_STRING.kp:  # one case is enough
+        pytest.skip("checked on the other case")
+    # a standard-error limit no fit meets: the log then "does not pin down the period"
+    monkeypatch.setattr(identify_module, "IDENTIFIABLE_STD", 1e-9)
+    result = analyze(log, identify_string=True)
+    doc = summary(result)
+    assert doc["identify"]["identifiable"] is False
+    assert doc["warnings"][0].startswith("The string could not be identified from this log (the log does not pin "
+                                         "down the period")
+    assert doc["estimator"]["string"] == "paper" and doc["natural_period_s"] == pytest.approx(13.63, abs=0.01)
