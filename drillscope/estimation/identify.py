@@ -14,32 +14,38 @@ string at each (re)start (the same samples for every ``θ``, so that the objecti
 smooth).
 
 Parameters (all positive, estimated as logarithms within :data:`BOUNDS`, relative to the
-start string, docs/model.md section 17):
+start string, docs/model.md section 17); :data:`FREE` are identified by default, the others
+held at the start (set free, they run to their bounds on stick-slip logs: the likelihood
+rewards a string that hides the bit-rock torque's jumps, which the estimator's random-walk
+friction does not describe, from the surface):
 
-* ``stiffness``: factor on the three springs ``kp, kc, kb``;
-* ``string_inertia``: factor on the pipe, collar and bit inertias ``Jp, Jc, Jb``;
+* ``period``: factor ``p`` on every natural period (springs kp, kc, kb by ``1/p``,
+  inertias Jp, Jc, Jb by ``p``);
+* ``impedance``: factor ``m`` on the string's impedance ``sqrt(k·J)`` (springs and
+  inertias both by ``m``, the dampers cp, cc, cb too, which keeps the damping ratios);
 * ``top_drive_inertia``: factor on ``Jr``;
 * ``bit_inertia``: a further factor on ``Jb``;
-* ``damping``: factor on the damping ratio of the string's dampers ``cp, cc, cb`` (they
-  scale with ``sqrt(k·J)`` as the stiffness and inertia do);
+* ``damping``: a further factor on ``cp, cc, cb`` (the damping ratio);
 * ``speed_noise``: the surface-speed sensor noise [rad/s];
 * ``torque_noise``: the surface-torque noise [N·m] (input noise of the filter);
 * ``friction_noise``: factor on the intensities of the bit-rock torque's random walk and
-  of its drift (the estimator's default weights of drillscope.estimation.estimator).
+  of its drift (the estimator's default weights, both ``∝ (W·R)²``: written as a factor
+  ``sqrt(f)`` on the weight on bit).
 
-Start: the given string (a geometry reduced at the bit depth) or the paper's, its weight
-on bit set so that ``W·R`` is the median surface torque of the turning samples (the bit-rock
-torque's scale sets the default friction weights and the prior); with a period of the surface
-torque's oscillation, the paper's string's stiffness is also tried scaled so that its first
-natural period is that period, and the better start wins. The bounded quasi-Newton method
-L-BFGS-B of scipy.optimize minimises the NLL; the standard errors of the log-parameters come
-from the inverse of the NLL's Hessian (central differences) at the optimum.
+Start: the given string (a geometry reduced at the bit depth) or the paper's, its weight on
+bit set so that ``W·R`` is the median surface torque of the turning samples (the bit-rock
+torque's scale sets the default friction weights and the prior). A scan of
+:data:`SCAN_POINTS` period factors over the bounds picks the start of the bounded
+quasi-Newton method L-BFGS-B of scipy.optimize; the standard errors of the log-parameters
+come from the inverse of the NLL's Hessian (central differences) at the optimum, over the
+directions it bends along (:func:`_covariance`).
 
-Long logs are cut to their turning stretches (the top drive held by the brake at a
-connection is a plant the model does not describe), decimated to a step of at most
-:data:`STEP_PERIODS` of the start's first natural period (speed sampled, torque averaged
-over the step), and at most :data:`MAX_SAMPLES` samples of the most oscillating stretch are
-used.
+Logs are cut to their turning stretches (the top drive held by the brake at a connection
+is a plant the model does not describe), each put on a regular grid of at most
+:data:`STEP_PERIODS` of the start's first natural period (the speed interpolated, the
+torque averaged over the decimation and interpolated; an irregular log is resampled at its
+median step), and at most :data:`MAX_SAMPLES` samples of the stretches of largest torque
+variance are used.
 """
 
 from __future__ import annotations
@@ -62,7 +68,7 @@ from .kalman import kalman_filter, steady_state
 from .sensornoise import noise_std
 from .statespace import state_model
 
-__all__ = ["Identification", "identify", "PARAMETERS", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS", "BURN_IN_PERIODS",
+__all__ = ["Identification", "identify", "PARAMETERS", "FREE", "PERIOD_RATIO", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS", "BURN_IN_PERIODS",
            "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters"]
 
 #: The identified parameters, in order (module notes).
