@@ -173,3 +173,20 @@ def test_not_identifiable_leads_the_warnings_and_keeps_the_start(held_back, monk
     assert doc["warnings"][0].startswith("The string could not be identified from this log (the log does not pin "
                                          "down the period")
     assert doc["estimator"]["string"] == "paper" and doc["natural_period_s"] == pytest.approx(13.63, abs=0.01)
+
+
+def test_an_optimiser_that_does_not_converge_is_reported(held_back, monkeypatch):
+    import scipy.optimize
+
+    scenario, log, _, _ = held_back
+    if scenario.string.kp > PAPER_STRING.kp:  # one case is enough
+        pytest.skip("checked on the other case")
+    real = scipy.optimize.minimize
+
+    def one_step(*args, **kwargs):  # the real optimiser, stopped after one iteration
+        kwargs["options"] = {**kwargs.get("options", {}), "maxiter": 1}
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(scipy.optimize, "minimize", one_step)
+    ident = identify(log)
+    assert not ident.identifiable and ident.reasons[0].startswith("the optimiser did not converge")
