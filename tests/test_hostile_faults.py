@@ -338,16 +338,65 @@ def test_output_location_faults_are_one_sentence(tmp_path, monkeypatch, capsys, 
     assert not (tmp_path / "drillscope-out").exists()
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_location_is_one_sentence(tmp_path, capsys):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o555)
+@pytest.fixture(params=["kernel", "injected"])
+def read_only_place(request, tmp_path, monkeypatch):
+    """A folder that cannot be written, and the cause the message must give. ``kernel``:
+    as root (CI) a read-only tmpfs mounted there when ``mount`` works (EROFS from the
+    kernel itself; skipped where it does not), as another user a folder without write
+    permission (EACCES). ``injected``: every directory creation under it fails with EROFS
+    (injected where the output location is made: ``os.mkdir`` and ``tempfile.mkdtemp``),
+    so the read-only case runs everywhere."""
+    import errno
+    import subprocess
+    import tempfile
+
+    place = tmp_path / "locked"
+    place.mkdir()
+    kernel = request.param == "kernel"
+    if kernel and os.geteuid() != 0:
+        place.chmod(0o555)
+        yield place, "Permission denied"
+        place.chmod(0o755)
+        return
+    mounted = kernel and shutil.which("mount") is not None and subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(place)], capture_output=True).returncode == 0
+    if kernel and not mounted:
+        pytest.skip("mount -t tmpfs is not permitted here (the injected case covers it)")
+    if not mounted:
+        real_mkdir, real_mkdtemp = os.mkdir, tempfile.mkdtemp
+
+        def under(p) -> bool:
+            return p is not None and Path(os.path.abspath(p)).is_relative_to(place)
+
+        def mkdir(p, *args, **kwargs):
+            if under(p):
+                raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(p))
+            return real_mkdir(p, *args, **kwargs)
+
+        def mkdtemp(suffix=None, prefix=None, dir=None):
+            if under(dir):
+                raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(dir))
+            return real_mkdtemp(suffix, prefix, dir)
+
+        monkeypatch.setattr(os, "mkdir", mkdir)
+        monkeypatch.setattr(tempfile, "mkdtemp", mkdtemp)
     try:
-        assert _analyze(LOG, locked / "res") == 2
-        assert "failed (Permission denied" in capsys.readouterr().err
+        yield place, os.strerror(errno.EROFS)
     finally:
-        locked.chmod(0o755)
+        if mounted:
+            subprocess.run(["umount", str(place)], check=False)
+
+
+def test_read_only_location_is_one_sentence(read_only_place, capsys):
+    """A read-only place (as root: a read-only file system, which root cannot write either)
+    is one sentence naming the folder and the cause, exit 2, before any work."""
+    place, cause = read_only_place
+    out = place / "res"
+    assert _analyze(LOG, out) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, out)
+    assert f"failed ({cause}" in err
+    assert not out.exists()
 
 
 def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch, capsys):
