@@ -309,6 +309,99 @@ def test_stale_temporary_folders_of_dead_runs_are_removed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".res.alive", "res"]
 
 
+def _claim(out: Path, **owner) -> None:
+    """A claim of ``out`` left by a run whose owner file says ``owner``, and its temporary
+    folder beside it holding a partly written table (as a run killed mid-write leaves them)."""
+    from drillscope.pipeline.outputs import OWNER
+
+    data = json.dumps({"pid": 4_000_000, "host": "worker-7.cluster", "claimed": 1.7e9, "run": None, **owner})
+    out.mkdir()
+    (out / OWNER).write_text(data)
+    tmp = out.parent / f".{out.name}.k1ll3d"
+    tmp.mkdir()
+    (tmp / OWNER).write_text(data)
+    (tmp / "estimates.parquet").write_bytes(bytes(1000))
+
+
+def test_claim_of_a_dead_dask_worker_is_taken_over_by_its_run(tmp_path):
+    """A Dask worker on another host that died while writing left its claim: the same job
+    run again (the same run token) takes it over and says so; a job of another run is
+    refused with who holds the claim (it was refused as 'already exists', for good)."""
+    from dataclasses import replace
+
+    from drillscope.errors import FormatError
+    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+
+    out = tmp_path / "res"
+    job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),
+                     run=run_token())
+    _claim(out, run=job.run, claimed=__import__("time").time())
+    with pytest.raises(FormatError, match="claimed by process 4000000 on host worker-7.cluster since .* UTC, a "
+                                          "drillscope run that may still be writing it"):
+        analyze_file(replace(job, run=run_token()))
+    result = analyze_file(job)
+    assert any("the output folder's claim was left by an earlier attempt of this run (process 4000000 on host "
+               "worker-7.cluster" in n and n.endswith("taken over.") for n in result["notes"]), result["notes"]
+    assert (out / "summary.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # the dead attempt's temporary folder removed
+
+
+@pytest.mark.parametrize("idle_h, taken", [(2.0, True), (0.1, False)])
+def test_claim_from_another_host_is_stale_after_the_lease(tmp_path, capsys, idle_h, taken):
+    """A claim made on another host (its process cannot be checked from here) is taken over
+    once nothing of its run was written for the lease (LEASE_S, 1 h); a fresher one is left
+    and the run refused, naming the holder."""
+    import time
+
+    from drillscope.pipeline.outputs import LEASE_S
+
+    assert LEASE_S == 3600.0
+    out = tmp_path / "res"
+    then = time.time() - idle_h * 3600
+    _claim(out, claimed=then)
+    for p in (out / ".drillscope-owner", tmp_path / ".res.k1ll3d" / ".drillscope-owner",
+              tmp_path / ".res.k1ll3d" / "estimates.parquet"):
+        os.utime(p, (then, then))
+    code = main(["analyze", str(LOG), "--out", str(out), "--viewer", "none", "--no-report"])
+    err = capsys.readouterr().err
+    if taken:
+        assert code == 0
+        assert "which wrote nothing for 2.0 h (the lease for another host's claim is 1 h); taken over." in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["res"] and (out / "summary.json").is_file()
+    else:
+        assert code == 2
+        assert_cli_error(err, out)
+        assert "claimed by process 4000000 on host worker-7.cluster" in err
+        assert sorted(p.name for p in out.iterdir()) == [".drillscope-owner"]
+
+
+def test_claim_whose_process_id_was_reused_is_stale(tmp_path, capsys):
+    """A claim of this host whose process id now belongs to another process (a different
+    start time, Linux) is stale: taken over, said so."""
+    from drillscope.pipeline.outputs import _proc_start
+
+    started = _proc_start(os.getppid())
+    if started is None:
+        pytest.skip("process start times need Linux's /proc")
+    out = tmp_path / "res"
+    _claim(out, pid=os.getppid(), host=socket.gethostname(), proc_start=started + 1)
+    assert main(["analyze", str(LOG), "--out", str(out), "--viewer", "none", "--no-report"]) == 0
+    assert "its process id now belongs to another process); taken over." in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_force_takes_over_a_live_claim(tmp_path):
+    """A claim of a live process (here this test's parent) is left without --force and taken
+    over with it."""
+    from drillscope.pipeline.outputs import _proc_start
+
+    out = tmp_path / "res"
+    _claim(out, pid=os.getppid(), host=socket.gethostname(), proc_start=_proc_start(os.getppid()))
+    assert _analyze(LOG, out) == 2
+    assert _analyze(LOG, out, "--force") == 0
+    assert (out / "summary.json").is_file()
+
+
 @pytest.mark.parametrize("case", ["dangling", "proc", "dots", "dot", "file_parent"])
 def test_output_location_faults_are_one_sentence(tmp_path, monkeypatch, capsys, case):
     monkeypatch.chdir(tmp_path)

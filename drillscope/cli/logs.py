@@ -258,7 +258,9 @@ def analyze(
     # absolute: workers (a Dask cluster's too) resolve paths against their own working folder
     targets = [(out or Path("drillscope-out") / stem if base is None else base / stem).absolute() for stem in stems]
     for target in targets:  # checked before any work
-        check_output_folder(target, force)
+        for sentence in check_output_folder(target, force):  # a dead run's claim taken over
+            if not quiet:
+                typer.echo(_shown(sentence), err=True)
     fleet_path = base / "fleet.json" if base is not None else None
     if fleet_path is not None and (fleet_path.is_dir() or (fleet_path.exists() and not force)):
         raise FormatError(f"{fleet_path}: already exists; pass --force to replace it, or choose another --out.")

@@ -474,10 +474,11 @@ def is_result(name: str) -> bool:
     return name in _RESULT_FILES or name.endswith(".rrd") or name in {f"estimates.{f}" for f in table_formats()}
 
 
-def check_output_folder(out: Path, force: bool) -> None:
+def check_output_folder(out: Path, force: bool, run: str | None = None) -> list[str]:
     """Refuse an analysis output folder that cannot or must not be written
-    (:func:`drillscope.pipeline.outputs.check_folder`)."""
-    check_folder(out, force, is_result, "drillscope result")
+    (:func:`drillscope.pipeline.outputs.check_folder`); return the sentences saying which
+    stale claims were taken over (``run``: the fleet run's token)."""
+    return check_folder(out, force, is_result, "drillscope result", run)
 
 
 Extra = Callable[[Analysis, dict[str, Any], Path], None]
@@ -494,7 +495,7 @@ def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force:
     if fmt not in table_formats():
         raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
     out = Path(out)
-    check_output_folder(out, force)
+    check_output_folder(out, force, run)
     doc = summary(analysis)
     with atomic_folder(out, force, is_result, run) as tmp:
         write_summary(doc, tmp)

@@ -186,8 +186,7 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
             raise ParameterError(f"{job.source}: a string geometry rebuilt along the bit depth needs the whole log; "
                                  "analyze it with --chunk off, or give a fixed --depth M.")
         string = reduce(string, opts.depth).string
-    check_output_folder(job.out, opts.force)
-    notes = []
+    notes = check_output_folder(job.out, opts.force, job.run)
     with atomic_folder(job.out, opts.force, is_result, job.run) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
@@ -217,20 +216,21 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     folder its own run already finished (:attr:`AnalyzeJob.run`) returns that folder's
     summary, without notes, and touches nothing.
     """
-    from .analysis import analyze, write_outputs
+    from .analysis import analyze, check_output_folder, write_outputs
 
     if (done := _finished(job)) is not None:
         return done
     opts = job.options
     if (pieces := chunked_log(job)) is not None:
         return _analyze_chunked(job, *pieces)
+    taken = check_output_folder(job.out, opts.force, job.run)  # a stale claim taken over: said in the notes
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
                        detector=opts.detector, string_source=opts.string_source, depth=opts.depth,
                        rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
                        depth_step=opts.depth_step)
-    notes: list[str] = []
+    notes: list[str] = list(taken)
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis
         # a saved recording goes into the temporary folder that becomes the output folder

@@ -20,8 +20,14 @@ renamed into the target's place, so it is never half written or half overwritten
   finished by its own run (:func:`finished_by`) and takes that result: nothing is analysed
   again or replaced. A folder of another run is refused as before.
 - **Dead runs.** Temporary folders, old folders renamed aside and claims carry an owner
-  file (:data:`OWNER`: process id and host); the next run into the same target removes
-  those whose process is gone (a ``kill -9`` no longer leaks them).
+  file (:data:`OWNER`: host, process id, the process's start time and the boot it ran in,
+  the time of the claim and the fleet run's token); the next run into the same target
+  removes those that are stale (:func:`stale_reason`) and says so in one sentence: the
+  process is gone on this host (or its id now belongs to another process, or the host
+  rebooted since), the claim was left by an earlier attempt of the same fleet run (a Dask
+  worker that died mid-write: Dask runs a task again only once its worker is lost), or,
+  for a claim made on another host, whose processes cannot be checked from here, nothing
+  of the run was written for :data:`LEASE_S` seconds. ``force`` takes over any claim.
 - **Faults.** Every OS error at the output location (read-only file system, disk full, a
   dangling symbolic link, a mount point, no permission) is a :class:`FormatError` of one
   sentence naming the folder and the cause.
@@ -34,6 +40,7 @@ import os
 import shutil
 import socket
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
@@ -42,12 +49,19 @@ from ..errors import FormatError
 from ..tomlio import shared_mode
 
 __all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault",
-           "finished_by"]
+           "finished_by", "stale_reason", "LEASE_S"]
 
 #: The list of the files drillscope wrote into a result folder (JSON).
 MANIFEST = ".drillscope-manifest.json"
-#: The owner of a folder being written: ``{"pid": ..., "host": ...}`` (JSON).
+#: The owner of a folder being written (JSON): ``host``, ``pid``, ``proc_start`` (the process's
+#: start in clock ticks after boot, Linux), ``boot`` (the boot id, Linux), ``claimed`` (Unix
+#: time [s]) and ``run`` (the fleet run's token, or null).
 OWNER = ".drillscope-owner"
+#: A claim made on another host is stale when nothing of its run was written for this long
+#: [s] (its owner file, its temporary folder or the files in it): a running analysis writes
+#: its temporary folder at least once a chunk (a long log) or holds the claim only while it
+#: writes its results (a log read whole), both far shorter.
+LEASE_S = 3600.0
 MANIFEST_SCHEMA = "drillscope.manifest/1"
 
 
@@ -69,51 +83,157 @@ def output_fault(out: Path, exc: OSError, doing: str) -> FormatError:
                        "another --out.")
 
 
-def _owner_data() -> bytes:
-    return json.dumps({"pid": os.getpid(), "host": socket.gethostname()}).encode()
+def _proc_start(pid: int) -> int | None:
+    """When process ``pid`` started [clock ticks after boot] (Linux's /proc; None elsewhere or
+    when it is gone)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_bytes()
+        return int(stat[stat.rindex(b")") + 2:].split()[19])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
-def _dead(folder: Path) -> bool:
-    """Whether ``folder`` carries an owner file of a process of this host that is gone."""
+def _boot_id() -> str | None:
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text().strip() or None
+    except OSError:
+        return None
+
+
+def _owner_data(run: str | None = None) -> bytes:
+    return json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "proc_start": _proc_start(os.getpid()),
+                       "boot": _boot_id(), "claimed": time.time(), "run": run}).encode()
+
+
+def _last_activity(folder: Path, owner: bytes) -> float:
+    """The newest modification time [Unix s] of ``folder``'s owner file and of the temporary
+    folders beside it with the same owner, and their files."""
+    times = []
+    candidates = [folder]
+    try:
+        candidates += [p for p in folder.parent.iterdir() if p.name.startswith(f".{folder.name}.") and p.is_dir()]
+    except OSError:
+        pass
+    for place in candidates:
+        try:
+            if place is not folder and (place / OWNER).read_bytes() != owner:
+                continue
+            times.append((place / OWNER).stat().st_mtime)
+            times.extend(p.stat().st_mtime for p in place.iterdir())
+            times.extend(p.stat().st_mtime for p in (place / ".spill").iterdir() if (place / ".spill").is_dir())
+        except OSError:
+            continue
+    return max(times) if times else 0.0
+
+
+def _describe(owner: dict) -> str:
+    claimed = owner.get("claimed")
+    since = (time.strftime(" since %Y-%m-%d %H:%M:%S UTC", time.gmtime(claimed))
+             if isinstance(claimed, (int, float)) else "")
+    return f"process {owner.get('pid')} on host {owner.get('host')}{since}"
+
+
+def _owner(folder: Path) -> dict | None:
     try:
         owner = json.loads((folder / OWNER).read_bytes())
-        pid, host = int(owner["pid"]), str(owner["host"])
+        int(owner["pid"]), str(owner["host"])
+        return owner if isinstance(owner, dict) else None
     except (OSError, ValueError, KeyError, TypeError):
-        return False
-    if host != socket.gethostname() or pid == os.getpid():
-        return False
+        return None
+
+
+def stale_reason(folder: Path, run: str | None = None, now: float | None = None) -> str | None:
+    """Why the claim, temporary or old folder ``folder`` of a drillscope run is stale (see the
+    module docstring), as the end of a sentence; None while its run may still be writing.
+
+    Parameters
+    ----------
+    folder : Path
+        A folder holding an :data:`OWNER` file.
+    run : str, optional
+        The token of the fleet run asking: a claim of the same run was left by an earlier
+        attempt of the same job.
+    now : float, optional
+        The time [Unix s] to measure the lease against (default: now).
+    """
+    owner = _owner(folder)
+    if owner is None:
+        return None
+    pid, host = int(owner["pid"]), str(owner["host"])
+    if pid == os.getpid() and host == socket.gethostname():
+        return None
+    if run and owner.get("run") == run:
+        return f"was left by an earlier attempt of this run ({_describe(owner)}), whose worker is gone"
+    if host == socket.gethostname():
+        boot = _boot_id()
+        if owner.get("boot") and boot and owner["boot"] != boot:
+            return f"was left by {_describe(owner)} before this host restarted"
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return f"was left by {_describe(owner)}, which is gone"
+        except OSError:  # another user's process: alive
+            pass
+        started = owner.get("proc_start")
+        if isinstance(started, int) and _proc_start(pid) not in (None, started):
+            return f"was left by {_describe(owner)}, which is gone (its process id now belongs to another process)"
+        return None
+    idle = (time.time() if now is None else now) - _last_activity(folder, (folder / OWNER).read_bytes())
+    if idle > LEASE_S:
+        return (f"was left by {_describe(owner)}, which wrote nothing for {idle / 3600:.1f} h (the lease for another "
+                f"host's claim is {LEASE_S / 3600:g} h)")
+    return None
+
+
+def _dead(folder: Path, run: str | None = None) -> bool:
+    """Whether ``folder`` carries an owner file of a run that is gone (:func:`stale_reason`)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except OSError:  # another user's process: alive
+        return stale_reason(folder, run) is not None
+    except OSError:
         return False
-    return False
 
 
-def remove_stale(out: Path) -> int:
+def remove_stale(out: Path, run: str | None = None) -> list[str]:
     """Remove what dead runs left for ``out``: temporary and old folders beside it
-    (``.<name>.*`` with a dead owner) and a claim of ``out`` itself that holds nothing
-    else. Returns how many were removed; errors are ignored (the next run tries again)."""
+    (``.<name>.*`` that are stale, :func:`stale_reason`; ``run`` the asking fleet run's
+    token) and a claim of ``out`` itself that holds nothing else. Returns a sentence for
+    each claim taken over (leftover temporary folders are removed silently); errors are
+    ignored (the next run tries again)."""
     out = Path(out)
-    removed = 0
+    said: list[str] = []
     try:
         beside = [p for p in out.parent.iterdir() if p.name.startswith(f".{out.name}.") and p.is_dir()
                   and not p.is_symlink()]
     except OSError:
-        return 0
-    for folder in beside:
-        if _dead(folder):
-            shutil.rmtree(folder, ignore_errors=True)
-            removed += not folder.exists()
+        return said
     try:
-        if out.is_dir() and not out.is_symlink() and [p.name for p in out.iterdir()] == [OWNER] and _dead(out):
+        claim = (out.is_dir() and not out.is_symlink() and [p.name for p in out.iterdir()] == [OWNER]
+                 and stale_reason(out, run))
+    except OSError:
+        claim = None
+    for folder in beside:
+        if _dead(folder, run):
+            shutil.rmtree(folder, ignore_errors=True)
+    if claim:
+        try:
             (out / OWNER).unlink()
             out.rmdir()
-            removed += 1
+            said.append(f"{out}: the output folder's claim {claim}; taken over.")
+        except OSError:
+            pass
+    return said
+
+
+def _claim_holder(out: Path) -> str:
+    """Who holds the claim of ``out`` (for the refusal), or an empty string."""
+    try:
+        if out.is_dir() and not out.is_symlink() and [p.name for p in out.iterdir()] == [OWNER]:
+            owner = _owner(out)
+            if owner is not None:
+                return f" (claimed by {_describe(owner)}, a drillscope run that may still be writing it)"
     except OSError:
         pass
-    return removed
+    return ""
 
 
 def _manifest(folder: Path) -> dict[str, int] | None:
@@ -168,14 +288,16 @@ def _probe(folder: Path, out: Path) -> None:
         raise output_fault(out, exc, f"writing into {folder}") from None
 
 
-def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind: str) -> None:
+def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind: str,
+                 run: str | None = None) -> list[str]:
     """Refuse an output folder that cannot or must not be written: one that exists (without
     ``force``), a file, a dangling symbolic link, a mount point, the working folder or one
     above it, a folder under a file, a location that cannot be written, or (even with
     ``force``) a folder holding anything drillscope did not write (by its manifest; see the
     module docstring; ``is_result(name)`` judges a folder without one). ``kind`` names the
     results in the message (``"drillscope result"``). Leftovers of dead runs are removed
-    first."""
+    first (:func:`remove_stale`, ``run`` the fleet run's token); returns the sentences
+    saying which claims were taken over."""
     out = Path(out)
     try:
         resolved = out.resolve()
@@ -189,15 +311,15 @@ def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind:
     if out.is_symlink() and not out.exists():
         raise FormatError(f"{out}: is a symbolic link to {os.readlink(out)}, which does not exist; remove the link "
                           "or choose another --out.")
-    remove_stale(out)
+    said = remove_stale(out, run)
     if not out.exists():
         _probe(next(p for p in resolved.parents if p.exists()), out)
-        return
+        return said
     if not out.is_dir():
         raise FormatError(f"{out}: exists and is not a folder; choose another --out.")
     if not force:
-        raise FormatError(f"{out}: the output folder already exists; pass --force to replace it, or choose "
-                          "another --out.")
+        raise FormatError(f"{out}: the output folder already exists{_claim_holder(out)}; pass --force to replace "
+                          "it, or choose another --out.")
     if os.path.ismount(out):
         raise FormatError(f"{out}: is a mount point, which cannot be replaced; give a folder inside it with --out.")
     try:
@@ -208,6 +330,7 @@ def check_folder(out: Path, force: bool, is_result: Callable[[str], bool], kind:
         raise FormatError(f"{out}: holds {others[0]!r}, which is not a {kind} drillscope wrote, so --force will "
                           "not replace it; choose another --out.")
     _probe(resolved.parent, out)
+    return said
 
 
 def _write_manifest(folder: Path, run: str | None) -> None:
@@ -219,11 +342,11 @@ def _write_manifest(folder: Path, run: str | None) -> None:
     (folder / MANIFEST).write_text(json.dumps(doc, indent=1) + "\n")
 
 
-def _owned_folder(out: Path, prefix: str) -> Path:
-    """A new temporary folder beside ``out`` with an owner file, open to the group as
-    configured (mkdtemp makes it private)."""
+def _owned_folder(out: Path, prefix: str, owner: bytes | None = None) -> Path:
+    """A new temporary folder beside ``out`` with an owner file (``owner``, default this
+    process's), open to the group as configured (mkdtemp makes it private)."""
     folder = Path(tempfile.mkdtemp(prefix=f".{out.name}.{prefix}", dir=out.parent))
-    (folder / OWNER).write_bytes(_owner_data())
+    (folder / OWNER).write_bytes(owner or _owner_data())
     os.chmod(folder, shared_mode(0o777))
     return folder
 
@@ -283,18 +406,20 @@ def atomic_folder(out: Path, force: bool = False,
     """
     out = Path(out)
     claimed = tmp = None
+    owner = _owner_data(run)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        remove_stale(out)
+        remove_stale(out, run)
         if not force:
             try:
                 os.mkdir(out)
             except FileExistsError:
                 raise FormatError(f"{out}: the output folder already exists (another drillscope run may be writing "
-                                  "it); pass --force to replace it, or choose another --out.") from None
+                                  f"it){_claim_holder(out)}; pass --force to replace it, or choose another --out."
+                                  ) from None
             claimed = out
-            (out / OWNER).write_bytes(_owner_data())
-        tmp = _owned_folder(out, "")
+            (out / OWNER).write_bytes(owner)
+        tmp = _owned_folder(out, "", owner)
     except OSError as exc:
         _undo(claimed, tmp)
         raise output_fault(out, exc, "creating the output folder") from None
@@ -303,9 +428,13 @@ def atomic_folder(out: Path, force: bool = False,
         _write_manifest(tmp, run)
         (tmp / OWNER).unlink()
         if claimed is not None:
-            if sorted(p.name for p in out.iterdir()) != [OWNER]:
-                raise FormatError(f"{out}: something else was written into the output folder while drillscope "
-                                  "wrote its results; nothing was replaced, choose another --out.")
+            holder = (out / OWNER).read_bytes() if (out / OWNER).is_file() else b""
+            if holder != owner:
+                claimed = None  # taken over by another run (stale_reason): the claim is not ours to remove
+            if sorted(p.name for p in out.iterdir()) != [OWNER] or holder != owner:
+                raise FormatError(f"{out}: something else was written into the output folder (or another run took "
+                                  "it over) while drillscope wrote its results; nothing was replaced, choose another "
+                                  "--out.")
             (out / OWNER).unlink()
             claimed = None  # from here the folder is the result's
             os.rename(tmp, out)  # onto the empty claimed folder
