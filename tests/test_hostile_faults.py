@@ -598,3 +598,49 @@ def test_log_interpolated_from_a_slower_one(stick_slip, tmp_path):
     (found,) = _implausible(path)
     assert "% of the moving samples lie on straight lines" in found
     assert "the knots lie 50 samples apart, so the source was about 20 Hz" in found
+
+
+def _hostile_unit_logs(stick_slip, folder: Path) -> dict[str, Path]:
+    """The three silent mistakes of issue 14 (item 12) as CSV files of the sample log three
+    times over (450 s: several chunks of 120 s)."""
+    t, speed, torque = stick_slip
+    step = t[1] - t[0]
+    t = np.concatenate([t + k * (t[-1] + step) for k in range(3)])
+    speed, torque = np.tile(speed, 3), np.tile(torque, 3)
+    fine = np.arange(0.0, t[-1], 0.005)  # linearly interpolated from 20 Hz to 200 Hz
+    return {"rpm": _csv(folder / "rpm.csv", t, speed * 60 / (2 * np.pi), torque),
+            "knm": _csv(folder / "knm.csv", t, speed, torque, torque_unit="kN·m"),
+            "interp": _csv(folder / "interp.csv", fine, np.interp(fine, t, speed), np.interp(fine, t, torque))}
+
+
+def test_plausibility_read_in_pieces_equals_whole(stick_slip, tmp_path):
+    """drillscope.io.plausibility.Plausibility fed the pieces of a chunked read gives the
+    warnings, to the digit, that the whole read gives (pieces of 700 rows: the interpolated
+    log's knots and the strided medians cross piece boundaries)."""
+    from drillscope.io.plausibility import Plausibility
+    from drillscope_csv.reader import csv_chunks
+
+    for name, path in _hostile_unit_logs(stick_slip, tmp_path).items():
+        whole = _implausible(path)
+        pieces = csv_chunks(path, rows=700)
+        acc = Plausibility(pieces.channels)
+        for piece in pieces:
+            acc.add(piece.time, piece.values)
+        assert len(whole) == 1 and acc.warnings() == whole, name
+
+
+def test_plausibility_on_the_chunked_path(stick_slip, tmp_path):
+    """analyze --chunk gives the same plausibility warnings as the whole log's analysis
+    (it gave none: docs/reliability.md's former limit), and the same counts."""
+    for name, path in _hostile_unit_logs(stick_slip, tmp_path).items():
+        docs = []
+        for chunk in ("off", "120"):
+            out = tmp_path / f"{name}-{chunk}"
+            assert main(["analyze", str(path), "--out", str(out), "--chunk", chunk, "--viewer", "none", "--no-report",
+                         "-q"]) == 0
+            docs.append(json.loads((out / "summary.json").read_text()))
+        whole, chunked = ([w for w in d["warnings"] if "implausible" in w or "straight lines" in w] for d in docs)
+        assert len(whole) == 1 and chunked == whole, name
+        assert docs[1]["warnings"] == docs[0]["warnings"], name  # every other warning too
+        assert docs[1]["estimator"]["counts"] == docs[0]["estimator"]["counts"], name
+        assert any(h.startswith("analysed in 3 chunks") for h in docs[1]["history"]), docs[1]["history"]

@@ -15,15 +15,23 @@ far outside drilling practice, so that a real log does not trip them:
 - linear interpolation: in measured data with noise, second differences are almost never
   zero while the signal moves; in a log interpolated from one ``k`` times slower, all but one
   in ``k`` are (exactly, up to rounding), with the knots ``k`` samples apart.
+
+The medians are taken over every ``s``-th sample (at most :data:`POINTS`,
+:mod:`drillscope.io.strided`), the interpolation check over the first :data:`_PREFIX`
+samples, so a log read in chunks (:class:`Plausibility`) gets the same warnings, to the
+digit, as the same log read whole (:func:`check`).
 """
 
 from __future__ import annotations
 
+from typing import Any, Mapping
+
 import numpy as np
 
 from .log import Log
+from .strided import Strided, stride_for
 
-__all__ = ["check", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE"]
+__all__ = ["check", "Plausibility", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE", "POINTS"]
 
 #: Median rotating surface speed above which no top drive turns [rad/s] (382 rpm).
 SPEED_LIMIT = 40.0
@@ -33,6 +41,9 @@ TORQUE_HIGH = 1.0e6
 TORQUE_LOW = 30.0
 #: Share of moving samples with a zero second difference that marks an interpolated log.
 LINEAR_SHARE = 0.6
+#: Samples the speed and torque medians are taken from, at most: every ``s``-th
+#: (drillscope.io.strided), the same whether the log is read whole or in chunks.
+POINTS = 1_000_000
 #: Speed above which the string counts as rotating for these checks [rad/s] (as drillscope.io.qc).
 _ROTATING = 0.5
 #: Samples looked at by the interpolation check (the first ones; consecutive samples are needed).
@@ -42,40 +53,93 @@ _RPM = 2.0 * np.pi / 60.0
 
 def check(log: Log) -> list[str]:
     """The plausibility warnings of a log in SI units (empty when nothing looks wrong)."""
-    warnings: list[str] = []
     if "surface_speed" not in log:
-        return warnings
-    speed = log["surface_speed"]
+        return []
+    s = stride_for(log.time.size, POINTS)
+    torque = log["surface_torque"][::s] if "surface_torque" in log else None
+    return _warnings(log.channels, log.time.size, log["surface_speed"][::s], torque, log.time[:_PREFIX],
+                     log["surface_speed"][:_PREFIX])
+
+
+class Plausibility:
+    """:func:`check` of a log given chunk by chunk (drillscope.pipeline.longlog), in bounded
+    memory: the strided speed and torque samples (at most :data:`POINTS`) and the first
+    samples the interpolation check reads; the same warnings as the whole log's.
+
+    Parameters
+    ----------
+    channels : mapping of str to Channel
+        The log's channels (their units name the likely mistake).
+    """
+
+    def __init__(self, channels: Mapping[str, Any]) -> None:
+        self.channels = channels
+        self.torque = "surface_torque" in channels
+        self.pairs = Strided(POINTS)
+        self.n = 0
+        self.time: list[np.ndarray] = []
+        self.speed: list[np.ndarray] = []
+        self._kept = 0
+
+    def add(self, t: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
+        """The next chunk: its times [s] and its channels by role (SI units)."""
+        self.n += t.size
+        if "surface_speed" not in self.channels:
+            return
+        speed = values["surface_speed"]
+        torque = values["surface_torque"] if self.torque else None
+        self.pairs.add(speed.size, lambda p: np.column_stack([speed[p], torque[p] if torque is not None else speed[p]]))
+        if self._kept < _PREFIX:
+            take = min(_PREFIX - self._kept, t.size)
+            self.time.append(np.array(t[:take]))
+            self.speed.append(np.array(speed[:take]))
+            self._kept += take
+
+    def warnings(self) -> list[str]:
+        """The warnings :func:`check` gives for the whole log."""
+        if "surface_speed" not in self.channels:
+            return []
+        pairs = self.pairs.values().reshape(-1, 2)
+        return _warnings(self.channels, self.n, pairs[:, 0], pairs[:, 1] if self.torque else None,
+                         np.concatenate(self.time) if self.time else np.empty(0),
+                         np.concatenate(self.speed) if self.speed else np.empty(0))
+
+
+def _warnings(channels: Mapping[str, Any], n: int, speed: np.ndarray, torque: np.ndarray | None,
+              time_prefix: np.ndarray, speed_prefix: np.ndarray) -> list[str]:
+    """The checks on the strided ``speed`` and ``torque`` samples and the first samples of a
+    log of ``n`` samples."""
+    warnings: list[str] = []
     rotating = np.abs(speed) > _ROTATING  # False for NaN
     if rotating.sum() >= 10:
-        warnings += _speed(log, float(np.median(np.abs(speed[rotating]))))
-        if "surface_torque" in log:
-            torque = np.abs(log["surface_torque"][rotating])
-            torque = torque[np.isfinite(torque)]
-            if torque.size >= 10:
-                warnings += _torque(log, float(np.median(torque)))
-    if log.time.size >= 200:
-        warnings += _interpolated(log, speed)
+        warnings += _speed(channels, float(np.median(np.abs(speed[rotating]))))
+        if torque is not None:
+            turning = np.abs(torque[rotating])
+            turning = turning[np.isfinite(turning)]
+            if turning.size >= 10:
+                warnings += _torque(channels, float(np.median(turning)))
+    if n >= 200:
+        warnings += _interpolated(time_prefix, speed_prefix)
     return warnings
 
 
-def _source_unit(log: Log, role: str) -> str:
-    unit = log.channels[role].source_unit
-    return unit if unit else log.channels[role].unit
+def _source_unit(channels: Mapping[str, Any], role: str) -> str:
+    unit = channels[role].source_unit
+    return unit if unit else channels[role].unit
 
 
-def _speed(log: Log, median: float) -> list[str]:
+def _speed(channels: Mapping[str, Any], median: float) -> list[str]:
     if median <= SPEED_LIMIT:
         return []
-    unit = _source_unit(log, "surface_speed")
+    unit = _source_unit(channels, "surface_speed")
     likely = (f"the column is likely in rpm labelled rad/s (as rpm: {median * _RPM:.3g} rad/s)"
               if unit.replace(" ", "") == "rad/s" else f"check the column's unit ({unit})")
     return [f"surface_speed: implausible (median {median:.4g} rad/s, {median / _RPM:.4g} rpm, while rotating, "
             f"beyond any top drive: about 30 rad/s, 300 rpm); {likely}; give the unit with --map or in the header"]
 
 
-def _torque(log: Log, median: float) -> list[str]:
-    unit = _source_unit(log, "surface_torque")
+def _torque(channels: Mapping[str, Any], median: float) -> list[str]:
+    unit = _source_unit(channels, "surface_torque")
     if median > TORQUE_HIGH:
         likely = ("the column is likely in N·m labelled kN·m" if unit.lower().startswith("kn")
                   else "the unit is likely three orders too large")
@@ -89,8 +153,7 @@ def _torque(log: Log, median: float) -> list[str]:
     return []
 
 
-def _interpolated(log: Log, speed: np.ndarray) -> list[str]:
-    x = speed[:_PREFIX]
+def _interpolated(time: np.ndarray, x: np.ndarray) -> list[str]:
     d1 = np.diff(x)
     d2 = np.diff(x, 2)
     scale = np.nanmax(np.abs(x)) if np.isfinite(x).any() else 0.0
@@ -103,7 +166,7 @@ def _interpolated(log: Log, speed: np.ndarray) -> list[str]:
         return []
     knots = np.flatnonzero(moving & ~flat)
     k = float(np.median(np.diff(knots))) if knots.size > 2 else float("nan")
-    rate = 1.0 / float(np.median(np.diff(log.time[:_PREFIX])))
+    rate = 1.0 / float(np.median(np.diff(time)))
     slower = f"; the knots lie {k:.0f} samples apart, so the source was about {rate / k:.3g} Hz" if k == k else ""
     return [f"surface_speed: {100 * share:.0f} % of the moving samples lie on straight lines (zero second "
             f"differences){slower}: the log is likely a linear interpolation of a slower one at {rate:.4g} Hz, "

@@ -289,6 +289,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     doc = document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
+                  *scan.plausibility.warnings(),
                   *count_warnings(second.totals, len(second.blind), restart_gap)],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,

@@ -12,6 +12,7 @@ from ..analysis import DIRECTION_POINTS, turns_backwards
 from ...io.chunks import Chunk, ChunkedLog
 from ...io.noise import Noise
 from ...estimation.sensornoise import MAX_POINTS, NOISE_PERIODS, noise_of_triples
+from ...io.plausibility import Plausibility
 from ...io.strided import STEP_POINTS, Strided
 
 __all__ = ["Scan", "wrapped"]
@@ -31,6 +32,7 @@ class Scan:
         self.ranges = {r: [0, math.inf, -math.inf] for r in self.roles}
         self.rotating = qc.Rotating()
         self._tail: dict[str, np.ndarray] = {}
+        self.plausibility = Plausibility(log.channels)  # the whole log's unit and interpolation checks
 
     def add(self, chunk: Chunk) -> None:
         """The next chunk."""
@@ -58,6 +60,7 @@ class Scan:
             self.direction.add(speed.size, lambda p: speed[p])
             self.rotating.add(t, speed)
         self._tail["time"] = ext[-2:]
+        self.plausibility.add(t, chunk.values)
         self.n += t.size
         if t.size:
             self.t_last = float(t[-1])
