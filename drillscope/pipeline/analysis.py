@@ -316,7 +316,14 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
     """The summary's rig-state keys (docs/formats.md): ``rig_state``, ``by_state``,
     ``off_bottom``, ``stands``, ``intervals``; empty when the log has no channels for rig
     states."""
-    log, rig, det = analysis.log, analysis.rig, analysis.detection
+    return rig_summary(analysis.log, analysis.rig, analysis.detection, analysis.states, analysis.depth_step,
+                       analysis.bit_diameter, analysis.start_depth)
+
+
+def rig_summary(log: Log, rig: RigStates | None, det: Detection, states: tuple[str, ...], depth_step: float,
+                bit_diameter: float, start_depth: float | None) -> dict[str, Any]:
+    """:func:`rig_sections` from its parts: ``log`` holds (at least) the channels rig states
+    read and the log's gaps (drillscope.pipeline.longlog.rig)."""
     if rig is None or not rig.available:
         return {}
     dt = sample_steps(log.time, log.gaps)
@@ -324,8 +331,8 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
     counts = np.bincount(rig.codes, weights=dt, minlength=len(STATES))
     entry: dict[str, Any] = {
         "settings": rig.settings.as_dict(), "thresholds": rig.thresholds, "depth_source": rig.depth_source,
-        "start_depth_m": analysis.start_depth if rig.depth_source == "block" else None,
-        "bit_diameter_m": analysis.bit_diameter,
+        "start_depth_m": start_depth if rig.depth_source == "block" else None,
+        "bit_diameter_m": bit_diameter,
         "time_s": {s: float(c) for s, c in zip(STATES, counts)},
         "time_fraction": {s: float(c / total) if total > 0 else 0.0 for s, c in zip(STATES, counts)},
         "connections": [[float(log.time[a]), float(log.time[min(b, len(log) - 1)])] for a, b in rig.connections()],
@@ -335,14 +342,14 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
         entry.update(bit_depth_end_m=float(rig.depths.bit_depth[-1]), hole_depth_end_m=float(rig.depths.hole_depth[-1]))
     thresholds = det.settings.thresholds
     off = ("rotating_off_bottom", "reaming")
-    return {
+    return _clean({
         "rig_state": entry,
-        "by_state": state_statistics(det.windows, analysis.states, thresholds, det.events),
+        "by_state": state_statistics(det.windows, states, thresholds, det.events),
         "off_bottom": state_statistics(det.windows, off, thresholds, det.events),
-        "stands": stands(log, rig, det.windows, analysis.bit_diameter),
-        "intervals": intervals(log, rig, det.windows, analysis.bit_diameter, analysis.depth_step),
-        "depth_step_m": analysis.depth_step,
-    }
+        "stands": stands(log, rig, det.windows, bit_diameter),
+        "intervals": intervals(log, rig, det.windows, bit_diameter, depth_step),
+        "depth_step_m": depth_step,
+    })
 
 
 def misfit_sentence(fit: dict[str, Any]) -> str:

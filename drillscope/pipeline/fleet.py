@@ -173,7 +173,7 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
     """:func:`analyze_file` for a log read in pieces (drillscope.pipeline.longlog); a served
     recording is not offered (it would hold the whole log in memory)."""
-    from .analysis import check_output_folder, is_result, write_summary
+    from .analysis import _write_rig_tables, check_output_folder, is_result, write_summary
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
     from ..report import load_result
@@ -194,12 +194,15 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
         try:
             doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=string, model=opts.model,
                                   smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
-                                  string_source=opts.string_source, table_format=opts.table_format, recording=rec)
+                                  string_source=opts.string_source, table_format=opts.table_format, recording=rec,
+                                  rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
+                                  depth_step=opts.depth_step)
         finally:
             close_stream(rec, mode)
         if mode != "none":
             notes.append(sentence.replace(str(tmp), str(job.out)))
         write_summary(doc, tmp)
+        _write_rig_tables(doc, tmp)
         if opts.report:  # from the table read back, thinned: the estimates were never all in memory
             result = load_result(tmp)
             _write_report(result.summary, result.estimates, tmp, job.path.stem)

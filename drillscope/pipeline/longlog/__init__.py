@@ -40,7 +40,10 @@ from ...detect.windows import (DetectorSettings, check_lengths, classify_windows
                                provisional_edges, provisional_periods, resolves, sample_masks, summarise,
                                window_edges, window_length, windup_mask, with_rotating_speed)
 from ...errors import FormatError
-from ..analysis import period_source
+from ..analysis import period_source, rig_summary
+from ...detect.rigstate import DRILLING, RigStates, RigStateSettings, classify_rig_states
+from ...detect.stands import window_states
+from .rig import RigChannels, has_rig_channels, rig_columns
 from ...estimation.fit import FitSums, fit_statistics, std_scale, window_slices
 from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, estimate
 from ...io.log import Log
@@ -89,6 +92,8 @@ class _Settings:
     backwards: bool
     measured_bit: bool
     depth: str | None
+    rig: RigStates | None = None  # the whole log's rig states (.rig), None without rig channels
+    rig_time: np.ndarray | None = None  # the times [s] of all samples, when ``rig`` is set
 
     @property
     def natural(self) -> float:
@@ -113,7 +118,7 @@ class _Estimation:
         self.s, self.recording = s, recording
         self.spill = folder / ".spill"
         self.spill.mkdir()
-        self.writer = table_writer(folder / f"estimates.{table_format}", table_format)
+        self.writer = table_writer(folder / f"estimates.{table_format}", table_format, s.rig is not None)
         self.buffer = Buffer()
         self.free = False  # the bit broke free before this chunk (detect.windup_mask)
         self.torque_periods: list[float | None] = []  # the windows' periods where the model does not fit
@@ -182,7 +187,10 @@ class _Estimation:
         _tally(self.totals, est, sub, raw_torque, a, b, first=k == 0)
         self.blind.extend(span for span in est.blind if span[0] < sub.time[-1])  # not the padding's
         interior = {name: v[a:b] for name, v in est.columns.items()}
-        self.writer.write_table(table(interior))
+        if s.rig is not None:
+            self.writer.write_table(table({**interior, **rig_columns(s.rig, s.rig_time, interior["time_s"])}, True))
+        else:
+            self.writer.write_table(table(interior))
         from ...viewer import log_estimates
 
         log_estimates(self.recording, Log(time=interior["time_s"], channels={
@@ -215,7 +223,9 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                     model: str = "chain", smoother: bool = True, noise: Noise | None = None,
                     detector: DetectorSettings | None = None, use_downhole: bool = True,
                     string_source: str = "paper", table_format: str = "parquet",
-                    recording: Any = None) -> dict[str, Any]:
+                    recording: Any = None, rig_state: RigStateSettings | None = None,
+                    start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
+                    depth_step: float = 10.0) -> dict[str, Any]:
     """Analyze a log chunk by chunk into ``folder`` (``summary.json`` and the estimates
     table); return the summary. See the module notes.
 
@@ -234,6 +244,9 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     recording : rerun.RecordingStream, optional
         Where to stream the log and its estimates chunk by chunk, then the results
         (drillscope.viewer; ``None``: nowhere).
+    rig_state, start_depth, states, depth_step
+        As :func:`drillscope.pipeline.analysis.analyze`: rig states, depths, stands and
+        depth intervals of a log with rig channels (module ``rig``).
     """
     from ...viewer import log_results
 
@@ -241,8 +254,11 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     where = log.source or "the log"
     _fixed_mmap_threshold()
     scan = Scan(log)
+    rig_channels = RigChannels(log) if has_rig_channels(log.channels) else None
     for piece in log:
         scan.add(piece)
+        if rig_channels is not None:
+            rig_channels.add(piece)
     if scan.n < 2:
         raise FormatError(f"{where}: {scan.n} sample; the estimator needs at least two.")
     if "surface_torque" not in log or ("surface_speed" not in log and "surface_angle" not in log):
@@ -259,10 +275,13 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                           "(--chunk off).")
     natural = natural_period(string)
     bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
+    rig_log = rig_channels.log() if rig_channels is not None else None
+    rig = classify_rig_states(rig_log, rig_state, start_depth=start_depth) if rig_log is not None else None
     s = _Settings(log, string, model, smoother, levels,
                   with_rotating_speed(detector or DetectorSettings(), scan.direction.values()), step, restart_gap,
                   overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
-                  use_downhole and "downhole_speed" in log, depth_role(log))
+                  use_downhole and "downhole_speed" in log, depth_role(log),
+                  rig if rig is not None and rig.available else None, None if rig_log is None else rig_log.time)
     second = _Estimation(s, folder, table_format, recording)
     spikes = second.run(log, scan.spike_limits())
     if second.settings is None:
@@ -286,6 +305,15 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
+    detection = summarise(windows, window, natural, s.detector, scan.t_last, step)
+    depth = None if s.depth is None else (s.depth, depths)
+    if s.rig is not None and rig_log is not None:  # as drillscope.pipeline.analysis.analyze and summary
+        rig_log.gaps = second.gaps
+        speed = rig_log["surface_speed"] if "surface_speed" in rig_log else None
+        for w, extra in zip(windows, window_states(rig_log.time, s.rig.codes, windows, speed, s.rig.wob)):
+            w.update(extra)
+        if s.depth is None and s.rig.depth_source == "block":
+            depth = ("block", window_depths(rig_log.time, s.rig.depths.bit_depth, windows))  # type: ignore[union-attr]
     doc = document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
@@ -293,9 +321,10 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                   *count_warnings(second.totals, len(second.blind), restart_gap)],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
-        detection=summarise(windows, window, natural, s.detector, scan.t_last, step),
-        bit_speed_source="downhole_speed" if s.measured_bit else "estimate",
-        depth=None if s.depth is None else (s.depth, depths), fit=fit)
+        detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=depth, fit=fit)
+    if s.rig is not None and rig_log is not None:
+        diameter = s.rig.settings.bit_diameter or 2 * string.Rh
+        doc.update(rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter, start_depth))
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
     return doc
 
