@@ -644,3 +644,19 @@ def test_plausibility_on_the_chunked_path(stick_slip, tmp_path):
         assert docs[1]["warnings"] == docs[0]["warnings"], name  # every other warning too
         assert docs[1]["estimator"]["counts"] == docs[0]["estimator"]["counts"], name
         assert any(h.startswith("analysed in 3 chunks") for h in docs[1]["history"]), docs[1]["history"]
+
+
+# --------------------------------------------------------------------------- markup in names
+
+def test_opening_markup_in_names_prints_literally(tmp_path, capsys):
+    """A name with an opening rich tag ('[bold red]b.csv' printed as 'b.csv', issue 14 item
+    10) shows as it is named, in the summary line and in an error sentence."""
+    good = tmp_path / "[bold red]b.csv"
+    shutil.copy(LOG, good)
+    assert main(["analyze", str(good), "--out", str(tmp_path / "a"), "--viewer", "none", "--no-report"]) == 0
+    assert f"{good}: 3001 samples" in capsys.readouterr().out
+    bad = tmp_path / "[bold red]bad.csv"
+    bad.write_text("TIME,RPM\nx,y\n")
+    assert main(["analyze", str(bad), "--out", str(tmp_path / "b"), "--viewer", "none", "--no-report"]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, bad)
