@@ -22,8 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from ..detect.windows import SEVERITIES, DetectorSettings
-from ..errors import ParameterError
-from ..string.geometry import Geometry, reduce
+from ..string.geometry import Geometry
 from ..string.params import PAPER_STRING, DrillString
 from .pool import Outcome
 from ..io.noise import Noise
@@ -180,23 +179,17 @@ def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict
     from ..viewer import close_stream, open_stream
 
     opts = job.options
-    string = opts.string
-    if isinstance(string, Geometry):
-        if opts.depth is None:
-            raise ParameterError(f"{job.source}: a string geometry rebuilt along the bit depth needs the whole log; "
-                                 "analyze it with --chunk off, or give a fixed --depth M.")
-        string = reduce(string, opts.depth).string
     notes = check_output_folder(job.out, opts.force, job.run)
     with atomic_folder(job.out, opts.force, is_result, job.run) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
         try:
-            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=string, model=opts.model,
+            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
                                   smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
                                   string_source=opts.string_source, table_format=opts.table_format, recording=rec,
                                   rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
-                                  depth_step=opts.depth_step)
+                                  depth_step=opts.depth_step, depth=opts.depth)
         finally:
             close_stream(rec, mode)
         if mode != "none":

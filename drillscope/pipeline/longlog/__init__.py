@@ -44,6 +44,9 @@ from ..analysis import period_source, rig_summary
 from ...detect.rigstate import DRILLING, RigStates, RigStateSettings, classify_rig_states
 from ...detect.stands import window_states
 from .rig import RigChannels, has_rig_channels, rig_columns
+from .alongdepth import DepthChannels, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
+from ..analysis import segment_windows, segments_natural_period
+from ...string.geometry import Geometry
 from ...estimation.fit import FitSums, fit_statistics, std_scale, window_slices
 from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, estimate
 from ...io.log import Log
@@ -94,11 +97,14 @@ class _Settings:
     depth: str | None
     rig: RigStates | None = None  # the whole log's rig states (.rig), None without rig channels
     rig_time: np.ndarray | None = None  # the times [s] of all samples, when ``rig`` is set
+    along: DepthRuns | None = None  # a geometry's stretches of one string each (.alongdepth)
+    natural_s: float | None = None  # the natural period the detector takes, when not the string's
+    steady_std: float | None = None  # the estimates' steady bit-speed std, when not each chunk's
 
     @property
     def natural(self) -> float:
-        """The string's first natural period [s]."""
-        return natural_period(self.string)
+        """The string's first natural period [s] (along the depth: the stretches' median)."""
+        return natural_period(self.string) if self.natural_s is None else self.natural_s
 
     @property
     def measured(self) -> list[str]:
@@ -181,10 +187,17 @@ class _Estimation:
         self.buffer.drop_before(following)
         if b <= a:  # the chunk lies in a gap
             return
-        est = _estimate_span(padded(sub, s.restart_gap), s.string, s.model, s.smoother, s.levels, s.restart_gap,
-                             s.step, a, b)
+        if s.along is None:
+            est = _estimate_span(padded(sub, s.restart_gap), s.string, s.model, s.smoother, s.levels, s.restart_gap,
+                                 s.step, a, b)
+        else:
+            est = chunk_estimate(sub, int(np.searchsorted(s.along.t, sub.time[0])), a, b, s.along, s.model,
+                                 {"smoother": s.smoother, "noise": s.levels, "restart_gap": s.restart_gap,
+                                  "median_step": s.step})
         self.settings = self.settings or est.settings
-        _tally(self.totals, est, sub, raw_torque, a, b, first=k == 0)
+        if s.steady_std is not None:
+            self.settings = replace(self.settings, steady_bit_speed_std=s.steady_std)
+        _tally(self.totals, est, sub, raw_torque, a, b, first=k == 0 and s.along is None)
         self.blind.extend(span for span in est.blind if span[0] < sub.time[-1])  # not the padding's
         interior = {name: v[a:b] for name, v in est.columns.items()}
         if s.rig is not None:
@@ -203,10 +216,11 @@ class _Estimation:
                "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
-        self.fit = self.fit or FitSums(est.settings.measured)
-        self.fit.add(est.innovations[:, a:b])
-        for r, z in enumerate(est.innovations[:, a:b]):
-            det[f"z{r}"] = z
+        if s.along is None:  # along the depth the whole log's estimate has no innovations either
+            self.fit = self.fit or FitSums(est.settings.measured)
+            self.fit.add(est.innovations[:, a:b])
+            for r, z in enumerate(est.innovations[:, a:b]):
+                det[f"z{r}"] = z
         np.savez(self.spill / f"{k:06d}.npz", **det)
         if s.detector.window_s is None and resolves(s.natural, s.step):
             settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
@@ -219,13 +233,13 @@ class _Estimation:
                                                            swing=False))
 
 
-def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | None = None,
+def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | Geometry | None = None,
                     model: str = "chain", smoother: bool = True, noise: Noise | None = None,
                     detector: DetectorSettings | None = None, use_downhole: bool = True,
                     string_source: str = "paper", table_format: str = "parquet",
                     recording: Any = None, rig_state: RigStateSettings | None = None,
                     start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
-                    depth_step: float = 10.0) -> dict[str, Any]:
+                    depth_step: float = 10.0, depth: float | None = None) -> dict[str, Any]:
     """Analyze a log chunk by chunk into ``folder`` (``summary.json`` and the estimates
     table); return the summary. See the module notes.
 
@@ -247,18 +261,25 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     rig_state, start_depth, states, depth_step
         As :func:`drillscope.pipeline.analysis.analyze`: rig states, depths, stands and
         depth intervals of a log with rig channels (module ``rig``).
+    depth : float, optional
+        For a string geometry, a fixed bit depth [m]; without it the string is rebuilt along
+        the log's bit depth (module ``alongdepth``).
     """
     from ...viewer import log_results
 
     string = string or PAPER_STRING
     where = log.source or "the log"
+    geometry = string if isinstance(string, Geometry) else None
     _fixed_mmap_threshold()
     scan = Scan(log)
     rig_channels = RigChannels(log) if has_rig_channels(log.channels) else None
+    depth_channels = DepthChannels(log) if geometry is not None else None
     for piece in log:
         scan.add(piece)
         if rig_channels is not None:
             rig_channels.add(piece)
+        if depth_channels is not None:
+            depth_channels.add(piece)
     if scan.n < 2:
         raise FormatError(f"{where}: {scan.n} sample; the estimator needs at least two.")
     if "surface_torque" not in log or ("surface_speed" not in log and "surface_angle" not in log):
@@ -269,11 +290,14 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     restart_gap = max(RESTART_GAP, 5.0 * step)
     given = noise or Noise()
     levels = Noise(*(g if g > 0 else m for g, m in zip(_fields(given), _fields(scan.noise()))))
-    overlap = max(overlap_for(string, model, step, levels, log.channels), 2.0 * restart_gap)
+    along = depth_runs(depth_channels.log(), geometry, restart_gap, depth) if geometry is not None else None
+    strings = [string] if along is None else list({id(r): r.string for r in along.strings}.values())
+    string = strings[0]
+    overlap = max(*(overlap_for(x, model, step, levels, log.channels) for x in strings), 2.0 * restart_gap)
     if not math.isfinite(overlap):
         raise FormatError(f"{where}: the estimator does not settle for this string and log; analyze it whole "
                           "(--chunk off).")
-    natural = natural_period(string)
+    natural = natural_period(string) if along is None else segments_natural_period(along.segments)
     bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
     rig_log = rig_channels.log() if rig_channels is not None else None
     rig = classify_rig_states(rig_log, rig_state, start_depth=start_depth) if rig_log is not None else None
@@ -281,9 +305,14 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                   with_rotating_speed(detector or DetectorSettings(), scan.direction.values()), step, restart_gap,
                   overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
                   use_downhole and "downhole_speed" in log, depth_role(log),
-                  rig if rig is not None and rig.available else None, None if rig_log is None else rig_log.time)
+                  rig if rig is not None and rig.available else None, None if rig_log is None else rig_log.time,
+                  along, None if along is None else natural,
+                  None if along is None else max(steady_std(x, model, step, levels, log.channels, smoother)
+                                                 for x in strings))
     second = _Estimation(s, folder, table_format, recording)
     spikes = second.run(log, scan.spike_limits())
+    if along is not None:  # estimate_along_depth's count
+        second.totals["restarts_at_stops"] = int(along.stops.size)
     if second.settings is None:
         raise FormatError(f"{where}: no two samples lie within {overlap:.4g} s of each other; there is nothing to "
                           "estimate.")
@@ -297,7 +326,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
                                           sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
                                           est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
-                                          est_settings.measured)
+                                          () if along is not None else est_settings.measured)
     if fit is not None:
         fit = {**fit, "windows": per_window}
         fit["std_scale"] = std_scale(fit)
@@ -318,13 +347,17 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
                   *scan.plausibility.warnings(),
-                  *count_warnings(second.totals, len(second.blind), restart_gap)],
+                  *count_warnings(second.totals, len(second.blind), restart_gap),
+                  *(stops_warning(along.stops, restart_gap) if along is not None else [])],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
         detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=depth, fit=fit)
     if s.rig is not None and rig_log is not None:
-        diameter = s.rig.settings.bit_diameter or 2 * string.Rh
+        diameter = s.rig.settings.bit_diameter or (geometry.bit_diameter if geometry is not None else 2 * string.Rh)
         doc.update(rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter, start_depth))
+    if along is not None:  # as drillscope.pipeline.analysis.summary
+        doc["windows"] = segment_windows(doc["windows"], along.segments)
+        doc["estimator"]["depth_segments"] = [seg.as_dict() for seg in along.segments]
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
     return doc
 

@@ -1,0 +1,80 @@
+"""A string geometry on the chunked path (drillscope.pipeline.longlog.alongdepth): rebuilt along
+the bit depth, or at a fixed depth, it gives the whole-log analysis's results (issue 15's gap:
+a geometry was refused with --chunk)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from drillscope.cli import main
+from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file
+from drillscope.sim.scenario import load_preset
+
+# Summary figures: 1e-6 relative (as tests/test_longlog.py: the chunks' estimates equal the
+# whole log's to rounding), 1e-12 absolute for values at rounding level. The estimates: the
+# stretches of one string are 10 to 30 s long here, each estimated over its own span in both
+# paths (measured: equal bit for bit); at a fixed depth a stretch runs from stop to stop,
+# longer than a chunk, and the chunk's filter starts one overlap (60 s, 50 filter time
+# constants) before its samples: measured 4e-11 of the column's largest value; 1e-8 allowed.
+REL, ABS, EST = 1e-6, 1e-12, 1e-8
+
+
+@pytest.fixture(scope="module")
+def well_csv(tmp_path_factory):
+    """The ``well`` preset (660 s at 100 Hz, 1000 to 3000 m, three connections), as written
+    by drillscope simulate."""
+    folder = tmp_path_factory.mktemp("well")
+    path = folder / "well.csv"
+    assert main(["simulate", "--preset", "well", "--out", str(path), "--viewer", "none", "--quiet"]) == 0
+    return path
+
+
+def _close(a, b, path="") -> None:
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), (path, set(a) ^ set(b))
+        for k in a:
+            _close(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), (path, len(a), len(b) if isinstance(b, list) else b)
+        for i, (x, y) in enumerate(zip(a, b)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=REL, abs_tol=ABS), (path, a, b)
+    else:
+        assert a == b, (path, a, b)
+
+
+@pytest.mark.parametrize("depth", [None, 2000.0])
+def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, depth):
+    geometry = load_preset("well").geometry
+    outs = {}
+    for chunk in (0.0, 120.0):
+        out = tmp_path / f"out-{chunk:g}"
+        options = AnalyzeOptions(string=geometry, string_source="well", depth=depth, chunk=chunk, report=False,
+                                 viewer="none")
+        analyze_file(AnalyzeJob(well_csv, out, options=options, source=str(well_csv)))
+        outs[chunk] = out
+    a, b = (json.loads((outs[c] / "summary.json").read_text()) for c in (0.0, 120.0))
+    assert any(h.startswith("analysed in 6 chunks") for h in b["history"]), b["history"]
+    segments = a["estimator"]["depth_segments"]
+    assert (len(segments) > 50) if depth is None else {s["depth_m"] for s in segments} == {2000.0}
+    assert a["estimator"]["counts"]["restarts_at_stops"] == 6  # both ends of the three connections
+    for key in set(a) | set(b):
+        if key not in ("history", "source"):
+            _close(a.get(key), b.get(key), key)
+    ta, tb = (pq.read_table(outs[c] / "estimates.parquet") for c in (0.0, 120.0))
+    assert tb.column_names == ta.column_names and tb.num_rows == ta.num_rows
+    for name in ta.column_names:
+        if name == "rig_state":
+            assert tb[name].to_pylist() == ta[name].to_pylist()
+            continue
+        x, y = ta[name].to_numpy(), tb[name].to_numpy()
+        assert np.array_equal(np.isfinite(x), np.isfinite(y)), name
+        ok = np.isfinite(x)
+        assert np.max(np.abs(x[ok] - y[ok]), initial=0.0) <= EST * np.max(np.abs(x[ok]), initial=1.0), name
