@@ -291,7 +291,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     given = noise or Noise()
     levels = Noise(*(g if g > 0 else m for g, m in zip(_fields(given), _fields(scan.noise()))))
     along = depth_runs(depth_channels.log(), geometry, restart_gap, depth) if geometry is not None else None
-    strings = [string] if along is None else list({id(r): r.string for r in along.strings}.values())
+    strings = [string] if along is None else [r.string for r in along.strings]
     string = strings[0]
     overlap = max(*(overlap_for(x, model, step, levels, log.channels) for x in strings), 2.0 * restart_gap)
     if not math.isfinite(overlap):
@@ -335,14 +335,14 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
     detection = summarise(windows, window, natural, s.detector, scan.t_last, step)
-    depth = None if s.depth is None else (s.depth, depths)
+    window_depth = None if s.depth is None else (s.depth, depths)
     if s.rig is not None and rig_log is not None:  # as drillscope.pipeline.analysis.analyze and summary
         rig_log.gaps = second.gaps
         speed = rig_log["surface_speed"] if "surface_speed" in rig_log else None
         for w, extra in zip(windows, window_states(rig_log.time, s.rig.codes, windows, speed, s.rig.wob)):
             w.update(extra)
         if s.depth is None and s.rig.depth_source == "block":
-            depth = ("block", window_depths(rig_log.time, s.rig.depths.bit_depth, windows))  # type: ignore[union-attr]
+            window_depth = ("block", window_depths(rig_log.time, s.rig.depths.bit_depth, windows))  # type: ignore[union-attr]
     doc = document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
@@ -351,7 +351,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                   *(stops_warning(along.stops, restart_gap) if along is not None else [])],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
-        detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=depth, fit=fit)
+        detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=window_depth,
+        fit=fit)
     if s.rig is not None and rig_log is not None:
         diameter = s.rig.settings.bit_diameter or (geometry.bit_diameter if geometry is not None else 2 * string.Rh)
         doc.update(rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter, start_depth))
