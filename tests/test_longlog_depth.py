@@ -18,19 +18,35 @@ from drillscope.sim.scenario import load_preset
 # Summary figures: 1e-6 relative (as tests/test_longlog.py: the chunks' estimates equal the
 # whole log's to rounding), 1e-12 absolute for values at rounding level. The estimates: the
 # stretches of one string are 10 to 30 s long here, each estimated over its own span in both
-# paths (measured: equal bit for bit); at a fixed depth a stretch runs from stop to stop,
-# longer than a chunk, and the chunk's filter starts one overlap (60 s, 50 filter time
-# constants) before its samples: measured 4e-11 of the column's largest value; 1e-8 allowed.
+# paths (measured: equal bit for bit, with the gap and the missing cells too); at a fixed
+# depth a stretch runs from stop to stop, longer than a chunk, and the chunk's filter starts
+# one overlap (60 s, 50 filter time constants) before its samples: measured 2e-11 to 4e-11
+# of the column's largest value; 1e-8 allowed.
 REL, ABS, EST = 1e-6, 1e-12, 1e-8
 
 
 @pytest.fixture(scope="module")
 def well_csv(tmp_path_factory):
     """The ``well`` preset (660 s at 100 Hz, 1000 to 3000 m, three connections), as written
-    by drillscope simulate."""
+    by drillscope simulate, with an 8 s gap (a restart), 0.5 s and 1 in 1000 random missing
+    torque cells (held) and 0.3 s of missing speed (predicted through)."""
     folder = tmp_path_factory.mktemp("well")
     path = folder / "well.csv"
     assert main(["simulate", "--preset", "well", "--out", str(path), "--viewer", "none", "--quiet"]) == 0
+    lines = path.read_text().splitlines()
+    rng = np.random.default_rng(1)
+    out = [lines[0]]
+    for i, line in enumerate(lines[1:]):
+        t = i * 0.01
+        if 200 <= t < 208:
+            continue
+        cells = line.split(",")
+        if 300 <= t < 300.5 or rng.random() < 0.001:
+            cells[2] = ""
+        if 400 <= t < 400.3:
+            cells[1] = ""
+        out.append(",".join(cells))
+    path.write_text("\n".join(out) + "\n")
     return path
 
 
@@ -63,7 +79,9 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
     assert any(h.startswith("analysed in 6 chunks") for h in b["history"]), b["history"]
     segments = a["estimator"]["depth_segments"]
     assert (len(segments) > 50) if depth is None else {s["depth_m"] for s in segments} == {2000.0}
-    assert a["estimator"]["counts"]["restarts_at_stops"] == 6  # both ends of the three connections
+    counts = a["estimator"]["counts"]
+    assert counts["restarts_at_stops"] == 6, counts  # both ends of the three connections
+    assert counts["restarts"] == 1 and counts["torque_held"] > 50 and counts["speed_missing_predicted"] == 30, counts
     for key in set(a) | set(b):
         if key not in ("history", "source"):
             _close(a.get(key), b.get(key), key)
