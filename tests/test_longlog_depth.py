@@ -17,7 +17,7 @@ from drillscope.sim.scenario import load_preset
 
 # Summary figures: 1e-6 relative (as tests/test_longlog.py: the chunks' estimates equal the
 # whole log's to rounding), 1e-12 absolute for values at rounding level. The estimates: the
-# stretches of one string are 10 to 30 s long here, each estimated over its own span in both
+# stretches of one string are 10 to 20 s long here, each estimated over its own span in both
 # paths (measured: equal bit for bit, with the gap and the missing cells too); at a fixed
 # depth a stretch runs from stop to stop, longer than a chunk, and the chunk's filter starts
 # one overlap (60 s, 50 filter time constants) before its samples: measured 2e-11 to 4e-11
