@@ -20,7 +20,9 @@
    periods, then the windows in batches of whole windows.
 
 Modules: ``scan`` (the first pass), ``spans`` (where each chunk's estimate starts and ends,
-the samples kept meanwhile, what is carried across).
+the samples kept meanwhile, what is carried across), ``kept`` (channels kept whole through
+the first pass), ``rig`` (rig states, depths and stands), ``alongdepth`` (a string
+geometry rebuilt along the bit depth).
 """
 
 from __future__ import annotations
@@ -43,8 +45,9 @@ from ...errors import FormatError
 from ..analysis import period_source, rig_summary
 from ...detect.rigstate import DRILLING, RigStates, RigStateSettings, classify_rig_states
 from ...detect.stands import window_states
-from .rig import RigChannels, has_rig_channels, rig_columns
-from .alongdepth import DepthChannels, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
+from .kept import KeptChannels
+from .rig import RIG_ROLES, has_rig_channels, rig_columns
+from .alongdepth import DEPTH_ROLES, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
 from ..analysis import segment_windows, segments_natural_period
 from ...string.geometry import Geometry
 from ...estimation.fit import FitSums, fit_statistics, std_scale, window_slices
@@ -272,8 +275,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     geometry = string if isinstance(string, Geometry) else None
     _fixed_mmap_threshold()
     scan = Scan(log)
-    rig_channels = RigChannels(log) if has_rig_channels(log.channels) else None
-    depth_channels = DepthChannels(log) if geometry is not None else None
+    rig_channels = KeptChannels(log, RIG_ROLES) if has_rig_channels(log.channels) else None
+    depth_channels = KeptChannels(log, DEPTH_ROLES) if geometry is not None else None
     for piece in log:
         scan.add(piece)
         if rig_channels is not None:

@@ -5,7 +5,8 @@ drive's stops (:func:`~drillscope.estimation.estimator.stop_runs`) and into stre
 nearly constant depth (:func:`~drillscope.estimation.estimator.depth_segments`), and
 estimates each stretch with its own string over the stretch and ``DEPTH_OVERLAP`` seconds
 of its neighbours, clipped at the stops. The cuts need the whole log's time, surface speed
-and depth, which the first pass keeps (:class:`DepthChannels`, 24 bytes a sample); the
+and depth (:data:`DEPTH_ROLES`), which the first pass keeps whole
+(:class:`~drillscope.pipeline.longlog.kept.KeptChannels`, 24 bytes a sample); the
 stretches are then known before any estimate. Each chunk's samples are estimated stretch by
 stretch (:func:`chunk_estimate`) over the stretch's own span (where it starts and ends
 within the chunk's reach: exactly as the whole log's) or the chunk's reach (where the
@@ -24,7 +25,6 @@ import numpy as np
 
 from ...estimation.estimator import (DEPTH_OVERLAP, DepthSegment, Estimates, depth_segments, estimate, stop_runs,
                                      string_depth)
-from ...io.chunks import Chunk, ChunkedLog
 from ...estimation.discretize import discretize
 from ...estimation.estimator import measured_roles, weights
 from ...estimation.kalman import steady_state
@@ -34,30 +34,11 @@ from ...io.noise import Noise
 from ...string.geometry import Geometry, Reduction, reduce
 from ...string.params import DrillString
 
-__all__ = ["DepthChannels", "DepthRuns", "depth_runs", "chunk_estimate", "stops_warning", "steady_std"]
+__all__ = ["DEPTH_ROLES", "DepthRuns", "depth_runs", "chunk_estimate", "stops_warning", "steady_std"]
 
 
-class DepthChannels:
-    """The time, surface speed and depth channels of a log given chunk by chunk, kept whole."""
-
-    def __init__(self, log: ChunkedLog) -> None:
-        self.channels = log.channels
-        self.source = log.source
-        self.roles = [r for r in ("surface_speed", "bit_depth", "hole_depth") if r in log.channels]
-        self.parts: dict[str, list[np.ndarray]] = {"time": [], **{r: [] for r in self.roles}}
-
-    def add(self, chunk: Chunk) -> None:
-        """The next chunk."""
-        self.parts["time"].append(np.array(chunk.time, dtype=np.float64))
-        for role in self.roles:
-            self.parts[role].append(np.array(chunk.values[role], dtype=np.float64))
-
-    def log(self) -> Log:
-        """These channels as one :class:`~drillscope.io.log.Log` (the parts released)."""
-        joined = {k: np.concatenate(v) if v else np.empty(0) for k, v in self.parts.items()}
-        self.parts = {}
-        return Log(time=joined.pop("time"), channels={r: replace(self.channels[r], values=v) for r, v in joined.items()},
-                   source=self.source)
+#: The channels the stretches are cut by.
+DEPTH_ROLES = ("surface_speed", "bit_depth", "hole_depth")
 
 
 @dataclass
@@ -93,7 +74,7 @@ class DepthRuns:
 
 
 def depth_runs(log: Log, geometry: Geometry, restart_gap: float, depth: float | None = None) -> DepthRuns:
-    """The stretches of ``log`` (time, surface speed, depth channels; :class:`DepthChannels`)
+    """The stretches of ``log`` (time and :data:`DEPTH_ROLES`)
     as :func:`drillscope.estimation.estimator.estimate_along_depth` cuts them."""
     t = log.time
     bit_depth, _ = string_depth(log, depth)

@@ -4,7 +4,7 @@ The rig-state rules (:mod:`drillscope.detect.rigstate`) take their thresholds fr
 percentiles of the whole log and track the depth from the block sample by sample, and the
 stands and depth intervals (:mod:`drillscope.detect.stands`) sum over the whole log, so the
 first pass keeps the channels they read (:data:`RIG_ROLES` that the log has, and the time)
-whole, and the same public functions classify them once, before the estimation pass writes
+whole (:class:`~drillscope.pipeline.longlog.kept.KeptChannels`), and the same public functions classify them once, before the estimation pass writes
 each chunk's ``rig_state``, ``bit_depth`` and ``hole_depth`` columns. The estimates, the
 innovations and the detector's inputs stay chunked; these channels cost 8 bytes per channel
 per sample (docs/model.md, 14).
@@ -12,16 +12,13 @@ per sample (docs/model.md, 14).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from ...detect.rigstate import STATES, RigStates
-from ...io.chunks import Chunk, ChunkedLog
-from ...io.log import Log
 
-__all__ = ["RIG_ROLES", "RigChannels", "has_rig_channels", "rig_columns"]
+__all__ = ["RIG_ROLES", "has_rig_channels", "rig_columns"]
 
 #: The channels rig states, depths, stands and intervals read (when the log has them).
 RIG_ROLES = ("hook_load", "bit_depth", "hole_depth", "block_height", "surface_speed", "surface_torque", "flow_in",
@@ -33,29 +30,6 @@ def has_rig_channels(channels: Any) -> bool:
     """Whether a log with ``channels`` gets rig states (a hook load, or both depth channels;
     :func:`drillscope.detect.rigstate.classify_rig_states`)."""
     return "hook_load" in channels or ("bit_depth" in channels and "hole_depth" in channels)
-
-
-class RigChannels:
-    """The rig channels of a log given chunk by chunk, kept whole."""
-
-    def __init__(self, log: ChunkedLog) -> None:
-        self.channels = log.channels
-        self.source = log.source
-        self.roles = [r for r in RIG_ROLES if r in log.channels]
-        self.parts: dict[str, list[np.ndarray]] = {"time": [], **{r: [] for r in self.roles}}
-
-    def add(self, chunk: Chunk) -> None:
-        """The next chunk."""
-        self.parts["time"].append(np.array(chunk.time, dtype=np.float64))
-        for role in self.roles:
-            self.parts[role].append(np.array(chunk.values[role], dtype=np.float64))
-
-    def log(self) -> Log:
-        """These channels as one :class:`~drillscope.io.log.Log` (the parts released)."""
-        joined = {k: np.concatenate(v) if v else np.empty(0) for k, v in self.parts.items()}
-        self.parts = {}
-        return Log(time=joined.pop("time"), channels={r: replace(self.channels[r], values=v) for r, v in joined.items()},
-                   source=self.source)
 
 
 def rig_columns(rig: RigStates, t: np.ndarray, time: np.ndarray) -> dict[str, np.ndarray]:
