@@ -309,6 +309,99 @@ def test_stale_temporary_folders_of_dead_runs_are_removed(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [".res.alive", "res"]
 
 
+def _claim(out: Path, **owner) -> None:
+    """A claim of ``out`` left by a run whose owner file says ``owner``, and its temporary
+    folder beside it holding a partly written table (as a run killed mid-write leaves them)."""
+    from drillscope.pipeline.outputs import OWNER
+
+    data = json.dumps({"pid": 4_000_000, "host": "worker-7.cluster", "claimed": 1.7e9, "run": None, **owner})
+    out.mkdir()
+    (out / OWNER).write_text(data)
+    tmp = out.parent / f".{out.name}.k1ll3d"
+    tmp.mkdir()
+    (tmp / OWNER).write_text(data)
+    (tmp / "estimates.parquet").write_bytes(bytes(1000))
+
+
+def test_claim_of_a_dead_dask_worker_is_taken_over_by_its_run(tmp_path):
+    """A Dask worker on another host that died while writing left its claim: the same job
+    run again (the same run token) takes it over and says so; a job of another run is
+    refused with who holds the claim (it was refused as 'already exists', for good)."""
+    from dataclasses import replace
+
+    from drillscope.errors import FormatError
+    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+
+    out = tmp_path / "res"
+    job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),
+                     run=run_token())
+    _claim(out, run=job.run, claimed=__import__("time").time())
+    with pytest.raises(FormatError, match="claimed by process 4000000 on host worker-7.cluster since .* UTC, a "
+                                          "drillscope run that may still be writing it"):
+        analyze_file(replace(job, run=run_token()))
+    result = analyze_file(job)
+    assert any("the output folder's claim was left by an earlier attempt of this run (process 4000000 on host "
+               "worker-7.cluster" in n and n.endswith("taken over.") for n in result["notes"]), result["notes"]
+    assert (out / "summary.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # the dead attempt's temporary folder removed
+
+
+@pytest.mark.parametrize("idle_h, taken", [(2.0, True), (0.1, False)])
+def test_claim_from_another_host_is_stale_after_the_lease(tmp_path, capsys, idle_h, taken):
+    """A claim made on another host (its process cannot be checked from here) is taken over
+    once nothing of its run was written for the lease (LEASE_S, 1 h); a fresher one is left
+    and the run refused, naming the holder."""
+    import time
+
+    from drillscope.pipeline.outputs import LEASE_S
+
+    assert LEASE_S == 3600.0
+    out = tmp_path / "res"
+    then = time.time() - idle_h * 3600
+    _claim(out, claimed=then)
+    for p in (out / ".drillscope-owner", tmp_path / ".res.k1ll3d" / ".drillscope-owner",
+              tmp_path / ".res.k1ll3d" / "estimates.parquet"):
+        os.utime(p, (then, then))
+    code = main(["analyze", str(LOG), "--out", str(out), "--viewer", "none", "--no-report"])
+    err = capsys.readouterr().err
+    if taken:
+        assert code == 0
+        assert "which wrote nothing for 2.0 h (the lease for another host's claim is 1 h); taken over." in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["res"] and (out / "summary.json").is_file()
+    else:
+        assert code == 2
+        assert_cli_error(err, out)
+        assert "claimed by process 4000000 on host worker-7.cluster" in err
+        assert sorted(p.name for p in out.iterdir()) == [".drillscope-owner"]
+
+
+def test_claim_whose_process_id_was_reused_is_stale(tmp_path, capsys):
+    """A claim of this host whose process id now belongs to another process (a different
+    start time, Linux) is stale: taken over, said so."""
+    from drillscope.pipeline.outputs import _proc_start
+
+    started = _proc_start(os.getppid())
+    if started is None:
+        pytest.skip("process start times need Linux's /proc")
+    out = tmp_path / "res"
+    _claim(out, pid=os.getppid(), host=socket.gethostname(), proc_start=started + 1)
+    assert main(["analyze", str(LOG), "--out", str(out), "--viewer", "none", "--no-report"]) == 0
+    assert "its process id now belongs to another process); taken over." in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
+
+
+def test_force_takes_over_a_live_claim(tmp_path):
+    """A claim of a live process (here this test's parent) is left without --force and taken
+    over with it."""
+    from drillscope.pipeline.outputs import _proc_start
+
+    out = tmp_path / "res"
+    _claim(out, pid=os.getppid(), host=socket.gethostname(), proc_start=_proc_start(os.getppid()))
+    assert _analyze(LOG, out) == 2
+    assert _analyze(LOG, out, "--force") == 0
+    assert (out / "summary.json").is_file()
+
+
 @pytest.mark.parametrize("case", ["dangling", "proc", "dots", "dot", "file_parent"])
 def test_output_location_faults_are_one_sentence(tmp_path, monkeypatch, capsys, case):
     monkeypatch.chdir(tmp_path)
@@ -338,16 +431,65 @@ def test_output_location_faults_are_one_sentence(tmp_path, monkeypatch, capsys, 
     assert not (tmp_path / "drillscope-out").exists()
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_read_only_location_is_one_sentence(tmp_path, capsys):
-    locked = tmp_path / "locked"
-    locked.mkdir()
-    locked.chmod(0o555)
+@pytest.fixture(params=["kernel", "injected"])
+def read_only_place(request, tmp_path, monkeypatch):
+    """A folder that cannot be written, and the cause the message must give. ``kernel``:
+    as root (CI) a read-only tmpfs mounted there when ``mount`` works (EROFS from the
+    kernel itself; skipped where it does not), as another user a folder without write
+    permission (EACCES). ``injected``: every directory creation under it fails with EROFS
+    (injected where the output location is made: ``os.mkdir`` and ``tempfile.mkdtemp``),
+    so the read-only case runs everywhere."""
+    import errno
+    import subprocess
+    import tempfile
+
+    place = tmp_path / "locked"
+    place.mkdir()
+    kernel = request.param == "kernel"
+    if kernel and os.geteuid() != 0:
+        place.chmod(0o555)
+        yield place, "Permission denied"
+        place.chmod(0o755)
+        return
+    mounted = kernel and shutil.which("mount") is not None and subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(place)], capture_output=True).returncode == 0
+    if kernel and not mounted:
+        pytest.skip("mount -t tmpfs is not permitted here (the injected case covers it)")
+    if not mounted:
+        real_mkdir, real_mkdtemp = os.mkdir, tempfile.mkdtemp
+
+        def under(p) -> bool:
+            return p is not None and Path(os.path.abspath(p)).is_relative_to(place)
+
+        def mkdir(p, *args, **kwargs):
+            if under(p):
+                raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(p))
+            return real_mkdir(p, *args, **kwargs)
+
+        def mkdtemp(suffix=None, prefix=None, dir=None):
+            if under(dir):
+                raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(dir))
+            return real_mkdtemp(suffix, prefix, dir)
+
+        monkeypatch.setattr(os, "mkdir", mkdir)
+        monkeypatch.setattr(tempfile, "mkdtemp", mkdtemp)
     try:
-        assert _analyze(LOG, locked / "res") == 2
-        assert "failed (Permission denied" in capsys.readouterr().err
+        yield place, os.strerror(errno.EROFS)
     finally:
-        locked.chmod(0o755)
+        if mounted:
+            subprocess.run(["umount", str(place)], check=False)
+
+
+def test_read_only_location_is_one_sentence(read_only_place, capsys):
+    """A read-only place (as root: a read-only file system, which root cannot write either)
+    is one sentence naming the folder and the cause, exit 2, before any work."""
+    place, cause = read_only_place
+    out = place / "res"
+    assert _analyze(LOG, out) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, out)
+    assert f"failed ({cause}" in err
+    assert not out.exists()
 
 
 def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch, capsys):
@@ -456,3 +598,65 @@ def test_log_interpolated_from_a_slower_one(stick_slip, tmp_path):
     (found,) = _implausible(path)
     assert "% of the moving samples lie on straight lines" in found
     assert "the knots lie 50 samples apart, so the source was about 20 Hz" in found
+
+
+def _hostile_unit_logs(stick_slip, folder: Path) -> dict[str, Path]:
+    """The three silent mistakes of issue 14 (item 12) as CSV files of the sample log three
+    times over (450 s: several chunks of 120 s)."""
+    t, speed, torque = stick_slip
+    step = t[1] - t[0]
+    t = np.concatenate([t + k * (t[-1] + step) for k in range(3)])
+    speed, torque = np.tile(speed, 3), np.tile(torque, 3)
+    fine = np.arange(0.0, t[-1], 0.005)  # linearly interpolated from 20 Hz to 200 Hz
+    return {"rpm": _csv(folder / "rpm.csv", t, speed * 60 / (2 * np.pi), torque),
+            "knm": _csv(folder / "knm.csv", t, speed, torque, torque_unit="kN·m"),
+            "interp": _csv(folder / "interp.csv", fine, np.interp(fine, t, speed), np.interp(fine, t, torque))}
+
+
+def test_plausibility_read_in_pieces_equals_whole(stick_slip, tmp_path):
+    """drillscope.io.plausibility.Plausibility fed the pieces of a chunked read gives the
+    warnings, to the digit, that the whole read gives (pieces of 700 rows: the interpolated
+    log's knots and the strided medians cross piece boundaries)."""
+    from drillscope.io.plausibility import Plausibility
+    from drillscope_csv.reader import csv_chunks
+
+    for name, path in _hostile_unit_logs(stick_slip, tmp_path).items():
+        whole = _implausible(path)
+        pieces = csv_chunks(path, rows=700)
+        acc = Plausibility(pieces.channels)
+        for piece in pieces:
+            acc.add(piece.time, piece.values)
+        assert len(whole) == 1 and acc.warnings() == whole, name
+
+
+def test_plausibility_on_the_chunked_path(stick_slip, tmp_path):
+    """analyze --chunk gives the same plausibility warnings as the whole log's analysis
+    (it gave none: docs/reliability.md's former limit), and the same counts."""
+    for name, path in _hostile_unit_logs(stick_slip, tmp_path).items():
+        docs = []
+        for chunk in ("off", "120"):
+            out = tmp_path / f"{name}-{chunk}"
+            assert main(["analyze", str(path), "--out", str(out), "--chunk", chunk, "--viewer", "none", "--no-report",
+                         "-q"]) == 0
+            docs.append(json.loads((out / "summary.json").read_text()))
+        whole, chunked = ([w for w in d["warnings"] if "implausible" in w or "straight lines" in w] for d in docs)
+        assert len(whole) == 1 and chunked == whole, name
+        assert docs[1]["warnings"] == docs[0]["warnings"], name  # every other warning too
+        assert docs[1]["estimator"]["counts"] == docs[0]["estimator"]["counts"], name
+        assert any(h.startswith("analysed in 3 chunks") for h in docs[1]["history"]), docs[1]["history"]
+
+
+# --------------------------------------------------------------------------- markup in names
+
+def test_opening_markup_in_names_prints_literally(tmp_path, capsys):
+    """A name with an opening rich tag ('[bold red]b.csv' printed as 'b.csv', issue 14 item
+    10) shows as it is named, in the summary line and in an error sentence."""
+    good = tmp_path / "[bold red]b.csv"
+    shutil.copy(LOG, good)
+    assert main(["analyze", str(good), "--out", str(tmp_path / "a"), "--viewer", "none", "--no-report"]) == 0
+    assert f"{good}: 3001 samples" in capsys.readouterr().out
+    bad = tmp_path / "[bold red]bad.csv"
+    bad.write_text("TIME,RPM\nx,y\n")
+    assert main(["analyze", str(bad), "--out", str(tmp_path / "b"), "--viewer", "none", "--no-report"]) == 2
+    err = capsys.readouterr().err
+    assert_cli_error(err, bad)

@@ -22,8 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
 from ..detect.windows import SEVERITIES, DetectorSettings
-from ..errors import ParameterError
-from ..string.geometry import Geometry, reduce
+from ..string.geometry import Geometry
 from ..string.params import PAPER_STRING, DrillString
 from .pool import Outcome
 from ..io.noise import Noise
@@ -175,34 +174,30 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
 def _analyze_chunked(job: AnalyzeJob, log: "ChunkedLog", chunk_s: float) -> dict[str, Any]:
     """:func:`analyze_file` for a log read in pieces (drillscope.pipeline.longlog); a served
     recording is not offered (it would hold the whole log in memory)."""
-    from .analysis import check_output_folder, is_result, write_summary
+    from .analysis import _write_rig_tables, check_output_folder, is_result, write_summary
     from .longlog import analyze_chunked
     from .outputs import atomic_folder
     from ..report import load_result
     from ..viewer import close_stream, open_stream
 
     opts = job.options
-    string = opts.string
-    if isinstance(string, Geometry):
-        if opts.depth is None:
-            raise ParameterError(f"{job.source}: a string geometry rebuilt along the bit depth needs the whole log; "
-                                 "analyze it with --chunk off, or give a fixed --depth M.")
-        string = reduce(string, opts.depth).string
-    check_output_folder(job.out, opts.force)
-    notes = []
+    notes = check_output_folder(job.out, opts.force, job.run)
     with atomic_folder(job.out, opts.force, is_result, job.run) as tmp:
         mode = "none" if opts.viewer == "serve" else opts.viewer
         rec, sentence = open_stream(mode, application_id="drillscope", recording_name=job.path.stem,
                                     save_path=tmp / f"{job.path.stem}.rrd", url=opts.url)
         try:
-            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=string, model=opts.model,
+            doc = analyze_chunked(log, tmp, chunk_s=chunk_s, string=opts.string, model=opts.model,
                                   smoother=opts.smoother, noise=opts.noise, detector=opts.detector,
-                                  string_source=opts.string_source, table_format=opts.table_format, recording=rec)
+                                  string_source=opts.string_source, table_format=opts.table_format, recording=rec,
+                                  rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
+                                  depth_step=opts.depth_step, depth=opts.depth)
         finally:
             close_stream(rec, mode)
         if mode != "none":
             notes.append(sentence.replace(str(tmp), str(job.out)))
         write_summary(doc, tmp)
+        _write_rig_tables(doc, tmp)
         if opts.report:  # from the table read back, thinned: the estimates were never all in memory
             result = load_result(tmp)
             _write_report(result.summary, result.estimates, tmp, job.path.stem)
@@ -219,7 +214,7 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     folder its own run already finished (:attr:`AnalyzeJob.run`) returns that folder's
     summary, without notes, and touches nothing.
     """
-    from .analysis import analyze, write_outputs
+    from .analysis import analyze, check_output_folder, write_outputs
 
     if (done := _finished(job)) is not None:
         return done
@@ -232,13 +227,14 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
                                  "in chunks; identify the string from a part of it with drillscope identify, then "
                                  "analyze with --string, or give --chunk off.")
         return _analyze_chunked(job, *pieces)
+    taken = check_output_folder(job.out, opts.force, job.run)  # a stale claim taken over: said in the notes
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
     analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
                        detector=opts.detector, string_source=opts.string_source, depth=opts.depth,
                        rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
                        depth_step=opts.depth_step, identify_string=opts.identify)
-    notes: list[str] = []
+    notes: list[str] = list(taken)
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis
         # a saved recording goes into the temporary folder that becomes the output folder
