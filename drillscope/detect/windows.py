@@ -56,6 +56,7 @@ from ..errors import ParameterError
 from ..string.params import PAPER_STRING, DrillString
 from ..io.strided import median_step
 from ..tomlio import read_toml
+from .kernels import batched_periods, block_medians, block_values, window_sums
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
@@ -228,49 +229,32 @@ def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | No
     the biased autocorrelation's first dip below zero, the first peak in the lag range that
     reaches 85 % of the highest one (a periodic signal's peaks at T, 2T, ... are nearly
     equal) is the period, refined by a parabola through it and its neighbours, if the
-    highest peak's correlation is at least 0.3.
+    highest peak's correlation is at least 0.3. (:func:`window_periods` searches many
+    windows at once.)
     """
-    ok = np.isfinite(x)
-    if ok.sum() < 8:
-        return None
-    t, x = t[ok], x[ok]
-    median = float(np.median(np.diff(t)))
-    if not median > 0:
-        return None
-    shortest, longest = lags if lags is not None else period_lags(median, None)
-    step = max(median, PERIOD_GRID * shortest)
-    grid = np.arange(t[0], t[-1], step)
-    y = np.interp(grid, t, x)
-    y = y - y.mean()
-    n = y.size
-    lo, hi = int(np.ceil(shortest / step)), min(int(longest / step) if np.isfinite(longest) else n, n // 2)
-    if hi <= lo + 1:
-        return None
-    spec = np.fft.rfft(y, 2 * n)
-    r = np.fft.irfft(spec * np.conj(spec))[:n]
-    if not r[0] > 0:
-        return None
-    r = r / r[0]
-    negative = np.flatnonzero(r[:hi + 1] < 0)  # the peak sought comes after the first dip below zero
-    if negative.size == 0:
-        return None
-    start = max(lo, int(negative[0]))
-    seg = r[start:hi + 1]
-    if seg.size < 3:
-        return None
-    best = float(seg.max())
-    if best < _MIN_CORRELATION:
-        return None
-    # the first local peak within _PEAK_SHARE of the highest: on a periodic signal the
-    # peaks at T, 2T, ... are nearly equal, and the highest may be a multiple
-    peaks = np.flatnonzero((seg[1:-1] >= seg[:-2]) & (seg[1:-1] > seg[2:]) & (seg[1:-1] >= _PEAK_SHARE * best)) + 1
-    if peaks.size == 0:
-        return None
-    lag = start + int(peaks[0])
-    a, b, c = r[lag - 1], r[lag], r[lag + 1]
-    denom = a - 2 * b + c
-    shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
-    return float((lag + shift) * step)
+    if lags is None:
+        ok = np.isfinite(x)
+        if ok.sum() < 8:
+            return None
+        median = float(np.median(np.diff(t[ok])))
+        if not median > 0:
+            return None
+        lags = period_lags(median, None)
+    found = window_periods(t, x, np.array([0]), np.array([t.size]), lags)[0]
+    return None if np.isnan(found) else float(found)
+
+
+def window_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, lags: tuple[float, float],
+                   mask: np.ndarray | None = None, use_mask: np.ndarray | None = None) -> np.ndarray:
+    """:func:`dominant_period` [s] of the samples ``a[i]:b[i]`` of ``t`` [s] and ``x``,
+    every window at once (NaN where there is none); where ``use_mask[i]``, only the
+    samples where ``mask`` holds count."""
+    return batched_periods(t, x, a, b, lags, grid_share=PERIOD_GRID, min_correlation=_MIN_CORRELATION,
+                           peak_share=_PEAK_SHARE, mask=mask, use_mask=use_mask)
+
+
+def _or_none(value: float) -> float | None:
+    return None if np.isnan(value) else float(value)
 
 
 @dataclass
@@ -327,52 +311,20 @@ def _block_index(t: np.ndarray, x: np.ndarray, length: float, origin: float,
     starts = origin + length * np.arange(first, last)
     if not starts.size:  # the samples end before the first block starts
         return starts, starts.copy()
-    idx = np.searchsorted(t, starts)
-    ok = np.isfinite(x)
-    hi = np.maximum.reduceat(np.where(ok, x, -np.inf), idx)
-    lo = np.minimum.reduceat(np.where(ok, x, np.inf), idx)
-    total = np.add.reduceat(np.where(ok, x, 0.0), idx)
-    count = np.add.reduceat(ok.astype(np.int64), idx)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = total / count
-        value = (hi - lo) / mean
-    value[(count < 2) | ~(mean > 0) | (np.diff(np.append(idx, t.size)) == 0)] = np.nan
-    return starts, value
-
-
-def _median_in(starts: np.ndarray, values: np.ndarray, a: float, b: float, length: float) -> float | None:
-    """Median of the block values whose blocks lie inside ``[a, b]``."""
-    inside = values[(starts >= a - 1e-9) & (starts + length <= b + 1e-9)]
-    inside = inside[np.isfinite(inside)]
-    return float(np.median(inside)) if inside.size else None
+    return starts, block_values(x, np.searchsorted(t, starts))
 
 
 def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled: np.ndarray, stopped: np.ndarray,
-                  settings: DetectorSettings) -> dict[str, np.ndarray]:
+                  windup: np.ndarray, settings: DetectorSettings) -> dict[str, np.ndarray]:
     """Per window (sample ranges ``idx[i]:idx[i+1]``, none empty at the front): counts of
-    settled, stopped and stuck samples, and the settled bit speed's min, mean and max. The
-    stick speed is ``settings.stick_speed``, else ``stick_share`` of the window's mean
-    surface speed."""
-    starts = np.minimum(idx[:-1], bit.size - 1)
-    settled_bit = np.where(settled, bit, 0.0)
-    count = np.add.reduceat(settled.astype(np.int64), starts)
-    finite = np.isfinite(surface)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        surface_mean = (np.add.reduceat(np.where(finite, surface, 0.0), starts)
-                        / np.add.reduceat(finite.astype(np.int64), starts))
-        bit_mean = np.add.reduceat(settled_bit, starts) / count  # where the surface speed is unknown
-        stick = np.array([stick_speed(settings, m if np.isfinite(m) else b) for m, b in zip(surface_mean, bit_mean)])
-        sizes = np.diff(np.append(starts, bit.size))
-        below = bit < np.repeat(stick, sizes)
-        return {
-            "settled": count,
-            "stopped": np.add.reduceat(stopped.astype(np.int64), starts),
-            "stuck": np.add.reduceat((settled & below).astype(np.int64), starts),
-            "min": np.minimum.reduceat(np.where(settled, bit, np.inf), starts),
-            "max": np.maximum.reduceat(np.where(settled, bit, -np.inf), starts),
-            "mean": np.add.reduceat(settled_bit, starts) / count,
-            "surface_mean": surface_mean,
-        }
+    settled, stopped, wound-up and stuck samples, and the settled bit speed's min, mean and
+    max. The stick speed is ``settings.stick_speed``, else ``stick_share`` of the window's
+    mean surface speed (:func:`stick_speed`)."""
+    if not bit.size:  # no samples: every window is empty
+        zeros = np.zeros(idx.size - 1)
+        return dict.fromkeys(("settled", "stopped", "wound", "stuck", "min", "max", "mean", "surface_mean"), zeros)
+    return window_sums(np.minimum(idx[:-1], bit.size - 1), bit, surface, settled, stopped, windup,
+                       settings.stick_speed, settings.stick_share)
 
 
 def _edges(t0: float, t1: float, length: float) -> np.ndarray:
@@ -403,15 +355,18 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
     window takes the rest. ``lags`` bound the period search (:func:`period_lags`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
-    periods = []
+    chosen = []
     for a, b in zip(idx[:-1], idx[1:]):
         ok = usable[a:b]
         x = bit[a:b][ok]
         if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
             continue
         if not swing or (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
-            periods.append(dominant_period(t[a:b][ok], x, lags))
-    return periods
+            chosen.append((a, b))
+    if lags is None:  # each window's own lags, from its median step
+        return [dominant_period(t[a:b][usable[a:b]], bit[a:b][usable[a:b]]) for a, b in chosen]
+    a, b = np.array([c[0] for c in chosen], np.int64), np.array([c[1] for c in chosen], np.int64)
+    return [_or_none(p) for p in window_periods(t, bit, a, b, lags, usable, np.ones(a.size, bool))]
 
 
 #: A chosen window holds at least this many sample steps (it matters only where the
@@ -595,51 +550,58 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
         rpm_blocks = _block_index(t, surface_speed, blocks, origin, float(edges[0]))
     windup = np.zeros(t.size, bool) if windup is None else windup
     usable = settled & ~windup
-    stats = _window_stats(idx, bit_speed, surface_speed, usable, stopped, settings)
-    wound = np.add.reduceat(windup.astype(np.int64), np.minimum(idx[:-1], max(t.size - 1, 0))) if t.size else idx[:-1]
+    stats = _window_stats(idx, bit_speed, surface_speed, usable, stopped, windup, settings)
     windows: list[dict[str, Any]] = []
+    surface_only: list[int] = []  # windows given the surface-only figures
+    oscillating: list[int] = []  # classified windows above "none": a bit-speed period
     for i, ((a, b), (ta, tb)) in enumerate(zip(zip(idx[:-1], idx[1:]), zip(edges[:-1], edges[1:]))):
         w: dict[str, Any] = {"t_start": float(ta), "t_end": float(tb)}
         n, n_ok = b - a, stats["settled"][i]
         gap_time = _overlaps(float(ta), float(tb), gaps)
         long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
-
-        def surface_only() -> dict[str, Any]:
-            return {"torque_period_s": dominant_period(t[a:b], surface_torque[a:b], lags),
-                    "torque_index": None if blocks is None else _median_in(*torque_blocks, ta, tb, blocks),
-                    "rpm_index": None if blocks is None else _median_in(*rpm_blocks, ta, tb, blocks)}
-
         if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
             w["severity"] = "gap"
         elif stats["stopped"][i] > 0.1 * n:
             w["severity"] = "stopped"
-        elif wound[i] > 0.5 * n:
+        elif stats["wound"][i] > 0.5 * n:
             w["severity"] = "windup"
         elif n_ok < 0.5 * n:
             w["severity"] = "unsettled"
         elif not resolved:
-            w.update(_UNCLASSIFIED, severity="unresolved", **surface_only())
+            w.update(_UNCLASSIFIED, severity="unresolved")
+            surface_only.append(i)
         else:
             mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
             ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
-            if n_ok == n:
-                ts, bit = t[a:b], bit_speed[a:b]
-            else:
-                ok = usable[a:b]
-                ts, bit = t[a:b][ok], bit_speed[a:b][ok]
             surface_mean = stats["surface_mean"][i]
             severity = severity_of(ssi, settings.thresholds)
             w.update(
-                severity=severity, ssi=ssi,
-                period_s=None if severity == "none" else dominant_period(ts, bit, lags),  # no oscillation, no period
+                severity=severity, ssi=ssi, period_s=None,  # no oscillation ("none"), no period
                 stick_fraction=float(stats["stuck"][i] / n_ok),
                 bit_speed_min=float(lo), bit_speed_mean=float(mean), bit_speed_max=float(hi),
                 max_surface_ratio=float(hi / surface_mean) if surface_mean > 0 else None,
-                **surface_only(),
             )
+            surface_only.append(i)
+            if severity != "none":
+                oscillating.append(i)
         if w["severity"] not in (*SEVERITIES, "unresolved"):
             w.update(_UNCLASSIFIED)
         windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", *_UNCLASSIFIED)})
+    # the period searches and block medians of all those windows at once
+    a, b = idx[:-1], idx[1:]
+    chosen = np.array(oscillating, np.int64)
+    partial = stats["settled"][chosen] != b[chosen] - a[chosen]  # only the usable samples count
+    for i, period in zip(oscillating, window_periods(t, bit_speed, a[chosen], b[chosen], lags, usable, partial)):
+        windows[i]["period_s"] = _or_none(period)
+    chosen = np.array(surface_only, np.int64)
+    torque_periods = window_periods(t, surface_torque, a[chosen], b[chosen], lags)
+    if blocks is not None:
+        torque_index = block_medians(*torque_blocks, edges[:-1][chosen], edges[1:][chosen], blocks)
+        rpm_index = block_medians(*rpm_blocks, edges[:-1][chosen], edges[1:][chosen], blocks)
+    for k, i in enumerate(surface_only):
+        windows[i].update(torque_period_s=_or_none(torque_periods[k]),
+                          torque_index=None if blocks is None else _or_none(torque_index[k]),
+                          rpm_index=None if blocks is None else _or_none(rpm_index[k]))
     return windows
 
 
