@@ -10,7 +10,10 @@ once (``analyze`` and ``summary``, timed on their own, for context). The measure
   fonts imported inside it, as ``drillscope analyze --report`` sees it) and a second call;
   the page size;
 * ``load_result`` of a folder written by ``write_outputs(analysis, folder, extras=())``
-  (the load only; the write is not timed), and the parquet table's size;
+  (the load only; the write is not timed), and the parquet table's size; a table longer
+  than ``THIN_ROWS`` (4 million rows, as the day's is) is thinned for plotting as it is
+  read (drillscope.report.results.thin_rows), and the rows it keeps are checked to be the
+  table's own, in order;
 * the 150 s sample log ``sample_logs/stick_slip.mcap`` (``fleet.read_log``, analysed,
   then ``render_report`` timed once; its page size).
 
@@ -98,6 +101,7 @@ def main() -> dict[str, object]:
     from drillscope.pipeline.analysis import analyze, summary, write_outputs
     from drillscope.pipeline.fleet import ReadOptions, read_log
     from drillscope.report import _COLUMNS, Result, load_result, render_report
+    from drillscope.report.results import THIN_BINS, THIN_ROWS
 
     load_before = os.getloadavg()
     t0 = time.perf_counter()
@@ -130,7 +134,16 @@ def main() -> dict[str, object]:
         t0 = time.perf_counter()
         loaded = load_result(folder)
         load_s = time.perf_counter() - t0
-        assert loaded.estimates["time_s"].size == n
+        # a table longer than THIN_ROWS is thinned for plotting as it is read (the rows that
+        # hold each time bin's extremes): fewer rows, all of them rows of the table, in order
+        loaded_rows = loaded.estimates["time_s"].size
+        if n > THIN_ROWS:
+            t_all, t_loaded = analysis.estimates.columns["time_s"], loaded.estimates["time_s"]
+            at = np.searchsorted(t_all, t_loaded)
+            assert THIN_BINS <= loaded_rows < n and np.all(np.diff(t_loaded) > 0) and np.array_equal(t_all[at], t_loaded)
+            assert np.array_equal(loaded.estimates["bit_speed"], analysis.estimates.columns["bit_speed"][at])
+        else:
+            assert loaded_rows == n
         del loaded
 
     sample = read_log(SAMPLE, ReadOptions())
@@ -160,7 +173,8 @@ def main() -> dict[str, object]:
                      baseline_s)):
         print(f"{name:64s} {s:9.2f}")
     print(f"envelope: {_COLUMNS} pixel columns across the full-width figures")
-    print(f"page {page_kb:.0f} kB; estimates.parquet {table_mb:.0f} MB; {SAMPLE.name} page {sample_kb:.0f} kB")
+    print(f"page {page_kb:.0f} kB; estimates.parquet {table_mb:.0f} MB ({loaded_rows} of its {n} rows loaded); "
+          f"{SAMPLE.name} page {sample_kb:.0f} kB")
     print(f"ratio (baseline / first render) {baseline_s / first_s:.1f}")
     print(f"load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after, on {os.cpu_count()} cores")
     out = {
@@ -173,6 +187,7 @@ def main() -> dict[str, object]:
         "page_kb": round(page_kb),
         "load_result_s": round(load_s, 2),
         "parquet_mb": round(table_mb),
+        "loaded_rows": loaded_rows,
         "baseline_s": round(baseline_s, 2),
         "baseline_band": not LINES_ONLY,
         "samples": n,
