@@ -12,6 +12,24 @@ plain ``pandas.read_csv`` of the CSV (default C engine; the pyarrow engine for
 information), and the mcap library's ``iter_messages`` (undecoded) on the MCAP, timed on
 the first 500 000 messages and scaled per message (the whole file takes about two minutes).
 
+A second named baseline is a clever user's script (:data:`_LFILTER`, in its own process,
+timed around it with its peak memory): ``pandas.read_csv`` of the CSV (C engine), units
+converted, then drillscope's steady-state filter and smoother as two passes of
+``scipy.signal.lfilter`` over the log, then ``DataFrame.to_parquet`` of time, surface speed
+and torque, and the filtered and smoothed bit speed with its steady standard deviation.
+The forward pass runs the steady filter ``x_f[k] = A_f·x_f[k−1] + B_f·u[k−1] + K·y[k]``
+(``A_f = (I − K·C)·A``) as the transfer functions from the surface speed ``y`` and the
+torque held over each step ``u`` to each state (``scipy.signal.ss2tf``); the backward pass,
+on the reversed log, the steady RTS smoother ``x_s[k] = G·x_s[k+1] + (I − G·A)·x_f[k] −
+G·B·u[k]`` as the transfer functions from each filtered state and ``u`` to the smoothed
+bit speed, one state at a time (no state is kept once its share is added). The model and
+gains (``A``, ``B``, ``K``, ``G``: drillscope.estimation.discretize and .kalman.steady_state,
+with the noise levels and weights of drillscope's run on the same file, from its
+summary) are computed outside the script and handed to it; its bit speed is compared with
+drillscope's on the whole log and past the filter's start-up and the smoother's end
+(:data:`EDGE_S`), where a steady-state pair differs from drillscope's full covariance
+recursions.
+
 Run: ``python bench/analyze.py [HOURS]``. The last line is one JSON object.
 """
 
@@ -28,6 +46,58 @@ from _daylog import make_day_logs
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 RATE = 100.0
 MCAP_MESSAGES = 500_000
+#: The lfilter script's bit speed is compared with drillscope's from this long after the
+#: log's start to as long before its end [s]: drillscope's filter propagates its covariance
+#: until it reaches the steady state (its largest eigenvalue is 0.995 a step: a start-up
+#: transient below 1e-12 within 59 s at 100 Hz), and its smoother starts from the last
+#: filtered state; the steady pair does neither.
+EDGE_S = 60.0
+
+_LFILTER = r"""
+import json, resource, sys, time
+t0 = time.perf_counter()
+import numpy as np
+import pandas as pd
+from scipy.signal import lfilter, ss2tf
+
+path, model, out = sys.argv[1], sys.argv[2], sys.argv[3]
+m = np.load(model)
+A, B, K, G, c, idx, std = m["A"], m["B"], m["K"], m["G"], m["c"], int(m["idx"]), float(m["std"])
+frame = pd.read_csv(path)
+time_s = frame["TIME (s)"].to_numpy()
+y = frame["TD_RPM (rpm)"].to_numpy() * (2 * np.pi / 60)
+torque = frame["TQ (kft.lbf)"].to_numpy() * 1355.8179483314004
+del frame
+n = A.shape[0]
+u = np.empty_like(torque)  # the torque held over each step: the mean of its two samples
+u[:-1] = 0.5 * (torque[:-1] + torque[1:])
+u[-1] = torque[-1]
+u_prev = np.concatenate([[0.0], u[:-1]])
+C = np.eye(n)[[idx]]
+Af, Bf = (np.eye(n) - K @ C) @ A, (np.eye(n) - K @ C) @ B[:, None]
+# forward: state s[k] = x_f[k-1]; inputs (y[k], u[k-1]); outputs x_f[k]
+inputs = np.hstack([K, Bf])
+num_y, den_f = ss2tf(Af, inputs, Af, inputs, input=0)
+num_u, _ = ss2tf(Af, inputs, Af, inputs, input=1)
+# backward, reversed: state s[k'] = x_s[k'-1]; inputs (x_f[k'], u[k']); output c·x_s[k']
+back = np.hstack([np.eye(n) - G @ A, -G @ B[:, None]])
+nums_b = [ss2tf(G, back, c[None] @ G, c[None] @ back, input=i) for i in range(n + 1)]
+den_b = nums_b[0][1]
+reverse = slice(None, None, -1)
+smoothed = lfilter(nums_b[n][0][0], den_b, u[reverse])
+filtered = None
+for i in range(n):
+    x = lfilter(num_y[i], den_f, y) + lfilter(num_u[i], den_f, u_prev)
+    if c[i]:
+        filtered = c[i] * x if filtered is None else filtered + c[i] * x
+    smoothed += lfilter(nums_b[i][0][0], den_b, x[reverse])
+    del x
+bit_smoothed = smoothed[reverse]
+pd.DataFrame({"time_s": time_s, "surface_speed": y, "surface_torque": torque, "bit_speed": bit_smoothed,
+              "bit_speed_std": np.full(y.size, std), "bit_speed_filtered": filtered}).to_parquet(out)
+print(json.dumps({"seconds": time.perf_counter() - t0,
+                  "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
 
 _BASELINE = r"""
 import json, sys, time
@@ -72,6 +142,49 @@ def _baseline(kind: str, path: Path) -> dict[str, float]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _lfilter_model(summary: dict, path: Path) -> None:
+    """The model and steady gains of drillscope's run (its summary's noise levels and
+    weights), for the lfilter script, as ``path`` (npz)."""
+    import numpy as np
+
+    from drillscope.estimation.discretize import discretize
+    from drillscope.estimation.estimator import Noise, weights
+    from drillscope.estimation.kalman import steady_state
+    from drillscope.estimation.statespace import state_model
+    from drillscope.string.params import PAPER_STRING
+
+    est = summary["estimator"]
+    sm = state_model(PAPER_STRING, est["model"])
+    levels = Noise(est["noise"]["speed"], est["noise"]["torque"], est["noise"]["angle"])
+    q, q_rate, R, input_std = weights(PAPER_STRING, est["model"], tuple(est["measured"]), levels, est["median_step"],
+                                      est["friction_q"], est["friction_rate_q"])
+    disc = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), np.array([est["median_step"]]), input_std)
+    idx = np.array([sm.states.index(r) for r in est["measured"]])
+    steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
+    np.savez(path, A=disc.Ad[0], B=disc.Bd[0], K=steady.K, G=steady.G, c=sm.bit_speed, idx=int(idx[0]),
+             std=est["steady_bit_speed_std"])
+
+
+def _lfilter_run(csv: Path, model: Path, out: Path) -> dict[str, float]:
+    done = subprocess.run([sys.executable, "-c", _LFILTER, str(csv), str(model), str(out)], capture_output=True,
+                          text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _agreement(ours: Path, theirs: Path) -> tuple[float, float]:
+    """Largest difference [rad/s] of the two tables' bit speeds, over the whole log and past
+    :data:`EDGE_S` from either end."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    a = pq.read_table(ours, columns=["time_s", "bit_speed"])
+    b = pq.read_table(theirs, columns=["bit_speed"])
+    t = a.column("time_s").to_numpy()
+    diff = np.abs(a.column("bit_speed").to_numpy() - b.column("bit_speed").to_numpy())
+    inner = (t >= t[0] + EDGE_S) & (t <= t[-1] - EDGE_S)
+    return float(np.nanmax(diff)), float(np.nanmax(diff[inner]))
+
+
 def main() -> dict[str, object]:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -85,6 +198,10 @@ def main() -> dict[str, object]:
         csv_run = _analyze(csv, folder / "out-csv")
         mcap_run = _analyze(mcap, folder / "out-mcap")
         core_run = _analyze(csv, folder / "out-core", "--viewer", "none", "--no-report")
+        core_summary = json.loads((folder / "out-core" / "summary.json").read_text())
+        _lfilter_model(core_summary, folder / "model.npz")
+        lfilter_run = _lfilter_run(csv, folder / "model.npz", folder / "lfilter.parquet")
+        agree_all, agree_inner = _agreement(folder / "out-core" / "estimates.parquet", folder / "lfilter.parquet")
         pandas_c = _baseline("pandas-c", csv)
         pandas_pa = _baseline("pandas-pyarrow", csv)
         mcap_read = _baseline("mcap", mcap)
@@ -94,6 +211,8 @@ def main() -> dict[str, object]:
         ("drillscope analyze day.csv (end to end)", csv_run["seconds"], f"{csv_run['peak_mb']:.0f} MB"),
         ("drillscope analyze day.mcap (end to end)", mcap_run["seconds"], f"{mcap_run['peak_mb']:.0f} MB"),
         ("drillscope analyze day.csv --viewer none --no-report", core_run["seconds"], f"{core_run['peak_mb']:.0f} MB"),
+        ("two-pass lfilter script, read_csv to to_parquet (baseline)", lfilter_run["seconds"],
+         f"{lfilter_run['peak_mb']:.0f} MB"),
         ("pandas.read_csv, C engine (baseline)", pandas_c["seconds"], ""),
         ("pandas.read_csv, pyarrow engine", pandas_pa["seconds"], ""),
         (f"mcap iter_messages (baseline, first {MCAP_MESSAGES}, scaled)", mcap_scaled, ""),
@@ -101,6 +220,10 @@ def main() -> dict[str, object]:
     print(f"{'run':60s} {'seconds':>9s} {'peak memory':>12s}")
     for name, seconds, peak in rows:
         print(f"{name:60s} {seconds:9.2f} {peak:>12s}")
+    print(f"lfilter script against drillscope: {lfilter_run['seconds'] / core_run['seconds']:.2f} times the time of "
+          f"the analysis alone ({lfilter_run['seconds'] / csv_run['seconds']:.2f} of the default run), "
+          f"{lfilter_run['peak_mb'] / core_run['peak_mb']:.2f} times its peak memory; bit speeds within "
+          f"{agree_inner:.2g} rad/s past {EDGE_S:g} s from either end ({agree_all:.2g} rad/s over the whole log)")
     print(f"result: {len(summary['windows'])} windows of {summary['detector']['window_s']:g} s, overall "
           f"{summary['overall']['severity']}, period {summary['period_s']:.2f} s")
     result = {
@@ -118,6 +241,15 @@ def main() -> dict[str, object]:
         "mcap_peak_mb": round(mcap_run["peak_mb"]),
         "mcap_read_seconds_scaled": round(mcap_scaled, 1),
         "mcap_ratio": round(mcap_run["seconds"] / mcap_scaled, 3),
+        "lfilter_baseline": "pandas.read_csv, drillscope's steady filter and smoother as two scipy.signal.lfilter "
+                            "passes, DataFrame.to_parquet",
+        "lfilter_seconds": round(lfilter_run["seconds"], 2),
+        "lfilter_peak_mb": round(lfilter_run["peak_mb"]),
+        "lfilter_ratio": round(lfilter_run["seconds"] / core_run["seconds"], 2),
+        "lfilter_ratio_default_outputs": round(lfilter_run["seconds"] / csv_run["seconds"], 2),
+        "lfilter_memory_ratio": round(lfilter_run["peak_mb"] / core_run["peak_mb"], 2),
+        "lfilter_bit_speed_max_diff": agree_all,
+        "lfilter_bit_speed_max_diff_inner": agree_inner,
         "samples": n,
     }
     print(json.dumps(result))

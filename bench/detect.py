@@ -46,7 +46,12 @@ def _old_detector():  # type: ignore[no-untyped-def]
 
 
 def main() -> dict[str, object]:
-    from drillscope.detect.windows import DetectorSettings, detect, natural_period, with_rotating_speed
+    from drillscope.detect.windows import (
+        DetectorSettings,
+        detect,
+        natural_period,
+        with_rotating_speed,
+    )
     from drillscope.estimation.estimator import estimate
     from drillscope.io.log import Channel, Log
     from drillscope.io.qc import finish

@@ -6,7 +6,12 @@ smoother, the whole table) runs in a fresh process that reports its time, the pe
 resident memory (VmHWM) and, for context, the size of the log and of the table. The
 baseline is filterpy's ``KalmanFilter`` predict/update loop plus ``rts_smoother`` on the
 same discrete model and data, timed on a slice and scaled per sample (the whole log would
-take over an hour). Both are single-threaded, so samples per second are per core.
+take over an hour). Both are single-threaded, so samples per second are per core. The
+baseline computes drillscope's estimate: drillscope's weights, input (the torque held over
+each step as the mean of its two samples), prior and discrete model, and filterpy's
+``rts_smoother`` loop written out with the input term ``B·u`` in its prediction (filterpy's
+own leaves it out, which put it up to 6 rad/s off); its bit speed and standard deviation
+must agree with drillscope's estimate of the same samples within :data:`AGREE` rad/s.
 
 drillscope's figures are taken with numpy's transparent-huge-page advice off, as the
 ``drillscope`` command runs (drillscope.cli.main), and again with numpy's default: on a
@@ -30,6 +35,12 @@ from pathlib import Path
 
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
 BASELINE_SAMPLES = 20_000
+#: Agreement of the filterpy baseline's smoothed bit speed and standard deviation with
+#: drillscope's [rad/s]. The two differ only in rounding: drillscope updates sequentially and
+#: switches to the steady-state gain once the covariance agrees with it to 1e-10 relative
+#: (measured: 8e-10 rad/s on a 58 rad/s swing, 3e-9 for the standard deviation); a missing
+#: input term is off by rad/s.
+AGREE = 1e-6
 
 _CHILD = r"""
 import json, sys, time
@@ -85,22 +96,30 @@ elif kind == "drillscope":
     print(json.dumps({"n": n, "seconds": seconds, "again_s": again, "peak_mb": peak, "log_mb": log_mb,
                       "table_mb": table_mb, "propagated": propagated}))
 else:
-    # the same discrete model, noise and data as drillscope's run, through filterpy
+    # drillscope's discrete model, weights, input and prior on the first n_base samples,
+    # through filterpy's predict/update loop and its RTS smoother's loop, given the input
+    # term B·u that filterpy's rts_smoother leaves out; drillscope's estimate of the same
+    # samples is the answer both must give
     from filterpy.kalman import KalmanFilter
-    from drillscope.estimation.estimator import estimator as E
-    from drillscope.estimation.discretize import discretize, step_classes
+    from drillscope.estimation import estimator as E
+    from drillscope.estimation.discretize import discretize
     from drillscope.string.params import PAPER_STRING as s
     from drillscope.estimation.statespace import state_model
-    est = estimate(small)
+    part = Log(time=t[:n_base], channels={r: Channel(c.values[:n_base], "", "", "") for r, c in channels.items()})
+    ref = estimate(part)
+    st = ref.settings
+    levels = E.Noise(st.noise["speed"], st.noise["torque"], st.noise["angle"])
     sm = state_model(s, "chain")
-    d = discretize(sm.A, sm.B, sm.noise_intensity(est.settings.friction_q, est.settings.friction_rate_q), np.array([0.01]),
-                   est.settings.noise["torque"])
-    y, u = channels["surface_speed"].values[:n_base], channels["surface_torque"].values[:n_base]
+    q, q_rate, R, input_std = E.weights(s, "chain", st.measured, levels, st.median_step, st.friction_q,
+                                        st.friction_rate_q)
+    d = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), np.array([st.median_step]), input_std)
+    y, torque = speed[:n_base], torque[:n_base]
+    u = np.append(0.5 * (torque[:-1] + torque[1:]), torque[-1])  # held over each step, as E._input holds it
     kf = KalmanFilter(dim_x=sm.n, dim_z=1, dim_u=1)
     kf.F, kf.B, kf.Q, kf.H = d.Ad[0], d.Bd[0][:, None], d.Qd[0], sm.C
-    kf.R = np.array([[est.settings.measurement_var[0]]])
-    kf.x = E._initial_mean(sm, s, y[0], u[0], 0.0)[:, None]
-    kf.P = E._initial_cov(sm, s, E.Noise(0.05, 500.0, 0.0))
+    kf.R = np.array([[R[0]]])
+    kf.x = E._initial_mean(sm, s, y[0], torque[0], 0.0)[:, None]
+    kf.P = E._initial_cov(sm, s, levels)
     t0 = time.perf_counter()
     xs, Ps = np.zeros((n_base, sm.n, 1)), np.zeros((n_base, sm.n, sm.n))
     for k in range(n_base):
@@ -108,9 +127,21 @@ else:
             kf.predict(u=np.array([[u[k - 1]]]))
         kf.update(np.array([[y[k]]]))
         xs[k], Ps[k] = kf.x, kf.P
-    kf.rts_smoother(xs, Ps)
+    # filterpy's rts_smoother, line for line, with the prediction F·x + B·u
+    F, Q, Bd = kf.F, kf.Q, kf.B
+    x, P, Pp = xs.copy(), Ps.copy(), Ps.copy()
+    for k in range(n_base - 2, -1, -1):
+        Pp[k] = np.dot(np.dot(F, P[k]), F.T) + Q
+        K = np.dot(np.dot(P[k], F.T), np.linalg.inv(Pp[k]))
+        x[k] += np.dot(K, x[k + 1] - (np.dot(F, x[k]) + Bd * u[k]))
+        P[k] += np.dot(np.dot(K, P[k + 1] - Pp[k]), K.T)
     seconds = time.perf_counter() - t0
-    print(json.dumps({"n": n_base, "seconds": seconds}))
+    bit = x[:, :, 0] @ sm.bit_speed
+    std = np.sqrt(np.einsum("i,kij,j->k", sm.bit_speed, P, sm.bit_speed))
+    print(json.dumps({"n": n_base, "seconds": seconds,
+                      "bit_speed_max_diff": float(np.max(np.abs(bit - ref["bit_speed"]))),
+                      "bit_speed_std_max_diff": float(np.max(np.abs(std - ref["bit_speed_std"]))),
+                      "bit_speed_range": float(np.ptp(ref["bit_speed"]))}))
 """
 
 
@@ -130,6 +161,8 @@ def main() -> dict[str, object]:
     rate = ours["n"] / ours["seconds"]
     rate_again = ours["n"] / ours["again_s"]
     base_rate = base["n"] / base["seconds"]
+    assert base["bit_speed_max_diff"] < AGREE and base["bit_speed_std_max_diff"] < AGREE, \
+        f"the filterpy baseline does not compute drillscope's estimate: {base}"
     print(f"{HOURS:g} h at 100 Hz: {ours['n']} samples (log {ours['log_mb']:.0f} MB, estimates table "
           f"{ours['table_mb']:.0f} MB); covariance propagated on {ours['propagated']} samples, steady elsewhere")
     print(f"{'run':52s} {'seconds':>9s} {'samples/s':>12s}")
@@ -141,6 +174,9 @@ def main() -> dict[str, object]:
           f"{advised['n'] / advised['again_s']:12.3g}")
     print(f"{'filterpy KalmanFilter loop + rts_smoother':52s} {base['seconds']:9.2f} {base_rate:12.3g}"
           f"   (first {base['n']} samples)")
+    print(f"filterpy baseline against drillscope's estimate of the same {base['n']} samples: bit speed within "
+          f"{base['bit_speed_max_diff']:.1e} rad/s (swing {base['bit_speed_range']:.1f} rad/s), its standard "
+          f"deviation within {base['bit_speed_std_max_diff']:.1e} rad/s")
     print(f"peak memory (VmHWM) of the drillscope process after the first call: {ours['peak_mb']:.0f} MB")
     print(f"{'geometry string at one depth (estimate_along_depth)':52s} {depth['fixed_s']:9.2f} "
           f"{depth['n'] / depth['fixed_s']:12.3g}")
@@ -148,7 +184,8 @@ def main() -> dict[str, object]:
           f"{depth['n'] / depth['depth_s']:12.3g}   ({depth['depth_s'] / depth['fixed_s'] - 1:+.1%}, goal +10 %)")
     result = {
         "bench": "estimate",
-        "baseline": "filterpy KalmanFilter predict/update loop + rts_smoother, same model and data, per sample",
+        "baseline": "filterpy KalmanFilter predict/update loop + its rts_smoother loop with the input term B*u, "
+                    "same model, input, prior and data, same estimate, per sample",
         "ratio": round(rate / base_rate, 1),
         "samples": ours["n"],
         "seconds": round(ours["seconds"], 3),
@@ -157,6 +194,8 @@ def main() -> dict[str, object]:
         "samples_per_s_numpy_default_first_call": round(advised["n"] / advised["seconds"]),
         "samples_per_s_numpy_default_later_calls": round(advised["n"] / advised["again_s"]),
         "filterpy_samples_per_s": round(base_rate),
+        "filterpy_bit_speed_max_diff": base["bit_speed_max_diff"],
+        "filterpy_bit_speed_std_max_diff": base["bit_speed_std_max_diff"],
         "peak_mb": round(ours["peak_mb"]),
         "log_mb": round(ours["log_mb"]),
         "table_mb": round(ours["table_mb"]),

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from drillscope.detect.windows import (_MIN_CORRELATION, _PEAK_SHARE, _UNCLASSIFIED, PERIOD_GRID, SEVERITIES,
+from drillscope.detect.windows import (_MIN_CORRELATION, _PEAK_SHARE, _UNCLASSIFIED, BREAK_FREE_SHARE, PERIOD_GRID,
+                                       SEVERITIES,
                                        DetectorSettings, _overlaps, period_lags, resolves, severity_of, short_window,
                                        stick_speed)
 from drillscope.io.strided import median_step
@@ -221,3 +222,22 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
             w.update(_UNCLASSIFIED)
         windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", *_UNCLASSIFIED)})
     return windows
+
+
+def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.ndarray,
+                free: bool = False) -> tuple[np.ndarray, bool]:
+    """Per sample, whether the string is winding up: rotating since the log start (unless
+    ``free``: the bit had broken free before these samples) or its last stop, and the bit
+    not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
+    is free after the last sample (to carry into the next samples of the same log). Without
+    any surface speed there is no wind-up to tell."""
+    if not np.isfinite(surface_speed).any():
+        return np.zeros(bit_speed.size, bool), free
+    with np.errstate(invalid="ignore"):
+        breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
+    count = np.cumsum(breaks)
+    since_stop = count - np.maximum.accumulate(np.where(stopped, count, 0))
+    before_stop = ~np.logical_or.accumulate(stopped) if stopped.size else stopped
+    is_free = (since_stop > 0) | (before_stop & free)
+    windup = ~stopped & ~is_free
+    return windup, bool(is_free[-1]) if is_free.size else free

@@ -113,6 +113,7 @@ def _synthetic(seed: int, measured: bool, n: int = 60_000, rate: float = 50.0): 
     bit = 10.0 * (1 + np.sin(phase) + 0.3 * np.sin(3 * phase)) + rng.normal(0, 0.5, n)
     surface = 10.0 + 0.4 * np.sin(phase + 1) + rng.normal(0, 0.05, n)
     torque = 8000 + 2500 * np.cos(phase) + rng.normal(0, 50, n)
+    bit[:300] = 0.3  # held at the start: the string winds up
     std = np.full(n, 0.2)
     std[:400] = 5.0  # start-up
     std[rng.integers(0, n, 30)] = 3.0  # single unsettled samples
@@ -136,6 +137,12 @@ def test_same_windows_as_the_reference_on_synthetic_logs(seed, measured, setting
     settings = with_rotating_speed(settings, surface)
     settled, stopped = sample_masks(bit, surface, std, 0.2, settings)
     windup, _ = windup_mask(bit, surface, stopped)
+    for free in (False, True):  # the wind-up from the start (or not) and after the stop
+        for part in (slice(None), slice(len(t) // 3 + 100, None), slice(0, 0)):
+            new_mask, new_free = windup_mask(bit[part], surface[part], stopped[part], free)
+            old_mask, old_free = ref.windup_mask(bit[part], surface[part], stopped[part], free)
+            assert np.array_equal(new_mask, old_mask) and new_free == old_free
+    assert windup[:300].all() and not windup[300:].all()
     step = float(np.median(np.diff(t)))
     lags = period_lags(step, NATURAL)
     for x in (bit, torque):

@@ -236,16 +236,12 @@ def block_medians(starts: np.ndarray, values: np.ndarray, a: np.ndarray, b: np.n
 
 
 @njit
-def _compact(t, x, mask, a, b, use_mask, times, xs):  # type: ignore[no-untyped-def]
-    """The finite ``x`` of ``a:b`` (where ``mask``, if ``use_mask``) and their times, into
-    ``times`` and ``xs``; their count."""
-    m = 0
-    for j in range(a, b):
-        if (not use_mask or mask[j]) and np.isfinite(x[j]):
-            times[m] = t[j]
-            xs[m] = x[j]
-            m += 1
-    return m
+def _next(t, x, mask, j, b, use_mask):  # type: ignore[no-untyped-def]
+    """The first sample from ``j`` on, before ``b``, that counts (finite, and where ``mask``
+    holds if ``use_mask``); ``b`` if none does."""
+    while j < b and not ((not use_mask or mask[j]) and np.isfinite(x[j])):
+        j += 1
+    return j
 
 
 @njit
@@ -257,29 +253,38 @@ def _plan(t, x, mask, a, b, use_mask, shortest, longest, finest):  # type: ignor
     longest_window = 1
     for i in range(w):
         longest_window = max(longest_window, b[i] - a[i])
-    times, xs, diffs = np.empty(longest_window), np.empty(longest_window), np.empty(longest_window)
+    diffs = np.empty(longest_window)
     for i in range(w):
-        m = _compact(t, x, mask, a[i], b[i], use_mask[i], times, xs)
-        if m < 8:
-            continue
-        nd = m - 1
+        j = _next(t, x, mask, a[i], b[i], use_mask[i])
+        first, last, m = j, j, 0
         below, nonpositive, nan = 0, 0, False
-        for j in range(nd):
-            d = times[j + 1] - times[j]
-            diffs[j] = d
-            below += d < finest
-            nonpositive += d <= 0
-            nan |= d != d
-        if nan:
+        while j < b[i]:
+            if m:
+                d = t[j] - t[last]
+                below += d < finest
+                nonpositive += d <= 0
+                nan |= np.isnan(d)
+            last = j
+            m += 1
+            j = _next(t, x, mask, j + 1, b[i], use_mask[i])
+        nd = m - 1
+        if m < 8 or nan:
             continue
         if below > nd // 2 and nonpositive <= (nd - 1) // 2:
-            h = finest  # both middle steps lie in (0, finest): so does their mean
+            h = finest  # both middle steps lie in (0, finest): so does their mean, np.median's
         else:
+            j, k = first, 0
+            while True:
+                following = _next(t, x, mask, j + 1, b[i], use_mask[i])
+                if following >= b[i]:
+                    break
+                diffs[k] = t[following] - t[j]
+                j, k = following, k + 1
             median = np.median(diffs[:nd])
             if not median > 0:
                 continue
-            h = median if median >= finest else finest
-        span = (times[m - 1] - times[0]) / h  # np.arange's length
+            h = max(median, finest)
+        span = (t[last] - t[first]) / h  # np.arange's length
         n = int(np.ceil(span)) if span > 0 else 0
         lo = int(np.ceil(shortest / h))
         hi = min(int(longest / h) if np.isfinite(longest) else n, n // 2)
@@ -291,38 +296,32 @@ def _plan(t, x, mask, a, b, use_mask, shortest, longest, finest):  # type: ignor
 
 @njit
 def _resample(t, x, mask, a, b, use_mask, step, n):  # type: ignore[no-untyped-def]
-    """Rows of ``n`` samples: each window's finite samples resampled to its grid
+    """Rows of ``n`` samples: each window's counted samples resampled to its grid
     (``np.arange`` from the first sample by ``step``, ``np.interp``), less their mean."""
     rows = np.empty((a.size, n))
-    longest_window = 1
     for i in range(a.size):
-        longest_window = max(longest_window, b[i] - a[i])
-    times, xs = np.empty(longest_window), np.empty(longest_window)
-    for i in range(a.size):
-        m = _compact(t, x, mask, a[i], b[i], use_mask[i], times, xs)
+        end, use = b[i], use_mask[i]
+        j = _next(t, x, mask, a[i], end, use)  # the last counted sample at or before the grid point
+        following = _next(t, x, mask, j + 1, end, use)
         y = rows[i]
-        t0 = times[0]
+        t0 = t[j]
         delta = (t0 + step[i]) - t0  # np.arange fills start + k·(second − start)
-        j = 0
         for k in range(n):
             g = t0 if k == 0 else (t0 + step[i] if k == 1 else t0 + k * delta)
-            if g != g:
-                y[k] = g
+            if np.isnan(g) or g < t0:  # np.interp: NaN stays NaN, the first value before the first time
+                y[k] = g if np.isnan(g) else x[j]
                 continue
-            if g < times[0]:
-                y[k] = xs[0]
-                continue
-            while j + 1 < m and times[j + 1] <= g:
-                j += 1
-            if j == m - 1 or times[j] == g:
-                y[k] = xs[j]
+            while following < end and t[following] <= g:
+                j, following = following, _next(t, x, mask, following + 1, end, use)
+            if following >= end or t[j] == g:
+                y[k] = x[j]
             else:
-                slope = (xs[j + 1] - xs[j]) / (times[j + 1] - times[j])
-                v = slope * (g - times[j]) + xs[j]
-                if v != v:
-                    v = slope * (g - times[j + 1]) + xs[j + 1]
-                    if v != v and xs[j] == xs[j + 1]:
-                        v = xs[j]
+                slope = (x[following] - x[j]) / (t[following] - t[j])
+                v = slope * (g - t[j]) + x[j]
+                if np.isnan(v):  # np.interp tries the other end, then a flat segment
+                    v = slope * (g - t[following]) + x[following]
+                    if np.isnan(v) and x[j] == x[following]:
+                        v = x[j]
                 y[k] = v
         mean = _pairwise(y, 0, n) / n
         for k in range(n):
@@ -413,3 +412,67 @@ def batched_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, 
         out[rows] = _pick(kernel_input(r), kernel_input(lag_lo[rows], np.int64), kernel_input(lag_hi[rows], np.int64),
                           kernel_input(step[rows]), float(min_correlation), float(peak_share))
     return out
+
+
+@njit
+def _windup(bit, surface, stopped, free, share):  # type: ignore[no-untyped-def]
+    size = bit.size
+    windup = np.empty(size, np.bool_)
+    count, at_stop, stopped_yet, is_free = 0, 0, False, free
+    for i in range(size):
+        if bit[i] > share * abs(surface[i]) and not stopped[i]:
+            count += 1
+        if stopped[i]:
+            at_stop = count
+            stopped_yet = True
+        is_free = count - at_stop > 0 or (not stopped_yet and free)
+        windup[i] = not stopped[i] and not is_free
+    return windup, is_free
+
+
+def windup_flags(bit: np.ndarray, surface: np.ndarray, stopped: np.ndarray, free: bool,
+                 share: float) -> tuple[np.ndarray, bool]:
+    """Per sample, whether the string winds up: rotating since the start (unless ``free``)
+    or its last stop, and the bit not yet once faster than ``share`` of the surface speed;
+    and whether it is free after the last sample (drillscope.detect.windows.windup_mask)."""
+    windup, is_free = _windup(kernel_input(bit), kernel_input(surface), kernel_input(stopped, np.bool_), bool(free),
+                              float(share))
+    return windup, bool(is_free)
+
+
+@njit
+def _mostly_usable(x, usable, a, b, share, swing, threshold):  # type: ignore[no-untyped-def]
+    chosen = np.zeros(a.size, np.bool_)
+    longest = 1
+    for i in range(a.size):
+        longest = max(longest, b[i] - a[i])
+    values = np.empty(longest)
+    for i in range(a.size):
+        size = b[i] - a[i]
+        m = 0
+        lo, hi = np.inf, -np.inf
+        for j in range(a[i], b[i]):
+            if usable[j]:
+                v = x[j]
+                values[m] = v
+                m += 1
+                if np.isnan(v) or np.isnan(lo):  # np.min and np.max carry a NaN on
+                    lo, hi = np.nan, np.nan
+                else:
+                    lo, hi = min(lo, v), max(hi, v)
+        if not size or m / size < share or m < 8:
+            continue
+        mean = _pairwise(values, 0, m) / m
+        if not mean > 0:
+            continue
+        chosen[i] = not swing or (hi - lo) / (2 * mean) >= threshold
+    return chosen
+
+
+def mostly_usable(x: np.ndarray, usable: np.ndarray, a: np.ndarray, b: np.ndarray, share: float, swing: bool,
+                  threshold: float) -> np.ndarray:
+    """Per window ``a[i]:b[i]``: at least ``share`` of its samples ``usable`` and eight of
+    them, their mean ``x`` positive and (if ``swing``) their swing index at least
+    ``threshold`` (drillscope.detect.windows.provisional_periods)."""
+    return _mostly_usable(kernel_input(x), kernel_input(usable, np.bool_), kernel_input(a, np.int64),
+                          kernel_input(b, np.int64), float(share), bool(swing), float(threshold))

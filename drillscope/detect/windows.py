@@ -56,7 +56,7 @@ from ..errors import ParameterError
 from ..string.params import PAPER_STRING, DrillString
 from ..io.strided import median_step
 from ..tomlio import read_toml
-from .kernels import batched_periods, block_medians, block_values, window_sums
+from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
@@ -355,17 +355,10 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
     window takes the rest. ``lags`` bound the period search (:func:`period_lags`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
-    chosen = []
-    for a, b in zip(idx[:-1], idx[1:]):
-        ok = usable[a:b]
-        x = bit[a:b][ok]
-        if not ok.size or ok.mean() < 0.9 or x.size < 8 or not x.mean() > 0:  # a window inside a gap is empty
-            continue
-        if not swing or (x.max() - x.min()) / (2 * x.mean()) >= settings.thresholds[0]:
-            chosen.append((a, b))
+    chosen = mostly_usable(bit, usable, idx[:-1], idx[1:], 0.9, swing, settings.thresholds[0])  # none if empty
+    a, b = idx[:-1][chosen], idx[1:][chosen]
     if lags is None:  # each window's own lags, from its median step
-        return [dominant_period(t[a:b][usable[a:b]], bit[a:b][usable[a:b]]) for a, b in chosen]
-    a, b = np.array([c[0] for c in chosen], np.int64), np.array([c[1] for c in chosen], np.int64)
+        return [dominant_period(t[i:j][usable[i:j]], bit[i:j][usable[i:j]]) for i, j in zip(a, b)]
     return [_or_none(p) for p in window_periods(t, bit, a, b, lags, usable, np.ones(a.size, bool))]
 
 
@@ -440,14 +433,7 @@ def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.nd
     any surface speed there is no wind-up to tell."""
     if not np.isfinite(surface_speed).any():
         return np.zeros(bit_speed.size, bool), free
-    with np.errstate(invalid="ignore"):
-        breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
-    count = np.cumsum(breaks)
-    since_stop = count - np.maximum.accumulate(np.where(stopped, count, 0))
-    before_stop = ~np.logical_or.accumulate(stopped) if stopped.size else stopped
-    is_free = (since_stop > 0) | (before_stop & free)
-    windup = ~stopped & ~is_free
-    return windup, bool(is_free[-1]) if is_free.size else free
+    return windup_flags(bit_speed, surface_speed, stopped, free, BREAK_FREE_SHARE)
 
 
 def check_lengths(window: float, settings: DetectorSettings, step: float, where: str = "") -> None:
