@@ -17,12 +17,13 @@ timed around it with its peak memory): ``pandas.read_csv`` of the CSV (C engine)
 converted, then drillscope's steady-state filter and smoother as two passes of
 ``scipy.signal.lfilter`` over the log, then ``DataFrame.to_parquet`` of time, surface speed
 and torque, and the filtered and smoothed bit speed with its steady standard deviation.
-The forward pass runs the steady filter ``x_f[k] = A_f·x_f[k−1] + B_f·u[k−1] + K·y[k]``
-(``A_f = (I − K·C)·A``) as the transfer functions from the surface speed ``y`` and the
-torque held over each step ``u`` to each state (``scipy.signal.ss2tf``); the backward pass,
-on the reversed log, the steady RTS smoother ``x_s[k] = G·x_s[k+1] + (I − G·A)·x_f[k] −
-G·B·u[k]`` as the transfer functions from each filtered state and ``u`` to the smoothed
-bit speed, one state at a time (no state is kept once its share is added). The model and
+The forward pass runs the steady filter ``x_f[k] = A_f·x_f[k−1] + K·y[k] + B_f·u[k−1]``
+(``A_f = (I − K·C)·A``; ``y`` the surface speed, ``u`` the torque held over each step) one
+mode of ``A_f`` at a time, each a first-order complex ``lfilter`` (transfer functions of
+the whole ninth-order filter, from ``scipy.signal.ss2tf``, are too ill-conditioned for
+``lfilter``'s direct form: they diverged); the backward pass, on the reversed log, runs the
+steady RTS smoother ``x_s[k] = G·x_s[k+1] + (I − G·A)·x_f[k] − G·B·u[k]`` the same way,
+mode by mode of ``G``, adding each mode's share of the smoothed bit speed. The model and
 gains (``A``, ``B``, ``K``, ``G``: drillscope.estimation.discretize and .kalman.steady_state,
 with the noise levels and weights of drillscope's run on the same file, from its
 summary) are computed outside the script and handed to it; its bit speed is compared with
@@ -58,7 +59,7 @@ import json, resource, sys, time
 t0 = time.perf_counter()
 import numpy as np
 import pandas as pd
-from scipy.signal import lfilter, ss2tf
+from scipy.signal import lfilter
 
 path, model, out = sys.argv[1], sys.argv[2], sys.argv[3]
 m = np.load(model)
@@ -74,27 +75,29 @@ u[:-1] = 0.5 * (torque[:-1] + torque[1:])
 u[-1] = torque[-1]
 u_prev = np.concatenate([[0.0], u[:-1]])
 C = np.eye(n)[[idx]]
-Af, Bf = (np.eye(n) - K @ C) @ A, (np.eye(n) - K @ C) @ B[:, None]
-# forward: state s[k] = x_f[k-1]; inputs (y[k], u[k-1]); outputs x_f[k]
-inputs = np.hstack([K, Bf])
-num_y, den_f = ss2tf(Af, inputs, Af, inputs, input=0)
-num_u, _ = ss2tf(Af, inputs, Af, inputs, input=1)
-# backward, reversed: state s[k'] = x_s[k'-1]; inputs (x_f[k'], u[k']); output c·x_s[k']
-back = np.hstack([np.eye(n) - G @ A, -G @ B[:, None]])
-nums_b = [ss2tf(G, back, c[None] @ G, c[None] @ back, input=i) for i in range(n + 1)]
-den_b = nums_b[0][1]
-reverse = slice(None, None, -1)
-smoothed = lfilter(nums_b[n][0][0], den_b, u[reverse])
-filtered = None
+Af, Bf = (np.eye(n) - K @ C) @ A, (np.eye(n) - K @ C) @ B
+# forward pass, x_f[k] = Af x_f[k-1] + K y[k] + Bf u[k-1], mode by mode (Af = V diag(lam) V^-1)
+lam, V = np.linalg.eig(Af)
+Vi = np.linalg.inv(V)
+drive_y, drive_u = Vi @ K[:, 0], Vi @ Bf
+modes = np.empty((n, y.size), complex)
 for i in range(n):
-    x = lfilter(num_y[i], den_f, y) + lfilter(num_u[i], den_f, u_prev)
-    if c[i]:
-        filtered = c[i] * x if filtered is None else filtered + c[i] * x
-    smoothed += lfilter(nums_b[i][0][0], den_b, x[reverse])
-    del x
-bit_smoothed = smoothed[reverse]
+    modes[i] = lfilter([1.0], [1.0, -lam[i]], drive_y[i] * y + drive_u[i] * u_prev)
+x_f = (V @ modes).real
+del modes
+bit_filtered = c @ x_f
+# backward pass on the reversed log, x_s[k] = G x_s[k+1] + (I - G A) x_f[k] - G B u[k] (G = W diag(mu) W^-1)
+mu, W = np.linalg.eig(G)
+Wi = np.linalg.inv(W)
+to_mode, from_u, out_c = Wi @ (np.eye(n) - G @ A), -(Wi @ G @ B), c @ W
+reverse = slice(None, None, -1)
+bit_smoothed = np.zeros(y.size)
+for i in range(n):
+    drive = to_mode[i] @ x_f + from_u[i] * u
+    bit_smoothed += (out_c[i] * lfilter([1.0], [1.0, -mu[i]], drive[reverse])[reverse]).real
+    del drive
 pd.DataFrame({"time_s": time_s, "surface_speed": y, "surface_torque": torque, "bit_speed": bit_smoothed,
-              "bit_speed_std": np.full(y.size, std), "bit_speed_filtered": filtered}).to_parquet(out)
+              "bit_speed_std": np.full(y.size, std), "bit_speed_filtered": bit_filtered}).to_parquet(out)
 print(json.dumps({"seconds": time.perf_counter() - t0,
                   "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
