@@ -5,7 +5,7 @@ the default chain model and smoother (untimed); ``detect`` then runs on it as
 ``drillscope analyze`` calls it (bit speed and its standard deviation, the estimator's gaps
 and steady-state figures). The baseline, in the same process and the same minutes, is the
 detector as it was before issue 19: the same ``detect`` with the per-window numpy code of
-``classify_windows`` and ``provisional_periods`` (tests/detect_reference.py, kept verbatim:
+``classify_windows``, ``provisional_periods`` and ``windup_mask`` (tests/detect_reference.py, kept verbatim:
 ``dominant_period`` window by window, ``np.add.reduceat`` statistics, block medians by
 masks over all blocks). The two take turns, three runs each (the machine is shared); the
 best of each counts, and every run's window table must be identical to the baseline's.
@@ -37,12 +37,15 @@ def _old_detector():  # type: ignore[no-untyped-def]
 
     from drillscope.detect import windows
 
-    saved = windows.classify_windows, windows.provisional_periods
-    windows.classify_windows, windows.provisional_periods = ref.classify_windows, ref.provisional_periods
+    names = ("classify_windows", "provisional_periods", "windup_mask")
+    saved = [getattr(windows, name) for name in names]
+    for name in names:
+        setattr(windows, name, getattr(ref, name))
     try:
         yield
     finally:
-        windows.classify_windows, windows.provisional_periods = saved
+        for name, function in zip(names, saved):
+            setattr(windows, name, function)
 
 
 def main() -> dict[str, object]:
@@ -101,8 +104,8 @@ def main() -> dict[str, object]:
     print(f"load average (1 min) {load_before[0]:.2f} before, {load_after[0]:.2f} after, on {os.cpu_count()} cores")
     result = {
         "bench": "detect",
-        "baseline": "detect with the per-window numpy classify_windows and provisional_periods of before issue 19 "
-                    "(tests/detect_reference.py), same log, same process",
+        "baseline": "detect with the per-window numpy classify_windows, provisional_periods and windup_mask of "
+                    "before issue 19 (tests/detect_reference.py), same log, same process",
         "ratio": round(min(old_s) / min(new_s), 1),
         "seconds": round(min(new_s), 3),
         "baseline_seconds": round(min(old_s), 3),
