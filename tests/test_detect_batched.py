@@ -14,10 +14,10 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 
+import detect_reference as ref
 import numpy as np
 import pytest
 
-import detect_reference as ref
 from drillscope.cli import main
 from drillscope.detect import windows
 from drillscope.detect.windows import (DetectorSettings, dominant_period, natural_period, period_lags, sample_masks,
@@ -34,7 +34,7 @@ def recorded(monkeypatch):
     """Every call of classify_windows and provisional_periods: its name, the new code's
     answer and the reference's on the same arguments (taken at the call: the chunked path
     reuses its buffers)."""
-    import drillscope.pipeline.longlog as longlog
+    from drillscope.pipeline import longlog
 
     calls: list[tuple[str, list, list]] = []
 
@@ -153,8 +153,8 @@ def test_same_windows_as_the_reference_on_synthetic_logs(seed, measured, setting
                               ref.provisional_periods(t, x, usable, edges, settings, lags, swing))
     length = settings.window_s or 3 * 16.3
     edges = windows.window_edges(t[0], t[-1], length)
-    kwargs = dict(origin=float(t[0]), gaps=gaps, restart_gap=5.0, settings=settings, windup=windup, step=step,
-                  natural=NATURAL)
+    kwargs = {"origin": float(t[0]), "gaps": gaps, "restart_gap": 5.0, "settings": settings, "windup": windup,
+              "step": step, "natural": NATURAL}
     new = windows.classify_windows(t, bit, surface, torque, settled, stopped, edges, **kwargs)
     old = ref.classify_windows(t, bit, surface, torque, settled, stopped, edges, **kwargs)
     labels = {w["severity"] for w in old}  # the log holds what it was built to hold

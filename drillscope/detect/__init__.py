@@ -1,6 +1,7 @@
 """Detection: stage 4 of the data's path.
 
-Stick-slip windows, severity, periods and events (:mod:`.windows`), small measurements on
+Stick-slip windows, severity, periods and events (:mod:`.windows`, its compiled passes over
+many windows at once in :mod:`.kernels`), small measurements on
 signals (:mod:`.metrics`), rig states per sample (:mod:`.rigstate`), depth tracked from the
 block (:mod:`.blockdepth`) and results per stand and per depth interval with MSE
 (:mod:`.stands`).

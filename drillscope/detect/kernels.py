@@ -23,7 +23,7 @@ import numpy as np
 
 from .._numba import kernel_input, njit
 
-__all__ = ["block_values", "window_sums", "block_medians", "batched_periods"]
+__all__ = ["batched_periods", "block_medians", "block_values", "mostly_usable", "window_sums", "windup_flags"]
 
 
 @njit
@@ -161,10 +161,10 @@ def _window_sums(starts, bit, surface, settled, stopped, windup, stick_speed, st
             if settled[j]:
                 n_ok += 1
                 bits[j - s] = v
-                if v < lo or v != v:  # np.minimum and np.maximum carry a NaN on
-                    lo = v if lo == lo else lo
-                if v > hi or v != v:
-                    hi = v if hi == hi else hi
+                if np.isnan(v) or np.isnan(lo):  # np.minimum and np.maximum carry a NaN on
+                    lo, hi = np.nan, np.nan
+                else:
+                    lo, hi = min(lo, v), max(hi, v)
             else:
                 bits[j - s] = 0.0
             w = surface[j]
@@ -181,7 +181,7 @@ def _window_sums(starts, bit, surface, settled, stopped, windup, stick_speed, st
         low[i], high[i] = lo, hi
         mean[i] = _reduceat_sum(bits, e - s) / n_ok if n_ok else np.nan
         surface_mean[i] = _reduceat_sum(surfaces, e - s) / n_surface if n_surface else np.nan
-        if stick_speed == stick_speed:
+        if not np.isnan(stick_speed):
             stick[i] = stick_speed
         else:
             stick[i] = stick_share * abs(surface_mean[i] if np.isfinite(surface_mean[i]) else mean[i])
@@ -357,7 +357,7 @@ def _pick(r, lo, hi, step, min_correlation, peak_share):  # type: ignore[no-unty
         best = norm[start]
         for k in range(start, h + 1):
             v = norm[k]
-            if v != v or best != best:
+            if np.isnan(v) or np.isnan(best):
                 best = np.nan
             elif v > best:
                 best = v
