@@ -172,7 +172,7 @@ def main() -> dict[str, object]:
           f"{advised['n'] / advised['seconds']:12.3g}")
     print(f"{'  numpy default, best of two more calls':52s} {advised['again_s']:9.2f} "
           f"{advised['n'] / advised['again_s']:12.3g}")
-    print(f"{'filterpy KalmanFilter loop + rts_smoother':52s} {base['seconds']:9.2f} {base_rate:12.3g}"
+    print(f"{'filterpy KalmanFilter loop + rts_smoother with B·u':52s} {base['seconds']:9.2f} {base_rate:12.3g}"
           f"   (first {base['n']} samples)")
     print(f"filterpy baseline against drillscope's estimate of the same {base['n']} samples: bit speed within "
           f"{base['bit_speed_max_diff']:.1e} rad/s (swing {base['bit_speed_range']:.1f} rad/s), its standard "
