@@ -31,6 +31,8 @@ innovations show.
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -50,16 +52,39 @@ WHITENESS = 0.75
 _LEVEL = 0.999
 
 
+#: Samples from which the binomial interval lies inside [:data:`COVERAGE_LOW`,
+#: :data:`COVERAGE_HIGH`], so that the bounds are those two without summing ``n``
+#: probabilities: by Hoeffding's inequality a share of ``n`` draws is more than e = 0.03 from
+#: :data:`NORMAL_COVERAGE` with probability at most exp(-2 n e²) = 1.5e-8 at n = 10 000, far
+#: below the interval's tails (5e-4), so the interval lies within 0.9545 ± (0.03 + 1/n).
+WIDE_SAMPLES = 10_000
+
+
 def _coverage_bounds(n: int) -> tuple[float, float]:
     """Coverage bounds for ``n`` samples (:data:`COVERAGE_LOW`, :data:`COVERAGE_HIGH`, or the
     binomial interval of :data:`NORMAL_COVERAGE` where wider)."""
-    from scipy.stats import binom
-
     if n < 1:
         return 0.0, 1.0
-    tail = 0.5 * (1.0 - _LEVEL)
-    lo, hi = binom.ppf([tail, 1.0 - tail], n, NORMAL_COVERAGE) / n
-    return min(COVERAGE_LOW, float(lo)), max(COVERAGE_HIGH, float(hi))
+    if n >= WIDE_SAMPLES:
+        return COVERAGE_LOW, COVERAGE_HIGH
+    lo, hi = binomial_interval(n, NORMAL_COVERAGE, _LEVEL)
+    return min(COVERAGE_LOW, lo / n), max(COVERAGE_HIGH, hi / n)
+
+
+@lru_cache(maxsize=1024)
+def binomial_interval(n: int, p: float, level: float) -> tuple[int, int]:
+    """The central ``level`` interval of a binomial count of ``n`` draws of probability ``p``:
+    scipy's ``binom.ppf([tail, 1 - tail], n, p)`` with ``tail = (1 - level) / 2`` (the least
+    count whose lower tail reaches ``tail``, and the least whose upper tail beyond it is at
+    most ``tail``), from the probabilities summed in log space (scipy.stats takes about 1 s
+    to import; tests/test_startup.py checks the two agree)."""
+    tail = 0.5 * (1.0 - level)
+    k = np.arange(n)
+    steps = np.log(n - k) - np.log(k + 1.0) + (math.log(p) - math.log1p(-p))
+    pmf = np.exp(n * math.log1p(-p) + np.concatenate(([0.0], np.cumsum(steps))))
+    lower = np.cumsum(pmf)
+    upper = np.concatenate((np.cumsum(pmf[::-1])[::-1][1:], [0.0]))  # P(X > k)
+    return int(np.searchsorted(lower, tail * lower[-1])), int(np.argmax(upper <= tail * lower[-1]))
 
 
 class FitSums:

@@ -2,9 +2,11 @@
 
 Readers convert every channel once, here, to the SI unit of its role (drillscope.io.log.ROLES);
 inside drillscope everything is SI. Vendor spellings (``kN·m``, ``kft.lbf``, ``c/s``,
-``tonne-force`` ...) are first normalised through a short table, then pint checks the
-dimension and gives the factor. pint's registry costs about 0.3 s to build, once per
-process, only when a reader meets a unit that is not already SI.
+``tonne-force`` ...) are first normalised through a short table to a pint expression, whose
+factor to each SI unit of its dimension :data:`_FACTORS` holds. pint itself is imported only
+for a spelling those tables do not know: its registry costs 0.3-0.5 s to build, once per
+process, and importing pint imports dask. ``tests/test_units.py`` checks every entry of
+:data:`_FACTORS` against pint, and that no other SI unit converts.
 """
 
 from __future__ import annotations
@@ -70,6 +72,69 @@ def _normalise(unit: str) -> str:
     return re.sub(r"\.+", ".", text).strip(".")
 
 
+#: pint expression (each value of :data:`_SPELLINGS`, :data:`_RATE_SPELLINGS` and :data:`_SI`) ->
+#: its factor to every SI unit of :data:`_SI` it converts to, as pint 0.25 computes it (kept to
+#: the bit so that results stay as they were; pint counts the radian dimensionless, so a
+#: revolution rate converts to rad/s and to 1/s alike).
+_FACTORS: dict[str, dict[str, float]] = {
+    "1/minute": {"rad/s": 0.016666666666666666, "1/s": 0.016666666666666666},
+    "1/second": {"rad/s": 1.0, "1/s": 1.0},
+    "1000*foot*force_pound": {"N·m": 1355.8179483314002},
+    "1000*force_pound": {"N": 4448.221615260501},
+    "bar": {"Pa": 100000.0},
+    "decanewton": {"N": 10.0},
+    "decanewton*meter": {"N·m": 10.0},
+    "degree": {"rad": 0.017453292519943295},
+    "degree/second": {"rad/s": 0.017453292519943295, "1/s": 0.017453292519943295},
+    "foot": {"m": 0.30479999999999996},
+    "foot*force_pound": {"N·m": 1.3558179483314001},
+    "foot/hour": {"m/s": 8.466666666666666e-05},
+    "foot/minute": {"m/s": 0.0050799999999999994},
+    "force_pound": {"N": 4.4482216152605005},
+    "gallon/minute": {"m³/s": 6.309019639999999e-05},
+    "gigapascal": {"Pa": 1000000000.0},
+    "gram/centimeter**3": {"kg/m³": 999.9999999999999},
+    "hour": {"s": 3600.0},
+    "inch": {"m": 0.0254},
+    "kilogram": {"kg": 1.0},
+    "kilogram*meter**2": {"kg·m²": 1.0},
+    "kilogram/meter**3": {"kg/m³": 1.0},
+    "kilogram_force": {"N": 9.80665},
+    "kilogram_force*meter": {"N·m": 9.80665},
+    "kilonewton": {"N": 1000.0},
+    "kilonewton*meter": {"N·m": 1000.0},
+    "kilopascal": {"Pa": 1000.0},
+    "kilopsi": {"Pa": 6894757.293168363},
+    "liter/minute": {"m³/s": 1.666666666666667e-05},
+    "liter/second": {"m³/s": 0.0010000000000000002},
+    "megapascal": {"Pa": 1000000.0},
+    "meter": {"m": 1.0},
+    "meter**3/hour": {"m³/s": 0.0002777777777777778},
+    "meter**3/minute": {"m³/s": 0.016666666666666666},
+    "meter**3/second": {"m³/s": 1.0},
+    "meter/hour": {"m/s": 0.0002777777777777778},
+    "meter/minute": {"m/s": 0.016666666666666666},
+    "meter/second": {"m/s": 1.0},
+    "metric_ton_force": {"N": 9806.65},
+    "millisecond": {"s": 0.001},
+    "minute": {"s": 60.0},
+    "newton": {"N": 1.0},
+    "newton*meter": {"N·m": 1.0},
+    "oil_barrel/minute": {"m³/s": 0.0026497882487999994},
+    "pascal": {"Pa": 1.0},
+    "pound": {"kg": 0.4535923700000001},
+    "pound*foot**2": {"kg·m²": 0.0421401100938048},
+    "pound/gallon": {"kg/m³": 119.82642731689667},
+    "psi": {"Pa": 6894.7572931683635},
+    "radian": {"rad": 1.0},
+    "radian/second": {"rad/s": 1.0, "1/s": 1.0},
+    "revolution": {"rad": 6.283185307179586},
+    "revolution/minute": {"rad/s": 0.10471975511965977, "1/s": 0.10471975511965977},
+    "revolution/second": {"rad/s": 6.283185307179586, "1/s": 6.283185307179586},
+    "second": {"s": 1.0},
+}
+
+
 @lru_cache(maxsize=1)
 def _registry():  # type: ignore[no-untyped-def]
     import pint
@@ -79,6 +144,10 @@ def _registry():  # type: ignore[no-untyped-def]
 
 @lru_cache(maxsize=256)
 def _factor(expression: str, si: str) -> float | None:
+    """The factor from the pint ``expression`` to the SI unit ``si``, None for another
+    dimension or no unit: from :data:`_FACTORS` where it is listed, else by pint."""
+    if expression in _FACTORS:
+        return _FACTORS[expression].get(si)
     import pint
 
     ureg = _registry()

@@ -393,16 +393,47 @@ def summary(analysis: Analysis) -> dict[str, Any]:
 RIG_COLUMNS = {"rig_state": "-", "bit_depth": "m", "hole_depth": "m"}
 
 
-def table(columns: dict[str, np.ndarray], rig: bool = False):  # type: ignore[no-untyped-def]
+def table(columns: dict[str, Any], rig: bool = False):  # type: ignore[no-untyped-def]
     """The estimates table (:data:`drillscope.estimation.estimator.COLUMNS`, float64, units in the
     schema's metadata) as a pyarrow table; with ``rig``, then :data:`RIG_COLUMNS` too
-    (``rig_state`` a string, the depths float64, NaN where unknown)."""
+    (``rig_state`` a string, the depths float64, NaN where unknown). A column may be given as
+    a numpy array or as a pyarrow array (:func:`state_names`). float64 columns are wrapped
+    without a copy and without pandas (``pa.table`` of numpy arrays imports pandas: 0.4 s)."""
     import pyarrow as pa
 
     units = {**COLUMNS, **(RIG_COLUMNS if rig else {})}
     schema = pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
                        metadata={"units": json.dumps(units, ensure_ascii=False)})
-    return pa.table({name: columns[name] for name in units}, schema=schema)
+    return pa.Table.from_arrays([_arrow(columns[name], field.type) for name, field in zip(units, schema)],
+                                schema=schema)
+
+
+def _arrow(values: Any, kind: Any) -> Any:
+    """``values`` as a pyarrow array of type ``kind``: a float64 numpy array wrapped as it is
+    (NaN stays a value, as ``pa.array`` keeps it), anything else by ``pa.array``."""
+    import pyarrow as pa
+
+    if isinstance(values, (pa.Array, pa.ChunkedArray)):
+        return values
+    if kind == pa.float64() and isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim == 1:
+        data = np.ascontiguousarray(values)
+        return pa.Array.from_buffers(pa.float64(), data.size, [None, pa.py_buffer(data)])
+    return pa.array(values, type=kind)
+
+
+def state_names(codes: np.ndarray):  # type: ignore[no-untyped-def]
+    """The rig-state name (:data:`drillscope.detect.rigstate.STATES`) of each code, as a pyarrow
+    string array built from buffers (as :meth:`RigStates.names` through ``pa.array``, without
+    pandas)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    encoded = [name.encode() for name in STATES]
+    offsets = np.concatenate(([0], np.cumsum([len(b) for b in encoded]))).astype(np.int32)
+    names = pa.Array.from_buffers(pa.string(), len(encoded), [None, pa.py_buffer(offsets),
+                                                              pa.py_buffer(b"".join(encoded))])
+    index = np.ascontiguousarray(codes, dtype=np.int64)
+    return pc.take(names, pa.Array.from_buffers(pa.int64(), index.size, [None, pa.py_buffer(index)]))
 
 
 def table_formats() -> tuple[str, ...]:
@@ -448,7 +479,7 @@ def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
     if rig is not None:
         nan = np.full(len(analysis.log), np.nan)
         depths = rig.depths
-        columns.update(rig_state=rig.names(), bit_depth=depths.bit_depth if depths is not None else nan,
+        columns.update(rig_state=state_names(rig.codes), bit_depth=depths.bit_depth if depths is not None else nan,
                        hole_depth=depths.hole_depth if depths is not None else nan)
     writer = table_writer(path, fmt, rig is not None)
     try:

@@ -54,7 +54,6 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import FormatError, ParameterError
 from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
@@ -262,6 +261,8 @@ def continuum_periods(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.nda
     rayleigh = 1.0 / math.sqrt(flex * (tip + total / 3.0))  # above the first mode
     transit = float(np.sum(lengths * np.sqrt(inertia / rigidity)))  # wave time over the string [s]
     step = min(rayleigh, math.pi / transit) / 50.0
+    from scipy.optimize import brentq  # here: scipy.optimize takes 0.3-0.5 s to import
+
     found: list[float] = []
     lo = 1e-6 * rayleigh
     while len(found) < count:
@@ -344,6 +345,8 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
 
     def miss(log_scale: float) -> float:
         return math.log(chain_periods(chain(math.exp(log_scale)))[0] / target[0])
+
+    from scipy.optimize import brentq
 
     # the chain's period grows as the square root of the scale (exactly so without a bit inertia)
     log_scale = brentq(miss, -20.0, 20.0, xtol=1e-13)

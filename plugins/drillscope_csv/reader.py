@@ -153,12 +153,28 @@ def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed:
     for j in needed:
         col = table.column(names[j])
         if pa.types.is_floating(col.type) or pa.types.is_integer(col.type) or pa.types.is_null(col.type):
-            out[j] = [chunk.to_numpy(zero_copy_only=False) for chunk in col.cast(pa.float64()).chunks]
+            out[j] = _float_chunks(col.cast(pa.float64()))
         elif pa.types.is_binary(col.type):
             raise FormatError(f"{path}: column {j + 1} holds bytes that are not {encoding} text; convert the "
                               "file to UTF-8, or read it with policy lenient (Latin-1).")
         else:
             out[j] = col.to_pandas()
+    return out
+
+
+def _float_chunks(col: object) -> list[np.ndarray]:
+    """The chunks of a float64 pyarrow column as read-only numpy arrays, NaN for the nulls
+    (empty cells), without pandas: pyarrow's ``to_numpy`` imports it (0.4 s), so nulls are
+    filled first and every chunk's data buffer is taken as it is, without a copy."""
+    import pyarrow.compute as pc
+
+    out = []
+    for chunk in col.chunks:  # type: ignore[attr-defined]
+        if not len(chunk):
+            continue
+        if chunk.null_count:
+            chunk = pc.fill_null(chunk, np.nan)
+        out.append(np.frombuffer(chunk.buffers()[1], dtype=np.float64, count=len(chunk), offset=8 * chunk.offset))
     return out
 
 
@@ -168,9 +184,8 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
     a column is all numbers (or empty), else a pandas string series. pyarrow's CSV parser
     where it applies (float64 from the start for the columns :func:`_float_columns` finds
     in the ``sample`` lines, all inferred if that read fails), pandas' C parser for decimal
-    commas and white-space delimiters."""
-    import pandas as pd
-
+    commas and white-space delimiters (pandas is imported only for those: the pyarrow path
+    never needs it)."""
     try:
         if sep != r"\s+" and decimal == "." and len(sep) == 1:
             floats = _float_columns(sample, sep, needed)
@@ -182,6 +197,8 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
                 except Exception:  # a cell that is not a number after the sample: infer all types
                     pass
             return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [], block_size)
+        import pandas as pd
+
         frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
                             names=list(range(width)), usecols=needed, encoding=encoding)
         return {j: ([frame[j].to_numpy(dtype=np.float64)] if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
@@ -328,8 +345,6 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     FormatError
         One sentence with the file, the line or column, and the fix.
     """
-    import pandas as pd
-
     path = Path(path)
     layout = _layout(path, channel_map, policy, required)
     lines, encoding, sep, decimal = layout.lines, layout.encoding, layout.sep, layout.decimal
@@ -346,6 +361,8 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         col = frame[j]
         if isinstance(col, list):
             return col
+        import pandas as pd  # a column of text (a pyarrow column of numbers never comes here)
+
         text = col.astype("string").str.strip()
         if decimal == ",":
             text = text.str.replace(",", ".", regex=False)
@@ -366,6 +383,8 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     if isinstance(tcol, list) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
         t = _scaled(numeric(tj, _column_label(tj, names)), si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}"))
     else:
+        import pandas as pd  # time stamps
+
         stamps = pd.Series(tcol).astype("string")
         if "date" in specs:
             stamps = _series(frame[specs["date"][0]]).astype("string") + " " + stamps
@@ -476,10 +495,10 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
         try:
             for text in text_blocks(path, layout.header_rows, block):
                 batch = pacsv.read_csv(pa.py_buffer(text), **options)
-                columns = {j: batch.column(names[j]).to_numpy() for j in needed}
+                columns = {j: _float_chunks(batch.column(names[j])) for j in needed}
                 line0 = layout.header_rows + 1 + row
                 row += batch.num_rows
-                t = columns[tj] * tfactor
+                t = _scaled(columns[tj], tfactor)
                 keep = order.add(t, range(line0, line0 + t.size))
                 t = t[keep]
                 if not t.size:
@@ -490,7 +509,7 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
                 kept += t.size
                 values = {}
                 for role, j, _unit, factor, _label in factors:
-                    values[role], n_empty, found, _, n_inf = qc.convert_channel([columns[j]], sentinels, keep,
+                    values[role], n_empty, found, _, n_inf = qc.convert_channel(columns[j], sentinels, keep,
                                                                                 factor)
                     empty[role] += n_empty
                     infinite[role] += n_inf
