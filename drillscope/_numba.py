@@ -14,11 +14,13 @@ import hashlib
 import re
 import os
 import tempfile
+import threading
 from pathlib import Path
+from typing import Any, Iterable
 
 import numpy as np
 
-__all__ = ["njit", "cache_dir", "kernel_input"]
+__all__ = ["njit", "cache_dir", "kernel_input", "preload", "load_cached"]
 
 _HERE = Path(__file__).resolve().parent
 
@@ -111,3 +113,48 @@ def kernel_input(values: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     view = np.ascontiguousarray(values, dtype=dtype).view()
     view.flags.writeable = False
     return view
+
+
+def load_cached(dispatcher: Any) -> int:
+    """Load every specialisation of the kernel ``dispatcher`` that numba's on-disk cache holds
+    for this machine (the same load its first call would make); return how many were loaded.
+
+    Nothing is compiled that is not cached: a cache that is empty, stale (numba checks the
+    source's time stamp and size when it reads the index) or disabled loads nothing.
+    """
+    index = getattr(getattr(dispatcher, "_cache", None), "_cache_file", None)
+    if index is None:
+        return 0
+    from numba.core import sigutils
+
+    magic = dispatcher.targetctx.codegen().magic_tuple()
+    loaded = 0
+    for key in index._load_index():
+        sig = key[0]  # the argument types, as the first call compiled them
+        if key[1] == magic and tuple(sigutils.normalize_signature(sig)[0]) not in dispatcher.overloads:
+            dispatcher.compile(sig)  # from the cache (numba's load_overload) before any compile
+            loaded += 1
+    return loaded
+
+
+def preload(dispatchers: Iterable[Any]) -> threading.Thread:
+    """Load the cached machine code of ``dispatchers`` (:func:`load_cached`) on a background
+    thread, in order, and return the thread (a daemon: it never holds the process up).
+
+    Meant to run while the main thread parses a log (pyarrow's parser releases the GIL), so
+    that the cache loads (40-70 ms a kernel) are not paid after it. numba's compiler lock
+    makes a kernel the main thread calls meanwhile wait for its load, never load twice. Any
+    error is left for the kernel's own first call to meet (this only saves time).
+    """
+    todo = list(dispatchers)
+
+    def run() -> None:
+        for dispatcher in todo:
+            try:
+                load_cached(dispatcher)
+            except Exception:  # noqa: BLE001  (the first call compiles or fails as it would have)
+                pass
+
+    thread = threading.Thread(target=run, name="drillscope-kernel-preload", daemon=True)
+    thread.start()
+    return thread

@@ -358,7 +358,7 @@ def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(analysis, "_write_table", full)
+    monkeypatch.setattr(analysis, "write_table", full)  # on the background thread (analysis.start_table)
     out = tmp_path / "res"
     assert _analyze(LOG, out) == 2
     err = capsys.readouterr().err

@@ -27,16 +27,45 @@ from ..string.geometry import Geometry
 from ..io.log import Log
 from ..estimation.fit import fit_statistics, model_fit, std_scale
 from ..io.noise import Noise
-from .outputs import atomic_folder, check_folder
+from .outputs import BackgroundFile, atomic_folder, check_folder
 from ..string.params import PAPER_STRING, DrillString
 from ..detect.rigstate import DRILLING, STATES, RigStates, RigStateSettings, agreement, classify_rig_states
 from ..detect.stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
 from ..io.strided import median_step, stride_for
 
-__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
+__all__ = ["Analysis", "analyze", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats",
+           "preload_kernels", "ANALYSIS_KERNELS", "start_table", "write_table"]
 
 SCHEMA = "drillscope.summary/1"
 TABLE_FORMATS = ("parquet", "csv")
+
+#: The kernels an analysis of a whole log calls from Python, in the order it first calls
+#: them (the reader's quality control, the discretisation, the Kalman filter and smoother):
+#: :func:`preload_kernels` loads their cached code while the log is parsed.
+#: tests/test_startup.py checks that an analysis calls no other.
+ANALYSIS_KERNELS = ("drillscope.io.qc:_time_order", "drillscope.io.qc:_convert_into", "drillscope.io.qc:_long_steps",
+                    "drillscope.io.qc:_count_med3_outliers", "drillscope.io.qc:_rotating_runs",
+                    "drillscope.estimation.discretize:_classify", "drillscope.estimation.kalman:_forward",
+                    "drillscope.estimation.kalman:_backward")
+
+
+def preload_kernels(names: Sequence[str] = ANALYSIS_KERNELS):  # type: ignore[no-untyped-def]
+    """Start loading the cached machine code of the kernels ``names`` (``module:function``)
+    on a background thread (:func:`drillscope._numba.preload`) and return the thread. The
+    modules are imported here, on the calling thread (two threads importing the same
+    modules could see each other's half-initialised modules); a name that is no longer a
+    kernel is skipped."""
+    from importlib import import_module
+
+    from .._numba import preload
+
+    kernels = []
+    for name in names:
+        module, _, attr = name.partition(":")
+        kernel = getattr(import_module(module), attr, None)
+        if hasattr(kernel, "overloads"):
+            kernels.append(kernel)
+    return preload(kernels)
 
 
 @dataclass
@@ -61,7 +90,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
             noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
             string_source: str = "paper", depth: float | None = None, rig_state: RigStateSettings | None = None,
             start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
-            depth_step: float = 10.0) -> Analysis:
+            depth_step: float = 10.0,
+            on_estimates: Callable[[Log, Estimates, RigStates], None] | None = None) -> Analysis:
     """Estimate, detect and tell the rig states.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
@@ -75,7 +105,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     states and depths (:mod:`drillscope.detect.rigstate`, ``start_depth`` [m] the bit depth at the
     first sample when depth comes from the block) label each window; ``states`` are the
     ones the summary's stick-slip statistics cover, ``depth_step`` [m] the depth intervals'
-    length.
+    length. ``on_estimates(log, estimates, rig_states)`` is called once the estimates and
+    the rig states are known, before detection (:func:`start_table` writes the table then).
     """
     string = string or PAPER_STRING
     measured = use_downhole and "downhole_speed" in log
@@ -96,6 +127,9 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
         bit, surface, torque = -bit, -surface, -torque
     fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
     comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
+    rig = classify_rig_states(log, rig_state, start_depth=start_depth)
+    if on_estimates is not None:
+        on_estimates(log, est, rig)
     detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
@@ -105,7 +139,6 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if fit is not None:
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
-    rig = classify_rig_states(log, rig_state, start_depth=start_depth)
     if rig.available:
         speed = log["surface_speed"] if "surface_speed" in log else None
         for w, extra in zip(det.windows, window_states(log.time, rig.codes, det.windows, speed, rig.wob)):
@@ -473,11 +506,13 @@ def write_summary(doc: dict[str, Any], folder: Path) -> None:
     (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
-def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
-    rig = analysis.rig if analysis.rig is not None and analysis.rig.available else None
-    columns = dict(analysis.estimates.columns)
+def write_table(log: Log, estimates: Estimates, rig: RigStates | None, path: Path, fmt: str) -> None:
+    """The estimates table of ``log`` (:func:`table`, with the rig-state columns where ``rig``
+    is available) into the file ``path`` in the format ``fmt``."""
+    rig = rig if rig is not None and rig.available else None
+    columns = dict(estimates.columns)
     if rig is not None:
-        nan = np.full(len(analysis.log), np.nan)
+        nan = np.full(len(log), np.nan)
         depths = rig.depths
         columns.update(rig_state=state_names(rig.codes), bit_depth=depths.bit_depth if depths is not None else nan,
                        hole_depth=depths.hole_depth if depths is not None else nan)
@@ -486,6 +521,18 @@ def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
         writer.write_table(table(columns, rig is not None))
     finally:
         writer.close()
+
+
+def start_table(out: Path, fmt: str, log: Log, estimates: Estimates, rig: RigStates | None) -> BackgroundFile:
+    """Start writing ``estimates.<fmt>`` of the result folder ``out`` on a background thread
+    (:class:`drillscope.pipeline.outputs.BackgroundFile`, :func:`write_table`); give it to
+    :func:`write_outputs` as ``table``. Check the folder first (:func:`check_output_folder`).
+
+    The thread only reads the estimates' columns (no stage changes them after the
+    estimator), and pyarrow's writer releases the GIL, so it runs beside detection."""
+    if fmt not in table_formats():
+        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
+    return BackgroundFile(out, f"estimates.{fmt}", lambda path: write_table(log, estimates, rig, path, fmt))
 
 
 def _write_rig_tables(doc: dict[str, Any], folder: Path) -> None:
@@ -515,22 +562,33 @@ Extra = Callable[[Analysis, dict[str, Any], Path], None]
 
 
 def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False,
-                  extras: Sequence[Extra] = (), run: str | None = None) -> dict[str, Any]:
+                  extras: Sequence[Extra] = (), run: str | None = None,
+                  table: BackgroundFile | None = None) -> dict[str, Any]:
     """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
     summary. The folder appears complete or not at all.
 
     Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
     (the report, the rerun recording) into the folder before it takes its place. ``run``,
-    a fleet run's token, goes into the folder's manifest (:func:`drillscope.pipeline.outputs.finished_by`)."""
-    if fmt not in table_formats():
-        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
-    out = Path(out)
-    check_output_folder(out, force)
-    doc = summary(analysis)
-    with atomic_folder(out, force, is_result, run) as tmp:
-        write_summary(doc, tmp)
-        _write_table(analysis, tmp / f"estimates.{fmt}", fmt)
-        _write_rig_tables(doc, tmp)
-        for extra in extras:
-            extra(analysis, doc, tmp)
+    a fleet run's token, goes into the folder's manifest (:func:`drillscope.pipeline.outputs.finished_by`).
+    ``table``, the table already being written (:func:`start_table`, same ``out`` and
+    ``fmt``), is waited for and moved in instead of writing it here; it is removed if this
+    fails."""
+    try:
+        if fmt not in table_formats():
+            raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
+        out = Path(out)
+        check_output_folder(out, force)
+        doc = summary(analysis)
+        with atomic_folder(out, force, is_result, run) as tmp:
+            write_summary(doc, tmp)
+            if table is not None:
+                table.finish(tmp)
+            else:
+                write_table(analysis.log, analysis.estimates, analysis.rig, tmp / f"estimates.{fmt}", fmt)
+            _write_rig_tables(doc, tmp)
+            for extra in extras:
+                extra(analysis, doc, tmp)
+    finally:
+        if table is not None:
+            table.discard()
     return doc

@@ -217,26 +217,39 @@ def analyze_file(job: AnalyzeJob) -> dict[str, Any]:
     folder its own run already finished (:attr:`AnalyzeJob.run`) returns that folder's
     summary, without notes, and touches nothing.
     """
-    from .analysis import analyze, write_outputs
+    from .analysis import analyze, check_output_folder, preload_kernels, start_table, write_outputs
 
     if (done := _finished(job)) is not None:
         return done
     opts = job.options
     if (pieces := chunked_log(job)) is not None:
         return _analyze_chunked(job, *pieces)
+    preload_kernels()  # the kernels' cache loads overlap the parse
     log = read_log(job.path, job.read)
     log.source = job.source or log.source
-    analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
-                       detector=opts.detector, string_source=opts.string_source, depth=opts.depth,
-                       rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
-                       depth_step=opts.depth_step)
+    check_output_folder(job.out, opts.force)  # before the table is started beside it
+    tables = []  # the estimates table, written while detection runs
+
+    def on_estimates(log: Any, est: Any, rig: Any) -> None:
+        tables.append(start_table(job.out, opts.table_format, log, est, rig))
+
+    try:
+        analysis = analyze(log, opts.string, model=opts.model, smoother=opts.smoother, noise=opts.noise,
+                           detector=opts.detector, string_source=opts.string_source, depth=opts.depth,
+                           rig_state=opts.rig_state, start_depth=opts.start_depth, states=opts.states,
+                           depth_step=opts.depth_step, on_estimates=on_estimates)
+    except BaseException:
+        for table in tables:
+            table.discard()
+        raise
     notes: list[str] = []
     extras: list[Any] = [partial(_report, name=job.path.stem)] if opts.report else []
     if opts.viewer not in ("none", "serve"):  # serving blocks: the caller serves the returned analysis
         # a saved recording goes into the temporary folder that becomes the output folder
         extras.append(lambda a, doc, folder: notes.append(
             _stream(a, doc, folder, job.path.stem, opts).replace(str(folder), str(job.out))))
-    doc = write_outputs(analysis, job.out, fmt=opts.table_format, force=opts.force, extras=extras, run=job.run)
+    doc = write_outputs(analysis, job.out, fmt=opts.table_format, force=opts.force, extras=extras, run=job.run,
+                        table=tables[0] if tables else None)
     result: dict[str, Any] = {"summary": doc, "notes": notes}
     if opts.viewer == "serve":
         result["analysis"] = analysis

@@ -22,6 +22,12 @@ renamed into the target's place, so it is never half written or half overwritten
 - **Dead runs.** Temporary folders, old folders renamed aside and claims carry an owner
   file (:data:`OWNER`: process id and host); the next run into the same target removes
   those whose process is gone (a ``kill -9`` no longer leaks them).
+- **Files written early.** A file whose content is known before the rest
+  (:class:`BackgroundFile`: the estimates table, while detection runs) is written on a
+  background thread into a temporary folder of its own beside the target (with an owner
+  file, so a dead run's is removed like the others) and moved into the result folder when
+  that is filled; its errors are raised there, as one sentence, and a run that fails
+  removes it.
 - **Faults.** Every OS error at the output location (read-only file system, disk full, a
   dangling symbolic link, a mount point, no permission) is a :class:`FormatError` of one
   sentence naming the folder and the cause.
@@ -34,6 +40,7 @@ import os
 import shutil
 import socket
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator
@@ -42,7 +49,7 @@ from ..errors import FormatError
 from ..tomlio import shared_mode
 
 __all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault",
-           "finished_by"]
+           "finished_by", "BackgroundFile"]
 
 #: The list of the files drillscope wrote into a result folder (JSON).
 MANIFEST = ".drillscope-manifest.json"
@@ -331,3 +338,58 @@ def _undo(claimed: Path | None, tmp: Path | None) -> None:
             claimed.rmdir()
         except OSError:
             pass
+
+
+class BackgroundFile:
+    """The file ``name`` of the result folder ``out``, written by ``write(path)`` on a
+    background thread from now, into a temporary folder of its own beside ``out``
+    (``.<out>.part.*``, with an owner file).
+
+    :meth:`finish` waits for it and moves the file into the folder being filled (the one
+    :func:`atomic_folder` yields); :meth:`discard` waits and removes it. The thread's error
+    is raised by :meth:`finish`: an OS error as the one sentence of :func:`output_fault`, a
+    :class:`FormatError` as it is. Check the output folder (:func:`check_folder`) before
+    starting one: nothing here claims or replaces ``out``.
+
+    Raises
+    ------
+    FormatError
+        The temporary folder cannot be made (an OS error at the output location).
+    """
+
+    def __init__(self, out: Path, name: str, write: Callable[[Path], None]) -> None:
+        self.out, self.name = Path(out), name
+        self._error: BaseException | None = None
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            self.folder: Path | None = _owned_folder(self.out, "part.")
+        except OSError as exc:
+            raise output_fault(self.out, exc, f"writing {name}") from None
+        self._thread = threading.Thread(target=self._run, args=(write,), name=f"drillscope-{name}", daemon=True)
+        self._thread.start()
+
+    def _run(self, write: Callable[[Path], None]) -> None:
+        try:
+            write(self.folder / self.name)  # type: ignore[operator]
+        except BaseException as exc:  # raised on the caller's thread by finish
+            self._error = exc
+
+    def finish(self, folder: Path) -> None:
+        """Wait for the file and move it into ``folder`` (on the same file system as ``out``)."""
+        self._thread.join()
+        try:
+            if self._error is not None:
+                raise self._error
+            os.replace(self.folder / self.name, Path(folder) / self.name)  # type: ignore[operator]
+        except OSError as exc:
+            raise output_fault(self.out, exc, "writing the results") from None
+        finally:
+            self._error = None
+            self.discard()
+
+    def discard(self) -> None:
+        """Wait for the thread and remove the temporary folder and what it holds."""
+        self._thread.join()
+        if self.folder is not None:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            self.folder = None
