@@ -46,8 +46,12 @@ def test_a_csv_analysis_imports_no_pandas_pint_scipy_stats_or_simulator(tmp_path
         code = main(["analyze", {str(SAMPLES / 'recorder_1hz.csv')!r}, "--out", {str(tmp_path / 'out')!r},
                      "--viewer", "none", "--no-report", "-q"])
         print("analyze", code, loaded())
+        code = main(["analyze", {str(PDC)!r}, *{PDC_MAP!r}, "--out", {str(tmp_path / 'rig')!r},  # rig states
+                     "--viewer", "none", "--no-report", "-q"])
+        print("analyze", code, loaded())
     """)
-    assert lines == ["read []", "analyze 0 []"]
+    assert lines == ["read []", "analyze 0 []", "analyze 0 []"]
+    assert (tmp_path / "rig" / "stands.csv").exists()  # the rig-state columns were written
 
 
 def test_the_preloaded_kernels_are_those_an_analysis_calls_and_load_from_the_cache(tmp_path):

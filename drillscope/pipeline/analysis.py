@@ -434,11 +434,17 @@ def table(columns: dict[str, Any], rig: bool = False):  # type: ignore[no-untype
     without a copy and without pandas (``pa.table`` of numpy arrays imports pandas: 0.4 s)."""
     import pyarrow as pa
 
+    schema = table_schema(rig)
+    return pa.Table.from_arrays([_arrow(columns[field.name], field.type) for field in schema], schema=schema)
+
+
+def table_schema(rig: bool = False):  # type: ignore[no-untyped-def]
+    """The pyarrow schema of :func:`table` (the columns, their types and the units metadata)."""
+    import pyarrow as pa
+
     units = {**COLUMNS, **(RIG_COLUMNS if rig else {})}
-    schema = pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
-                       metadata={"units": json.dumps(units, ensure_ascii=False)})
-    return pa.Table.from_arrays([_arrow(columns[name], field.type) for name, field in zip(units, schema)],
-                                schema=schema)
+    return pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
+                     metadata={"units": json.dumps(units, ensure_ascii=False)})
 
 
 def _arrow(values: Any, kind: Any) -> Any:
@@ -482,9 +488,7 @@ def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-un
     """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
     time (``write_table``, then ``close``); a format of :func:`table_formats` beyond
     parquet and csv is its plugin's writer."""
-    empty = {name: np.empty(0, dtype=object if name == "rig_state" else np.float64)
-             for name in (*COLUMNS, *(RIG_COLUMNS if rig else ()))}
-    schema = table(empty, rig).schema
+    schema = table_schema(rig)
     if fmt not in TABLE_FORMATS:
         from ..io.formats import plugins
 
