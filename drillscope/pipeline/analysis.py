@@ -29,16 +29,50 @@ from ..io.log import Log
 from ..estimation.fit import applied_scale, band_scale, fit_statistics, model_fit, std_scale
 from ..estimation.identify import Identification, identify
 from ..io.noise import Noise
-from .outputs import atomic_folder, check_folder
+from .outputs import BackgroundFile, atomic_folder, check_folder
 from ..string.params import PAPER_STRING, DrillString
 from ..detect.rigstate import DRILLING, STATES, RigStates, RigStateSettings, agreement, classify_rig_states
 from ..detect.stands import intervals, sample_steps, stands, state_statistics, to_csv, window_states
 from ..io.strided import median_step, stride_for
 
-__all__ = ["Analysis", "analyze", "identify_log", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats"]
+__all__ = ["Analysis", "analyze", "identify_log", "summary", "write_outputs", "SCHEMA", "TABLE_FORMATS", "table_formats",
+           "preload_kernels", "ANALYSIS_KERNELS", "start_table", "write_table"]
 
 SCHEMA = "drillscope.summary/1"
 TABLE_FORMATS = ("parquet", "csv")
+
+#: The kernels an analysis of a whole log calls from Python, in the order it first calls
+#: them (the reader's quality control, the discretisation, the Kalman filter and smoother,
+#: detection's compiled passes):
+#: :func:`preload_kernels` loads their cached code while the log is parsed.
+#: tests/test_startup.py checks that an analysis calls no other.
+ANALYSIS_KERNELS = ("drillscope.io.qc:_time_order", "drillscope.io.qc:_convert_into", "drillscope.io.qc:_long_steps",
+                    "drillscope.io.qc:_count_med3_outliers", "drillscope.io.qc:_rotating_runs",
+                    "drillscope.estimation.discretize:_classify", "drillscope.estimation.kalman:_forward",
+                    "drillscope.estimation.kalman:_backward", "drillscope.detect.kernels:_windup",
+                    "drillscope.detect.kernels:_mostly_usable", "drillscope.detect.kernels:_plan",
+                    "drillscope.detect.kernels:_resample", "drillscope.detect.kernels:_pick",
+                    "drillscope.detect.kernels:_block_values", "drillscope.detect.kernels:_window_sums",
+                    "drillscope.detect.kernels:_block_medians")
+
+
+def preload_kernels(names: Sequence[str] = ANALYSIS_KERNELS):  # type: ignore[no-untyped-def]
+    """Start loading the cached machine code of the kernels ``names`` (``module:function``)
+    on a background thread (:func:`drillscope._numba.preload`) and return the thread. The
+    modules are imported here, on the calling thread (two threads importing the same
+    modules could see each other's half-initialised modules); a name that is no longer a
+    kernel is skipped."""
+    from importlib import import_module
+
+    from .._numba import preload
+
+    kernels = []
+    for name in names:
+        module, _, attr = name.partition(":")
+        kernel = getattr(import_module(module), attr, None)
+        if hasattr(kernel, "overloads"):
+            kernels.append(kernel)
+    return preload(kernels)
 
 
 @dataclass
@@ -64,7 +98,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
             noise: Noise | None = None, detector: DetectorSettings | None = None, use_downhole: bool = True,
             string_source: str = "paper", depth: float | None = None, rig_state: RigStateSettings | None = None,
             start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
-            depth_step: float = 10.0, identify_string: bool = False) -> Analysis:
+            depth_step: float = 10.0, identify_string: bool = False,
+            on_estimates: Callable[[Log, Estimates, RigStates], None] | None = None) -> Analysis:
     """Estimate, detect and tell the rig states.
 
     With ``identify_string`` the string is first identified from the log (:func:`identify_log`,
@@ -85,7 +120,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     states and depths (:mod:`drillscope.detect.rigstate`, ``start_depth`` [m] the bit depth at the
     first sample when depth comes from the block) label each window; ``states`` are the
     ones the summary's stick-slip statistics cover, ``depth_step`` [m] the depth intervals'
-    length.
+    length. ``on_estimates(log, estimates, rig_states)`` is called once the estimates and
+    the rig states are known, before detection (:func:`start_table` writes the table then).
     """
     string = string or PAPER_STRING
     identification = None
@@ -113,20 +149,26 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
     fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
+    unscaled = est  # the detector's settled test reads the filter's own standard deviations
+    if fit is not None:  # the scale needs the whole log's figures only, so the table can start now
+        fit["band_scale"] = band_scale(est.innovations, est.settings.median_step, natural)
+        fit["applied_scale"] = applied_scale(fit)
+        est = scaled(est, fit["applied_scale"])
+    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
+    rig = classify_rig_states(log, rig_state, start_depth=start_depth)
+    if on_estimates is not None:
+        on_estimates(log, est, rig)
     detector = with_rotating_speed(detector or DetectorSettings(), direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
-                 bit_speed_std=None if measured else est["bit_speed_std"],
-                 steady_std=est.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
+                 bit_speed_std=None if measured else unscaled["bit_speed_std"],
+                 steady_std=unscaled.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector, period_source=period_source(fit, measured), where=log.source)
     if fit is not None:
+        scales = {key: fit[key] for key in ("band_scale", "applied_scale")}
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
         fit["std_scale"] = std_scale(fit)
-        fit["band_scale"] = band_scale(est.innovations, est.settings.median_step, natural)
-        fit["applied_scale"] = applied_scale(fit)
-        est = scaled(est, fit["applied_scale"])  # uniform: the detector's settled samples are the same
-    comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
-    rig = classify_rig_states(log, rig_state, start_depth=start_depth)
+        fit.update(scales)
     if rig.available:
         speed = log["surface_speed"] if "surface_speed" in log else None
         for w, extra in zip(det.windows, window_states(log.time, rig.codes, det.windows, speed, rig.wob)):
@@ -480,16 +522,53 @@ def identify_sentence(ident: Identification) -> str:
 RIG_COLUMNS = {"rig_state": "-", "bit_depth": "m", "hole_depth": "m"}
 
 
-def table(columns: dict[str, np.ndarray], rig: bool = False):  # type: ignore[no-untyped-def]
+def table(columns: dict[str, Any], rig: bool = False):  # type: ignore[no-untyped-def]
     """The estimates table (:data:`drillscope.estimation.estimator.COLUMNS`, float64, units in the
     schema's metadata) as a pyarrow table; with ``rig``, then :data:`RIG_COLUMNS` too
-    (``rig_state`` a string, the depths float64, NaN where unknown)."""
+    (``rig_state`` a string, the depths float64, NaN where unknown). A column may be given as
+    a numpy array or as a pyarrow array (:func:`state_names`). float64 columns are wrapped
+    without a copy and without pandas (``pa.table`` of numpy arrays imports pandas: 0.4 s)."""
+    import pyarrow as pa
+
+    schema = table_schema(rig)
+    return pa.Table.from_arrays([_arrow(columns[field.name], field.type) for field in schema], schema=schema)
+
+
+def table_schema(rig: bool = False):  # type: ignore[no-untyped-def]
+    """The pyarrow schema of :func:`table` (the columns, their types and the units metadata)."""
     import pyarrow as pa
 
     units = {**COLUMNS, **(RIG_COLUMNS if rig else {})}
-    schema = pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
-                       metadata={"units": json.dumps(units, ensure_ascii=False)})
-    return pa.table({name: columns[name] for name in units}, schema=schema)
+    return pa.schema([(name, pa.string() if name == "rig_state" else pa.float64()) for name in units],
+                     metadata={"units": json.dumps(units, ensure_ascii=False)})
+
+
+def _arrow(values: Any, kind: Any) -> Any:
+    """``values`` as a pyarrow array of type ``kind``: a float64 numpy array wrapped as it is
+    (NaN stays a value, as ``pa.array`` keeps it), anything else by ``pa.array``."""
+    import pyarrow as pa
+
+    if isinstance(values, (pa.Array, pa.ChunkedArray)):
+        return values
+    if kind == pa.float64() and isinstance(values, np.ndarray) and values.dtype == np.float64 and values.ndim == 1:
+        data = np.ascontiguousarray(values)
+        return pa.Array.from_buffers(pa.float64(), data.size, [None, pa.py_buffer(data)])
+    return pa.array(values, type=kind)
+
+
+def state_names(codes: np.ndarray):  # type: ignore[no-untyped-def]
+    """The rig-state name (:data:`drillscope.detect.rigstate.STATES`) of each code, as a pyarrow
+    string array built from buffers (as :meth:`RigStates.names` through ``pa.array``, without
+    pandas)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    encoded = [name.encode() for name in STATES]
+    offsets = np.concatenate(([0], np.cumsum([len(b) for b in encoded]))).astype(np.int32)
+    names = pa.Array.from_buffers(pa.string(), len(encoded), [None, pa.py_buffer(offsets),
+                                                              pa.py_buffer(b"".join(encoded))])
+    index = np.ascontiguousarray(codes, dtype=np.int64)
+    return pc.take(names, pa.Array.from_buffers(pa.int64(), index.size, [None, pa.py_buffer(index)]))
 
 
 def table_formats() -> tuple[str, ...]:
@@ -505,9 +584,7 @@ def table_writer(path: Path, fmt: str, rig: bool = False):  # type: ignore[no-un
     """A writer of the estimates table at ``path``, one :func:`table` or piece of it at a
     time (``write_table``, then ``close``); a format of :func:`table_formats` beyond
     parquet and csv is its plugin's writer."""
-    empty = {name: np.empty(0, dtype=object if name == "rig_state" else np.float64)
-             for name in (*COLUMNS, *(RIG_COLUMNS if rig else ()))}
-    schema = table(empty, rig).schema
+    schema = table_schema(rig)
     if fmt not in TABLE_FORMATS:
         from ..io.formats import plugins
 
@@ -568,19 +645,33 @@ def write_summary(doc: dict[str, Any], folder: Path) -> None:
     (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
-def _write_table(analysis: Analysis, path: Path, fmt: str) -> None:
-    rig = analysis.rig if analysis.rig is not None and analysis.rig.available else None
-    columns = dict(analysis.estimates.columns)
+def write_table(log: Log, estimates: Estimates, rig: RigStates | None, path: Path, fmt: str) -> None:
+    """The estimates table of ``log`` (:func:`table`, with the rig-state columns where ``rig``
+    is available) into the file ``path`` in the format ``fmt``."""
+    rig = rig if rig is not None and rig.available else None
+    columns = dict(estimates.columns)
     if rig is not None:
-        nan = np.full(len(analysis.log), np.nan)
+        nan = np.full(len(log), np.nan)
         depths = rig.depths
-        columns.update(rig_state=rig.names(), bit_depth=depths.bit_depth if depths is not None else nan,
+        columns.update(rig_state=state_names(rig.codes), bit_depth=depths.bit_depth if depths is not None else nan,
                        hole_depth=depths.hole_depth if depths is not None else nan)
     writer = table_writer(path, fmt, rig is not None)
     try:
         writer.write_table(table(columns, rig is not None))
     finally:
         writer.close()
+
+
+def start_table(out: Path, fmt: str, log: Log, estimates: Estimates, rig: RigStates | None) -> BackgroundFile:
+    """Start writing ``estimates.<fmt>`` of the result folder ``out`` on a background thread
+    (:class:`drillscope.pipeline.outputs.BackgroundFile`, :func:`write_table`); give it to
+    :func:`write_outputs` as ``table``. Check the folder first (:func:`check_output_folder`).
+
+    The thread only reads the estimates' columns (no stage changes them after the
+    estimator), and pyarrow's writer releases the GIL, so it runs beside detection."""
+    if fmt not in table_formats():
+        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
+    return BackgroundFile(out, f"estimates.{fmt}", lambda path: write_table(log, estimates, rig, path, fmt))
 
 
 def _write_rig_tables(doc: dict[str, Any], folder: Path) -> None:
@@ -611,22 +702,33 @@ Extra = Callable[[Analysis, dict[str, Any], Path], None]
 
 
 def write_outputs(analysis: Analysis, out: Path, *, fmt: str = "parquet", force: bool = False,
-                  extras: Sequence[Extra] = (), run: str | None = None) -> dict[str, Any]:
+                  extras: Sequence[Extra] = (), run: str | None = None,
+                  table: BackgroundFile | None = None) -> dict[str, Any]:
     """Write ``summary.json`` and ``estimates.<fmt>`` into the folder ``out``; return the
     summary. The folder appears complete or not at all.
 
     Each of ``extras`` is called as ``extra(analysis, summary, folder)`` to write more files
     (the report, the rerun recording) into the folder before it takes its place. ``run``,
-    a fleet run's token, goes into the folder's manifest (:func:`drillscope.pipeline.outputs.finished_by`)."""
-    if fmt not in table_formats():
-        raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
-    out = Path(out)
-    check_output_folder(out, force, run)
-    doc = summary(analysis)
-    with atomic_folder(out, force, is_result, run) as tmp:
-        write_summary(doc, tmp)
-        _write_table(analysis, tmp / f"estimates.{fmt}", fmt)
-        _write_rig_tables(doc, tmp)
-        for extra in extras:
-            extra(analysis, doc, tmp)
+    a fleet run's token, goes into the folder's manifest (:func:`drillscope.pipeline.outputs.finished_by`).
+    ``table``, the table already being written (:func:`start_table`, same ``out`` and
+    ``fmt``), is waited for and moved in instead of writing it here; it is removed if this
+    fails."""
+    try:
+        if fmt not in table_formats():
+            raise FormatError(f"--format {fmt!r} is unknown; use one of {', '.join(table_formats())}.")
+        out = Path(out)
+        check_output_folder(out, force, run)
+        doc = summary(analysis)
+        with atomic_folder(out, force, is_result, run) as tmp:
+            write_summary(doc, tmp)
+            if table is not None:
+                table.finish(tmp)
+            else:
+                write_table(analysis.log, analysis.estimates, analysis.rig, tmp / f"estimates.{fmt}", fmt)
+            _write_rig_tables(doc, tmp)
+            for extra in extras:
+                extra(analysis, doc, tmp)
+    finally:
+        if table is not None:
+            table.discard()
     return doc

@@ -56,7 +56,6 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from ..errors import FormatError, ParameterError
 from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
@@ -264,6 +263,8 @@ def continuum_periods(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.nda
     rayleigh = 1.0 / math.sqrt(flex * (tip + total / 3.0))  # above the first mode
     transit = float(np.sum(lengths * np.sqrt(inertia / rigidity)))  # wave time over the string [s]
     step = min(rayleigh, math.pi / transit) / 50.0
+    from scipy.optimize import brentq  # here: scipy.optimize takes 0.3-0.5 s to import
+
     found: list[float] = []
     lo = 1e-6 * rayleigh
     while len(found) < count:
@@ -354,6 +355,8 @@ def _fitted_chain(geometry: Geometry, lengths: np.ndarray, rigidity: np.ndarray,
     def miss(log_scale: float) -> float:
         return math.log(chain_periods(chain(math.exp(log_scale)))[0] / target)
 
+    from scipy.optimize import brentq
+
     # the chain's period grows as the square root of the scale (exactly so without a bit inertia)
     scale = math.exp(brentq(miss, -20.0, 20.0, xtol=1e-13))
     return chain(scale), scale
@@ -377,6 +380,8 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
     def second_miss(share: float) -> float:
         chain, _ = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
         return abs(math.log(chain_periods(chain)[1] / target[1]))
+
+    from scipy.optimize import minimize_scalar  # off the analysis path of lumped strings
 
     share = float(minimize_scalar(second_miss, bounds=BIT_SHARE_RANGE, method="bounded",
                                   options={"xatol": 1e-4}).x)
