@@ -23,7 +23,8 @@ none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Not classified, bu
 * ``unresolved``: the log's step is longer than a :data:`RESOLVE_SAMPLES`-th of the first
   natural period; the window keeps only its surface-only figures.
 
-Every other window gets, from bit speed (estimated or measured):
+Every other window gets, from bit speed (estimated or measured; an estimate is read as
+zero where it is below zero, :func:`clip_estimate`):
 
 * the swing index ``SSI = (max − min) / (2·mean)`` and its class: ``none`` < 0.2 ≤
   ``mild`` < 0.5 ≤ ``moderate`` < 1.0 ≤ ``severe`` < 1.5 ≤ ``critical`` (thresholds
@@ -58,7 +59,8 @@ from ..io.strided import median_step
 from ..tomlio import read_toml
 from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
-__all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "detect", "load_detector_settings",
+__all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "clip_estimate", "detect",
+           "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
            "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median"]
@@ -93,6 +95,9 @@ SHORT_WINDOW = 3.0
 SHORT_SAMPLES = 3
 _MIN_CORRELATION = 0.3
 _PEAK_SHARE = 0.85
+#: The summary warns of the estimate's undershoot (:func:`clip_estimate`) when more than
+#: this share of the rotating samples lie below minus the stick speed (docs/model.md, 13).
+CLIP_WARN_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -281,6 +286,9 @@ class Detection:
         With the rotating speed resolved (:func:`with_rotating_speed`).
     notes : list of str
         What the log cannot show and why (sentences without the final period).
+    clipped : Clipped or None
+        The estimated bit speed's samples read as zero (:func:`clip_estimate`); ``None``
+        for a measured bit speed, which is read as it is.
     """
 
     windows: list[dict[str, Any]]
@@ -293,6 +301,90 @@ class Detection:
     events: list[dict[str, Any]] = field(default_factory=list)
     settings: DetectorSettings = field(default_factory=DetectorSettings)
     notes: list[str] = field(default_factory=list)
+    clipped: Clipped | None = None
+
+
+@dataclass
+class Clipped:
+    """The samples of an estimated bit speed that detection reads as zero (:func:`clip_estimate`).
+
+    Attributes
+    ----------
+    samples : int
+        Samples below zero (read as zero).
+    minimum : float or None
+        The most negative estimate [rad/s] (``None`` when none is below zero).
+    rotating : int
+        Samples with a known bit speed and the rotary turning (surface speed above
+        ``rotating_speed``).
+    below_stick : int
+        Of those, the samples below minus the stick speed (:func:`stick_speed` at the
+        sample's own surface speed).
+    """
+
+    samples: int = 0
+    minimum: float | None = None
+    rotating: int = 0
+    below_stick: int = 0
+
+    def add(self, other: Clipped) -> Clipped:
+        """The counts of both (of consecutive parts of one log)."""
+        lows = [m for m in (self.minimum, other.minimum) if m is not None]
+        return Clipped(self.samples + other.samples, min(lows) if lows else None, self.rotating + other.rotating,
+                       self.below_stick + other.below_stick)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain types, for JSON (``bit_speed_min`` [rad/s] the most negative estimate)."""
+        return {"samples": self.samples, "bit_speed_min": self.minimum, "rotating_samples": self.rotating,
+                "below_stick": self.below_stick}
+
+    def note(self) -> str | None:
+        """The warning when more than :data:`CLIP_WARN_SHARE` of the rotating samples lie
+        below minus the stick speed (a sentence without the final period), else ``None``."""
+        if not self.rotating or self.below_stick <= CLIP_WARN_SHARE * self.rotating:
+            return None
+        return (f"the estimated bit speed is below minus the stick speed on {100 * self.below_stick / self.rotating:.3g} % "
+                f"of the rotating samples (down to {self.minimum:.3g} rad/s) and detection reads it as zero there "
+                "(docs/model.md, 13); an undershoot this large may mean that the string model does not fit the log")
+
+
+def clip_estimate(bit_speed: np.ndarray, surface_speed: np.ndarray,
+                  settings: DetectorSettings) -> tuple[np.ndarray, Clipped]:
+    """The estimated bit speed [rad/s] as detection reads it: zero where it is below zero,
+    and the counts of those samples.
+
+    The bit of a string turning forwards (a backwards string's signs flipped) is held at
+    zero by its friction in a stick; the linear smoother cannot follow the stick's kink and
+    undershoots below zero, which widens the window's ``max − min`` (docs/model.md, 13).
+    Only an estimate is clipped, never a measured bit speed; the estimates table keeps the
+    estimate as it is. NaN stays NaN.
+
+    Parameters
+    ----------
+    bit_speed : ndarray
+        Estimated bit speed [rad/s], turning forwards.
+    surface_speed : ndarray
+        Surface speed [rad/s] (NaN where missing), for the rotating samples and the stick
+        speed.
+    settings : DetectorSettings
+        With ``rotating_speed`` resolved (:func:`with_rotating_speed`).
+
+    Returns
+    -------
+    clipped : ndarray
+        ``max(bit_speed, 0)`` [rad/s].
+    counts : Clipped
+    """
+    with np.errstate(invalid="ignore"):
+        below = bit_speed < 0
+        surface = np.abs(surface_speed)
+        rotating = np.isfinite(bit_speed) & (surface > (settings.rotating_speed or 0.0))
+        stick = settings.stick_speed if settings.stick_speed is not None else settings.stick_share * surface
+        deep = rotating & (bit_speed < -stick)
+    n = int(np.count_nonzero(below))
+    counts = Clipped(n, float(bit_speed[below].min()) if n else None, int(np.count_nonzero(rotating)),
+                     int(np.count_nonzero(deep)))
+    return (np.where(below, 0.0, bit_speed) if n else bit_speed), counts
 
 
 def _median(values: list[float | None]) -> float | None:
@@ -449,7 +541,7 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
            restart_gap: float = 5.0, settings: DetectorSettings | None = None,
-           period_source: str = "bit_speed", where: str = "") -> Detection:
+           period_source: str = "bit_speed", where: str = "", estimated: bool = False) -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -480,9 +572,16 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         window length.
     where : str
         The log's file, for messages.
+    estimated : bool
+        Whether ``bit_speed`` is an estimate: it is then read as zero below zero
+        (:func:`clip_estimate`; the counts in ``Detection.clipped``). A measured bit speed
+        is read as it is.
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
+    clipped = None
+    if estimated:
+        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings)
     settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped)
     lags = period_lags(step, natural_period_s)
@@ -496,7 +595,7 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
                                window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings, windup=windup, step=step,
                                natural=natural_period_s)
-    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step)
+    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step, clipped=clipped)
 
 
 def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
@@ -603,10 +702,11 @@ def weighted_median(values: list[float], weights: list[float]) -> float | None:
 
 
 def summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
-              duration: float, step: float | None = None) -> Detection:
+              duration: float, step: float | None = None, clipped: Clipped | None = None) -> Detection:
     """The :class:`Detection` of classified ``windows``: overall figures (the severity of
     the time-weighted median SSI), label shares, events, and the notes on what the log
-    cannot show at samples every ``step`` [s]."""
+    cannot show at samples every ``step`` [s]; ``clipped`` (an estimate's samples read as
+    zero, :func:`clip_estimate`) adds its warning (:meth:`Clipped.note`)."""
     classified = [w for w in windows if w["severity"] in SEVERITIES]
     lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
     oscillating = [w for w in classified if w["severity"] != "none"]
@@ -644,10 +744,12 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float, sett
         _, why = short_window(settings, step, window)
         if why is not None:
             notes.append(why)
+    if clipped is not None and (sentence := clipped.note()) is not None:
+        notes.append(sentence)
     return Detection(
         windows=windows, window_s=window,
         period_s=_median([w["period_s"] for w in oscillating]),
         torque_period_s=_median([w["torque_period_s"] for w in oscillating]),
         natural_period_s=natural, overall=overall, severity_fraction=share, events=events, settings=settings,
-        notes=notes,
+        notes=notes, clipped=clipped,
     )

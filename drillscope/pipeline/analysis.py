@@ -108,7 +108,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     depth); where it does not, with ``string``, and the summary says why.
 
     The detector reads the measured ``downhole_speed`` when the log has one (and
-    ``use_downhole``), else the estimated bit speed; where that estimate's model does not
+    ``use_downhole``), else the estimated bit speed, read as zero where it is below zero
+    (drillscope.detect.windows.clip_estimate; the estimates keep it); where that estimate's model does not
     fit the log (drillscope.estimation.fit), the surface torque's periods choose the window
     length. ``model_fit`` holds the fit's figures, ``std_scale`` (the factor by which the
     estimates' standard deviations fall short where the fit is inconsistent), ``band_scale``
@@ -163,7 +164,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
                  natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else unscaled["bit_speed_std"],
                  steady_std=unscaled.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
-                 settings=detector, period_source=period_source(fit, measured), where=log.source)
+                 settings=detector, period_source=period_source(fit, measured), where=log.source,
+                 estimated=not measured)  # an estimate is read as zero below zero (detect.clip_estimate)
     if fit is not None:
         scales = {key: fit[key] for key in ("band_scale", "applied_scale")}
         fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
@@ -382,7 +384,7 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
                     f"detected: {det.window_s:g} s windows"],
         "estimator": {**settings.as_dict(), "string": string_source, "counts": counts},
         "detector": {**det.settings.as_dict(), "window_s": det.window_s, "bit_speed_source": bit_speed_source,
-                     "notes": det.notes},
+                     "clipped": det.clipped.as_dict() if det.clipped is not None else None, "notes": det.notes},
         "overall": det.overall,
         "period_s": det.period_s,
         "torque_period_s": det.torque_period_s,
