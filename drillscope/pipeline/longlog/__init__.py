@@ -38,7 +38,8 @@ import numpy as np
 from ...io import qc
 from ..analysis import depth_role, document, rescale_table, source_entry, table, table_writer, window_depths
 from ...io.chunks import ChunkedLog
-from ...detect.windows import (DetectorSettings, check_lengths, classify_windows, natural_period, period_lags,
+from ...detect.windows import (Clipped, DetectorSettings, check_lengths, classify_windows, clip_estimate,
+                               natural_period, period_lags,
                                provisional_edges, provisional_periods, resolves, sample_masks, summarise,
                                window_edges, window_length, windup_mask, with_rotating_speed)
 from ...errors import FormatError
@@ -121,6 +122,8 @@ class _Estimation:
         self.blind: list[tuple[float, float]] = []
         self.periods: list[float | None] = []
         self.settings: Any = None  # the estimator's (the same for every chunk)
+        # an estimate's samples read as zero below zero, summed over the chunks (detect.clip_estimate)
+        self.clipped: Clipped | None = None if s.measured_bit else Clipped()
         self.totals = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
                                      "covariance_propagated", "samples_unestimated"), 0)
 
@@ -197,8 +200,12 @@ class _Estimation:
             role: replace(ch, values=ch.values[a:b]) for role, ch in sub.channels.items()}), interior, self.gaps,
             more=True)
         sign = -1.0 if s.backwards else 1.0
-        bit = sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"]
-        det = {"time": interior["time_s"], "bit": sign * bit, "surface": sign * interior["surface_speed"],
+        bit = sign * (sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"])
+        surface = sign * interior["surface_speed"]
+        if self.clipped is not None:  # as detect(estimated=True): after the sign flip; the table keeps the estimate
+            bit, counts = clip_estimate(bit, surface, s.detector)
+            self.clipped = self.clipped.add(counts)
+        det = {"time": interior["time_s"], "bit": bit, "surface": surface,
                "torque": sign * interior["surface_torque"],
                "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
         if s.depth is not None:
@@ -331,7 +338,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
-    detection = summarise(windows, window, natural, s.detector, scan.t_last, step)
+    detection = summarise(windows, window, natural, s.detector, scan.t_last, step, clipped=second.clipped)
     window_depth = None if s.depth is None else (s.depth, depths)
     if s.rig is not None and rig_log is not None:  # as drillscope.pipeline.analysis.analyze and summary
         rig_log.gaps = second.gaps
