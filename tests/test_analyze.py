@@ -146,13 +146,10 @@ def test_sweep_reports_the_smoothers_coverage(sweep_results):
 def test_sweep_every_figure_within_tolerance(sweep_results):
     # smoother RMS, window SSI errors (15 % where the bit sticks, 0.1 absolute below),
     # period and classes (drillscope.pipeline.validation.Tolerances gives each reason)
-    # one known miss: light-sp20-kick0.2's window SSI is 15.5 % off (bound 15 %) since the
-    # windows are no longer rounded to whole seconds (16.90 s, was 17 s): in the stick
-    # phases of the lightly damped string the estimate rings below zero (window minima of
-    # −5 to −22 rad/s against a true 0.01 to 0.14 rad/s), which widens the estimated swing;
-    # measured why in docs/model.md 12 ("The known miss")
+    # no miss: light-sp20-kick0.2's window SSI was 15.5 % off (bound 15 %), its estimate
+    # ringing below zero in the sticks; read as zero below zero it is 7.9 % (docs/model.md 13)
     misses = {r["scenario"]: [k for k, v in r["passed"].items() if not v] for r in sweep_results if not r["ok"]}
-    assert misses == {"light-sp20-kick0.2": ["ssi_error"]}
+    assert misses == {}
 
 
 def test_validate_command(tmp_path):

@@ -118,8 +118,8 @@ def test_distributed_must_show(geometry_figures) -> None:  # type: ignore[no-unt
     assert not [w for w in at_connections if w["label"] in STICK_SLIP]
 
 
-@pytest.mark.xfail(strict=True, reason="2 of 31 windows miss (docs/model.md 16): the estimate dips to -4 rad/s "
-                                       "in sticks at 2,800-3,600 m, inflating the SSI")
+@pytest.mark.xfail(strict=True, reason="1 of 31 windows misses (docs/model.md 16): at 1,200 m SSI 1.49 for a "
+                                       "true 1.60, under the 1.5 threshold")
 def test_distributed_every_window_class(geometry_figures) -> None:  # type: ignore[no-untyped-def]
     """Every classified window's class as the truth's (no margin at the thresholds)."""
     wrong = [w for w in geometry_figures["window_list"] if w["label"] in SEVERITIES and w["label"] != w["true_class"]]
@@ -127,11 +127,12 @@ def test_distributed_every_window_class(geometry_figures) -> None:  # type: igno
 
 
 def test_distributed_class_agreement_as_measured(geometry_figures) -> None:  # type: ignore[no-untyped-def]
-    """What is met today: 29 of the 31 classified windows get the true class, the two
-    others overestimated (1.52 for 1.40, 1.61 for 1.29)."""
+    """What is met today: 30 of the 31 classified windows get the true class, the other
+    underestimated (1.49 for 1.60); 29 before detection read the estimate as zero below
+    zero (two overestimated, 1.52 for 1.40 and 1.61 for 1.29)."""
     f = geometry_figures
     assert f["eligible_windows"] >= 30
-    assert f["class_agreement"] >= 29 / 31
+    assert f["class_agreement"] >= 30 / 31
 
 
 def test_paper_string_misses_the_distributed_well(field, geometry_figures) -> None:  # type: ignore[no-untyped-def]

@@ -124,6 +124,9 @@ def test_chunked_csv_equals_the_whole_log(damaged_csv: Path, tmp_path: Path) -> 
         assert fragment in warnings, fragment
     labels = {w["severity"] for w in b["windows"]}
     assert {"gap", "stopped"} <= labels and b["depth_source"] == "bit_depth"
+    # the estimate read as zero below zero, counted over the chunks as over the whole log
+    # (compared above with the rest of the detector's table; here: there is something to count)
+    assert b["detector"]["clipped"]["samples"] > 0 and b["detector"]["clipped"]["bit_speed_min"] < 0
 
 
 def test_chunked_mcap_equals_the_whole_log(tmp_path: Path) -> None:
