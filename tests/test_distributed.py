@@ -53,6 +53,9 @@ def _figures(log: Any, true: np.ndarray, string: Any) -> dict[str, Any]:
     stages' figures and whether each window lies mostly in a connection."""
     result = analyze(log, string, use_downhole=False, string_source="test")
     figures = compare(result, true, low_rate=False, tolerances=Tolerances(margin=0.0))
+    # the validation sweep's rule: windows whose true SSI is more than 10 % from a threshold
+    margin = compare(result, true, low_rate=False)
+    figures["margin"] = {key: margin[key] for key in ("class_agreement", "eligible_windows")}
     est, det, t = result.estimates, result.detection, log.time
     settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
     classified = np.zeros(t.size, bool)
@@ -133,6 +136,15 @@ def test_distributed_class_agreement_as_measured(geometry_figures) -> None:  # t
     f = geometry_figures
     assert f["eligible_windows"] >= 30
     assert f["class_agreement"] >= 30 / 31
+
+
+def test_distributed_every_window_class_outside_the_margin(geometry_figures) -> None:  # type: ignore[no-untyped-def]
+    """Every window whose true SSI is more than 10 % from a class threshold gets the true
+    class (the rule of the validation sweep and of the `well` preset, Tolerances.margin):
+    the one strict miss (1.49 for a true 1.60) lies 6.7 % from the 1.5 threshold."""
+    m = geometry_figures["margin"]
+    assert m["eligible_windows"] >= 20  # measured 21 of the 31 classified
+    assert m["class_agreement"] == 1.0
 
 
 def test_paper_string_misses_the_distributed_well(field, geometry_figures) -> None:  # type: ignore[no-untyped-def]
