@@ -97,6 +97,18 @@ def test_windup_ends_when_the_bit_breaks_free_and_restarts_after_a_stop():
     assert windup.tolist() == [False, False, False, False, True, False, False]
 
 
+def test_an_unsettled_estimate_does_not_end_the_windup():
+    # after a stop the filter restarts: its unsettled estimate (3 rad/s) against the top
+    # drive's ramp (2 rad/s) is not the bit breaking free; the settled 9 rad/s is
+    surface = np.array([0.0, 2, 6, 10, 10, 10, 10])
+    bit = np.array([0.0, 3, 3, 0.5, 0.5, 9, 9])
+    stopped = surface == 0
+    settled = np.array([True, False, False, True, True, True, True])
+    assert windup_mask(bit, surface, stopped)[0].tolist() == [False] * 7  # read as it is: free at once
+    windup, free = windup_mask(bit, surface, stopped, settled=settled)
+    assert windup.tolist() == [False, True, True, True, True, False, False] and free
+
+
 def test_no_oscillation_no_period_and_weighted_median():
     t = np.arange(0.0, 300.0, 0.1)
     ripple = 11.6 + 0.3 * np.sin(2 * np.pi * t / 7.0)  # SSI 0.03: class none, no period

@@ -415,12 +415,12 @@ def batched_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, 
 
 
 @njit
-def _windup(bit, surface, stopped, free, share):  # type: ignore[no-untyped-def]
+def _windup(bit, surface, stopped, judged, free, share):  # type: ignore[no-untyped-def]
     size = bit.size
     windup = np.empty(size, np.bool_)
     count, at_stop, stopped_yet, is_free = 0, 0, False, free
     for i in range(size):
-        if bit[i] > share * abs(surface[i]) and not stopped[i]:
+        if bit[i] > share * abs(surface[i]) and not stopped[i] and judged[i]:
             count += 1
         if stopped[i]:
             at_stop = count
@@ -430,13 +430,14 @@ def _windup(bit, surface, stopped, free, share):  # type: ignore[no-untyped-def]
     return windup, is_free
 
 
-def windup_flags(bit: np.ndarray, surface: np.ndarray, stopped: np.ndarray, free: bool,
+def windup_flags(bit: np.ndarray, surface: np.ndarray, stopped: np.ndarray, judged: np.ndarray, free: bool,
                  share: float) -> tuple[np.ndarray, bool]:
     """Per sample, whether the string winds up: rotating since the start (unless ``free``)
-    or its last stop, and the bit not yet once faster than ``share`` of the surface speed;
-    and whether it is free after the last sample (drillscope.detect.windows.windup_mask)."""
-    windup, is_free = _windup(kernel_input(bit), kernel_input(surface), kernel_input(stopped, np.bool_), bool(free),
-                              float(share))
+    or its last stop, and the bit not yet once faster than ``share`` of the surface speed
+    at a ``judged`` sample; and whether it is free after the last sample
+    (drillscope.detect.windows.windup_mask)."""
+    windup, is_free = _windup(kernel_input(bit), kernel_input(surface), kernel_input(stopped, np.bool_),
+                              kernel_input(judged, np.bool_), bool(free), float(share))
     return windup, bool(is_free)
 
 

@@ -517,15 +517,21 @@ def sample_masks(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std
 
 
 def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.ndarray,
-                free: bool = False) -> tuple[np.ndarray, bool]:
+                free: bool = False, settled: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
     """Per sample, whether the string is winding up: rotating since the log start (unless
     ``free``: the bit had broken free before these samples) or its last stop, and the bit
     not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
     is free after the last sample (to carry into the next samples of the same log). Without
-    any surface speed there is no wind-up to tell."""
+    any surface speed there is no wind-up to tell.
+
+    Only a ``settled`` sample (:func:`sample_masks`; every sample where ``None``) can show
+    the bit free: the estimate just after a stop is the filter's restart, whose noise
+    against the top drive's ramp would otherwise end the wind-up within a second
+    (docs/model.md, 15)."""
     if not np.isfinite(surface_speed).any():
         return np.zeros(bit_speed.size, bool), free
-    return windup_flags(bit_speed, surface_speed, stopped, free, BREAK_FREE_SHARE)
+    judged = np.ones(bit_speed.size, bool) if settled is None else settled
+    return windup_flags(bit_speed, surface_speed, stopped, judged, free, BREAK_FREE_SHARE)
 
 
 def check_lengths(window: float, settings: DetectorSettings, step: float, where: str = "") -> None:
@@ -583,7 +589,7 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     if estimated:
         bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings)
     settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
-    windup, _ = windup_mask(bit_speed, surface_speed, stopped)
+    windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
     lags = period_lags(step, natural_period_s)
     periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
                provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,

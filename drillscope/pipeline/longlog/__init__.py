@@ -218,7 +218,7 @@ class _Estimation:
         if s.detector.window_s is None and resolves(s.natural, s.step):
             settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
                                             self.settings.steady_bit_speed_std, s.detector)
-            windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free)
+            windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free, settled)
             edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
             usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural)
             self.periods.extend(provisional_periods(det["time"], det["bit"], usable, edges, s.detector, lags))
@@ -319,7 +319,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
                                           sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
                                           est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
-                                          () if along is not None else est_settings.measured)
+                                          est_settings.measured)
     if fit is not None:
         fit = {**fit, "windows": per_window}
         fit["std_scale"] = std_scale(fit)
@@ -352,7 +352,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
                   *scan.plausibility.warnings(),
                   *count_warnings(second.totals, len(second.blind), restart_gap),
-                  *(stops_warning(along.stops, restart_gap) if along is not None else [])],
+                  *(stops_warning(along.stops, restart_gap) if along is not None else []),
+                  *(f"rig states: {n}" for n in (s.rig.notes if s.rig is not None else ()))],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
         detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=window_depth,
@@ -426,7 +427,7 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
         part = {name: v[:end] for name, v in cols.items()}
         settled, stopped = sample_masks(part["bit"], part["surface"], None if measured_bit else part["std"],
                                         steady_std, settings)
-        windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0])
+        windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0], settled)
         found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
                                  edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
                                  windup=windup, step=step, natural=natural)
