@@ -6,7 +6,9 @@ analyze, and compare with the true bit speed over the same windows:
 
 * bit-speed RMS error of the causal filter and of the smoother [rad/s], over the samples
   the detector uses (it leaves out the estimator's start-up, drillscope.detect.windows);
-* the largest SSI error of a classified window: relative where the bit sticks and slips
+* the largest SSI error of a classified window (the truth's SSI over the window's settled
+  samples past the truth's own wind-up, as the detector leaves out the estimate's):
+  relative where the bit sticks and slips
   (true SSI of 0.5 and more), absolute below (a swing of a few hundredths has no meaningful
   relative error);
 * the period error, median estimated period against the median true one, where the truth
@@ -30,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from .analysis import Analysis, analyze
-from ..detect.windows import SEVERITIES, UNSETTLED_STD, dominant_period, period_lags, severity_of
+from ..detect.windows import (SEVERITIES, UNSETTLED_STD, dominant_period, period_lags, sample_masks, severity_of,
+                               windup_mask)
 from ..errors import FormatError
 from ..io.log import Channel, Log
 from ..string.params import DrillString
@@ -158,6 +161,11 @@ def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: T
     rms_limit = max(1.5, tol.smoother_rms * float(true[settled].max() - true[settled].min()))
     if low_rate:
         rms_limit *= 2.0
+    # a window's figures leave its wind-up out (drillscope.detect.windows.windup_mask, from the
+    # estimate); the truth's are over the same window without the truth's own wind-up
+    surface = est["surface_speed"] * (-1.0 if np.nanmedian(est["surface_speed"]) < 0 else 1.0)
+    _, stopped = sample_masks(true, surface, None, None, det.settings)
+    windup, _ = windup_mask(np.abs(true), surface, stopped)
     rel_errors, abs_errors, eligible, agree, true_periods, est_periods = [], [], 0, 0, [], []
     period_agree, period_windows = 0, 0
     thresholds = np.asarray(det.settings.thresholds)
@@ -166,7 +174,7 @@ def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: T
     for w in det.windows:
         if w["severity"] not in SEVERITIES:
             continue
-        m = settled & (t >= w["t_start"]) & ((t < w["t_end"]) if w is not det.windows[-1] else True)
+        m = settled & ~windup & (t >= w["t_start"]) & ((t < w["t_end"]) if w is not det.windows[-1] else True)
         seg = true[m]
         if seg.size < 2:
             continue
