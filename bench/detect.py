@@ -73,7 +73,7 @@ def main() -> dict[str, object]:
         return detect(log.time[cut], est["bit_speed"][cut], est["surface_speed"][cut], est["surface_torque"][cut],
                       natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
                       bit_speed_std=est["bit_speed_std"][cut], steady_std=est.settings.steady_bit_speed_std,
-                      restart_gap=est.settings.restart_gap, settings=settings)
+                      restart_gap=est.settings.restart_gap, settings=settings, estimated=True)
 
     run(60_000)  # load the compiled kernels outside the timing
     load_before = os.getloadavg()

@@ -225,16 +225,19 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
 
 
 def windup_mask(bit_speed: np.ndarray, surface_speed: np.ndarray, stopped: np.ndarray,
-                free: bool = False) -> tuple[np.ndarray, bool]:
+                free: bool = False, settled: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
     """Per sample, whether the string is winding up: rotating since the log start (unless
     ``free``: the bit had broken free before these samples) or its last stop, and the bit
     not yet faster than :data:`BREAK_FREE_SHARE` of the surface speed; and whether the bit
     is free after the last sample (to carry into the next samples of the same log). Without
-    any surface speed there is no wind-up to tell."""
+    any surface speed there is no wind-up to tell. Only a ``settled`` sample shows the bit
+    free (added with the compiled mask's same rule, after issue 19)."""
     if not np.isfinite(surface_speed).any():
         return np.zeros(bit_speed.size, bool), free
     with np.errstate(invalid="ignore"):
         breaks = (bit_speed > BREAK_FREE_SHARE * np.abs(surface_speed)) & ~stopped
+    if settled is not None:
+        breaks &= settled
     count = np.cumsum(breaks)
     since_stop = count - np.maximum.accumulate(np.where(stopped, count, 0))
     before_stop = ~np.logical_or.accumulate(stopped) if stopped.size else stopped

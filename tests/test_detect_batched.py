@@ -139,9 +139,10 @@ def test_same_windows_as_the_reference_on_synthetic_logs(seed, measured, setting
     windup, _ = windup_mask(bit, surface, stopped)
     for free in (False, True):  # the wind-up from the start (or not) and after the stop
         for part in (slice(None), slice(len(t) // 3 + 100, None), slice(0, 0)):
-            new_mask, new_free = windup_mask(bit[part], surface[part], stopped[part], free)
-            old_mask, old_free = ref.windup_mask(bit[part], surface[part], stopped[part], free)
-            assert np.array_equal(new_mask, old_mask) and new_free == old_free
+            for judged in (None, settled[part]):  # every sample, or only settled ones, can show the bit free
+                new_mask, new_free = windup_mask(bit[part], surface[part], stopped[part], free, judged)
+                old_mask, old_free = ref.windup_mask(bit[part], surface[part], stopped[part], free, judged)
+                assert np.array_equal(new_mask, old_mask) and new_free == old_free
     assert windup[:300].all() and not windup[300:].all()
     step = float(np.median(np.diff(t)))
     lags = period_lags(step, NATURAL)
