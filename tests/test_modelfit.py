@@ -157,3 +157,37 @@ def test_real_rig_export_with_the_default_string_does_not_fit(tmp_path):
     assert doc["withheld"]["overall"]["worst"] is not None
     html = (out / "report.html").read_text()
     assert html.index("The string model does not fit this log") < html.index("Warnings")
+
+
+@pytest.mark.skipif(not PDC.exists(), reason="sample_logs/pdc is absent: the real rig log cannot be tested")
+@pytest.mark.parametrize("chunk", ["off", "3600"])
+def test_the_rig_sections_withhold_what_the_overall_withholds(tmp_path, chunk):
+    """Where the model does not fit, the classes per rig state, per stand and per depth
+    interval are the same estimate's: withheld with the overall ones (moved to
+    ``withheld``), on the whole-log and on the chunked path; the drilling parameters, which
+    read the surface channels, stay."""
+    part = tmp_path / "pdc.csv"  # the first 12 hours: drilling, connections and stands
+    with PDC.open() as src:
+        part.write_text("".join(line for _, line in zip(range(43200), src)))
+    out = tmp_path / "out"
+    assert main(["analyze", str(part), "--map", "time=1:s", "--map", "block_height=2:ft", "--map", "hook_load=4:klbf",
+                 "--map", "surface_speed=5:rpm", "--map", "pump_strokes=6:1/min", "--map", "standpipe_pressure=8:psi",
+                 "--map", "surface_torque=9:ft.lbf", "--start-depth", "914.4", "--policy", "lenient", "--chunk", chunk,
+                 "--out", str(out), "--viewer", "none", "--no-report", "--quiet"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["overall"]["withheld"] and doc["overall"]["severity"] is None
+    held = doc["withheld"]
+    for key in ("by_state", "off_bottom"):
+        assert doc[key]["severity"] is None and doc[key]["ssi"] is None and doc[key]["events"] == []
+        assert doc[key]["time_s"] > 0 and held[key]["severity_fraction"]  # the states' time stays
+    assert held["by_state"]["severity"] in ("none", "mild", "moderate", "severe", "critical")
+    assert len(doc["stands"]) >= 2 and len(held["stands"]) == len(doc["stands"])
+    for row, kept in zip(doc["stands"], held["stands"]):
+        assert row["ssi_median"] is None and set(row["share"].values()) == {None}
+        assert row["depth_end_m"] >= row["depth_start_m"]
+        assert set(kept) == {"share", "ssi_median", "ssi_p90", "period_s"}
+    assert any(row["rpm_mean"] for row in doc["stands"]) and any(row["mse_pa"] for row in doc["stands"])
+    assert len(held["intervals"]) == len(doc["intervals"]) > 0
+    lines = (out / "stands.csv").read_text().splitlines()
+    header, first = lines[0].split(","), lines[1].split(",")
+    assert first[header.index("ssi_median")] == "" and first[header.index("depth_start_m")] != ""

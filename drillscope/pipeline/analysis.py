@@ -413,6 +413,35 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
     return _clean(doc)
 
 
+#: The estimate's figures in ``by_state`` and ``off_bottom``, and in each row of ``stands``
+#: and ``intervals``, that :func:`withhold_rig` withholds (the drilling parameters stay).
+STATE_CLASSES = ("severity", "worst", "ssi", "period_s", "stick_fraction", "severity_fraction", "events")
+ROW_CLASSES = ("share", "ssi_median", "ssi_p90", "period_s")
+
+
+def withhold_rig(doc: dict[str, Any], sections: dict[str, Any]) -> dict[str, Any]:
+    """The rig-state ``sections`` (:func:`rig_summary`) of the summary ``doc``: where
+    :func:`document` withheld the estimate's classes (the model does not fit the log), those
+    of ``by_state``, ``off_bottom``, ``stands`` and ``intervals`` too. They move into
+    ``doc["withheld"]`` under the same keys (the rows' as lists in the same order), and
+    ``null`` (an empty ``events``, a ``share`` of ``null`` per label) takes their place. The
+    states' times and the drilling parameters (RPM, WOB, torque, ROP, MSE) read the surface
+    channels, so they stay."""
+    if "withheld" not in doc or not sections:
+        return sections
+    out = dict(sections)
+    for key in ("by_state", "off_bottom"):
+        if isinstance(out.get(key), dict):
+            doc["withheld"][key] = {k: out[key][k] for k in STATE_CLASSES if k in out[key]}
+            out[key] = {**out[key], **{k: [] if k == "events" else None for k in doc["withheld"][key]}}
+    for key in ("stands", "intervals"):
+        if isinstance(out.get(key), list):
+            doc["withheld"][key] = [{k: row[k] for k in ROW_CLASSES if k in row} for row in out[key]]
+            out[key] = [{**row, **{k: dict.fromkeys(row["share"]) if k == "share" else None
+                                   for k in ROW_CLASSES if k in row}} for row in out[key]]
+    return out
+
+
 def rig_sections(analysis: Analysis) -> dict[str, Any]:
     """The summary's rig-state keys (docs/formats.md): ``rig_state``, ``by_state``,
     ``off_bottom``, ``stands``, ``intervals``; empty when the log has no channels for rig
@@ -488,7 +517,7 @@ def summary(analysis: Analysis) -> dict[str, Any]:
         depth=(("block", window_depths(t, rig.depths.bit_depth, det.windows)) if block  # type: ignore[union-attr]
                else None if role is None else (role, window_depths(t, log[role], det.windows))),
         fit=analysis.model_fit)
-    doc.update(_clean(rig_sections(analysis)))
+    doc.update(withhold_rig(doc, _clean(rig_sections(analysis))))
     if est.segments:
         doc["windows"] = _clean(segment_windows(doc["windows"], est.segments))
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in est.segments]

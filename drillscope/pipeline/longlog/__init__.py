@@ -36,7 +36,8 @@ from typing import Any, Iterator
 import numpy as np
 
 from ...io import qc
-from ..analysis import depth_role, document, rescale_table, source_entry, table, table_writer, window_depths
+from ..analysis import (depth_role, document, rescale_table, source_entry, table, table_writer, window_depths,
+                        withhold_rig)
 from ...io.chunks import ChunkedLog
 from ...detect.windows import (Clipped, DetectorSettings, check_lengths, classify_windows, clip_estimate,
                                natural_period, period_lags,
@@ -360,7 +361,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         fit=fit)
     if s.rig is not None and rig_log is not None:
         diameter = s.rig.settings.bit_diameter or (geometry.bit_diameter if geometry is not None else 2 * string.Rh)
-        doc.update(rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter, start_depth))
+        doc.update(withhold_rig(doc, rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter,
+                                                 start_depth)))
     if along is not None:  # as drillscope.pipeline.analysis.summary
         doc["windows"] = segment_windows(doc["windows"], along.segments)
         doc["estimator"]["depth_segments"] = [seg.as_dict() for seg in along.segments]
