@@ -48,7 +48,7 @@ def test_warning_above_its_share() -> None:
     at = Clipped(50, -3.0, 1000, int(CLIP_WARN_SHARE * 1000))
     assert at.note() is None  # 5 % is not more than 5 %
     above = Clipped(80, -3.0, 1000, 60)
-    assert "6 % of the rotating samples (down to -3 rad/s)" in above.note()
+    assert "6 % of the settled rotating samples (the lowest estimate -3 rad/s)" in above.note()
     assert Clipped().note() is None  # nothing rotating: nothing to say
 
 
@@ -79,3 +79,22 @@ def test_small_undershoot_counted_without_a_warning() -> None:
     assert det.clipped.samples > 0 and det.clipped.below_stick == 0
     assert det.clipped.minimum == pytest.approx(-0.5, abs=1e-3)
     assert not any("below minus the stick speed" in n for n in det.notes)
+
+
+def test_only_settled_samples_count_towards_the_warning() -> None:
+    # the filter's restart (unsettled) dips far below zero: read as zero and counted in
+    # ``samples``, but not as the model's undershoot
+    t, _, estimate, surface, torque = _stick_slip(undershoot=0.5)
+    std = np.full(t.size, 0.5)
+    estimate[:300], std[:300] = -20.0, 10.0
+    det = detect(t, estimate, surface, torque, natural_period_s=10.0, estimated=True, bit_speed_std=std,
+                 steady_std=0.5, settings=DetectorSettings(window_s=30.0))
+    assert det.clipped.minimum == -20.0 and det.clipped.samples >= 300
+    assert det.clipped.below_stick == 0 and det.clipped.rotating == t.size - 300
+    assert not any("below minus the stick speed" in n for n in det.notes)
+
+
+def test_a_negative_stick_speed_still_gives_a_sentence() -> None:
+    settings = DetectorSettings(stick_speed=-1.0, rotating_speed=1.0)  # the API does not check it; TOML does
+    _, counts = clip_estimate(np.full(100, 0.5), np.full(100, 10.0), settings)
+    assert counts.minimum is None and "100 % of the settled rotating samples" in counts.note()

@@ -177,6 +177,11 @@ def test_the_rig_sections_withhold_what_the_overall_withholds(tmp_path, chunk):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["overall"]["withheld"] and doc["overall"]["severity"] is None
     held = doc["withheld"]
+    # the log's period and class time shares are the estimate's too; the other labels stay
+    assert doc["period_s"] is None and held["period_s"] > 0
+    assert set(held["severity_fraction"]) == {"none", "mild", "moderate", "severe", "critical"}
+    assert all(doc["severity_fraction"][k] is None for k in held["severity_fraction"])
+    assert doc["severity_fraction"]["stopped"] > 0
     for key in ("by_state", "off_bottom"):
         assert doc[key]["severity"] is None and doc[key]["ssi"] is None and doc[key]["events"] == []
         assert doc[key]["time_s"] > 0 and held[key]["severity_fraction"]  # the states' time stays

@@ -50,3 +50,20 @@ def test_a_log_with_measured_bit_speed_and_no_torque_is_analysed(tmp_path):
     assert any(w.startswith("no estimate: the log has no surface_torque") for w in doc["warnings"])
     # the bit swings from 0 to 25 rad/s about a mean near 11: SSI above 1 (severe or worse)
     assert doc["overall"]["worst"] in ("severe", "critical")
+
+
+def test_a_string_turning_backwards_validates_as_forwards(tmp_path):
+    """The same simulated log with every channel negated: the truth is read turning
+    forwards, as the detector reads the estimate, and every figure passes as on the original."""
+    from dataclasses import replace
+
+    from drillscope.io.formats import reader_for
+    from drillscope.pipeline.validation import validate_log
+
+    path = tmp_path / "pi.csv"
+    assert main(["simulate", "--preset", "pi", "--out", str(path), "--viewer", "none", "--quiet"]) == 0
+    fwd = reader_for(path).read(path)
+    back = replace(fwd, channels={r: replace(c, values=-c.values) for r, c in fwd.channels.items()})
+    a, b = validate_log(fwd, "truth_bit_speed"), validate_log(back, "truth_bit_speed")
+    assert all(a["passed"].values()) and all(b["passed"].values()), (a["passed"], b["passed"])
+    assert b["ssi_error"] == pytest.approx(a["ssi_error"], rel=1e-6) and b["class_agreement"] == a["class_agreement"]

@@ -159,7 +159,9 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
                       else "no (see the first warning)")
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
     table.add_row("windows", f"{counted(len(doc['windows']), 'window')} of {num(doc['detector']['window_s'], '.4g', ' s')}")
-    shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v > 0)
+    shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v)
+    if None in doc["severity_fraction"].values():
+        shares += f"{', ' if shares else ''}classes withheld"
     table.add_row("time share", shares)
     table.add_row("events", str(len(doc["events"])))
     if "by_state" in doc:
@@ -363,9 +365,11 @@ def _fleet_table(fleet: dict[str, Any], path: Path) -> None:
         if not e["ok"]:
             table.add_row(_shown(Path(e["path"]).name), "failed", "—", "—", "—", "—")
             continue
-        share = sum(v for k, v in e["severity_fraction"].items() if k in ("moderate", "severe", "critical"))
+        values = [v for k, v in e["severity_fraction"].items() if k in ("moderate", "severe", "critical")]
+        share = "—" if None in values else f"{sum(values):.0%}"  # None: the classes withheld
         period = "—" if e["period_s"] is None else f"{e['period_s']:.2f} s"
-        table.add_row(_shown(Path(e["path"]).name), str(e["severity"]), str(e["worst"]), period, f"{share:.0%}", str(e["events"]))
+        severity, worst = ("—" if e[k] is None else str(e[k]) for k in ("severity", "worst"))
+        table.add_row(_shown(Path(e["path"]).name), severity, worst, period, share, str(e["events"]))
     console.print(table)
     console.print(f"wrote {_shown(path)}")
 

@@ -315,8 +315,8 @@ class Clipped:
     minimum : float or None
         The most negative estimate [rad/s] (``None`` when none is below zero).
     rotating : int
-        Samples with a known bit speed and the rotary turning (surface speed above
-        ``rotating_speed``).
+        Settled samples (:func:`sample_masks`: past the filter's start-up and restarts) with
+        a known bit speed and the rotary turning (surface speed above ``rotating_speed``).
     below_stick : int
         Of those, the samples below minus the stick speed (:func:`stick_speed` at the
         sample's own surface speed).
@@ -343,13 +343,14 @@ class Clipped:
         below minus the stick speed (a sentence without the final period), else ``None``."""
         if not self.rotating or self.below_stick <= CLIP_WARN_SHARE * self.rotating:
             return None
+        lowest = f" (the lowest estimate {self.minimum:.3g} rad/s)" if self.minimum is not None else ""
         return (f"the estimated bit speed is below minus the stick speed on {100 * self.below_stick / self.rotating:.3g} % "
-                f"of the rotating samples (down to {self.minimum:.3g} rad/s) and detection reads it as zero there "
+                f"of the settled rotating samples{lowest} and detection reads it as zero there "
                 "(docs/model.md, 13); an undershoot this large may mean that the string model does not fit the log")
 
 
-def clip_estimate(bit_speed: np.ndarray, surface_speed: np.ndarray,
-                  settings: DetectorSettings) -> tuple[np.ndarray, Clipped]:
+def clip_estimate(bit_speed: np.ndarray, surface_speed: np.ndarray, settings: DetectorSettings,
+                  settled: np.ndarray | None = None) -> tuple[np.ndarray, Clipped]:
     """The estimated bit speed [rad/s] as detection reads it: zero where it is below zero,
     and the counts of those samples.
 
@@ -368,6 +369,10 @@ def clip_estimate(bit_speed: np.ndarray, surface_speed: np.ndarray,
         speed.
     settings : DetectorSettings
         With ``rotating_speed`` resolved (:func:`with_rotating_speed`).
+    settled : ndarray of bool or None
+        The settled samples (:func:`sample_masks`), which alone count towards ``rotating``
+        and ``below_stick``: the filter's start-up and restarts are not an undershoot of the
+        model; ``None``: every sample.
 
     Returns
     -------
@@ -379,6 +384,8 @@ def clip_estimate(bit_speed: np.ndarray, surface_speed: np.ndarray,
         below = bit_speed < 0
         surface = np.abs(surface_speed)
         rotating = np.isfinite(bit_speed) & (surface > (settings.rotating_speed or 0.0))
+        if settled is not None:
+            rotating &= settled
         stick = settings.stick_speed if settings.stick_speed is not None else settings.stick_share * surface
         deep = rotating & (bit_speed < -stick)
     n = int(np.count_nonzero(below))
@@ -585,10 +592,10 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
-    clipped = None
-    if estimated:
-        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings)
     settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    clipped = None
+    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
+        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
     lags = period_lags(step, natural_period_s)
     periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else

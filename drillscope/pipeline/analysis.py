@@ -19,8 +19,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .. import __version__
-from ..detect.windows import (Detection, DetectorSettings, detect, dominant_period, natural_period, period_lags,
-                              with_rotating_speed)
+from ..detect.windows import (SEVERITIES, Detection, DetectorSettings, detect, dominant_period, natural_period,
+                              period_lags, with_rotating_speed)
 from ..errors import FormatError, ParameterError
 from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimates, EstimatorSettings, estimate,
                                     estimate_along_depth, scaled, STD_COLUMNS)
@@ -402,10 +402,13 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
                           for w, f in zip(doc["windows"], fit["windows"])]
         if fit["consistent"] is False and bit_speed_source == "estimate":
             reason = misfit_sentence(fit)
-            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"]}
+            fractions = doc["severity_fraction"]
+            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"], "period_s": doc["period_s"],
+                               "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions}}
             doc["overall"] = {**dict.fromkeys(det.overall), "withheld": reason,
                               "surface_indices": doc["overall"]["surface_indices"]}
-            doc["events"] = []
+            doc["events"], doc["period_s"] = [], None
+            doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
             doc["warnings"] = [reason, *doc["warnings"]]
     if depth is not None:
         doc["depth_source"] = depth[0]

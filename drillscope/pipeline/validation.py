@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import Analysis, analyze
+from .analysis import Analysis, analyze, turns_backwards
 from ..detect.windows import (SEVERITIES, UNSETTLED_STD, dominant_period, period_lags, sample_masks, severity_of,
                                windup_mask)
 from ..errors import FormatError
@@ -163,9 +163,11 @@ def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: T
         rms_limit *= 2.0
     # a window's figures leave its wind-up out (drillscope.detect.windows.windup_mask, from the
     # estimate); the truth's are over the same window without the truth's own wind-up
-    surface = est["surface_speed"] * (-1.0 if np.nanmedian(est["surface_speed"]) < 0 else 1.0)
+    # (a string turning backwards is classified as turning forwards, its truth likewise)
+    sign = -1.0 if turns_backwards(est["surface_speed"]) else 1.0
+    true, surface = sign * true, sign * est["surface_speed"]
     _, stopped = sample_masks(true, surface, None, None, det.settings)
-    windup, _ = windup_mask(np.abs(true), surface, stopped)
+    windup, _ = windup_mask(true, surface, stopped)
     rel_errors, abs_errors, eligible, agree, true_periods, est_periods = [], [], 0, 0, [], []
     period_agree, period_windows = 0, 0
     thresholds = np.asarray(det.settings.thresholds)

@@ -308,14 +308,15 @@ def _signals_png(est: Mapping[str, np.ndarray], windows: _Windows, axis: _Axis,
 def _histogram_png(doc: Mapping[str, Any]) -> str:
     """Time share per window label."""
     fractions = doc.get("severity_fraction") if isinstance(doc.get("severity_fraction"), Mapping) else {}
-    values = [100 * (_real(fractions.get(k)) or 0.0) for k in LABELS]
+    known = [_real(fractions.get(k)) if k in fractions else 0.0 for k in LABELS]  # None: the class withheld
+    values = [100 * (v or 0.0) for v in known]
     fig = _figure(_HALF_IN, 3.0)
     ax = fig.add_axes((0.2, 0.17, 0.72, 0.78))
     y = np.arange(len(LABELS))[::-1]
     ax.barh(y, values, color=[COLOURS[k] for k in LABELS], height=0.72, linewidth=0)
-    for yi, v in zip(y, values):
-        ax.text(v + 1.2, yi, f"{v:.0f} %" if v >= 0.5 or v == 0 else "<1 %", va="center", fontsize=8.5,
-                color="#333333")
+    for yi, v, k in zip(y, values, known):
+        ax.text(v + 1.2, yi, "withheld" if k is None else f"{v:.0f} %" if v >= 0.5 or v == 0 else "<1 %", va="center",
+                fontsize=8.5, color="#333333")
     ax.set_yticks(y, list(LABELS), fontsize=9)
     ax.set_xlim(0, 112)
     ax.set_xticks([0, 25, 50, 75, 100])

@@ -315,7 +315,9 @@ def _overview(results: Sequence[Result]) -> str:
     worst = [(_get(r.summary, "overall", "worst")) for r in results]
     ranked = [w for w in worst if w in SEVERITIES]
     worst_all = max(ranked, key=SEVERITIES.index) if ranked else None
-    stick = sum(_share(r.summary, _STICK_SLIP) * (_real(r.summary.get("duration_s")) or 0.0) for r in results)
+    shares = [(_share(r.summary, _STICK_SLIP), _real(r.summary.get("duration_s")) or 0.0) for r in results]
+    stick = sum(share * d for share, d in shares if share is not None)
+    total = sum(d for share, d in shares if share is not None)  # the logs whose classes are not withheld
     worst_logs = [r.name for r, w in zip(results, worst) if w == worst_all] if worst_all else []
     shown = ", ".join(_e(n) for n in worst_logs[:3]) + (f" and {len(worst_logs) - 3} more" if len(worst_logs) > 3 else "")
     verdict = (f"{len(results)} logs, {_duration(total)} in all: stick-slip (moderate or worse) during "

@@ -177,8 +177,13 @@ def _events(doc: Mapping[str, Any]) -> list[Mapping[str, Any]]:
     return [e for e in _list(doc.get("events")) if isinstance(e, Mapping)]
 
 
-def _share(doc: Mapping[str, Any], labels: Iterable[str]) -> float:
+def _share(doc: Mapping[str, Any], labels: Iterable[str]) -> float | None:
+    """The log's time share of ``labels``; ``None`` where they are all withheld (``null``:
+    the model does not fit the log, drillscope.pipeline.analysis.document)."""
     fractions = doc.get("severity_fraction")
     if not isinstance(fractions, Mapping):
         return 0.0
+    labels = list(labels)
+    if labels and all(k in fractions and fractions[k] is None for k in labels):
+        return None
     return float(sum(_real(fractions.get(k)) or 0.0 for k in labels))

@@ -202,7 +202,8 @@ def _stands_table(doc: Mapping[str, Any]) -> str:
     body = []
     for r in rows:
         share = r.get("share") if isinstance(r.get("share"), Mapping) else {}
-        stick = sum(_real(share.get(k)) or 0.0 for k in _STICK_SLIP)
+        known = [_real(share.get(k)) for k in _STICK_SLIP]
+        stick = sum(v for v in known if v is not None) if any(v is not None for v in known) else None  # withheld
         wob, torque, rop, energy = (_real(r.get(k)) for k in ("wob_mean", "surface_torque_mean", "rop_mean", "mse_pa"))
         body.append(
             f"<tr><td class=r>{_num(r.get('stand'), 'g')}</td><td class=r>{_when(start, r.get('t_start'))}</td>"

@@ -204,7 +204,9 @@ class _Estimation:
         bit = sign * (sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"])
         surface = sign * interior["surface_speed"]
         if self.clipped is not None:  # as detect(estimated=True): after the sign flip; the table keeps the estimate
-            bit, counts = clip_estimate(bit, surface, s.detector)
+            settled, _ = sample_masks(bit, surface, interior["bit_speed_std"], self.settings.steady_bit_speed_std,
+                                      s.detector)
+            bit, counts = clip_estimate(bit, surface, s.detector, settled)
             self.clipped = self.clipped.add(counts)
         det = {"time": interior["time_s"], "bit": bit, "surface": surface,
                "torque": sign * interior["surface_torque"],
