@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
+__all__ = ["window_fits", "NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
            "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
            "BAND_LEVEL", "applied_scale"]
 
@@ -219,10 +219,16 @@ def window_slices(t: np.ndarray, windows: list[dict[str, Any]], last: bool) -> l
 
 def model_fit(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]]) -> dict[str, Any]:
     """The ``model_fit`` entry of a summary: the whole log's statistics
-    (:func:`fit_statistics`) and ``windows``, each window's (without whiteness)."""
+    (:func:`fit_statistics`) and ``windows``, each window's (:func:`window_fits`)."""
     doc = fit_statistics(z, roles)
-    doc["windows"] = [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
+    doc["windows"] = window_fits(t, z, roles, windows)
     return doc
+
+
+def window_fits(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Each window's :func:`fit_statistics` (without whiteness) of the normalised
+    innovations ``z`` at times ``t`` [s]."""
+    return [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
 
 
 def std_scale(fit: dict[str, Any]) -> float:

@@ -26,7 +26,7 @@ from ..estimation.estimator import (COLUMNS, RESTART_GAP, DepthSegment, Estimate
                                     estimate_along_depth, scaled, STD_COLUMNS)
 from ..string.geometry import Geometry
 from ..io.log import Log
-from ..estimation.fit import applied_scale, band_scale, fit_statistics, model_fit, std_scale
+from ..estimation.fit import FitSums, applied_scale, band_block, std_scale, window_fits
 from ..estimation.identify import Identification, identify
 from ..io.noise import Noise
 from .outputs import BackgroundFile, atomic_folder, check_folder
@@ -149,10 +149,14 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
     surface, torque = est["surface_speed"], est["surface_torque"]
     if turns_backwards(surface):
         bit, surface, torque = -bit, -surface, -torque
-    fit = fit_statistics(est.innovations, est.settings.measured) if est.innovations.size else None
+    # one pass over the innovations gives the whole log's fit statistics and the bands' calibration
+    sums = (FitSums(est.settings.measured, band_block(est.settings.median_step, natural)).add(est.innovations)
+            if est.innovations.size else None)
+    whole = sums.statistics() if sums is not None else None
+    fit = dict(whole) if whole is not None else None
     unscaled = est  # the detector's settled test reads the filter's own standard deviations
     if fit is not None:  # the scale needs the whole log's figures only, so the table can start now
-        fit["band_scale"] = band_scale(est.innovations, est.settings.median_step, natural)
+        fit["band_scale"] = sums.band_scale()  # type: ignore[union-attr]
         fit["applied_scale"] = applied_scale(fit)
         est = scaled(est, fit["applied_scale"])
     comparison = compare_measured(est, log["downhole_speed"]) if measured and estimable else None
@@ -168,7 +172,7 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, model: st
                  estimated=not measured)  # an estimate is read as zero below zero (detect.clip_estimate)
     if fit is not None:
         scales = {key: fit[key] for key in ("band_scale", "applied_scale")}
-        fit = model_fit(log.time, est.innovations, est.settings.measured, det.windows)
+        fit = {**whole, "windows": window_fits(log.time, est.innovations, est.settings.measured, det.windows)}
         fit["std_scale"] = std_scale(fit)
         fit.update(scales)
     if rig.available:
