@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import socket
 from functools import lru_cache
 
@@ -53,3 +54,21 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+def assert_same_document(a, b, rel: float, abs_: float, path: str = "") -> None:  # type: ignore[no-untyped-def]
+    """Two JSON documents (summaries of one log by two paths) alike: the same keys and list
+    lengths, floats within ``rel`` relative or ``abs_`` absolute, everything else equal;
+    ``path`` names the first difference."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and set(a) == set(b), (path, set(a) ^ set(b))
+        for k in a:
+            assert_same_document(a[k], b[k], rel, abs_, f"{path}/{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), (path, len(a), len(b) if isinstance(b, list) else b)
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_same_document(x, y, rel, abs_, f"{path}[{i}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert math.isclose(a, b, rel_tol=rel, abs_tol=abs_), (path, a, b)
+    else:
+        assert a == b, (path, a, b)

@@ -5,12 +5,12 @@ a geometry was refused with --chunk)."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from conftest import assert_same_document
 from drillscope.cli import main
 from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file
 from drillscope.sim.scenario import load_preset
@@ -50,21 +50,6 @@ def well_csv(tmp_path_factory):
     return path
 
 
-def _close(a, b, path="") -> None:
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), (path, set(a) ^ set(b))
-        for k in a:
-            _close(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), (path, len(a), len(b) if isinstance(b, list) else b)
-        for i, (x, y) in enumerate(zip(a, b)):
-            _close(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) and isinstance(b, float):
-        assert math.isclose(a, b, rel_tol=REL, abs_tol=ABS), (path, a, b)
-    else:
-        assert a == b, (path, a, b)
-
-
 @pytest.mark.parametrize("depth", [None, 2000.0])
 def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, depth):
     geometry = load_preset("well").geometry
@@ -84,7 +69,7 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
     assert counts["restarts"] == 1 and counts["torque_held"] > 50 and counts["speed_missing_predicted"] == 30, counts
     for key in set(a) | set(b):
         if key not in ("history", "source"):
-            _close(a.get(key), b.get(key), key)
+            assert_same_document(a.get(key), b.get(key), REL, ABS, key)
     ta, tb = (pq.read_table(outs[c] / "estimates.parquet") for c in (0.0, 120.0))
     assert tb.column_names == ta.column_names and tb.num_rows == ta.num_rows
     for name in ta.column_names:

@@ -12,6 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
+from conftest import assert_same_document
 from drillscope.cli import main
 
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc"
@@ -49,21 +50,6 @@ def pdc_both(tmp_path_factory):
     return outs["off"], outs["3600"]
 
 
-def _close(a, b, path="") -> None:
-    if isinstance(a, dict):
-        assert isinstance(b, dict) and set(a) == set(b), (path, set(a) ^ set(b))
-        for k in a:
-            _close(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, list):
-        assert isinstance(b, list) and len(a) == len(b), (path, len(a), len(b) if isinstance(b, list) else b)
-        for i, (x, y) in enumerate(zip(a, b)):
-            _close(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) and isinstance(b, float):
-        assert math.isclose(a, b, rel_tol=REL, abs_tol=ABS), (path, a, b)
-    else:
-        assert a == b, (path, a, b)
-
-
 def test_chunked_rig_states_equal_the_whole_log(pdc_both):
     whole, chunked = pdc_both
     a, b = (json.loads((f / "summary.json").read_text()) for f in (whole, chunked))
@@ -72,13 +58,13 @@ def test_chunked_rig_states_equal_the_whole_log(pdc_both):
     assert a["rig_state"]["depth_source"] == "block" and a["rig_state"]["activity"] is not None
     assert a["depth_source"] == b["depth_source"] == "block"
     for key in ("by_state", "off_bottom", "stands", "intervals", "depth_step_m"):
-        _close(a[key], b[key], key)
+        assert_same_document(a[key], b[key], REL, ABS, key)
     assert len(a["stands"]) == 16 and len(a["intervals"]) == 21
     assert len(a["windows"]) == len(b["windows"])
     for wa, wb in zip(a["windows"], b["windows"]):
         for key in ("rig_state", "drilling_share", "surface_speed_mean", "wob_mean", "depth_m"):
             assert wb[key] == wa[key], (key, wa["t_start"])
-    _close(a["windows"], b["windows"], "windows")
+    assert_same_document(a["windows"], b["windows"], REL, ABS, "windows")
 
 
 def test_chunked_rig_columns_and_tables_equal_the_whole_log(pdc_both):
