@@ -10,10 +10,10 @@ import distributed_string as ds
 import numpy as np
 import pytest
 
-from drillscope.detect.windows import SEVERITIES, UNSETTLED_STD, severity_of
+from drillscope.detect.windows import SEVERITIES, severity_of
 from drillscope.io.formats import reader_for
 from drillscope.pipeline.analysis import analyze
-from drillscope.pipeline.validation import Tolerances, compare, stage_figures
+from drillscope.pipeline.validation import Tolerances, compare, stage_figures, stage_samples
 from drillscope.string.geometry import load_geometry
 from drillscope.string.params import PAPER_STRING
 
@@ -57,14 +57,9 @@ def _figures(log: Any, true: np.ndarray, string: Any) -> dict[str, Any]:
     margin = compare(result, true, low_rate=False)
     figures["margin"] = {key: margin[key] for key in ("class_agreement", "eligible_windows")}
     est, det, t = result.estimates, result.detection, log.time
-    settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
-    classified = np.zeros(t.size, bool)
-    for w in det.windows:
-        if w["severity"] in SEVERITIES:
-            classified[np.searchsorted(t, w["t_start"]):np.searchsorted(t, w["t_end"])] = True
     sched = _Schedule(log)
     figures["stages"] = stage_figures(type("Run", (), {"schedule": sched})(), t, true, est["bit_speed"],
-                                      settled & classified)
+                                      stage_samples(result))
     connections = [(p.t0, p.t1) for p in ds.schedule() if p.kind in ("down", "hold", "up")]
     windows = []
     for w in det.windows:

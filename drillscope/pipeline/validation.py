@@ -40,7 +40,7 @@ from ..string.params import DrillString
 from ..sim.scenario import Scenario
 from ..sim.simulate import simulate
 
-__all__ = ["Tolerances", "validate_scenario", "validate_log", "compare"]
+__all__ = ["Tolerances", "validate_scenario", "validate_log", "compare", "stage_figures", "stage_samples"]
 
 
 @dataclass(frozen=True)
@@ -107,13 +107,8 @@ def validate_scenario(scenario: Scenario, *, skip_s: float = 30.0, tolerances: T
     result = analyze(log, string or scenario.geometry or scenario.string, string_source=f"scenario {scenario.name}")
     figures = compare(result, true, low_rate=scenario.output_rate < 10.0, tolerances=tol)
     if scenario.schedule is not None:
-        est, det, t = result.estimates, result.detection, log.time
-        settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
-        classified = np.zeros(t.size, bool)
-        for w in det.windows:
-            if w["severity"] in SEVERITIES:
-                classified[np.searchsorted(t, w["t_start"]):np.searchsorted(t, w["t_end"])] = True
-        figures["stages"] = stage_figures(scenario, t + skip_s, true, est["bit_speed"], settled & classified)
+        figures["stages"] = stage_figures(scenario, log.time + skip_s, true, result.estimates["bit_speed"],
+                                          stage_samples(result))
         figures["stage_rms_share"] = max(st["rms_share"] for st in figures["stages"])
         figures["stage_period_error"] = max(st["period_error"] for st in figures["stages"])
         figures["passed"]["stage_rms_share"] = figures["stage_rms_share"] <= tol.stage_rms_share
@@ -226,6 +221,17 @@ def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: T
         "class_agreement": figures["class_agreement"] is None or figures["class_agreement"] >= tol.agreement,
     }
     return {**figures, "passed": passed, "ok": all(passed.values()), "tolerances": asdict(tol)}
+
+
+def stage_samples(result: Analysis) -> np.ndarray:
+    """The samples :func:`stage_figures` reads: a settled estimate inside a classified window."""
+    est, t = result.estimates, result.log.time
+    settled = est["bit_speed_std"] <= UNSETTLED_STD * est.settings.steady_bit_speed_std
+    classified = np.zeros(t.size, bool)
+    for w in result.detection.windows:
+        if w["severity"] in SEVERITIES:
+            classified[np.searchsorted(t, w["t_start"]):np.searchsorted(t, w["t_end"])] = True
+    return settled & classified
 
 
 def stage_figures(scenario: Scenario, t: np.ndarray, true: np.ndarray, estimate: np.ndarray,
