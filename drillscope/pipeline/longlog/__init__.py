@@ -203,14 +203,15 @@ class _Estimation:
         sign = -1.0 if s.backwards else 1.0
         bit = sign * (sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"])
         surface = sign * interior["surface_speed"]
+        std = np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]
+        # (settled reads the standard deviation, or a measured bit speed's finiteness: the same after clipping)
+        settled, stopped = sample_masks(bit, surface, None if s.measured_bit else std,
+                                        self.settings.steady_bit_speed_std, s.detector)
         if self.clipped is not None:  # as detect(estimated=True): after the sign flip; the table keeps the estimate
-            settled, _ = sample_masks(bit, surface, interior["bit_speed_std"], self.settings.steady_bit_speed_std,
-                                      s.detector)
             bit, counts = clip_estimate(bit, surface, s.detector, settled)
             self.clipped = self.clipped.add(counts)
         det = {"time": interior["time_s"], "bit": bit, "surface": surface,
-               "torque": sign * interior["surface_torque"],
-               "std": np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]}
+               "torque": sign * interior["surface_torque"], "std": std}
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
         self.fit = self.fit or FitSums(est.settings.measured, band_block(s.step, s.natural))
@@ -219,8 +220,6 @@ class _Estimation:
             det[f"z{r}"] = z
         np.savez(self.spill / f"{k:06d}.npz", **det)
         if s.detector.window_s is None and resolves(s.natural, s.step):
-            settled, stopped = sample_masks(det["bit"], det["surface"], None if s.measured_bit else det["std"],
-                                            self.settings.steady_bit_speed_std, s.detector)
             windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free, settled)
             edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
             usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural)
