@@ -35,6 +35,8 @@ ROLES: dict[str, tuple[str, str]] = {
     "standpipe_pressure": ("Pa", "standpipe pressure"),
     "rop": ("m/s", "rate of penetration"),
     "rig_activity": ("-", "the contractor's rig-activity code (WITS0 activity, Volve RigActivityCode)"),
+    "on_bottom": ("-", "the rig's own on-bottom flag (1 bit on bottom, 0 off; Pason On Bottom)"),
+    "in_slips": ("-", "the rig's own slips flag (1 string in the slips, 0 on the hook; Pason In Slip)"),
     # ground truth written by the simulator
     "truth_surface_speed": ("rad/s", "true top-drive speed φ̇r"),
     "truth_motor_torque": ("N·m", "true motor torque T"),

@@ -21,25 +21,26 @@ from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from datetime import datetime, timedelta
 from functools import lru_cache
 from importlib import resources
-from datetime import datetime, timedelta
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
 from ..errors import FormatError
-from .log import ROLES, Log
 from ..tomlio import read_toml
+from .log import ROLES, Log
 
 __all__ = ["ALIASES", "DEFAULT_UNITS", "ColumnSpec", "ChannelMap", "normalise_name", "match_role",
            "load_channel_map", "parse_map_option", "VendorTable", "vendor_tables", "match_columns",
-           "resolve_channels", "build_log"]
+           "resolve_channels", "build_log", "vendor_unit", "PLAIN_UNITS", "unmapped_columns"]
 
 ALIASES: dict[str, tuple[str, ...]] = {
-    "time": ("TIME", "TIMES", "ELAPSED", "ELAPSEDTIME", "ETIM", "ETIME", "TIMESTAMP", "DATETIME", "TIMEDATE"),
-    "date": ("DATE", "YYYYMMDD"),
+    "time": ("TIME", "TIMES", "ELAPSED", "ELAPSEDTIME", "ETIM", "ETIME", "TIMESTAMP", "DATETIME", "TIMEDATE",
+             "HHMMSS", "TIMEOFDAY", "DATEANDTIME", "DATETIMEUTC", "TIMEUTC", "DATETIMESTAMP"),
+    "date": ("DATE", "YYYYMMDD", "MMDDYYYY", "DDMMYYYY", "DATEUTC"),
     "surface_speed": ("RPM", "TDRPM", "SRPM", "TOPDRIVERPM", "ROTARYSPEED", "SURFACERPM", "RPMA", "TDSPEED",
                       "ROTARYRPM", "SURFACESPEED", "TOPDRIVESPEED", "TDSRPM", "ROTSPEED"),
     "surface_torque": ("TQ", "TQA", "STOR", "TORQUE", "SURFACETORQUE", "TDTORQUE", "TOPDRIVETORQUE", "TRQ",
@@ -57,6 +58,8 @@ ALIASES: dict[str, tuple[str, ...]] = {
     "standpipe_pressure": ("SPP", "SPPA", "STANDPIPEPRESSURE", "PUMPPRESSURE"),
     "rop": ("ROP", "ROPA", "RATEOFPENETRATION"),
     "rig_activity": ("RIGACTIVITY", "RIGACTIVITYCODE", "ACTC", "RIGSTATE", "ACTIVITYCODE"),
+    "on_bottom": ("ONBOTTOM", "ONBTM", "BITONBOTTOM", "ONBOTTOMFLAG"),
+    "in_slips": ("INSLIP", "INSLIPS", "SLIPS", "SLIPSSET", "INSLIPSFLAG"),
 }
 # canonical role names (as drillscope itself writes them) always match
 for _role in ROLES:
@@ -157,11 +160,19 @@ class VendorTable:
         Name shown to the user (``Baker Hughes (Volve WITSML)``).
     roles : dict of str to tuple of str
         Per role, the normalised names (:func:`normalise_name`) in order of preference.
+    units : dict of str to str
+        The vendor's unit spellings (:func:`unit_key` of each) -> an ordinary unit string
+        that :func:`drillscope.io.units.si_factor` converts (``klbs`` -> ``klbf``).
+    activity_codes : str or None
+        The code list its rig-activity channel uses (a key of
+        :data:`drillscope.detect.rigstate.ACTIVITY_TABLES`).
     """
 
     key: str
     name: str
     roles: dict[str, tuple[str, ...]]
+    units: dict[str, str] = field(default_factory=dict)
+    activity_codes: str | None = None
 
     def lookup(self) -> dict[str, str]:
         """Normalised name -> role."""
@@ -170,8 +181,16 @@ class VendorTable:
 
 def _vendor_table(key: str, doc: Mapping[str, Any], where: str) -> VendorTable:
     roles = doc.get("roles")
-    if not isinstance(doc.get("name"), str) or not isinstance(roles, Mapping) or set(doc) - {"name", "roles"}:
-        raise FormatError(f"{where}: a vendor table holds name = \"...\" and a [roles] table of name lists.")
+    if (not isinstance(doc.get("name"), str) or not isinstance(roles, Mapping)
+            or set(doc) - {"name", "roles", "units", "activity_codes"}):
+        raise FormatError(f"{where}: a vendor table holds name = \"...\", a [roles] table of name lists, and "
+                          "optionally a [units] table and activity_codes = \"...\".")
+    units = doc.get("units", {})
+    if not isinstance(units, Mapping) or not all(isinstance(k, str) and isinstance(v, str) for k, v in units.items()):
+        raise FormatError(f"{where}: [units] must map each vendor spelling to a unit string, e.g. klbs = \"klbf\".")
+    codes = doc.get("activity_codes")
+    if codes is not None and not isinstance(codes, str):
+        raise FormatError(f"{where}: activity_codes must name a code list, e.g. activity_codes = \"wits0\".")
     out: dict[str, tuple[str, ...]] = {}
     for role, names in roles.items():
         if role not in _MAP_ROLES:
@@ -179,7 +198,7 @@ def _vendor_table(key: str, doc: Mapping[str, Any], where: str) -> VendorTable:
         if not isinstance(names, list) or not names or not all(isinstance(n, str) and normalise_name(n) for n in names):
             raise FormatError(f"{where}: {role} must be a list of channel names, e.g. [\"SURF_RPM\"].")
         out[role] = tuple(normalise_name(n) for n in names)
-    return VendorTable(key, doc["name"], out)
+    return VendorTable(key, doc["name"], out, {unit_key(k): v for k, v in units.items()}, codes)
 
 
 @lru_cache(maxsize=1)
@@ -200,12 +219,72 @@ def vendor_tables() -> tuple[VendorTable, ...]:
     return tuple(tables)
 
 
-def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None) -> tuple[dict[str, int], str | None]:
+#: Unit spellings of a plain number (a code, a flag, a share of something unnamed), as
+#: :func:`unit_key` gives them: a physical channel in one of them has no usable unit.
+PLAIN_UNITS = ("unitless", "", "none", "dimensionless", "code", "na", "1")
+
+
+def unit_key(unit: str) -> str:
+    """A unit spelling compared as vendor tables list it: lower case, without white space,
+    ``_``, ``-`` or ``.`` (``"kft_lb"``, ``"KFT-LB"`` -> ``"kftlb"``; ``"(unitless)"`` -> ``"unitless"``)."""
+    return re.sub(r"[\s_.\-()\[\]]", "", unit.lower())
+
+
+def vendor_unit(unit: str | None, table: str | None = None) -> str | None:
+    """The ordinary unit string for a vendor's spelling of a unit (``klbs`` -> ``klbf``,
+    ``ft_per_hr`` -> ``ft/h``), from the ``[units]`` of the vendor table named ``table``
+    first, then of every vendor table; any other spelling as it is.
+
+    Parameters
+    ----------
+    unit : str or None
+        The unit as the file spells it (``None``: none given, returned as it is).
+    table : str, optional
+        The name of the vendor table that matched the log (:func:`match_columns`).
+    """
+    if unit is None:
+        return None
+    key = unit_key(unit)
+    tables = sorted(vendor_tables(), key=lambda t: t.name != table)
+    for t in tables:
+        if key in t.units:
+            return t.units[key]
+    return unit
+
+
+def is_plain_unit(unit: str | None) -> bool:
+    """Whether ``unit`` (as the file spells it) names a plain number (:data:`PLAIN_UNITS`,
+    ``-``), not a physical unit; ``None`` (no unit given) is not."""
+    if unit is None:
+        return False
+    key = unit_key(unit)
+    return key in PLAIN_UNITS or unit.strip() == "-"
+
+
+def table_named(name: str | None) -> VendorTable | None:
+    """The vendor table whose ``name`` (as :func:`match_columns` returns it) is ``name``."""
+    return next((t for t in vendor_tables() if t.name == name), None) if name else None
+
+
+def unmapped_columns(names: Sequence[str], used: Sequence[int], skip: Sequence[str] = ()) -> list[str]:
+    """The channel names of ``names`` that no role took (``used`` holds the indices taken),
+    in column order, leaving out the names in ``skip`` (compared normalised)."""
+    taken = set(used)
+    skipped = {normalise_name(n) for n in skip}
+    return [n for j, n in enumerate(names) if j not in taken and normalise_name(n) not in skipped]
+
+
+def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None,
+                  units: Sequence[str | None] | None = None) -> tuple[dict[str, int], str | None]:
     """Roles found among a log's channel names.
 
     The vendor table naming most of ``names`` (at least two; ties go to the first by file
     name) gives each of its roles the first of its names the log holds; every other role
     comes from :data:`ALIASES` (first column wins), never from a column already used.
+    With ``units``, a physical role (one whose SI unit is not ``-``) passes over a channel in
+    a plain-number unit (:func:`is_plain_unit`: a torque logged ``(unitless)`` as a share of
+    motor current) while a later name of the role has a unit; with none, it takes the
+    plain one (and the reader asks for its unit).
 
     Parameters
     ----------
@@ -213,6 +292,8 @@ def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None) 
         Channel names (header cells, mnemonics) in column order.
     taken : dict of str to int, optional
         Roles already placed (an explicit channel map) and their columns: kept as they are.
+    units : sequence of str or None, optional
+        Each channel's unit as the file gives it.
 
     Returns
     -------
@@ -230,19 +311,29 @@ def match_columns(names: Sequence[str], taken: Mapping[str, int] | None = None) 
         score = sum(1 for n in normal if n in lookup)
         if score > best_score:
             best, best_score = table, score
+    def plain(role: str, j: int) -> bool:
+        return units is not None and role in ROLES and ROLES[role][0] != "-" and is_plain_unit(units[j])
+
     if best is not None:
         for role, aliases in best.roles.items():
             if role in columns:
                 continue
-            for alias in aliases:
-                j = next((j for j, n in enumerate(normal) if n == alias and j not in used), None)
-                if j is not None:
-                    columns[role] = j
-                    used.add(j)
-                    break
+            found = [j for alias in aliases for j, n in enumerate(normal) if n == alias and j not in used]
+            if found:
+                j = next((j for j in found if not plain(role, j)), found[0])
+                columns[role] = j
+                used.add(j)
+    fallback: dict[str, int] = {}
     for j, name in enumerate(names):
         role = match_role(name)
         if role and role not in columns and j not in used:
+            if plain(role, j):
+                fallback.setdefault(role, j)
+                continue
+            columns[role] = j
+            used.add(j)
+    for role, j in fallback.items():
+        if role not in columns and j not in used:
             columns[role] = j
             used.add(j)
     return columns, best.name if best is not None else None

@@ -10,18 +10,28 @@ channels and rotating segments. Every repair is counted in the log's warnings.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
+from drillscope.errors import FormatError
 from drillscope.io import qc
 from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
-from drillscope.errors import FormatError
 from drillscope.io.log import ROLES, Channel, Log, role_unit
-from drillscope.io.mnemonics import DEFAULT_UNITS, ChannelMap, match_columns, normalise_name
+from drillscope.io.mnemonics import (
+    DEFAULT_UNITS,
+    ChannelMap,
+    is_plain_unit,
+    match_columns,
+    normalise_name,
+    unmapped_columns,
+    vendor_unit,
+)
 from drillscope.io.units import si_factor
+
+from .stamps import NAT, parse_stamps
 
 __all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
 
@@ -135,8 +145,9 @@ def _block_size(lines: list[str]) -> int:
 
 
 def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed: list[int], encoding: str,
-                     floats: list[int], block_size: int) -> dict[int, "list[np.ndarray] | object"]:
-    """:func:`_read_columns` by pyarrow's parser, the ``floats`` columns read as float64."""
+                     floats: list[int], block_size: int, texts: tuple[int, ...] = ()) -> dict[int, "list[np.ndarray] | object"]:
+    """:func:`_read_columns` by pyarrow's parser, the ``floats`` columns read as float64 and
+    the ``texts`` columns (time stamps) as text."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
@@ -147,7 +158,8 @@ def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed:
                                        encoding="utf8" if encoding == "utf-8" else encoding),
         parse_options=pacsv.ParseOptions(delimiter=sep),
         convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
-                                             column_types={names[j]: pa.float64() for j in floats}),
+                                             column_types={**{names[j]: pa.float64() for j in floats},
+                                                     **{names[j]: pa.string() for j in texts}}),
     )
     out: dict[int, object] = {}
     for j in needed:
@@ -179,7 +191,8 @@ def _float_chunks(col: object) -> list[np.ndarray]:
 
 
 def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: int, needed: list[int],
-                  encoding: str, sample: list[str], block_size: int) -> dict[int, "list[np.ndarray] | object"]:
+                  encoding: str, sample: list[str], block_size: int,
+                  texts: tuple[int, ...] = ()) -> dict[int, "list[np.ndarray] | object"]:
     """The needed columns only: a list of float arrays (the table's chunks, in order) where
     a column is all numbers (or empty), else a pandas string series. pyarrow's CSV parser
     where it applies (float64 from the start for the columns :func:`_float_columns` finds
@@ -188,15 +201,15 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
     never needs it)."""
     try:
         if sep != r"\s+" and decimal == "." and len(sep) == 1:
-            floats = _float_columns(sample, sep, needed)
+            floats = [j for j in _float_columns(sample, sep, needed) if j not in texts]
             if floats:
                 try:
-                    return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, floats, block_size)
+                    return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, floats, block_size, texts)
                 except FormatError:
                     raise
                 except Exception:  # a cell that is not a number after the sample: infer all types
                     pass
-            return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [], block_size)
+            return _pyarrow_columns(path, sep, header_rows, width, needed, encoding, [], block_size, texts)
         import pandas as pd
 
         frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
@@ -220,6 +233,16 @@ def _series(col: "list[np.ndarray] | object") -> object:
     import pandas as pd
 
     return pd.Series(np.concatenate(col)) if isinstance(col, list) else pd.Series(col)
+
+
+def _text(col: "list[np.ndarray] | object") -> object:
+    """A column as :func:`_read_columns` returns it, as one pandas series of text (a date
+    column of numbers such as 20240501 as their digits)."""
+    if isinstance(col, list):
+        import pandas as pd
+
+        return pd.Series(np.concatenate(col)).astype("Int64").astype("string")
+    return _series(col)
 
 
 def _scaled(chunks: list[np.ndarray], factor: float) -> np.ndarray:
@@ -246,6 +269,19 @@ class _Layout:
     names: list[str] | None
     specs: dict[str, tuple[int, str | None, float]]
     table: str | None = None
+    #: Each role's unit as the file (or the map) spells it, before the vendor table's spelling.
+    raw_units: dict[str, str | None] = field(default_factory=dict)
+    #: Warnings of the layout: channels left out for want of a unit.
+    notes: tuple[str, ...] = ()
+    #: Header names no role took.
+    unmapped: tuple[str, ...] = ()
+
+    def metadata(self) -> dict[str, str]:
+        """``mnemonic_table`` and ``unmapped_columns`` (printed by ``inspect``)."""
+        out = {"mnemonic_table": self.table} if self.table else {}
+        if self.unmapped:
+            out["unmapped_columns"] = f"{len(self.unmapped)} left out: " + ", ".join(self.unmapped)
+        return out
 
 
 def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: tuple[str, ...]) -> _Layout:
@@ -282,6 +318,7 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
 
     # resolve roles
     specs: dict[str, tuple[int, str | None, float]] = {}
+    raw: dict[str, str | None] = {}
     for role, spec in (channel_map or {}).items():
         if isinstance(spec.column, int):
             if spec.column > width:
@@ -294,24 +331,60 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
                                   f"{', '.join(names or ['no names'])}; use one of those names or a column number.")
             j = matches[0]
         specs[role] = (j, spec.unit or units[j], spec.scale)
+        raw[role] = specs[role][1]
     table = None
     if names is not None:
-        columns, table = match_columns(names, {role: j for role, (j, _, _) in specs.items()})
+        columns, table = match_columns(names, {role: j for role, (j, _, _) in specs.items()}, units)
         for role, j in columns.items():
             if role not in specs:
-                specs[role] = (j, units[j] or DEFAULT_UNITS.get(normalise_name(names[j])), 1.0)
+                unit = units[j] or DEFAULT_UNITS.get(normalise_name(names[j]))
+                if unit is None and role in ROLES and ROLES[role][0] == "-":
+                    unit = "-"  # a code or a flag needs no unit
+                specs[role] = (j, unit, 1.0)
+                raw[role] = unit
+    notes: list[str] = []
+    for role, (j, unit, scale) in list(specs.items()):
+        if role in ("time", "date") or role not in ROLES:
+            continue
+        if ROLES[role][0] != "-" and is_plain_unit(unit):
+            label = _column_label(j, names)
+            if role == "surface_torque" or role in required:
+                raise FormatError(f"{path}: {label} ({role}) is logged {unit!r}, a plain number (on some rigs a "
+                                  "share of motor current), not a torque; give its unit (and scale) with --map "
+                                  f"{role}={j + 1}:kft.lbf or a channel-map file.")
+            notes.append(f"{role}: {label} is logged {unit!r}, a plain number, so it is left out; map it with "
+                         f"--map {role}={j + 1}:UNIT to use it")
+            del specs[role]
+            continue
+        specs[role] = (j, vendor_unit(unit, table), scale)
     found = ", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names else f"{width} unnamed columns (no header)"
     # a measured bit speed is classified as it is: the surface channels are then optional
     for role in ("time", *(() if "downhole_speed" in specs else required)):
         if role not in specs:
             raise FormatError(f"{path}: no column for {role}; found {found}; map it with --map {role}=COLUMN:UNIT "
                               "or a channel-map file.")
+    unmapped = tuple(unmapped_columns(names, [j for j, _, _ in specs.values()])) if names else ()
 
-    return _Layout(lines, encoding, sep, decimal, header_rows, width, names, specs, table)
+    return _Layout(lines, encoding, sep, decimal, header_rows, width, names, specs, table, raw, tuple(notes), unmapped)
+
+
+def _stamp_columns(layout: _Layout) -> tuple[int, ...]:
+    """The time and date columns, when their sampled cells are not all numbers (time stamps,
+    read as text)."""
+    rows = [_split(line, layout.sep) for line in layout.lines[layout.header_rows:]]
+    out = []
+    for role in ("time", "date"):
+        if role in layout.specs:
+            j = layout.specs[role][0]
+            cells = [r[j] for r in rows if j < len(r) and r[j]]
+            if cells and not all(_is_number(c) for c in cells):
+                out.append(j)
+    return tuple(out)
 
 
 def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, str]]:
-    """Per channel role: its column, unit, factor to SI and label."""
+    """Per channel role: its column, unit (the ordinary spelling of the vendor's), factor to
+    SI and label."""
     names = layout.names
     out = []
     for role, (j, unit, scale) in layout.specs.items():
@@ -351,17 +424,16 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     header_rows, width, names, specs = layout.header_rows, layout.width, layout.names, layout.specs
     needed = sorted({j for j, _, _ in specs.values()})
     frame = _read_columns(path, sep, decimal, header_rows, width, needed, encoding, lines[header_rows:],
-                          _block_size(lines))
+                          _block_size(lines), _stamp_columns(layout))
     n_rows = _row_count(next(iter(frame.values())))
 
-    warnings: list[str] = []
+    warnings: list[str] = list(layout.notes)
     line_of = range(header_rows + 1, header_rows + 1 + n_rows)  # file line of each row
 
     def numeric(j: int, label: str) -> list[np.ndarray]:
         col = frame[j]
         if isinstance(col, list):
             return col
-        import pandas as pd  # a column of text (a pyarrow column of numbers never comes here)
 
         text = col.astype("string").str.strip()
         if decimal == ",":
@@ -381,23 +453,27 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     start_time = None
     if isinstance(tcol, list) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
         t = _scaled(numeric(tj, _column_label(tj, names)), si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}"))
-    else:
-        import pandas as pd  # time stamps
-
-        stamps = pd.Series(tcol).astype("string")
-        if "date" in specs:
-            stamps = _series(frame[specs["date"][0]]).astype("string") + " " + stamps
-        parsed = pd.to_datetime(stamps, utc=True, errors="coerce", format="mixed")
-        bad = parsed.isna().to_numpy() & stamps.notna().to_numpy()
+    else:  # time stamps (drillscope_csv.stamps)
+        dj = specs["date"][0] if "date" in specs else None
+        stamps = parse_stamps(_series(tcol), None if dj is None else _text(frame[dj]),
+                              zone=layout.raw_units.get("time"), date_name=names[dj] if names and dj is not None else None)
+        bad = stamps.bad
         if bad.any() and (policy == "strict" or bad.all()):
             k = int(np.argmax(bad))
-            raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {stamps.iloc[k]!r} is not a time "
+            cell = _series(tcol).iloc[k] if dj is None else f"{_series(frame[dj]).iloc[k]} {_series(tcol).iloc[k]}"
+            raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {cell!r} is not a time "
                               "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
         if bad.any():
-            warnings.append(f"time: {bad.sum()} unreadable time stamps dropped")
-        start_time = parsed[parsed.notna()].iloc[0].to_pydatetime()
-        t = ((parsed - parsed[parsed.notna()].iloc[0]).dt.total_seconds()).to_numpy(dtype=np.float64, na_value=np.nan,
-                                                                                   copy=True)
+            warnings.append(f"time: {qc.counted(int(bad.sum()), 'unreadable time stamp')} dropped")
+        warnings.extend(stamps.notes)
+        ok = stamps.ns != NAT
+        if not ok.any():
+            raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
+        first = int(stamps.ns[int(np.argmax(ok))])
+        import pandas as pd
+
+        start_time = pd.Timestamp(first, tz="UTC").to_pydatetime()
+        t = np.where(ok, (stamps.ns - first) / 1e9, np.nan)
 
     keep, time_warnings = qc.clean_time(t, policy, str(path), line_of)
     warnings.extend(time_warnings)
@@ -417,7 +493,8 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         values, n_empty, hits, ranges[role], n_inf = qc.convert_channel(raw, np.asarray(qc.NULL_SENTINELS), keep,
                                                                         factor)
         warnings.extend(_missing_warnings(role, n_empty, hits, n_inf))
-        channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}", unit, _conversion(factor))
+        channels[role] = Channel(values, si, names[j] if names else f"column {j + 1}",
+                                 layout.raw_units.get(role) or unit, _conversion(factor))
 
     return qc.finish(Log(
         time=t,
@@ -427,7 +504,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         reader=reader,
         warnings=warnings,
         history=[_history(reader, version, int(keep.sum()), n_rows, layout, policy, offset)],
-        metadata={"mnemonic_table": layout.table} if layout.table else {},
+        metadata=layout.metadata(),
     ), ranges)
 
 
@@ -474,7 +551,7 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
     names = [f"c{i}" for i in range(layout.width)]
     needed = sorted({j for j, _, _ in layout.specs.values()})
     channels = {role: Channel(np.empty(0), role_unit(role, unit), layout.names[j] if layout.names else f"column {j + 1}",
-                              unit, _conversion(factor)) for role, j, unit, factor, _ in factors}
+                              layout.raw_units.get(role) or unit, _conversion(factor)) for role, j, unit, factor, _ in factors}
     sentinels = np.asarray(qc.NULL_SENTINELS)
     line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])
     block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
@@ -521,10 +598,10 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
                               "policy lenient).") from None
         if not kept:
             raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
-        log.warnings = order.warnings() + [w for role, *_ in factors
+        log.warnings = list(layout.notes) + order.warnings() + [w for role, *_ in factors
                                            for w in _missing_warnings(role, empty[role], hits[role], infinite[role])]
         log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
                        + f", in pieces of about {rows} rows"]
 
     return ChunkedLog(channels, pieces, source=str(path), reader=reader,
-                      metadata={"mnemonic_table": layout.table} if layout.table else {})
+                      metadata=layout.metadata())
