@@ -33,10 +33,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .windows import LABELS, SEVERITIES, severity_of
 from ..io.log import Log
-from .rigstate import DRILLING, STATES, RigStates
 from ..io.units import si_factor
+from .rigstate import DRILLING, STATES, RigStates
+from .windows import LABELS, SEVERITIES, severity_of
 
 __all__ = ["mse", "PSI", "sample_steps", "window_states", "stands", "intervals", "state_statistics", "to_csv", "FIELDS"]
 
@@ -44,7 +44,8 @@ __all__ = ["mse", "PSI", "sample_steps", "window_states", "stands", "intervals",
 PSI = si_factor("psi", "Pa", "MSE")
 
 
-def mse(wob: float, omega: float, torque: float, rop: float, bit_diameter: float, omega_torque: float | None = None) -> float:
+def mse(wob: float, omega: float, torque: float, rop: float, bit_diameter: float,
+        omega_torque: float | None = None) -> float:
     """Mechanical specific energy after Teale [Pa].
 
     Parameters
@@ -110,6 +111,7 @@ def _labels(t: np.ndarray, windows: list[dict[str, Any]]) -> np.ndarray:
 
 
 def _mean(x: np.ndarray | None, m: np.ndarray) -> float:
+    """The mean of the finite values of ``x[m]`` (a mask or ascending indices), NaN for none."""
     if x is None:
         return math.nan
     v = x[m]
@@ -132,8 +134,12 @@ class _Context:
         self.windows = windows
         self.wmid = np.array([(w["t_start"] + w["t_end"]) / 2 for w in windows])
         self.wdrill = np.array([w.get("rig_state") in DRILLING for w in windows], dtype=bool)
+        # the windows' middles in time order (they are, as the detector writes them): a stand's
+        # windows are then one searchsorted range, not a test of every window
+        self.wsorted = bool(np.all(np.diff(self.wmid) >= 0)) if self.wmid.size else True
         self.speed = np.abs(log["surface_speed"]) if "surface_speed" in log else None
         self.torque = np.abs(log["surface_torque"]) if "surface_torque" in log else None
+        self.power = self.speed * self.torque if self.speed is not None and self.torque is not None else None
         self.wob = rig.wob
         self.rop = log["rop"] if "rop" in log else None
         self.bit = rig.depths.bit_depth if rig.depths is not None else None
@@ -142,23 +148,34 @@ class _Context:
         self.gain = np.diff(self.hole, prepend=self.hole[:1]) if self.hole is not None else None
         self.bit_diameter = bit_diameter
 
-    def entry(self, m: np.ndarray, depth_start: float, depth_end: float, drilled: float) -> dict[str, Any]:
-        """The figures over the drilling samples ``m`` (its time span from those outside
-        connections, when there are such)."""
-        idx = np.flatnonzero(m & ~self.connection)
-        idx = idx if idx.size else np.flatnonzero(m)
-        t0, t1 = float(self.t[idx[0]]), float(self.t[idx[-1]] + self.dt[idx[-1]])
-        drilling_s = float(self.dt[m].sum())
-        share = np.bincount(self.labels[m], weights=self.dt[m], minlength=len(LABELS)) / drilling_s
-        inside = self.wdrill & (self.wmid >= t0) & (self.wmid < t1)
-        ssi = [self.windows[i]["ssi"] for i in np.flatnonzero(inside) if self.windows[i]["ssi"] is not None]
-        periods = [self.windows[i]["period_s"] for i in np.flatnonzero(inside) if self.windows[i]["period_s"] is not None]
-        rop = _mean(self.rop, m)
+    def _inside(self, t0: float, t1: float) -> np.ndarray:
+        """Indices of the drilling windows whose middle lies in ``[t0, t1)``, ascending."""
+        if self.wsorted:
+            lo, hi = np.searchsorted(self.wmid, [t0, t1], side="left")
+            return lo + np.flatnonzero(self.wdrill[lo:hi])
+        return np.flatnonzero(self.wdrill & (self.wmid >= t0) & (self.wmid < t1))
+
+    def entry(self, idx: np.ndarray, depth_start: float, depth_end: float, drilled: float) -> dict[str, Any]:
+        """The figures over the drilling samples ``idx`` (ascending sample indices; its time
+        span from those outside connections, when there are such). Each figure reads the same
+        samples in the same order as a mask over the whole log would, so the sums are the
+        same to the bit, at a cost of the samples taken and not of the log's length."""
+        span = idx[~self.connection[idx]]
+        span = span if span.size else idx
+        t0, t1 = float(self.t[span[0]]), float(self.t[span[-1]] + self.dt[span[-1]])
+        dt = self.dt[idx]
+        drilling_s = float(dt.sum())
+        share = np.bincount(self.labels[idx], weights=dt, minlength=len(LABELS)) / drilling_s
+        inside = self._inside(t0, t1)
+        ssi = [self.windows[i]["ssi"] for i in inside if self.windows[i]["ssi"] is not None]
+        periods = [self.windows[i]["period_s"] for i in inside if self.windows[i]["period_s"] is not None]
+        rop = _mean(self.rop, idx)
         if not math.isfinite(rop):
             rop = drilled / drilling_s if drilling_s > 0 and math.isfinite(drilled) else math.nan
-        r = m & self.rotary
-        omega, torque, wob = _mean(self.speed, r), _mean(self.torque, r), _mean(self.wob, m)
-        power = _mean(self.speed * self.torque, r) if self.speed is not None and self.torque is not None else math.nan
+        rotary = self.rotary[idx]
+        r = idx[rotary]
+        omega, torque, wob = _mean(self.speed, r), _mean(self.torque, r), _mean(self.wob, idx)
+        power = _mean(self.power, r) if self.power is not None else math.nan
         rotary_s = float(self.dt[r].sum())
         rotary_rop = _mean(self.rop, r)
         if not math.isfinite(rotary_rop) and self.gain is not None and rotary_s > 0:
@@ -166,7 +183,7 @@ class _Context:
         energy = mse(_mean(self.wob, r), omega, torque, rotary_rop, self.bit_diameter, power)
         return {
             "t_start": t0, "t_end": t1, "depth_start_m": depth_start, "depth_end_m": depth_end, "drilled_m": drilled,
-            "duration_s": t1 - t0, "drilling_s": drilling_s, "sliding_s": float(self.dt[m & ~self.rotary].sum()),
+            "duration_s": t1 - t0, "drilling_s": drilling_s, "sliding_s": float(self.dt[idx[~rotary]].sum()),
             "share": {label: float(s) for label, s in zip(LABELS, share)},
             "ssi_median": float(np.median(ssi)) if ssi else None,
             "ssi_p90": float(np.percentile(ssi, 90)) if ssi else None,
@@ -186,17 +203,15 @@ def stands(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diameter
     cuts = [0, *(int(a) for a, _ in rig.connections()), len(log)]
     out = []
     for lo, hi in zip(cuts[:-1], cuts[1:]):
-        m = np.zeros(len(log), dtype=bool)
-        m[lo:hi] = ctx.drilling[lo:hi]
-        if not m.any():
+        idx = lo + np.flatnonzero(ctx.drilling[lo:hi])
+        if not idx.size:
             continue
-        idx = np.flatnonzero(m)
         if ctx.hole is None:
             d0 = d1 = drilled = math.nan
         else:  # the hole depth before the first drilling sample deepened it, and after the last
             d0, d1 = float(ctx.hole[idx[0]] - ctx.gain[idx[0]]), float(ctx.hole[idx[-1]])
-            drilled = float(ctx.gain[m].sum())
-        out.append({"stand": len(out) + 1, **ctx.entry(m, d0, d1, drilled)})
+            drilled = float(ctx.gain[idx].sum())
+        out.append({"stand": len(out) + 1, **ctx.entry(idx, d0, d1, drilled)})
     return out
 
 
@@ -208,11 +223,49 @@ def intervals(log: Log, rig: RigStates, windows: list[dict[str, Any]], bit_diame
         return []
     with np.errstate(invalid="ignore"):
         cell = np.floor(ctx.bit / depth_step)
+    # the drilling samples grouped by cell, each group in sample order (a stable sort)
+    chosen = np.flatnonzero(ctx.drilling & np.isfinite(cell))
+    order = chosen[np.argsort(cell[chosen], kind="stable")]
+    cells = cell[order]
+    starts = np.flatnonzero(np.concatenate(([True], cells[1:] != cells[:-1]))) if cells.size else np.empty(0, int)
     out = []
-    for k in np.unique(cell[ctx.drilling & np.isfinite(cell)]):
-        m = ctx.drilling & (cell == k)
+    for a, b in zip(starts, [*starts[1:], cells.size]):
+        k, idx = cells[a], order[a:b]
         out.append({"depth_from_m": float(k * depth_step), "depth_to_m": float((k + 1) * depth_step),
-                    **ctx.entry(m, float(k * depth_step), float((k + 1) * depth_step), float(ctx.gain[m].sum()))})
+                    **ctx.entry(idx, float(k * depth_step), float((k + 1) * depth_step), float(ctx.gain[idx].sum()))})
+    return out
+
+
+def _covered(starts: np.ndarray, ends: np.ndarray, e0: np.ndarray, e1: np.ndarray) -> np.ndarray:
+    """Per interval ``[e0, e1)``, the time [s] the spans ``[starts, ends)`` cover of it: the sum
+    over the spans of ``max(0, min(end, e1) - max(start, e0))``, added in the spans' order as
+    a loop over every span would (the spans that miss add exactly zero), but visiting only
+    the spans that meet it (a sort and two searchsorted), so the cost is the spans and
+    intervals plus their meetings, not their product."""
+    out = np.zeros(e0.size)
+    if not starts.size or not e0.size:
+        return out
+    order = np.argsort(starts, kind="stable")
+    first_start = starts[order]
+    last_end = np.maximum.accumulate(ends[order])  # the spans before k end by last_end[k]
+    lo = np.searchsorted(last_end, e0, side="right")  # the first that may end after e0
+    hi = np.searchsorted(first_start, e1, side="left")  # the spans starting before e1
+    count = np.maximum(hi - lo, 0)
+    total = int(count.sum())
+    if not total:
+        return out
+    event = np.repeat(np.arange(e0.size), count)
+    offset = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+    span = order[np.repeat(lo, count) + offset]
+    by = np.lexsort((span, event))  # per interval, its spans in their own order
+    event, span = event[by], span[by]
+    rank = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+    part = np.maximum(0.0, np.minimum(ends[span], e1[event]) - np.maximum(starts[span], e0[event]))
+    groups = np.argsort(rank, kind="stable")
+    bounds = np.searchsorted(rank[groups], np.arange(int(rank.max()) + 2))
+    for k in range(bounds.size - 1):  # the k-th span of every interval at once
+        g = groups[bounds[k]:bounds[k + 1]]
+        out[event[g]] += part[g]
     return out
 
 
@@ -221,16 +274,20 @@ def state_statistics(windows: list[dict[str, Any]], states: Sequence[str], thres
     """Severity over the classified windows whose ``rig_state`` is one of ``states``: the
     median SSI and its class, the worst class, the time share per label (of those windows'
     time), the median period and stick fraction (time-weighted), and the detector's events
-    that lie wholly in such windows."""
+    that lie wholly in such windows (at least 99.9 % of an event's time covered by them:
+    :func:`_covered`, linear in the windows and events)."""
     chosen = [w for w in windows if w.get("rig_state") in states]
     classified = [w for w in chosen if w["severity"] in SEVERITIES]
     total = sum(w["t_end"] - w["t_start"] for w in chosen)
     share = {label: 0.0 for label in LABELS}
     for w in chosen:
         share[w["severity"]] += (w["t_end"] - w["t_start"]) / total
-    spans = [(w["t_start"], w["t_end"]) for w in chosen]
-    inside = [e for e in events if sum(max(0.0, min(b, e["t_end"]) - max(a, e["t_start"])) for a, b in spans)
-              >= 0.999 * (e["t_end"] - e["t_start"])]
+    starts = np.array([w["t_start"] for w in chosen], dtype=np.float64)
+    ends = np.array([w["t_end"] for w in chosen], dtype=np.float64)
+    e0 = np.array([e["t_start"] for e in events], dtype=np.float64)
+    e1 = np.array([e["t_end"] for e in events], dtype=np.float64)
+    covered = _covered(starts, ends, e0, e1)
+    inside = [e for e, ok in zip(events, covered >= 0.999 * (e1 - e0)) if ok]
     if not classified:
         return {"states": list(states), "windows": len(chosen), "time_s": total, "severity": None, "worst": None,
                 "ssi": None, "period_s": None, "stick_fraction": None, "severity_fraction": share, "events": inside}
