@@ -10,8 +10,8 @@ A sample is in one of :data:`STATES`:
   the rotary turns, ``sliding`` when it does not and the hole deepens within ``advance_s``
   (a bit on bottom that neither turns nor advances is only circulating);
 * off bottom, with the block moving faster than ``trip_speed``: ``reaming`` when rotating
-  and circulating (or rotating, in a log without a flow channel), else ``tripping_in`` (block going down) or ``tripping_out`` (going up);
-  with the block still: ``rotating_off_bottom``, ``circulating`` or ``static``;
+  and circulating (or rotating, in a log without a flow channel), else ``tripping_in``
+  (block going down) or ``tripping_out`` (going up); with the block still: ``rotating_off_bottom``, ``circulating`` or ``static``;
 * a stand run in or pulled: a stretch on the hook between two slips periods, pumps off
   and no drilling in it, over which the block travels at least ``trip_fraction`` of its
   stroke, is ``tripping_in`` or ``tripping_out`` throughout, its pauses included;
@@ -38,9 +38,21 @@ be overridden in the ``[rig_state]`` table of the detector TOML (:class:`RigStat
   own bit and hole depth say where the bit is).
 
 Where the log has no ``bit_depth`` and ``hole_depth`` channels, the depths come from the
-block (:mod:`drillscope.detect.blockdepth`), starting at ``start_depth``. A contractor's
-activity-code channel (``rig_activity``, WITS0 codes) is compared sample by sample
-(:func:`agreement`).
+block (:mod:`drillscope.detect.blockdepth`), starting at ``start_depth``.
+
+The rig's own flags, where a log has them (``in_slips``: Pason ``In Slip``; ``on_bottom``:
+Pason ``On Bottom``; 1 set, 0 clear, a value of 0.5 or more counting as set), are evidence
+that wins over the rules above sample by sample, where the flag is given (finite): the
+slips flag decides between ``in_slips`` and the string on the hook in place of the
+hook-load threshold, and the on-bottom flag puts the bit on or off bottom in place of the
+depth and WOB rules. Where a flag is missing, the rule decides; where both the hook load
+and the slips flag are missing, the sample is ``unknown``. Every other rule (rotation,
+circulation, the block's movement, the stands run in or pulled) reads the result as before.
+The samples where a flag overrode its rule are counted in :attr:`RigStates.notes`.
+
+A contractor's activity-code channel (``rig_activity``) is compared sample by sample
+(:func:`agreement`) through the code list of the log's vendor (:data:`ACTIVITY_TABLES`:
+WITS0, as Pason exports it, and Baker Hughes' ``RigActivityCode``; docs/formats.md).
 """
 
 from __future__ import annotations
@@ -51,14 +63,15 @@ from typing import Any
 
 import numpy as np
 
-from .blockdepth import Depths, track_depth
 from ..errors import ParameterError
 from ..io.log import Log
 from ..io.strided import median_step
 from ..tomlio import read_toml
+from .blockdepth import Depths, track_depth
 
-__all__ = ["STATES", "DRILLING", "WITS_CODES", "STATE_WITS", "RigStateSettings", "RigStates", "classify_rig_states",
-           "load_rig_state_settings", "agreement", "connections", "runs"]
+__all__ = ["STATES", "DRILLING", "WITS_CODES", "STATE_WITS", "ACTIVITY_TABLES", "ACTIVITY_CLASSES",
+           "activity_scheme", "RigStateSettings", "RigStates", "classify_rig_states", "load_rig_state_settings",
+           "agreement", "connections", "runs"]
 
 STATES = ("drilling", "sliding", "reaming", "rotating_off_bottom", "circulating", "in_slips", "tripping_in",
           "tripping_out", "static", "unknown")
@@ -71,6 +84,66 @@ WITS_CODES = {2: "drilling", 3: "connection", 4: "reaming", 7: "condition / circ
 #: ``static`` and ``unknown`` have none).
 STATE_WITS = {"drilling": 2, "sliding": 2, "in_slips": 3, "reaming": 4, "rotating_off_bottom": 4,
               "circulating": 7, "tripping_in": 8, "tripping_out": 9}
+#: What a vendor's activity code is compared with: the drillscope states of each class.
+ACTIVITY_CLASSES = {"drilling": ("drilling", "sliding"), "in_slips": ("in_slips",),
+                    "reaming": ("reaming", "rotating_off_bottom"), "circulating": ("circulating",),
+                    "tripping_in": ("tripping_in",), "tripping_out": ("tripping_out",), "static": ("static",)}
+
+
+def _baker_hughes() -> dict[int, tuple[str, str | None]]:
+    """Baker Hughes' ``RigActivityCode`` (Volve WITSML ``curveDescription``: "NoMonitor[0]
+    Drilling[1] Reaming[2] OffBottom[3] InSlips[4] Connection[5] TrippingIn[6]
+    TrippingOut[7] TripInSlips[8] ShutIn[9] Circulating (10) Rotating (100)"): a base
+    activity plus 10 when circulating and 100 when rotating, each code -> (meaning, class)."""
+    base = {0: "no monitor", 1: "drilling", 2: "reaming", 3: "off bottom", 4: "in slips", 5: "connection",
+            6: "tripping in", 7: "tripping out", 8: "trip in slips", 9: "shut in"}
+    out: dict[int, tuple[str, str | None]] = {}
+    for rotating in (0, 1):
+        for circulating in (0, 1):
+            for code, meaning in base.items():
+                cls: str | None = {1: "drilling", 2: "reaming", 4: "in_slips", 5: "in_slips", 8: "in_slips",
+                                   6: "tripping_in", 7: "tripping_out"}.get(code)
+                if code == 3:  # off bottom: what drillscope calls it depends on rotation and pumps
+                    cls = "reaming" if rotating else "circulating" if circulating else "static"
+                if code in (6, 7) and rotating and circulating:  # moving, rotating and pumping: reaming
+                    cls = "reaming"
+                words = [meaning] + (["circulating"] if circulating else []) + (["rotating"] if rotating else [])
+                out[100 * rotating + 10 * circulating + code] = (", ".join(words), cls)
+    return out
+
+
+#: Per code list, each code -> (meaning, the :data:`ACTIVITY_CLASSES` class it is compared
+#: with, ``None``: not compared). ``wits0``: the WITS0 activity code (record 1, item 0107
+#: ``ACTC``), as Pason exports it and as the PDC sample carries it; ``baker_hughes``: the
+#: Volve ``RigActivityCode`` (:func:`_baker_hughes`). docs/formats.md gives the tables and
+#: their sources.
+ACTIVITY_TABLES: dict[str, dict[int, tuple[str, str | None]]] = {
+    "wits0": {2: ("drilling", "drilling"), 3: ("connection", "in_slips"), 4: ("reaming", "reaming"),
+              6: ("coring", "drilling"), 7: ("condition / circulate", "circulating"),
+              8: ("tripping in", "tripping_in"), 9: ("tripping out", "tripping_out")},
+    "baker_hughes": _baker_hughes(),
+}
+_SCHEME_NAMES = {"wits0": "WITS0 activity code", "baker_hughes": "Baker Hughes RigActivityCode"}
+
+
+def activity_scheme(log: Log) -> str:
+    """The code list (a key of :data:`ACTIVITY_TABLES`) a log's ``rig_activity`` channel uses:
+    that of the vendor table that named the log's channels (``Log.metadata["mnemonic_table"]``,
+    its ``activity_codes``), else ``baker_hughes`` where a code has a rotating or circulating
+    part that no WITS0 code has (100 or more, or 10 to 19), else ``wits0``."""
+    from ..io.mnemonics import table_named
+
+    table = table_named(log.metadata.get("mnemonic_table"))
+    if table is not None and table.activity_codes in ACTIVITY_TABLES:
+        return table.activity_codes
+    if "rig_activity" in log:
+        code = log["rig_activity"]
+        with np.errstate(invalid="ignore"):
+            if np.any((code >= 100) | ((code >= 10) & (code < 20))):
+                return "baker_hughes"
+    return "wits0"
+
+
 #: Off-bottom states without rotation: where a log without hook load may sit in the slips.
 _STILL_OFF_BOTTOM = ("static", "circulating", "tripping_in", "tripping_out")
 _FLOW_ROLES = ("flow_in", "flow_out", "pump_strokes", "standpipe_pressure")
@@ -150,7 +223,8 @@ def load_rig_state_settings(path: str | Path | None) -> RigStateSettings:
     names = {f.name for f in fields(RigStateSettings)}
     bad = set(table) - names
     if bad:
-        raise ParameterError(f"{path}: [rig_state] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(names))}.")
+        raise ParameterError(f"{path}: [rig_state] has unknown key {sorted(bad)[0]!r}; use one of "
+                             f"{', '.join(sorted(names))}.")
     values: dict[str, float] = {}
     for key, value in table.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
@@ -190,7 +264,10 @@ class RigStates:
         Whether the log has a hook load that shows the slips (else they cannot be seen:
         :meth:`connections`).
     notes : list of str
-        What the log cannot show and why (sentences without the final period).
+        What the log cannot show and why, and the samples the rig's flags decided against
+        the rules (sentences without the final period).
+    activity_scheme : str
+        The code list of the log's ``rig_activity`` channel (:func:`activity_scheme`).
     """
 
     codes: np.ndarray
@@ -208,6 +285,7 @@ class RigStates:
     wob: np.ndarray | None = None
     hook_load: bool = True
     notes: list[str] = field(default_factory=list)
+    activity_scheme: str = "wits0"
 
     def connections(self) -> np.ndarray:
         """The connections (:func:`connections`) as ``(start, stop)`` sample indices. Without a
@@ -282,8 +360,11 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
     nan = np.full(n, np.nan)
     has_depths = "bit_depth" in log and "hole_depth" in log
     thresholds: dict[str, float] = {}
-    if "hook_load" not in log and not has_depths:
-        return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds, s, False)
+    scheme = activity_scheme(log)
+    slips_flag, bottom_flag = _flag(log, "in_slips"), _flag(log, "on_bottom")
+    if "hook_load" not in log and not has_depths and slips_flag is None:
+        return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds, s, False,
+                         activity_scheme=scheme)
     with np.errstate(invalid="ignore"):
         rotating = np.abs(log["surface_speed"]) > s.rotating_speed if "surface_speed" in log else np.zeros(n, bool)
         circulating = np.zeros(n, bool)
@@ -299,6 +380,7 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
         block = log["block_height"] if "block_height" in log else nan
         notes: list[str] = []
         slips_seen = "hook_load" in log
+        flag_word = "and the rig's In Slip flag says where the string sits in the slips instead"
         if slips_seen:
             hook = log["hook_load"]
             known = np.isfinite(hook)
@@ -306,15 +388,22 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             span = string - empty
             if not span >= s.min_string_share * abs(empty):
                 slips_seen = False
-                notes.append(f"the hook load spans only {span / 1e3:.4g} kN (its 5th to 95th percentile, from "
-                             f"{empty / 1e3:.4g} kN), less than min_string_share = {s.min_string_share:g} of its "
-                             "lowest level: the string in the slips cannot be told from the string on the hook, so "
-                             "no sample is called in slips" +
-                             (" and connections are the bit off bottom with the rotary stopped" if has_depths else
-                              ", and without bit and hole depth channels every sample is unknown"))
-                if not has_depths:
-                    return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds, s,
-                                     False, hook_load=False, notes=notes)
+                if not known.any():
+                    why = ("the hook load is missing in every sample: the string in the slips cannot be told from the "
+                           "string on the hook")
+                else:
+                    why = (f"the hook load spans only {span / 1e3:.4g} kN (its 5th to 95th percentile, from "
+                           f"{empty / 1e3:.4g} kN), less than min_string_share = {s.min_string_share:g} of its lowest "
+                           "level: the string in the slips cannot be told from the string on the hook")
+                if slips_flag is not None:
+                    notes.append(f"{why}, {flag_word} where it is given")
+                else:
+                    notes.append(f"{why}, so no sample is called in slips" +
+                                 (" and connections are the bit off bottom with the rotary stopped" if has_depths else
+                                  ", and without bit and hole depth channels every sample is unknown"))
+                    if not has_depths:
+                        return RigStates(np.full(n, STATES.index("unknown"), dtype=np.uint8), None, None, thresholds,
+                                         s, False, hook_load=False, notes=notes, activity_scheme=scheme)
         if slips_seen:
             thresholds.update(empty_hook_load=float(empty), string_weight=float(string),
                               slips_hook_load=float(empty + s.slips_fraction * span),
@@ -325,9 +414,23 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
             hanging = _forward_fill(hook >= thresholds["hanging_on"], decided)
         else:  # depth channels only: the string counts as hanging throughout
             known, hanging = np.ones(n, bool), np.ones(n, bool)
-            if "hook_load" not in log:
+            if "hook_load" not in log and slips_flag is None:
                 notes.append("the log has no hook load: the slips cannot be seen, so no sample is called in slips "
                              "and connections are the bit off bottom with the rotary stopped")
+            elif "hook_load" not in log:
+                notes.append(f"the log has no hook load, {flag_word} where it is given")
+        if slips_flag is not None:  # the rig's own view wins where it is given
+            given, set_ = slips_flag
+            if slips_seen:
+                overridden = int(np.count_nonzero(given & known & (set_ == hanging)))
+                if overridden:
+                    notes.append(f"the rig's In Slip flag decided {overridden} of {int(given.sum())} flagged samples "
+                                 "against the hook-load threshold (the flag wins where it is given)")
+                known = known | given
+            elif not has_depths:  # nothing else says where the string is
+                known = given.copy()
+            hanging = np.where(given, ~set_, hanging)
+            slips_seen = slips_seen or bool(given.any())
         cutting = circulating | wob_on
         if has_depths:
             bit, hole = log["bit_depth"], log["hole_depth"]
@@ -349,6 +452,13 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
         # bit and hole depth say it themselves (a WOB reading with the bit far off bottom is a
         # sensor's offset)
         on_bottom = (depths.on_bottom if depths is not None else np.zeros(n, bool)) | (wob_on & (not has_depths))
+        if bottom_flag is not None:  # the rig's own view wins where it is given
+            given, set_ = bottom_flag
+            overridden = int(np.count_nonzero(given & (set_ != on_bottom)))
+            if overridden:
+                notes.append(f"the rig's On Bottom flag decided {overridden} of {int(given.sum())} flagged samples "
+                             "against the depth and WOB rules (the flag wins where it is given)")
+            on_bottom = np.where(given, set_, on_bottom)
         moving = np.abs(speed) > s.trip_speed
     code = np.full(n, STATES.index("static"), dtype=np.uint8)
     pumps_seen = any(role in log for role in _FLOW_ROLES)  # else circulation is unknown, not off
@@ -377,12 +487,26 @@ def classify_rig_states(log: Log, settings: RigStateSettings | None = None, *,
         idx = np.where(off_bottom & known, np.arange(n), -1)
         np.maximum.accumulate(idx, out=idx)
         with np.errstate(invalid="ignore"):
-            wob = np.where(drilling & (idx >= 0), np.maximum(log["hook_load"][np.maximum(idx, 0)] - log["hook_load"], 0.0),
-                           np.nan)
+            drop = log["hook_load"][np.maximum(idx, 0)] - log["hook_load"]
+            wob = np.where(drilling & (idx >= 0), np.maximum(drop, 0.0), np.nan)
     else:
         wob = None
     return RigStates(code, depths, source, thresholds, s, True,
-                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob, slips_seen, notes)
+                     max(1, int(round(s.min_drilling_s / median_step(t)))) if n > 1 else 1, wob, slips_seen, notes,
+                     scheme)
+
+
+def _flag(log: Log, role: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """A flag channel's samples that are given (finite) and set (0.5 or more), or ``None``
+    when the log has no such channel or no sample of it is given."""
+    if role not in log:
+        return None
+    x = log[role]
+    given = np.isfinite(x)
+    if not given.any():
+        return None
+    with np.errstate(invalid="ignore"):
+        return given, given & (x >= 0.5)
 
 
 def _trip_runs(code: np.ndarray, block: np.ndarray, hanging: np.ndarray, circulating: np.ndarray,
@@ -434,27 +558,42 @@ def connections(drilling: np.ndarray, slips: np.ndarray, min_samples: int = 1) -
 
 
 def agreement(states: RigStates, activity: np.ndarray) -> dict[str, Any]:
-    """Compare the states with a contractor's WITS0 activity codes, sample by sample.
+    """Compare the states with a contractor's activity codes, sample by sample.
 
-    Only samples whose code is one of :data:`WITS_CODES` count (``0``, undefined, and other
-    codes are left out). Returns ``labelled`` (their number), ``agreement`` (the share where
-    the state's code, :data:`STATE_WITS`, is the contractor's), ``per_code`` (that share per
-    code, with the count) and the connections each side counts (:func:`connections`).
+    The codes are read through the code list of :attr:`RigStates.activity_scheme`
+    (:data:`ACTIVITY_TABLES`); only samples whose code has a class there count (``0``,
+    undefined, and codes drillscope has no state for are left out). Returns ``codes`` (the
+    code list's name), ``labelled`` (their number), ``agreement`` (the share where the
+    state is one of the code's class, :data:`ACTIVITY_CLASSES`), ``per_code`` (per code
+    present: its meaning, class, samples and agreement), and the connections each side
+    counts (:func:`connections`; the code's side: its drilling and in-slips classes).
     """
-    mapped = np.array([STATE_WITS.get(name, -1) for name in STATES])[states.codes]
+    table = ACTIVITY_TABLES.get(states.activity_scheme, ACTIVITY_TABLES["wits0"])
+    classes = list(ACTIVITY_CLASSES)
+    state_class = np.full(len(STATES), -1, dtype=np.int64)
+    for k, cls in enumerate(classes):
+        state_class[[STATES.index(x) for x in ACTIVITY_CLASSES[cls]]] = k
+    mapped = state_class[states.codes]
     with np.errstate(invalid="ignore"):
         code = np.where(np.isfinite(activity), activity, -1).astype(np.int64)
-    labelled = np.isin(code, list(WITS_CODES))
-    per_code = {}
-    for c, meaning in WITS_CODES.items():
-        m = code == c
-        if m.any():
-            per_code[str(c)] = {"meaning": meaning, "samples": int(m.sum()), "agreement": float(np.mean(mapped[m] == c))}
+    present, inverse = np.unique(code, return_inverse=True)
+    code_class = np.array([classes.index(table[c][1]) if c in table and table[c][1] is not None else -1  # type: ignore[arg-type]
+                           for c in present.tolist()], dtype=np.int64)
+    expected = code_class[inverse]
+    labelled = expected >= 0
+    hit = labelled & (mapped == expected)
+    samples = np.bincount(inverse, minlength=present.size)
+    hits = np.bincount(inverse, weights=hit, minlength=present.size)
+    per_code = {str(c): {"meaning": table[c][0], "class": table[c][1], "samples": int(samples[k]),
+                         "agreement": float(hits[k] / samples[k])}
+                for k, c in enumerate(present.tolist()) if code_class[k] >= 0}
     n = int(labelled.sum())
     return {
+        "codes": _SCHEME_NAMES.get(states.activity_scheme, states.activity_scheme),
         "labelled": n,
-        "agreement": float(np.mean(mapped[labelled] == code[labelled])) if n else None,
+        "agreement": float(hit.sum() / n) if n else None,
         "per_code": per_code,
         "connections": len(states.connections()),
-        "connections_activity": len(connections(code == 2, code == 3, states.min_drilling_samples)),
+        "connections_activity": len(connections(expected == classes.index("drilling"),
+                                                expected == classes.index("in_slips"), states.min_drilling_samples)),
     }
