@@ -14,16 +14,16 @@ from typing import Iterator
 
 import numpy as np
 
+from drillscope.errors import FormatError
 from drillscope.io import qc
 from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog
-from drillscope.errors import FormatError
 from drillscope.io.log import ROLES, TRUTH_PREFIX, Channel, Log, role_unit
 from drillscope.tomlio import shared_mode
 
 from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, gather_float64, iter_chunks, scan_messages
 
-__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout", "LAYOUT",
-           "layout_chunks"]
+__all__ = ["SURFACE_TOPIC", "TRUTH_TOPIC", "write_layout", "read_layout", "read_metadata", "is_drillscope_layout",
+           "LAYOUT", "layout_chunks"]
 
 LAYOUT = "drillscope/1"
 SURFACE_TOPIC = "/drillscope/surface"
@@ -341,9 +341,10 @@ def layout_chunks(path: Path, meta: dict[str, str], policy: str = "strict", vers
                                                                for w in qc.non_finite_warning(role, n)]
         warnings += _missing_warnings(missing)
         log.start_time = _start_time(meta, warnings)
+        # the file's name, not its path: the history (in summary.json) is the same in every folder
         log.history = _meta_json(meta, "history", [], warnings) + [
-            f"read by mcap {version} (bulk path): {kept} samples from {scan.chunks} chunks of {path}, in pieces of "
-            f"about {rows} messages"]
+            f"read by mcap {version} (bulk path): {kept} samples from {scan.chunks} chunks of {Path(path).name}, "
+            f"in pieces of about {rows} messages"]
         log.warnings = _meta_json(meta, "warnings", [], warnings) + warnings
 
     return ChunkedLog(channels, pieces, source=str(path), reader="mcap", start_time=_start_time(meta, []),
@@ -380,8 +381,8 @@ def read_layout(path: Path, meta: dict[str, str], policy: str = "strict", versio
     t = t[keep]
     warnings.extend(_missing_warnings({role: int(np.isnan(ch.values).sum()) for role, ch in channels.items()}))
     start_time = _start_time(meta, warnings)
-    history = _meta_json(meta, "history", [], warnings) + [
-        f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {path}"]
+    history = _meta_json(meta, "history", [], warnings) + [  # the file's name: the same in every folder
+        f"read by mcap {version} (bulk path): {t.size} samples from {chunks} chunks of {Path(path).name}"]
     return qc.finish(Log(
         time=t,
         channels=channels,
