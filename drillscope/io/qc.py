@@ -12,15 +12,15 @@ from typing import Any
 import numpy as np
 
 from .._numba import kernel_input, njit
-from . import plausibility
 from ..errors import FormatError
+from . import plausibility
 from .log import Log
 from .strided import STEP_POINTS, median_step, stride_for
 
 __all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
-           "non_finite_warning"]
+           "non_finite_warning", "MAX_SPAN_RATIO", "check_span", "stamps_ns", "STAMP_RANGE"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
@@ -30,6 +30,15 @@ NULL_SENTINELS = (-999.25, -9999.0, -999.0, -99999.0)
 POLICIES = ("strict", "lenient")
 #: A time step longer than this many median steps is a gap.
 GAP_FACTOR = 3.0
+#: A time log may span at most this many times its sampled time (its samples times its
+#: median step): its gaps take at most 95 % of its span. A jump past that (one stamp in the
+#: year 2200 after an hour of data) is a wrong stamp, refused before any work is sized by
+#: the span (docs/reliability.md).
+MAX_SPAN_RATIO = 20.0
+#: The date-times a reader holds (nanoseconds since 1970 in int64): from
+#: 1677-09-21T00:12:44Z to 2262-04-11T23:47:16Z; a stamp outside is refused (strict) or
+#: set missing and counted (lenient).
+STAMP_RANGE = ("1677-09-21T00:12:44Z", "2262-04-11T23:47:16Z")
 #: Speed above which the string counts as rotating [rad/s] (about 5 rpm).
 ROTATING_SPEED = 0.5
 #: Shortest rotating segment reported [s].
@@ -172,6 +181,87 @@ def step_stats(t: np.ndarray) -> dict[str, float]:
         "sample_rate_hz": 1.0 / median if median > 0 else float("nan"),
         "jitter_s": float(np.std(normal - median)) if normal.size else 0.0,
     }
+
+
+def _duration(seconds: float) -> str:
+    """A duration in words: seconds, hours, days or years."""
+    for unit, size in (("years", 365.25 * 86400), ("days", 86400.0), ("h", 3600.0)):
+        if abs(seconds) >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.4g} s"
+
+
+def check_span(t: np.ndarray, where: str) -> None:
+    """Refuse a time axis whose span is more than :data:`MAX_SPAN_RATIO` times its sampled
+    time, in one sentence naming the longest jump (O(n), nothing sized by the span).
+
+    Parameters
+    ----------
+    t : ndarray
+        Time [s], finite and increasing.
+    where : str
+        The file, for the message.
+
+    Raises
+    ------
+    FormatError
+        When the span is out of proportion with the samples.
+    """
+    if t.size < 3:
+        return
+    span = float(t[-1] - t[0])
+    step = median_step(t)
+    if not (step > 0 and np.isfinite(span)) or span <= MAX_SPAN_RATIO * t.size * step:
+        return
+    k = int(np.argmax(np.diff(t)))
+    jump = float(t[k + 1] - t[k])
+    into = _duration(float(t[k] - t[0]))
+    raise FormatError(f"{where}: the time jumps {_duration(jump)} after sample {k + 1} ({into} into "
+                      f"the log), so {t.size} samples at a {step:.3g} s step claim a span of {_duration(span)}, "
+                      f"more than {MAX_SPAN_RATIO:g} times their {_duration(t.size * step)} of data; fix the stamp, "
+                      "or cut the log at the jump and read each part.")
+
+
+def stamps_ns(parsed: Any, where: str, policy: str, row_of: Any = None) -> tuple[np.ndarray, int]:
+    """Parsed date-times (a pandas datetime Series of any unit, NaT where unreadable) as
+    int64 nanoseconds since 1970, NaT (the int64 minimum) where missing; a stamp outside
+    :data:`STAMP_RANGE` (it would wrap silently in nanoseconds) is an error (strict) or set
+    missing and counted (lenient).
+
+    Parameters
+    ----------
+    parsed : pandas.Series
+        Date-times, time-zone aware or not (read as UTC).
+    where : str
+        The file, for messages.
+    policy : str
+        ``strict`` or ``lenient``.
+    row_of : callable, optional
+        The row's name in messages from its position (default ``data row k + 1``).
+
+    Returns
+    -------
+    ns : ndarray of int64
+    out_of_range : int
+        Stamps set missing for lying outside the range.
+    """
+    nat = np.iinfo(np.int64).min
+    unit = getattr(parsed.dt, "unit", "ns")
+    per = {"s": 1_000_000_000, "ms": 1_000_000, "us": 1_000, "ns": 1}[unit]
+    raw = parsed.dt.tz_convert(None) if getattr(parsed.dt, "tz", None) is not None else parsed
+    raw = raw.to_numpy(dtype=f"datetime64[{unit}]").astype(np.int64)
+    high = np.iinfo(np.int64).max // per
+    valid = (raw != nat) & (raw > -high) & (raw < high)
+    outside = (raw != nat) & ~valid
+    if outside.any():
+        k = int(np.argmax(outside))
+        if policy == "strict":
+            row = row_of(k) if row_of is not None else f"data row {k + 1}"
+            raise FormatError(f"{where}: {row}: the time stamp {parsed.iloc[k]} is outside {STAMP_RANGE[0]} to "
+                              f"{STAMP_RANGE[1]}, the date-times drillscope holds; fix the stamp, or read with policy "
+                              "lenient to drop it.")
+    ns = np.where(valid, np.where(valid, raw, 0) * per, nat)
+    return ns, int(outside.sum())
 
 
 def find_gaps(t: np.ndarray, factor: float = GAP_FACTOR) -> list[tuple[float, float]]:
@@ -481,7 +571,8 @@ def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
 
 
 def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
-    """What every reader reports about the log it built, added to it in place: the gaps,
+    """What every reader reports about the log it built, added to it in place (a time log's
+    span first checked against its samples, :func:`check_span`): the gaps,
     the rotating segments, and warnings for gaps, for dead or spiky sensor channels
     (ground-truth channels are not checked), for infinite values (set missing) and for
     implausible units or an interpolated log (:func:`drillscope.io.plausibility.check`).
@@ -500,6 +591,8 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
     Log
         The same log.
     """
+    if log.metadata.get("index") != "depth":
+        check_span(log.time, log.source)
     dead: dict[str, str | None] = {}
     spikes: dict[str, int] = {}
     for role, ch in log.channels.items():
