@@ -24,8 +24,8 @@ from xml.etree.ElementTree import ParseError
 
 import numpy as np
 
-from drillscope.io import qc
 from drillscope.errors import FormatError
+from drillscope.io import qc
 from drillscope.io.log import Log
 from drillscope.io.mnemonics import ChannelMap, build_log, resolve_channels
 from drillscope.io.units import si_factor
@@ -101,6 +101,7 @@ class _Piece:
     rows: int = 0
     skipped: int = 0
     bad_cells: dict[int, int] = field(default_factory=dict)
+    out_of_range: int = 0  # time stamps outside qc.STAMP_RANGE, set missing (lenient)
 
     @property
     def where(self) -> str:
@@ -132,8 +133,7 @@ def _layout(piece: _Piece, mnemonics: str | None, units: str | None, channel_map
             raise FormatError(f"{piece.where}: the unitList has {len(piece.units)} units for {len(piece.names)} "
                               "mnemonics; fix the logData header.")
     else:
-        curves = sorted(piece.curves, key=lambda c: c.column if c.column is not None else 1 << 30)
-        piece.names = [c.mnemonic for c in curves]
+        piece.names = [c.mnemonic for c in _column_order(piece)]
     if not piece.names:
         raise FormatError(f"{piece.where}: the log names no curves (no mnemonicList and no logCurveInfo); "
                           "export it with its header.")
@@ -155,6 +155,34 @@ def _layout(piece: _Piece, mnemonics: str | None, units: str | None, channel_map
                                                 required if kind in _TIME_TYPES else (), exclude=[piece.index_col])
 
 
+def _column_order(piece: _Piece) -> list[_Curve]:
+    """The curves in data-column order: by their ``columnIndex`` when any has one (then every
+    curve must, and the indices must be 1 to the number of curves, each once), else as listed."""
+    if all(c.column is None for c in piece.curves):
+        return list(piece.curves)
+    numbers = [c.column for c in piece.curves]
+    for c in piece.curves:
+        if c.column is None:
+            raise FormatError(f"{piece.where}: logCurveInfo {c.mnemonic!r} has no columnIndex while others have one; "
+                              "give every curve its columnIndex (1 to the number of curves).")
+    if sorted(numbers) != list(range(1, len(numbers) + 1)):  # type: ignore[type-var]
+        seen = sorted(n for n in numbers if numbers.count(n) > 1 or not 1 <= n <= len(numbers))  # type: ignore
+        raise FormatError(f"{piece.where}: the columnIndex values of the {len(numbers)} curves are not 1 to "
+                          f"{len(numbers)} each once (found {seen[0] if seen else 'a gap'}); fix the logCurveInfo "
+                          "columnIndex values, or the columns would shift.")
+    return sorted(piece.curves, key=lambda c: c.column)  # type: ignore[arg-type, return-value]
+
+
+def _column_index(text: str | None, mnemonic: str, where: str) -> int | None:
+    """A ``columnIndex``: a positive whole number in ASCII digits, None when absent."""
+    if text is None or text == "":
+        return None
+    if not (text.isascii() and text.isdigit()) or int(text) < 1 or len(text) > 9:
+        raise FormatError(f"{where}: logCurveInfo {mnemonic!r} has columnIndex {text[:20]!r}, not a positive whole "
+                          "number; fix it (1 for the first data column), or the columns would shift.")
+    return int(text)
+
+
 def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) -> None:
     """Convert a block of ``<data>`` rows: the index column and the columns of the roles."""
     import pyarrow as pa
@@ -170,6 +198,13 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
         bad_rows.append(row.number if row.number is not None else -1)
         return "skip" if policy == "lenient" else "error"
 
+    for k, row in enumerate(rows):
+        if not row.strip() or "\n" in row or "\r" in row:
+            if policy == "strict":
+                what = "is empty" if not row.strip() else "holds a line break"
+                raise FormatError(f"{piece.where}: data row {first_row + k} {what}; fix the row, or read with policy "
+                                  "lenient to skip such rows.")
+            rows[k] = "," * width  # one cell too many: skipped and counted with the ragged rows
     text = pa.py_buffer("\n".join(rows).encode("utf-8"))
 
     def read(numbers: bool) -> "pa.Table":
@@ -180,7 +215,8 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
         if numbers:
             types.update({names[j]: pa.float64() for j in needed if j != piece.index_col or not time_index})
         options = dict(read_options=pacsv.ReadOptions(column_names=names, use_threads=False),
-                       parse_options=pacsv.ParseOptions(delimiter=",", quote_char='"', invalid_row_handler=invalid),
+                       parse_options=pacsv.ParseOptions(delimiter=",", quote_char=False, escape_char=False,
+                                                        ignore_empty_lines=False, invalid_row_handler=invalid),
                        convert_options=pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
                                                             column_types=types, strings_can_be_null=True))
         return pacsv.read_csv(text, **options)
@@ -198,6 +234,9 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
         detail = f"it has {got.group(1)}" if got else str(exc).strip().splitlines()[0].rstrip(".")
         raise FormatError(f"{piece.where}: {where} does not have the {width} cells of the mnemonicList ({detail}); "
                           "fix the row, or read with policy lenient to skip such rows.") from None
+    if table.num_rows + len(bad_rows) != len(rows):  # every row read or counted, never lost
+        raise FormatError(f"{piece.where}: data rows {first_row} to {first_row + len(rows) - 1} read as "
+                          f"{table.num_rows + len(bad_rows)} rows, not {len(rows)}; export the log again.")
     piece.skipped += len(bad_rows)
     import pandas as pd
 
@@ -215,7 +254,9 @@ def _parse_block(piece: _Piece, rows: list[str], first_row: int, policy: str) ->
                 k = int(np.argmax(bad))
                 raise FormatError(f"{piece.where}: data row {first_row + k}: {cells.iloc[k]!r} is not an ISO 8601 "
                                   "time; fix the row, or read with policy lenient to drop it.")
-            piece.index.append(stamps.to_numpy(dtype="datetime64[ns]").astype(np.int64))  # NaT: int64 minimum
+            ns, outside = qc.stamps_ns(stamps, piece.where, policy, lambda k: f"data row {first_row + k}")
+            piece.out_of_range += outside
+            piece.index.append(ns)  # NaT: int64 minimum
             continue
         values = pd.to_numeric(cells, errors="coerce").to_numpy(dtype=np.float64, na_value=np.nan)
         bad = np.isnan(values) & cells.notna().to_numpy()
@@ -252,10 +293,19 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
             rows.clear()
 
     data_tag = None  # the <data> tag in the document's namespace, once <logData> starts
+    in_data = False  # inside a <data> row (one may not hold another)
     try:
         for event, elem in iterparse(str(path), events=("start", "end"), forbid_dtd=True):
             if elem.tag == data_tag:  # the bulk of the file: kept short
+                if stack[-1:] != ["logData"] or len(stack) != 3 or (event == "start" and in_data):
+                    inside = "another <data>" if in_data else f"<{stack[-1]}>"
+                    raise FormatError(f"{path}: a <data> row lies inside {inside}, not directly in <logData>; "
+                                      "export the log again (rows belong directly in logData).")
+                in_data = event == "start"
                 if event == "end":
+                    if len(elem):
+                        raise FormatError(f"{path}: data row {first_row + len(rows)} holds XML elements, not only "
+                                          "text; export the log again.")
                     if not piece.names:
                         _layout(piece, lists.get("mnemonicList"), lists.get("unitList"), channel_map, required)
                     rows.append(elem.text or "")
@@ -291,8 +341,9 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                 curve[name] = (elem.text or "").strip()
             elif depth == 2 and name == "logCurveInfo":
                 column = curve.get("columnIndex")
-                piece.curves.append(_Curve(curve.get("mnemonic", ""), curve.get("unit") or None,
-                                           int(column) if column and column.isdigit() else None))
+                mnemonic = curve.get("mnemonic", "")
+                piece.curves.append(_Curve(mnemonic, curve.get("unit") or None,
+                                           _column_index(column, mnemonic, piece.where)))
                 curve = {}
                 elem.clear()
             elif depth == 3 and stack[-1] == "logData" and name in ("mnemonicList", "unitList"):
@@ -310,6 +361,9 @@ def _pieces(path: Path, channel_map: ChannelMap | None, policy: str, required: S
                           "it.") from None
     except ParseError as exc:
         raise FormatError(f"{path}: not well-formed XML ({exc}); the file may be cut short: export it again.") from None
+    except (LookupError, UnicodeError) as exc:  # an unknown or lying declared encoding
+        detail = (str(exc).strip().splitlines() or [type(exc).__name__])[0].rstrip(".")[:200]
+        raise FormatError(f"{path}: the XML cannot be decoded ({detail}); export it again in UTF-8.") from None
     except OSError as exc:
         raise FormatError(f"{path}: cannot be read ({exc.strerror or exc}); check the path and permissions.") from None
     if not count:
@@ -390,11 +444,13 @@ def read_witsml(path: str | Path | Sequence[str | Path], channel_map: ChannelMap
         start_time = datetime.fromtimestamp(0, timezone.utc) + timedelta(microseconds=base // 1000)
     columns = {j: np.concatenate([_column(p, role, _null(first)) for p, _ in indexed])
                for role, (j, _, _) in roles.items()}
-    meta = {k: v for k, v in (("well", first.header.get("nameWell")), ("wellbore", first.header.get("nameWellbore")),
-                              ("log", first.header.get("name")), ("service_company", first.header.get("serviceCompany")),
+    head = first.header
+    meta = {k: v for k, v in (("well", head.get("nameWell")), ("wellbore", head.get("nameWellbore")),
+                              ("log", head.get("name")), ("service_company", head.get("serviceCompany")),
                               ("witsml_version", first.version), ("mnemonic_table", first.table)) if v}
     history = (f"WITSML {first.version} log {meta.get('log', '?')!r} of well {meta.get('well', '?')!r}, wellbore "
-               f"{meta.get('wellbore', '?')!r}" + (f", by {meta['service_company']}" if "service_company" in meta else "")
+               f"{meta.get('wellbore', '?')!r}"
+               + (f", by {meta['service_company']}" if "service_company" in meta else "")
                + f", indexed by {first.index_type}, {len(indexed)} piece{'s' if len(indexed) > 1 else ''}"
                + (f", channels named by the {first.table} table" if first.table else ""))
     return build_log(where, index, roles, names, columns.__getitem__, policy, depth=depth, null=_null(first),
@@ -443,6 +499,9 @@ def _merge(indexed: list[tuple[_Piece, np.ndarray]],
             warnings.append(f"{piece.where}: {piece.names[j]}: {qc.counted(n, 'non-numeric cell')} set missing")
         if piece.skipped:
             warnings.append(f"{piece.where}: {piece.skipped} data rows with the wrong number of cells skipped")
+        if piece.out_of_range:
+            warnings.append(f"{piece.where}: {qc.counted(piece.out_of_range, 'time stamp')} outside "
+                            f"{qc.STAMP_RANGE[0]} to {qc.STAMP_RANGE[1]} set missing")
     return names, roles
 
 
