@@ -88,6 +88,14 @@ def test_the_generator_groups_options_by_rich_help_panel_and_is_independent_of_t
     def design() -> None:
         """Design it."""
 
+    fleet = typer.Typer(help="Many logs.")
+
+    @fleet.command("run")
+    def fleet_run(jobs: int = typer.Option(2, "--jobs", help="Workers.")) -> None:
+        """Run many."""
+
+    app.add_typer(fleet, name="fleet")
+
     page = cli_docs.render(app)
     monkeypatch.setenv("COLUMNS", "40")
     assert cli_docs.render(app) == page
@@ -103,6 +111,8 @@ def test_the_generator_groups_options_by_rich_help_panel_and_is_independent_of_t
     assert "drillscope run [OPTIONS] LOG" in section and "Second paragraph." in section
     assert "## drillscope run more\n" in page and "drillscope run more SPEC.toml" in page
     assert "**Model**" in page.split("## drillscope run\n")[0]  # the command panels in the index
+    assert "## drillscope fleet\n" in page and "drillscope fleet COMMAND [ARGS]..." in page  # a sub-app
+    assert "`--jobs` `<int>` | `2` | Workers." in _section(page, "drillscope fleet run")
 
 
 def test_the_readme_fits_on_a_page():

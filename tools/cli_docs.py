@@ -12,6 +12,7 @@ The page is built by walking the Click command that Typer makes of ``drillscope.
 
 * every visible command, in the order ``drillscope --help`` lists them, grouped by the
   command's rich help panel when commands set one;
+* the commands of a sub-group (a Typer app added with ``add_typer``) after the group;
 * a hidden command named ``A-B`` where ``A`` is a command is the sub-command ``drillscope A B``
   (``drillscope.cli.main`` dispatches ``simulate sweep`` to ``simulate-sweep`` so);
   other hidden commands and hidden options (old spellings) are left out, as ``--help`` does;
@@ -216,10 +217,11 @@ def _group(app: Any = None) -> Any:
     return typer.main.get_command(app)
 
 
-def commands(group: Any) -> list[tuple[str, Any, str | None]]:
+def commands(group: Any, prefix: str = PROG) -> list[tuple[str, Any, str | None]]:
     """The documented commands of ``group``: (full name, Click command, command panel), in
-    the order ``--help`` lists them, each sub-command right after its parent."""
-    ctx = group.context_class(group, info_name=PROG)
+    the order ``--help`` lists them, each sub-command right after its parent (the commands of
+    a sub-group, a Typer app added with ``add_typer``, likewise)."""
+    ctx = group.context_class(group, info_name=prefix.rsplit(" ", 1)[-1])
     names = list(group.list_commands(ctx))
     found = {name: group.get_command(ctx, name) for name in names}
     visible = [n for n in names if not found[n].hidden]
@@ -231,9 +233,12 @@ def commands(group: Any) -> list[tuple[str, Any, str | None]]:
                 sub.setdefault(parent, []).append(name)
     out = []
     for name in visible:
-        out.append((f"{PROG} {name}", found[name], _panel(found[name])))
+        full = f"{prefix} {name}"
+        out.append((full, found[name], _panel(found[name])))
+        if hasattr(found[name], "list_commands"):  # a sub-group
+            out += [(f, c, _panel(found[name])) for f, c, _ in commands(found[name], full)]
         for child in sub.get(name, []):
-            out.append((f"{PROG} {name} {child[len(name) + 1:]}", found[child], _panel(found[name])))
+            out.append((f"{full} {child[len(name) + 1:]}", found[child], _panel(found[name])))
     return out
 
 
@@ -255,7 +260,7 @@ def render(app: Any = None) -> str:
             lines.append(f"| [`{full}`](#{_anchor(full)}) | {_escape(summary, in_table=True)} |")
         lines.append("")
     for full, command, _ in listed:
-        sub = command.context_class(command, info_name=full.split(" ", 1)[1], parent=ctx)
+        sub = command.context_class(command, info_name=full.rsplit(" ", 1)[1], parent=ctx)
         lines += [f"## {full}", "", "```text", _usage(command, full), "```", ""]
         if getattr(command, "deprecated", False):
             lines += ["Deprecated.", ""]
