@@ -25,12 +25,12 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from drillscope.io import qc
 from drillscope.errors import FormatError
+from drillscope.io import qc
 from drillscope.io.log import ROLES, Log
 from drillscope.io.mnemonics import ChannelMap, build_log, match_role, resolve_channels
-from drillscope.tomlio import atomic_write_bytes
 from drillscope.io.units import si_factor
+from drillscope.tomlio import atomic_write_bytes
 
 __all__ = ["read_las", "write_las", "is_las", "LasTableWriter", "REQUIRED", "NULL"]
 
@@ -58,7 +58,57 @@ def is_las(path: Path) -> bool:
     return False
 
 
-def _load(path: Path) -> Any:
+class _Notes(logging.Handler):
+    """lasio's log records during one read (its notes of curves without data)."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if len(self.messages) < 1000:
+            self.messages.append(record.getMessage())
+
+
+def _defined_curves(path: Path) -> int:
+    """The curves the ``~Curve`` section defines (its item lines), 0 where there is none
+    (LAS 3.0 names its sections otherwise)."""
+    count, inside = 0, False
+    with open(path, encoding="latin-1") as handle:
+        for line in handle:
+            text = line.strip()
+            if text.startswith("~"):
+                if inside or text[1:2].upper() == "A":
+                    break
+                inside = text[1:2].upper() == "C"
+            elif inside and text and not text.startswith("#"):
+                count += 1
+    return count
+
+
+def _check_columns(las: Any, path: Path, defined: int, missing: list[str], policy: str, warnings: list[str]) -> None:
+    """Refuse (strict) a file whose data rows have more or fewer columns than its ``~Curve``
+    section defines curves, or (lenient) read it by position, the mismatch counted and named."""
+    extra = len(las.curves) - defined if defined else 0
+    if extra <= 0 and not missing:
+        return
+    if extra > 0:
+        what = f"the ~ASCII rows have {len(las.curves)} columns for the {defined} curves of ~Curve"
+        repair = f"the last {qc.counted(extra, 'column')} (not defined) ignored"
+    else:
+        what = (f"the ~ASCII rows have {defined - len(missing)} columns for the {defined} curves of ~Curve (no data "
+                f"for {', '.join(missing[:5])})")
+        repair = f"{qc.counted(len(missing), 'curve')} without a column left missing"
+    if policy == "strict":
+        raise FormatError(f"{path}: {what}; fix the ~Curve section (one line per data column), or read with policy "
+                          "lenient to read the columns by position.")
+    warnings.append(f"{what}: read by position, {repair}")
+    if extra > 0:
+        list.__delitem__(las.curves, slice(defined, None))  # lasio's SectionItems deletes by name only
+
+
+def _load(path: Path) -> tuple[Any, list[str]]:
+    """The file read by lasio, and the curves lasio found no data column for."""
     import lasio
 
     if not path.is_file():
@@ -68,8 +118,17 @@ def _load(path: Path) -> Any:
     try:
         # no null policy (the reader counts the nulls) and no regular-expression repairs of
         # the data (they split ISO dates at their hyphens): every cell is judged here
-        return lasio.read(str(path), null_policy="none", read_policy=(), mnemonic_case="preserve",
-                          autodetect_encoding=False, encoding="latin-1")
+        notes = _Notes()
+        logger = logging.getLogger("lasio")
+        logger.addHandler(notes)
+        try:
+            las = lasio.read(str(path), null_policy="none", read_policy=(), mnemonic_case="preserve",
+                             autodetect_encoding=False, encoding="latin-1")
+        finally:
+            logger.removeHandler(notes)
+        missing = [m.group(1) for m in (re.search(r"Curve #\d+ '(.*)' is defined in the ~C section but there is no "
+                                                  r"data", text) for text in notes.messages) if m]
+        return las, missing
     except OSError as exc:
         raise FormatError(f"{path}: cannot be read ({exc.strerror or exc}); check the path and permissions.") from None
     except Exception as exc:  # lasio raises many types for a broken file
@@ -111,7 +170,11 @@ def _time_stamps(las: Any, where: str, policy: str) -> tuple[np.ndarray, datetim
         k = int(np.argmax(bad))
         raise FormatError(f"{where}: data row {k + 1}, {las.curves[0].mnemonic}: {stamps.iloc[k]!r} is not a time "
                           "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
-    ns = parsed.to_numpy(dtype="datetime64[ns]").astype(np.int64)
+    ns, outside = qc.stamps_ns(parsed, where, policy, lambda k: f"data row {k + 1}, {las.curves[0].mnemonic}")
+    bad = bad | (ns == np.iinfo(np.int64).min)
+    if bad.all():
+        raise FormatError(f"{where}: no row of {las.curves[0].mnemonic} holds a time stamp drillscope can read; use "
+                          "ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
     base = int(ns[~bad].min())
     t = np.where(bad, np.nan, (ns - base) / 1e9)
     return t, pd.Timestamp(base, tz="UTC").to_pydatetime()
@@ -156,10 +219,11 @@ def read_las(path: str | Path, channel_map: ChannelMap | None = None, policy: st
     path = Path(path)
     where = str(path)
     qc.check_policy(policy, where)
-    las = _load(path)
+    las, missing = _load(path)
     if not las.curves or las.curves[0].data.size == 0:
         raise FormatError(f"{path}: the file has no data rows; export it again with its ~ASCII section.")
     warnings: list[str] = []
+    _check_columns(las, path, _defined_curves(path), missing, policy, warnings)
     start_time = None
     first = las.curves[0]
     if first.data.dtype.kind not in "fiu" and not _mostly_numbers(first.data):
