@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error, preset_simulation
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.io.formats import reader_for, writer_for
@@ -61,13 +61,30 @@ def test_truncated_file_recovers_complete_chunks(pi_mcap, tmp_path):
 
 
 def test_crc_broken_chunk_is_skipped_and_counted(pi_mcap, tmp_path):
+    """A byte flipped inside one compressed chunk: that chunk, and only it, is skipped and
+    counted; every other sample is read as written (the file's own chunk index says which
+    samples the broken chunk held)."""
+    from mcap.reader import make_reader
+
     data = bytearray(pi_mcap.read_bytes())
-    data[len(data) // 3] ^= 0xFF  # inside a compressed chunk
+    where = len(data) // 3
+    with pi_mcap.open("rb") as f:
+        index = make_reader(f).get_summary().chunk_indexes
+    hit = [c for c in index if c.chunk_start_offset <= where < c.chunk_start_offset + c.chunk_length]
+    assert len(hit) == 1 and 0 < index.index(hit[0]) < len(index) - 1  # a chunk in the middle: not the first or last
+    data[where] ^= 0xFF
     broken = tmp_path / "crc.mcap"
     broken.write_bytes(bytes(data))
     log = reader_for(broken).read(broken)
-    assert any("failed their CRC or decompression" in w or "damaged after" in w for w in log.warnings)
-    assert 0 < len(log) < 15001
+    assert f"mcap: 1 of {len(index)} chunks failed their CRC or decompression and were skipped" in log.warnings
+    assert not any("damaged after" in w for w in log.warnings)  # the chunk's frame is intact: skipped, not truncated
+    full = preset_simulation("pi").log()
+    t_ns = np.round(full.time * 1e9).astype(np.int64)
+    kept = (t_ns < hit[0].message_start_time) | (t_ns > hit[0].message_end_time)
+    assert 0 < kept.sum() < len(full) and len(log) == kept.sum()
+    np.testing.assert_array_equal(np.round(log.time * 1e9).astype(np.int64), t_ns[kept])  # to the nanosecond
+    for role in ("surface_speed", "surface_torque"):
+        np.testing.assert_array_equal(log[role], full[role][kept])
 
 
 def _json_recording(path: Path, speed_rate=100.0, torque_rate=50.0, duration=10.0, gap=None):
@@ -80,7 +97,8 @@ def _json_recording(path: Path, speed_rate=100.0, torque_rate=50.0, duration=10.
         sid = w.register_schema("Scalar", "jsonschema", schema)
         speed = w.register_channel("/td/speed", "json", sid)
         torque = w.register_channel("/td/torque", "json", sid)
-        for cid, rate, f in ((speed, speed_rate, lambda t: 100 + 10 * np.sin(t)), (torque, torque_rate, lambda t: 30 + t)):
+        for cid, rate, f in ((speed, speed_rate, lambda t: 100 + 10 * np.sin(t)),
+                             (torque, torque_rate, lambda t: 30 + t)):
             for k in range(int(duration * rate) + 1):
                 t = k / rate
                 if gap and cid == torque and gap[0] < t < gap[1]:
@@ -176,7 +194,8 @@ def test_generic_recording_needs_a_map(tmp_path, capsys):
     with pytest.raises(FormatError, match=r"no channel for surface_speed; topics: /td/speed \(Scalar\), /td/torque"):
         reader_for(path).read(path, channel_map={"surface_torque": ColumnSpec("/td/torque.value", "kN.m")})
     with pytest.raises(FormatError, match="topic /nope .* is not in the file"):
-        reader_for(path).read(path, channel_map=parse_map_option(["surface_speed=/nope.value", "surface_torque=/td/torque.value"]))
+        reader_for(path).read(path, channel_map=parse_map_option(["surface_speed=/nope.value",
+                                                                  "surface_torque=/td/torque.value"]))
     assert main(["inspect", str(path)]) == 2
     assert "no channel for surface_speed; topics: /td/speed (Scalar)" in capsys.readouterr().err
 

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error, assert_one_sentence
 from corpus import check_broken
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.io.formats import plugins, reader_for
@@ -39,9 +39,11 @@ def witsml_text(columns: dict[str, tuple[str, np.ndarray]], index: list[str], *,
     rows = "".join(
         "<data>" + ",".join([stamp] + ["" if math.isnan(v[i]) else repr(float(v[i])) for _, v in columns.values()])
         + "</data>" for i, stamp in enumerate(index))
-    lists = "" if version == "1.3.1" else f"<mnemonicList>{','.join(mnems)}</mnemonicList><unitList>{','.join(units)}</unitList>"
+    lists = "" if version == "1.3.1" else \
+        f"<mnemonicList>{','.join(mnems)}</mnemonicList><unitList>{','.join(units)}</unitList>"
     return (f"<?xml version='1.0' encoding='UTF-8'?><logs xmlns='{NS[version]}' version='{version}'>"
-            f"<log uidWell='w' uidWellbore='b' uid='l'><nameWell>Test Well</nameWell><nameWellbore>Test Well A</nameWellbore>"
+            f"<log uidWell='w' uidWellbore='b' uid='l'><nameWell>Test Well</nameWell>"
+            f"<nameWellbore>Test Well A</nameWellbore>"
             f"<name>{name}</name><serviceCompany>Baker Hughes</serviceCompany><indexType>{index_type}</indexType>"
             f"<indexCurve>{index_name}</indexCurve><nullValue>{null}</nullValue>{curves}"
             f"<logData>{lists}{rows}</logData></log></logs>\n")
@@ -64,7 +66,8 @@ def channels() -> dict[str, tuple[str, np.ndarray]]:
     return {"SURF_RPM": ("c/s", speed), "TORQUE_AVG": ("kN.m", torque), "BITDEP": ("ft", np.linspace(1000, 1010, n)),
             "Depth": ("ft", np.full(n, 1500.0)), "HKLD_AVG": ("klbf", 200 + rng.standard_normal(n)),
             "WOB_AVG": ("klbf", 20 + rng.standard_normal(n)), "RigActivityCode": ("unitless", np.full(n, 101.0)),
-            "FLOWIN": ("gpm", np.full(n, 600.0) + rng.standard_normal(n)), "SPPA": ("psi", 3000 + rng.standard_normal(n))}
+            "FLOWIN": ("gpm", np.full(n, 600.0) + rng.standard_normal(n)),
+            "SPPA": ("psi", 3000 + rng.standard_normal(n))}
 
 
 SI = {"SURF_RPM": 2 * math.pi, "TORQUE_AVG": 1e3, "BITDEP": 0.3048, "Depth": 0.3048, "HKLD_AVG": 4448.2216152605,
@@ -175,10 +178,27 @@ def test_depth_log_inspected_not_analyzed(tmp_path, channels, capsys):
     assert "the log is indexed by depth, not time; analyze needs a time-indexed log" in err
 
 
-def test_explicit_map_overrides_table(tmp_path, channels):
+def test_explicit_map_overrides_table(tmp_path, channels, capsys):
+    """``--map surface_torque=WOB_AVG:kN.m`` takes the torque from WOB_AVG in kN·m, where the
+    vendor table alone takes TORQUE_AVG: the map is obeyed, not just accepted."""
+    from drillscope.io.mnemonics import parse_map_option
+
     path = tmp_path / "log.xml"
     path.write_text(witsml_text(channels, stamps(np.arange(200.0))))
+    assert main(["inspect", str(path), "--json"]) == 0
+    unmapped = {c["role"]: c for c in json.loads(capsys.readouterr().out)["channels"]}
+    assert unmapped["surface_torque"]["source_name"] == "TORQUE_AVG"  # the table's choice, overridden below
     assert main(["inspect", str(path), "--map", "surface_torque=WOB_AVG:kN.m", "--json"]) == 0
+    mapped = {c["role"]: c for c in json.loads(capsys.readouterr().out)["channels"]}
+    torque = mapped["surface_torque"]
+    assert (torque["source_name"], torque["source_unit"], torque["unit"]) == ("WOB_AVG", "kN.m", "N·m")
+    assert torque["valid"] == 200  # WOB_AVG has no empty cell; TORQUE_AVG has two
+    log = reader_for(path).read(path, channel_map=parse_map_option(["surface_torque=WOB_AVG:kN.m"]))
+    ch = log.channels["surface_torque"]
+    assert (ch.source_name, ch.source_unit) == ("WOB_AVG", "kN.m")
+    np.testing.assert_allclose(ch.values, channels["WOB_AVG"][1] * 1e3, rtol=1e-12)  # kN·m, not klbf
+    np.testing.assert_allclose(log.channels["surface_speed"].values, channels["SURF_RPM"][1] * SI["SURF_RPM"],
+                               rtol=1e-12)  # the roles not mapped still come from the table
 
 
 @pytest.mark.skipif(not VOLVE.exists(), reason="../shared/data/volve is absent: the real WITSML chunk cannot be tested")
