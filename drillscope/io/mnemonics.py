@@ -386,7 +386,7 @@ def resolve_channels(where: str, names: Sequence[str], units: Sequence[str | Non
                                   f"{', '.join(names)}; use one of those names or a channel number.")
         taken[role] = j
         explicit[role] = (spec.unit, spec.scale)
-    columns, table = match_columns(names, taken)
+    columns, table = match_columns(names, taken, units)
     specs: dict[str, tuple[int, str, float]] = {}
     for role, j in columns.items():
         if role not in ROLES:
@@ -465,8 +465,9 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     channels: dict[str, Channel] = {}
     ranges: dict[str, tuple[int, float, float]] = {}
     for role, (j, unit, scale) in specs.items():
-        si = role_unit(role, unit)
-        factor = si_factor(unit, si, f"{where}: channel {names[j]!r}") * scale
+        ordinary = vendor_unit(unit) or unit  # a vendor's spelling (klbs, ft_per_hr) as an ordinary unit
+        si = role_unit(role, ordinary)
+        factor = si_factor(ordinary, si, f"{where}: channel {names[j]!r}") * scale
         values, n_empty, hits, ranges[role], n_inf = qc.convert_channel([np.asarray(column(j), np.float64)],
                                                                         sentinels, keep, factor)
         if n_empty:
