@@ -9,11 +9,12 @@ import subprocess
 import sys
 import textwrap
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error
+
 from drillscope.cli import main
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
@@ -113,7 +114,10 @@ def test_state_names_are_the_rig_states_names():
     codes = np.random.default_rng(3).integers(0, len(STATES), 1000).astype(np.int8)
     want = pa.array(np.asarray(STATES, dtype=object)[codes], type=pa.string())
     assert state_names(codes).equals(want)
-    assert hasattr(RigStates, "names")  # what the table was made of before
+    # what the table was made of before: the names RigStates gives its codes, sample by sample
+    before = RigStates.names(SimpleNamespace(codes=codes))  # type: ignore[arg-type]
+    assert state_names(codes).to_pylist() == list(before)
+    assert state_names(codes[:0]).to_pylist() == [] and state_names(np.arange(len(STATES))).to_pylist() == list(STATES)
 
 
 def test_the_table_written_beside_detection_equals_the_one_written_after(tmp_path):
