@@ -12,7 +12,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -126,9 +125,12 @@ def test_depth_figure_when_windows_have_depth(result, page):
 def test_a_malformed_summary_still_renders():
     """Summaries on disk are untrusted: missing keys and values of the wrong type show as
     dashes or escaped text."""
-    odd = {"schema": SCHEMA, "windows": [{"t_start": 0, "t_end": 10, "severity": "bogus", "ssi": "high"}, {"t_start": "x"}, 5],
-           "events": [{"t_start": None, "worst": 3}, "e"], "overall": {"severity": "severe", "worst": None, "ssi": "NaN"},
-           "warnings": "not a list", "severity_fraction": {"none": "a"}, "estimator": {"a": [1, "b", None], "b": {"c": True}},
+    odd = {"schema": SCHEMA,
+           "windows": [{"t_start": 0, "t_end": 10, "severity": "bogus", "ssi": "high"}, {"t_start": "x"}, 5],
+           "events": [{"t_start": None, "worst": 3}, "e"],
+           "overall": {"severity": "severe", "worst": None, "ssi": "NaN"},
+           "warnings": "not a list", "severity_fraction": {"none": "a"},
+           "estimator": {"a": [1, "b", None], "b": {"c": True}},
            "duration_s": -5, "source": {"start_time": 12}, "detector": {"thresholds": {"mild": "x"}}}
     cases = [({"schema": SCHEMA}, {"time_s": np.empty(0)}),
              (odd, {"time_s": np.arange(5.0), "bit_speed": np.arange(5.0)}),
@@ -254,13 +256,36 @@ def test_envelope_keeps_extremes_and_gaps():
     np.testing.assert_array_equal(short_t, t[:100])
 
 
-def test_a_day_at_100_hz_renders_in_seconds(result):
-    """8.64 million samples (the estimates tiled to a day at 100 Hz, 1440 windows of 60 s)."""
+def test_a_day_at_100_hz_is_drawn_from_a_few_points_per_pixel(result, monkeypatch):
+    """8.64 million samples (the estimates tiled to a day at 100 Hz, 1440 windows of 60 s):
+    every line and band matplotlib is given holds at most three points per pixel column of
+    its figure (the min/max envelope), however long the log, and the four long series are
+    drawn (the work the render does is bounded, on any machine: no clock involved)."""
+    from matplotlib.axes import Axes
+
+    from drillscope.report import figures
+
+    drawn: list[int] = []  # points of each line drawn
+    bands: list[int] = []  # points of each filled band
+    real_plot, real_fill = Axes.plot, Axes.fill_between
+
+    def plot(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        lines = real_plot(self, *args, **kwargs)
+        drawn.extend(len(line.get_xdata()) for line in lines)
+        return lines
+
+    def fill_between(self, x, *args, **kwargs):  # type: ignore[no-untyped-def]
+        bands.append(len(x))
+        return real_fill(self, x, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "plot", plot)
+    monkeypatch.setattr(Axes, "fill_between", fill_between)
     n = 24 * 3600 * 100
     t = np.arange(n) / 100.0
     phase = 2 * np.pi * t / 16.2
     bit = np.maximum(0.0, 11.0 + 14.0 * np.sin(phase))
-    est = {"time_s": t, "surface_speed": 11.0 + 0.5 * np.sin(phase + 1.0), "surface_torque": 4e4 + 1.5e4 * np.sin(phase),
+    est = {"time_s": t, "surface_speed": 11.0 + 0.5 * np.sin(phase + 1.0),
+           "surface_torque": 4e4 + 1.5e4 * np.sin(phase),
            "bit_speed": bit, "bit_speed_std": np.full(n, 0.8), "friction_torque": 3.5e4 + 5e3 * np.sin(phase - 1.0)}
     est["surface_speed"][4_000_000:4_030_000] = np.nan
     doc = copy.deepcopy(result.summary)
@@ -269,11 +294,13 @@ def test_a_day_at_100_hz_renders_in_seconds(result):
                        "severity": ("severe", "moderate", "critical", "stopped")[i // 360]} for i in range(1440)]
     doc["duration_s"], doc["samples"] = float(t[-1]), n
     doc["source"]["start_time"] = "2024-05-01T06:00:00+00:00"
-    start = time.perf_counter()
     page = render_report([Result(doc, est, "day")])
-    elapsed = time.perf_counter() - start
-    assert elapsed < 10.0, f"a day at 100 Hz took {elapsed:.1f} s to render"
     assert len(page) < 2_000_000 and len(PNG.findall(page)) >= 4
+    columns = figures._COLUMNS  # pixel columns of the full-width figures
+    assert drawn and max(drawn) <= 3 * columns, f"a line of {max(drawn)} points for {columns} columns"
+    assert bands and max(bands) <= columns
+    assert sum(n > columns for n in drawn) >= 4  # surface and bit speed, surface and friction torque: all drawn
+    assert sum(drawn) + sum(bands) < 100 * columns < n // 40  # the page drew a small share of the samples
 
 
 def test_import_does_not_load_matplotlib():
