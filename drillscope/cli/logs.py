@@ -385,7 +385,7 @@ def report(
 ) -> None:
     """Combine analysis folders (all logs of one well, say) into one report, ordered by start time."""
     from ..errors import FormatError
-    from ..report import load_result, render_report, write_report
+    from ..report import load_result, render_report
 
     if out.exists() and not force:
         raise FormatError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
@@ -402,7 +402,11 @@ def report(
         found.append(folder)
     unique = list({f.resolve(): f for f in found}.values())  # a folder given twice is one log
     results = [load_result(folder) for folder in unique]
-    write_report(render_report(results, title=title), out)
+    from ..pipeline.outputs import write_file  # exclusive and atomic: nothing replaced without --force (issue 24)
+    from ..tomlio import atomic_write_bytes
+
+    html = render_report(results, title=title).encode("utf-8")
+    write_file(out, lambda path: atomic_write_bytes(path, html), force, "writing the report")
     if not quiet:
         typer.echo(f"wrote {_shown(out)}: {len(results)} log{'s' if len(results) != 1 else ''}")
         for folder in skipped:
@@ -457,10 +461,10 @@ def identify_command(
     if not ident.identifiable:
         raise FormatError(f"{log_path}: the string cannot be identified from this log ({'; '.join(ident.reasons)}); "
                           "nothing was written, give the string with --string.")
-    try:
-        atomic_write_bytes(target, identified_toml(ident, str(log_path), str(string) if string else "").encode("utf-8"))
-    except OSError as exc:
-        raise FormatError(f"{target}: cannot be written ({exc.strerror}); check the folder and its permissions.") from None
+    from ..pipeline.outputs import write_file  # exclusive and atomic: nothing replaced without --force (issue 24)
+
+    data = identified_toml(ident, str(log_path), str(string) if string else "").encode("utf-8")
+    write_file(target, lambda path: atomic_write_bytes(path, data), force, "writing the string")
     doc = {"source": str(log_path), "out": str(target), **ident.as_dict()}
     if as_json:
         typer.echo(json.dumps(doc, indent=1))

@@ -39,6 +39,7 @@ def simulate(
     from ..detect.metrics import crossing_period, swing_index
     from ..errors import ScenarioError
     from ..io.formats import writer_for
+    from ..pipeline.outputs import check_file, output_fault, write_file
     from ..sim.scenario import load_preset, load_scenario
     from ..sim.simulate import simulate as run
     from ..string.params import load_string
@@ -49,10 +50,7 @@ def simulate(
     preflight(viewer, url, bind)
     recording = out.with_suffix(".rrd")
     for target in (out, recording) if viewer in ("auto", "save") else (out,):
-        if target.exists() and not force:
-            raise ScenarioError(f"{target}: already exists; pass --force to replace it, or choose another --out.")
-    if not out.parent.is_dir():
-        raise ScenarioError(f"{out}: the folder {out.parent} does not exist; create it or choose another --out.")
+        check_file(target, force)  # before the work: a folder, no folder, or a file there without --force
     writer = writer_for(out, fmt)
     base = load_string(string)
     sc = load_preset(preset, base) if preset is not None else load_scenario(scenario, base)  # type: ignore[arg-type]
@@ -70,8 +68,11 @@ def simulate(
     )
     sim = run(sc)
     log = sim.log()
-    writer.write(log, out)
-    note = _stream_simulation(sim, viewer, recording, url) if viewer != "serve" else None
+    write_file(out, lambda path: writer.write(log, path), force, "writing the simulated log")  # exclusive, atomic
+    try:
+        note = _stream_simulation(sim, viewer, recording, url) if viewer != "serve" else None
+    except OSError as exc:
+        raise output_fault(recording, exc, "writing the rerun recording") from None
     if not quiet:
         if note:
             typer.echo(_shown(note))
@@ -316,7 +317,8 @@ def validate(
         base = load_string(string) if string else None
         results = [validate_log(read_log(p, read), truth, base, string_source=str(string) if string else "paper")
                    for p in scenarios]
-        _validation_output(results, out, "log", f"validation against the measured {truth}; written to {out}", quiet)
+        _validation_output(results, out, "log", f"validation against the measured {truth}; written to {out}", quiet,
+                           force)
         return
     if out.exists() and not force:
         raise ParameterError(f"{out}: already exists; pass --force to replace it, or choose another --out.")
@@ -332,12 +334,15 @@ def validate(
                                  "make it longer or lower --skip.")
     results = [validate_scenario(sc, skip_s=skip) for sc in chosen]
     _validation_output(results, out, "scenario", f"validation against ground truth (from {skip:g} s); written to {out}",
-                       quiet)
+                       quiet, force)
 
 
-def _validation_output(results: list[dict[str, Any]], out: Path, name: str, title: str, quiet: bool) -> None:
-    """Write the validation document, print its table (unless ``quiet``), exit 1 on a miss."""
+def _validation_output(results: list[dict[str, Any]], out: Path, name: str, title: str, quiet: bool,
+                       force: bool = False) -> None:
+    """Write the validation document (exclusively: an existing ``out`` only with ``force``),
+    print its table (unless ``quiet``), exit 1 on a miss."""
     from ..errors import ParameterError
+    from ..pipeline.outputs import write_file
     from ..tomlio import atomic_write_bytes
 
     if out.is_dir() or not out.parent.is_dir():
@@ -345,7 +350,8 @@ def _validation_output(results: list[dict[str, Any]], out: Path, name: str, titl
                              "give a file in an existing folder with --out.")
     doc = {"schema": "drillscope.pipeline.validation/1", "drillscope_version": __version__, "tolerances": results[0]["tolerances"],
            "ok": all(r["ok"] for r in results), f"{name}s": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
-    atomic_write_bytes(out, (json.dumps(doc, indent=1) + "\n").encode())
+    data = (json.dumps(doc, indent=1) + "\n").encode()
+    write_file(out, lambda path: atomic_write_bytes(path, data), force, "writing the validation")
     if not quiet:
         from rich.table import Table
 

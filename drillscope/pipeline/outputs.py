@@ -34,6 +34,12 @@ renamed into the target's place, so it is never half written or half overwritten
   file, so a dead run's is removed like the others) and moved into the result folder when
   that is filled; its errors are raised there, as one sentence, and a run that fails
   removes it.
+- **Single files.** A command that writes one file (``identify``, ``report``, ``simulate``,
+  ``validate``) writes it through :func:`write_file`: into a temporary file beside the
+  target, then linked into its place (``os.link`` fails when the name exists, so of two runs
+  into one file one wins and the other is refused in one sentence, nothing replaced; where
+  the file system has no hard links the name is claimed with ``O_EXCL`` first), or with
+  ``force`` renamed over it (``os.replace``: the old file whole or the new one whole).
 - **Faults.** Every OS error at the output location (read-only file system, disk full, a
   dangling symbolic link, a mount point, no permission) is a :class:`FormatError` of one
   sentence naming the folder and the cause.
@@ -41,6 +47,7 @@ renamed into the target's place, so it is never half written or half overwritten
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -56,7 +63,7 @@ from ..errors import FormatError
 from ..tomlio import shared_mode
 
 __all__ = ["check_folder", "atomic_folder", "MANIFEST", "OWNER", "folder_name", "remove_stale", "output_fault",
-           "finished_by", "stale_reason", "LEASE_S", "BackgroundFile"]
+           "finished_by", "stale_reason", "LEASE_S", "BackgroundFile", "write_file", "check_file"]
 
 #: The list of the files drillscope wrote into a result folder (JSON).
 MANIFEST = ".drillscope-manifest.json"
@@ -522,3 +529,92 @@ class BackgroundFile:
         if self.folder is not None:
             shutil.rmtree(self.folder, ignore_errors=True)
             self.folder = None
+
+
+def check_file(out: Path, force: bool = False, option: str = "--out") -> None:
+    """Refuse, before the work, an output file that cannot be written: a folder, a missing
+    folder, or (without ``force``) a name that exists, a dangling symbolic link included.
+
+    Parameters
+    ----------
+    out : Path
+        The file to write.
+    force : bool
+        Whether an existing file may be replaced.
+    option : str
+        The option that names it, for the message.
+
+    Raises
+    ------
+    FormatError
+        One sentence naming the file and the fix.
+    """
+    out = Path(out)
+    if out.is_dir():
+        raise FormatError(f"{out}: is a folder; give {option} a file name, e.g. {out / 'out'}.")
+    if not out.parent.is_dir():
+        raise FormatError(f"{out}: the folder {out.parent} does not exist; create it or choose another {option}.")
+    if not force and (out.exists() or out.is_symlink()):
+        raise FormatError(f"{out}: already exists; pass --force to replace it, or choose another {option}.")
+
+
+#: errno values of a file system without hard links (FAT, some network file systems).
+_NO_LINKS = {getattr(errno, name) for name in ("EPERM", "EOPNOTSUPP", "ENOTSUP", "EXDEV", "EMLINK")
+             if hasattr(errno, name)}
+
+
+def write_file(out: Path, write: Callable[[Path], None], force: bool = False, doing: str = "writing the file",
+               option: str = "--out") -> None:
+    """Write one output file exclusively and atomically.
+
+    ``write`` fills a temporary file beside ``out`` (same folder, same suffix); it is then
+    linked into place without ``force`` (refused, nothing replaced, when ``out`` appeared in
+    the meantime: another run wrote it) or renamed over ``out`` with ``force``. The
+    temporary file never outlives the call.
+
+    Parameters
+    ----------
+    out : Path
+        The file to write.
+    write : callable
+        Writes the content into the path it is given.
+    force : bool
+        Whether an existing ``out`` may be replaced.
+    doing : str
+        What is written, for a fault's message (``"writing the report"``).
+    option : str
+        The option that names ``out``, for the messages.
+
+    Raises
+    ------
+    FormatError
+        One sentence for a file that exists (without ``force``), appeared meanwhile, or
+        any OS error (read-only folder, disk full, no permission).
+    """
+    out = Path(out)
+    check_file(out, force, option)
+    tmp = out.parent / f".{out.stem}.{os.getpid()}.{os.urandom(4).hex()}.tmp{out.suffix}"
+    try:
+        write(tmp)
+        if force:
+            os.replace(tmp, out)
+            return
+        try:
+            os.link(tmp, out)
+        except FileExistsError:
+            raise
+        except OSError as exc:
+            if exc.errno not in _NO_LINKS:
+                raise
+            os.close(os.open(out, os.O_WRONLY | os.O_CREAT | os.O_EXCL, shared_mode()))  # the name claimed
+            os.replace(tmp, out)
+    except FileExistsError:
+        raise FormatError(f"{out}: was written by another run while this one worked, and is left as it is; pass "
+                          f"--force to replace it, or choose another {option}.") from None
+    except OSError as exc:
+        raise output_fault(out, exc, doing) from None
+    finally:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
