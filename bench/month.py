@@ -18,7 +18,8 @@ drillscope maps, in its own process too. With ``--chunk`` the analyses run with
 ``--chunk 3600`` as well. Printed: each run, the growth exponent of analyze's time from the
 shortest to the longest log (least squares over log time against log length), and a last
 line that is one JSON object (``bench``, ``baseline`` = the pandas read of the longest log
-[s], ``ratio`` = analyze over it, ``exponent``, ``peak_mb``, ``runs``).
+[s], ``ratio`` = analyze over it, ``cpu_ratio`` the same in CPU time (steadier on a shared
+machine), ``exponent`` and ``cpu_exponent``, ``peak_mb``, ``runs``).
 """
 
 from __future__ import annotations
@@ -228,8 +229,11 @@ def main() -> dict[str, object]:
     seconds = longest["analyze"]["seconds"]  # type: ignore[index]
     if exponent is not None:
         print(f"growth exponent of analyze's time, {DAYS[0]:g} to {DAYS[-1]:g} days: {exponent:.2f}")
+    cpu = longest["analyze"]["cpu_seconds"] / longest["pandas"]["cpu_seconds"]  # type: ignore[index]
+    cpu_exponent = _exponent(DAYS, [r["analyze"]["cpu_seconds"] for r in runs.values()])  # type: ignore[index]
     return {"bench": "month", "days": DAYS, "baseline": baseline, "seconds": seconds, "ratio": seconds / baseline,
-            "exponent": exponent, "peak_mb": longest["analyze"]["peak_mb"],  # type: ignore[index]
+            "cpu_ratio": cpu, "exponent": exponent, "cpu_exponent": cpu_exponent,
+            "peak_mb": longest["analyze"]["peak_mb"],  # type: ignore[index]
             "runs": runs, "finite": all(math.isfinite(r["analyze"]["seconds"]) for r in runs.values())}  # type: ignore[index]
 
 

@@ -11,7 +11,8 @@ A sample is in one of :data:`STATES`:
   (a bit on bottom that neither turns nor advances is only circulating);
 * off bottom, with the block moving faster than ``trip_speed``: ``reaming`` when rotating
   and circulating (or rotating, in a log without a flow channel), else ``tripping_in``
-  (block going down) or ``tripping_out`` (going up); with the block still: ``rotating_off_bottom``, ``circulating`` or ``static``;
+  (block going down) or ``tripping_out`` (going up); with the block still:
+  ``rotating_off_bottom``, ``circulating`` or ``static``;
 * a stand run in or pulled: a stretch on the hook between two slips periods, pumps off
   and no drilling in it, over which the block travels at least ``trip_fraction`` of its
   stroke, is ``tripping_in`` or ``tripping_out`` throughout, its pauses included;

@@ -112,9 +112,11 @@ _MAP_ROLES = ("time", "date", *ROLES)
 
 def _spec(role: str, value: Any, where: str) -> ColumnSpec:
     if role not in _MAP_ROLES:
-        raise FormatError(f"{where}: unknown role {role!r}; map one of time, date, {', '.join(r for r in ROLES if not r.startswith('truth_'))}.")
+        known = ", ".join(r for r in ROLES if not r.startswith("truth_"))
+        raise FormatError(f"{where}: unknown role {role!r}; map one of time, date, {known}.")
     if not isinstance(value, Mapping) or "column" not in value or set(value) - {"column", "unit", "scale"}:
-        raise FormatError(f"{where}: {role} must be written {{ column = NAME or NUMBER, unit = \"...\", scale = 1.0 }}.")
+        raise FormatError(f"{where}: {role} must be written "
+                          f"{{ column = NAME or NUMBER, unit = \"...\", scale = 1.0 }}.")
     column, unit, scale = value["column"], value.get("unit"), value.get("scale", 1.0)
     if isinstance(column, bool) or not isinstance(column, (str, int)) or (isinstance(column, int) and column < 1):
         raise FormatError(f"{where}: {role} column = {column!r} must be a header name or a column number from 1.")
@@ -454,7 +456,8 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     log_warnings = list(warnings) + [w.replace(" at line ", f" at {row} ") for w in order.warnings()]
     t = index[keep]
     if t.size == 0:
-        raise FormatError(f"{where}: no row has a usable {'depth' if depth else 'time'} index; check the index channel.")
+        raise FormatError(f"{where}: no row has a usable {'depth' if depth else 'time'} index; check the index "
+                          "channel.")
     offset = 0.0 if depth else float(t[0])
     if start_time is not None:
         start_time = start_time + timedelta(microseconds=round(offset * 1e6))

@@ -145,7 +145,8 @@ def _block_size(lines: list[str]) -> int:
 
 
 def _pyarrow_columns(path: Path, sep: str, header_rows: int, width: int, needed: list[int], encoding: str,
-                     floats: list[int], block_size: int, texts: tuple[int, ...] = ()) -> dict[int, "list[np.ndarray] | object"]:
+                     floats: list[int], block_size: int,
+                     texts: tuple[int, ...] = ()) -> dict[int, "list[np.ndarray] | object"]:
     """:func:`_read_columns` by pyarrow's parser, the ``floats`` columns read as float64 and
     the ``texts`` columns (time stamps) as text."""
     import pyarrow as pa
@@ -214,7 +215,8 @@ def _read_columns(path: Path, sep: str, decimal: str, header_rows: int, width: i
 
         frame = pd.read_csv(path, engine="c", decimal=decimal, sep=sep, header=None, skiprows=header_rows,
                             names=list(range(width)), usecols=needed, encoding=encoding)
-        return {j: ([frame[j].to_numpy(dtype=np.float64)] if frame[j].dtype.kind in "fiu" else frame[j]) for j in needed}
+        return {j: ([frame[j].to_numpy(dtype=np.float64)] if frame[j].dtype.kind in "fiu" else frame[j])
+                for j in needed}
     except FormatError:
         raise
     except Exception as exc:  # pandas and pyarrow raise many types for a broken table
@@ -322,10 +324,12 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
     for role, spec in (channel_map or {}).items():
         if isinstance(spec.column, int):
             if spec.column > width:
-                raise FormatError(f"{path}: the map puts {role} in column {spec.column}, but the file has {width} columns.")
+                raise FormatError(f"{path}: the map puts {role} in column {spec.column}, but the file has {width} "
+                                  "columns.")
             j = spec.column - 1
         else:
-            matches = [i for i, n in enumerate(names or []) if n == spec.column or normalise_name(n) == normalise_name(spec.column)]
+            matches = [i for i, n in enumerate(names or [])
+                       if n == spec.column or normalise_name(n) == normalise_name(spec.column)]
             if not matches:
                 raise FormatError(f"{path}: the map names column {spec.column!r} for {role}, but the header has "
                                   f"{', '.join(names or ['no names'])}; use one of those names or a column number.")
@@ -357,7 +361,8 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
             del specs[role]
             continue
         specs[role] = (j, vendor_unit(unit, table), scale)
-    found = ", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names else f"{width} unnamed columns (no header)"
+    found = (", ".join(f"{j + 1}: {n!r}" for j, n in enumerate(names)) if names
+             else f"{width} unnamed columns (no header)")
     # a measured bit speed is classified as it is: the surface channels are then optional
     for role in ("time", *(() if "downhole_speed" in specs else required)):
         if role not in specs:
@@ -393,7 +398,8 @@ def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, st
         label = _column_label(j, names)
         if unit is None:
             raise FormatError(f"{path}: {label} ({role}) has no unit; give it in the header, e.g. "
-                              f"'{names[j] if names else role} [{ROLES[role][0]}]', or map it with --map {role}={j + 1}:UNIT.")
+                              f"'{names[j] if names else role} [{ROLES[role][0]}]', or map it with "
+                              f"--map {role}={j + 1}:UNIT.")
         out.append((role, j, unit, si_factor(unit, role_unit(role, unit), f"{path}: {label}") * scale, label))
     return out
 
@@ -452,11 +458,13 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     tcol = frame[tj]
     start_time = None
     if isinstance(tcol, list) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
-        t = _scaled(numeric(tj, _column_label(tj, names)), si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, names)}"))
+        label = _column_label(tj, names)
+        t = _scaled(numeric(tj, label), si_factor(tunit or "s", "s", f"{path}: {label}"))
     else:  # time stamps (drillscope_csv.stamps)
         dj = specs["date"][0] if "date" in specs else None
         stamps = parse_stamps(_series(tcol), None if dj is None else _text(frame[dj]),
-                              zone=layout.raw_units.get("time"), date_name=names[dj] if names and dj is not None else None)
+                              zone=layout.raw_units.get("time"),
+                              date_name=names[dj] if names and dj is not None else None)
         bad = stamps.bad
         if bad.any() and (policy == "strict" or bad.all()):
             k = int(np.argmax(bad))
@@ -550,15 +558,18 @@ def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
     factors = _factors(path, layout)
     names = [f"c{i}" for i in range(layout.width)]
     needed = sorted({j for j, _, _ in layout.specs.values()})
-    channels = {role: Channel(np.empty(0), role_unit(role, unit), layout.names[j] if layout.names else f"column {j + 1}",
-                              layout.raw_units.get(role) or unit, _conversion(factor)) for role, j, unit, factor, _ in factors}
+    channels = {role: Channel(np.empty(0), role_unit(role, unit),
+                              layout.names[j] if layout.names else f"column {j + 1}",
+                              layout.raw_units.get(role) or unit, _conversion(factor))
+                for role, j, unit, factor, _ in factors}
     sentinels = np.asarray(qc.NULL_SENTINELS)
     line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])
     block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
 
     def pieces(log: ChunkedLog) -> Iterator[Chunk]:
+        encoding = "utf8" if layout.encoding == "utf-8" else layout.encoding
         options = {"read_options": pacsv.ReadOptions(column_names=names, block_size=_block_size(layout.lines),
-                                                     encoding="utf8" if layout.encoding == "utf-8" else layout.encoding),
+                                                     encoding=encoding),
                    "parse_options": pacsv.ParseOptions(delimiter=layout.sep),
                    "convert_options": pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
                                                            column_types={names[j]: pa.float64() for j in needed})}
