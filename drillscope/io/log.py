@@ -14,7 +14,7 @@ from datetime import datetime
 
 import numpy as np
 
-__all__ = ["Channel", "Log", "ROLES", "TRUTH_PREFIX", "SHARE_ROLES", "role_unit"]
+__all__ = ["Channel", "Log", "ROLES", "TRUTH_PREFIX", "SHARE_ROLES", "role_unit", "MAX_WELL_DEPTH", "DEPTH_ROLES"]
 
 TRUTH_PREFIX = "truth_"
 
@@ -57,6 +57,15 @@ ROLES: dict[str, tuple[str, str]] = {
     "truth_wall_force": ("N", "wall normal contact force F_r (negative in contact)"),
     "truth_wall_friction": ("N", "wall tangential friction force F_θ"),
 }
+
+
+#: Deepest well depth drillscope reads or models [m]: deeper than any well drilled (the
+#: Kola borehole reached 12 262 m; the longest extended-reach wells are about 15 km along
+#: the hole). A depth sample beyond it is a unit or sensor fault (set missing, counted); a
+#: bit depth option or geometry beyond it is refused.
+MAX_WELL_DEPTH = 20_000.0
+#: Roles holding a depth along the hole [m], bounded by :data:`MAX_WELL_DEPTH`.
+DEPTH_ROLES = ("bit_depth", "hole_depth")
 
 
 #: Roles whose sensor may give a share [%] instead of the SI quantity (paddle flow sensors).

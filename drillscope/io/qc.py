@@ -14,7 +14,7 @@ import numpy as np
 from .._numba import kernel_input, njit
 from ..errors import FormatError
 from . import plausibility
-from .log import Log
+from .log import DEPTH_ROLES, MAX_WELL_DEPTH, Log
 from .strided import STEP_POINTS, median_step, stride_for
 
 __all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
@@ -572,7 +572,8 @@ def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
 
 def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
     """What every reader reports about the log it built, added to it in place (a time log's
-    span first checked against its samples, :func:`check_span`): the gaps,
+    span first checked against its samples, :func:`check_span`, and depth samples beyond
+    :data:`drillscope.io.log.MAX_WELL_DEPTH` set missing, counted): the gaps,
     the rotating segments, and warnings for gaps, for dead or spiky sensor channels
     (ground-truth channels are not checked), for infinite values (set missing) and for
     implausible units or an interpolated log (:func:`drillscope.io.plausibility.check`).
@@ -593,6 +594,16 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
     """
     if log.metadata.get("index") != "depth":
         check_span(log.time, log.source)
+    for role in DEPTH_ROLES:
+        if role in log:
+            values = log[role]
+            beyond = np.abs(values) > MAX_WELL_DEPTH  # NaN compares False
+            if beyond.any():
+                values[beyond] = np.nan
+                log.warnings.append(f"{role}: {counted(int(beyond.sum()), 'value')} beyond {MAX_WELL_DEPTH:g} m "
+                                    "(deeper than any well: a unit or sensor fault) set missing")
+                if ranges and role in ranges:
+                    del ranges[role]
     dead: dict[str, str | None] = {}
     spikes: dict[str, int] = {}
     for role, ch in log.channels.items():

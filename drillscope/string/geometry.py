@@ -58,9 +58,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..errors import FormatError, ParameterError
-from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
-from ..tomlio import read_toml
+from ..io.log import MAX_WELL_DEPTH
 from ..io.units import si_factor
+from ..tomlio import read_toml
+from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
 
 __all__ = ["Section", "Geometry", "Reduction", "load_geometry", "geometry_from_doc", "load_string_or_geometry",
            "reduce", "continuum_periods", "chain_periods", "is_geometry", "PAPER_DAMPING_RATIO"]
@@ -203,6 +204,9 @@ class Geometry:
         where = f"{self.source}: " if self.source else ""
         if not (isinstance(depth, (int, float)) and math.isfinite(depth) and depth > 0):
             raise ParameterError(f"{where}bit depth {depth!r} is impossible; give a positive depth in metres.")
+        if depth > MAX_DEPTH:
+            raise ParameterError(f"{where}bit depth {depth:g} m is deeper than the {MAX_DEPTH:g} m of any well; give "
+                                 "the bit depth in metres.")
         fixed = self.fixed_length
         top = self.sections[-1]
         if top.length is None:
@@ -246,6 +250,15 @@ def _end_residual(omega: np.ndarray, lengths: np.ndarray, rigidity: np.ndarray, 
     return torque - tip * omega**2 * theta
 
 
+#: Deepest bit depth drillscope models [m] (:data:`drillscope.io.log.MAX_WELL_DEPTH`).
+MAX_DEPTH = MAX_WELL_DEPTH
+#: Most sections a geometry may list (a real tally has a few dozen; each costs work in
+#: every transfer-matrix evaluation).
+MAX_SECTIONS = 1000
+#: Most grids of 2000 frequencies :func:`continuum_periods` searches before giving up.
+MAX_SEARCH_GRIDS = 200
+
+
 def continuum_periods(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray, tip: float,
                       count: int = 2) -> np.ndarray:
     """The first ``count`` torsional natural periods [s] of a continuous string, top held.
@@ -265,9 +278,14 @@ def continuum_periods(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.nda
     step = min(rayleigh, math.pi / transit) / 50.0
     from scipy.optimize import brentq  # here: scipy.optimize takes 0.3-0.5 s to import
 
+    if not all(math.isfinite(x) and x > 0 for x in (flex, total, rayleigh, transit, step)):
+        raise ParameterError(f"the string's sections give no finite natural period (compliance {flex:.3g} rad/N·m, "
+                             f"inertia {total:.3g} kg·m²); check the sections' lengths, diameters and moduli.")
     found: list[float] = []
     lo = 1e-6 * rayleigh
-    while len(found) < count:
+    for _ in range(MAX_SEARCH_GRIDS):
+        if len(found) >= count:
+            break
         grid = lo + step * np.arange(1, 2001)
         f = _end_residual(np.concatenate([[lo], grid]), lengths, rigidity, inertia, tip)
         for i in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0):
@@ -275,6 +293,10 @@ def continuum_periods(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.nda
             found.append(brentq(lambda w: float(_end_residual(np.array([w]), lengths, rigidity, inertia, tip)[0]),
                                 a, b, xtol=1e-14, rtol=1e-13))
         lo = float(grid[-1])
+    if len(found) < count:
+        raise ParameterError(f"the search for the string's first {count} natural periods found {len(found)} in "
+                             f"{MAX_SEARCH_GRIDS} grids of 2000 frequencies (the residual is not finite or does not "
+                             "change sign); check the sections' lengths, diameters and moduli.")
     return 2 * np.pi / np.array(found[:count])
 
 
@@ -496,6 +518,9 @@ def geometry_from_doc(doc: Mapping[str, Any], source: str = "") -> Geometry:
     raw = doc.get("section")
     if not isinstance(raw, list) or not raw:
         raise ParameterError(f"{src}: has no [[section]]; list the sections from the bit up, each as [[section]].")
+    if len(raw) > MAX_SECTIONS:
+        raise ParameterError(f"{src}: lists {len(raw)} sections, more than the {MAX_SECTIONS} drillscope models; "
+                             "join sections of the same pipe into one (a real tally has a few dozen).")
     sections = []
     for i, entry in enumerate(raw):
         label = f"section {i + 1}"
@@ -533,7 +558,23 @@ def load_geometry(path: str | os.PathLike[str]) -> Geometry:
     ParameterError
         With one sentence naming the file, the place and the fix.
     """
-    return geometry_from_doc(read_toml(path, ParameterError), str(path))
+    return geometry_from_doc(read_toml(_sized(path), ParameterError), str(path))
+
+
+#: Largest string or geometry file read [bytes]: :data:`MAX_SECTIONS` sections take well under it.
+MAX_FILE_BYTES = 1 << 20
+
+
+def _sized(path: str | os.PathLike[str]) -> str | os.PathLike[str]:
+    """``path``, refused before it is parsed when it is larger than :data:`MAX_FILE_BYTES`."""
+    try:
+        size = os.stat(path).st_size
+    except OSError:
+        return path  # read_toml says what is wrong with it
+    if size > MAX_FILE_BYTES:
+        raise ParameterError(f"{path}: is {size / 1e6:.3g} MB, larger than the {MAX_FILE_BYTES >> 20} MiB a string "
+                             f"file can be (at most {MAX_SECTIONS} sections); give the string's real tally.")
+    return path
 
 
 def load_string_or_geometry(path: str | os.PathLike[str] | None) -> DrillString | Geometry:
@@ -545,7 +586,7 @@ def load_string_or_geometry(path: str | os.PathLike[str] | None) -> DrillString 
     """
     if path is None:
         return PAPER_STRING
-    doc = read_toml(path, ParameterError)
+    doc = read_toml(_sized(path), ParameterError)
     if is_geometry(doc):
         return geometry_from_doc(doc, str(path))
     return string_from_doc(doc, str(path))
