@@ -317,3 +317,15 @@ def test_every_vendor_unit_spelling_converts(table):
     for spelling, (si, factor) in expect.items():
         if spelling in table.units:
             assert si_factor(table.units[spelling], si, spelling) == pytest.approx(factor, rel=1e-12)
+
+
+@pytest.mark.parametrize(("date", "clock"), [("03/14/2021", "1:05:09 PM"), ("2021/03/14", "2021/03/14 13:05:09"),
+                                             ("14-Mar-2021", "13:05:09.000")])
+def test_other_date_and_time_spellings(tmp_path, date, clock):
+    path = tmp_path / "edr.csv"
+    path.write_text("Date,Time,Top Drive RPM (RPM),Convertible Torque (kft_lb),Hook Load (klbs)\n"
+                    + "".join(f"{date},{clock},120,14,250\n" if k == 0 else
+                              f"{date},{clock.replace(':09', f':{9 + k:02d}')},120,14,250\n" for k in range(5)))
+    log = read(path)
+    assert log.start_time == datetime(2021, 3, 14, 13, 5, 9, tzinfo=timezone.utc)
+    np.testing.assert_array_equal(log.time, np.arange(5.0))

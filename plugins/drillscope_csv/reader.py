@@ -459,7 +459,7 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
     start_time = None
     if isinstance(tcol, list) or all(_is_number(c) for c in tcol.astype("string").dropna().head(20)):
         label = _column_label(tj, names)
-        t = _scaled(numeric(tj, label), si_factor(tunit or "s", "s", f"{path}: {label}"))
+        t = _scaled(numeric(tj, label), si_factor(vendor_unit(tunit) or "s", "s", f"{path}: {label}"))
     else:  # time stamps (drillscope_csv.stamps)
         dj = specs["date"][0] if "date" in specs else None
         stamps = parse_stamps(_series(tcol), None if dj is None else _text(frame[dj]),

@@ -158,6 +158,13 @@ def normalise(name: str) -> str:
     return re.sub(r"[^A-Z0-9]", "", name.upper())
 
 
+def _holds_dates(text: Any) -> bool:
+    """Whether the sampled cells of a time column hold a date too (``2021/03/04 13:05:09``)."""
+    sample = text.dropna().head(20)
+    return bool(len(sample)) and all(re.search(r"\d{4}[-/.]\d{1,2}[-/.]\d{1,2}|\d{1,2}[-/.]\d{1,2}[-/.]\d{4}", s)
+                                     is not None for s in sample)
+
+
 def parse_stamps(time_text: Any, date_text: Any | None = None, *, zone: str | None = None,
                  date_name: str | None = None) -> Stamps:
     """Time stamps from a date-time column, or from a date column and a time-of-day column.
@@ -183,6 +190,8 @@ def parse_stamps(time_text: Any, date_text: Any | None = None, *, zone: str | No
     text = _strip(time_text)
     notes: list[str] = []
     aware = False
+    if date_text is not None and _holds_dates(text):  # a "Time" column of whole stamps beside a "Date"
+        date_text = None
     if date_text is not None:
         dates = _strip(date_text)
         d_codes, d_uniques = pd.factorize(dates)
