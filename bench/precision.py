@@ -3,7 +3,7 @@
 Issue 19 asks for a documented choice on float32 estimates and on the table's columns that
 copy the input. This bench measures what the choice is between, on the estimates of a
 ``--hours`` log at 100 Hz (bench/_daylog.py, analysed once): the parquet table as drillscope
-writes it (float64, lz4; :func:`drillscope.pipeline.analysis.table_writer`) against the same
+writes it (float64, lz4; :func:`drillscope.pipeline.tables.table_writer`) against the same
 table with every column but ``time_s`` cast to float32, each written ``--repeat`` times
 (median wall time) to a temporary folder; and the three columns that copy the input
 (``time_s``, ``surface_speed``, ``surface_torque``) as a share of the file. The precision
@@ -44,7 +44,8 @@ def main() -> dict[str, object]:
     import pyarrow.parquet as pq
 
     from drillscope.io.formats import reader_for
-    from drillscope.pipeline.analysis import analyze, table, table_writer
+    from drillscope.pipeline.analysis import analyze
+    from drillscope.pipeline.tables import table, table_writer
     from drillscope.estimation.estimator import COLUMNS
 
     load_before = os.getloadavg()

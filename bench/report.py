@@ -14,7 +14,7 @@ once (``analyze`` and ``summary``, timed on their own, for context). The measure
   than ``THIN_ROWS`` (4 million rows, as the day's is) is thinned for plotting as it is
   read (drillscope.report.results.thin_rows), and the rows it keeps are checked to be the
   table's own, in order;
-* the 150 s sample log ``sample_logs/stick_slip.mcap`` (``fleet.read_log``, analysed,
+* the 150 s sample log ``sample_logs/stick_slip.mcap`` (``run.read_log``, analysed,
   then ``render_report`` timed once; its page size).
 
 The baseline, in the same run, is the report's speed figure drawn at full resolution
@@ -98,8 +98,9 @@ def _baseline(est, lines_only: bool) -> float:  # type: ignore[no-untyped-def]
 
 
 def main() -> dict[str, object]:
-    from drillscope.pipeline.analysis import analyze, summary, write_outputs
-    from drillscope.pipeline.fleet import ReadOptions, read_log
+    from drillscope.pipeline.analysis import analyze, summary
+    from drillscope.pipeline.folder import write_outputs
+    from drillscope.pipeline.run import ReadOptions, read_log
     from drillscope.report import _COLUMNS, Result, load_result, render_report
     from drillscope.report.results import THIN_BINS, THIN_ROWS
 

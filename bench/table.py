@@ -32,7 +32,9 @@ def main() -> dict[str, object]:
     parser.add_argument("--repeat", type=int, default=3, help="runs of each way (median)")
     args = parser.parse_args()
     from drillscope.io.formats import reader_for
-    from drillscope.pipeline.analysis import analyze, check_output_folder, start_table, write_outputs
+    from drillscope.pipeline.analysis import analyze
+    from drillscope.pipeline.folder import check_output_folder, write_outputs
+    from drillscope.pipeline.tables import start_table
 
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="drillscope-table-") as tmp:

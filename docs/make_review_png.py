@@ -35,7 +35,7 @@ def main() -> None:
     args = parser.parse_args()
 
     from drillscope.pipeline.analysis import analyze, summary
-    from drillscope.pipeline.fleet import ReadOptions, read_log
+    from drillscope.pipeline.run import ReadOptions, read_log
     from drillscope.io.mnemonics import parse_map_option
     from drillscope.report import Result, render_report, write_report
 

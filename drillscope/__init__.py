@@ -32,6 +32,12 @@ _API = {
     "estimate": "estimation.estimator",
     "Estimates": "estimation.estimator",
     "state_model": "estimation.statespace",
+    "read_log": "pipeline.api",
+    "analyze": "pipeline.api",
+    "Settings": "pipeline.settings",
+    "load_settings": "pipeline.settings",
+    "Analysis": "pipeline.analysis",
+    "summary": "pipeline.analysis",
     "sensor_noise": "estimation.sensornoise",
 }
 

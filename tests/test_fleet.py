@@ -9,12 +9,13 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import assert_one_sentence, free_port
-from drillscope.pipeline import pool
-from drillscope.viewer import sinks as viewer_sinks
+from ports import refusing_port
+
 from drillscope.cli import main
 from drillscope.errors import FormatError, ParameterError
+from drillscope.pipeline import pool
+from drillscope.viewer import sinks as viewer_sinks
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
@@ -41,8 +42,8 @@ def test_pool_keeps_order_and_isolates_failures(jobs):
 def test_pool_rejects_impossible_jobs_and_unreachable_scheduler(monkeypatch):
     with pytest.raises(ParameterError, match="--jobs = 0"):
         pool.run(square_or_fail, [1], jobs=0)
-    with pytest.raises(ParameterError, match="cannot be reached"):
-        pool.run(square_or_fail, [1, 2], scheduler="tcp://127.0.0.1:9")
+    with refusing_port() as port, pytest.raises(ParameterError, match="cannot be reached"):
+        pool.run(square_or_fail, [1, 2], scheduler=f"tcp://127.0.0.1:{port}")
     monkeypatch.setenv(pool.SCHEDULER_ENV, " tcp://h:1 ")
     assert pool.scheduler_address(None) == "tcp://h:1" and pool.scheduler_address("tcp://x:2") == "tcp://x:2"
 
@@ -165,7 +166,8 @@ def test_dask_runs_a_finished_log_again_after_its_worker_dies_and_it_is_not_fail
     import signal
 
     distributed = pytest.importorskip("distributed")
-    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.fleet import run_token
+    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 
     log = SAMPLES / "no_stick_slip.csv"
     out = tmp_path / "res"

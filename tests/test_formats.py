@@ -25,7 +25,55 @@ def test_plugins_command_lists_versions(capsys):
 
     assert main(["plugins"]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("csv") and "0.1.0" in out and "read, write" in out
+    assert out.startswith("csv") and "0.1.0" in out
+    csv_line = next(line for line in out.splitlines() if line.startswith("csv"))
+    assert "read, chunks, write" in csv_line  # what the plugin declares (drillscope.io.formats.capabilities)
+    dlis_line = next(line for line in out.splitlines() if line.startswith("dlis"))
+    assert "write" not in dlis_line
+
+
+def test_a_plugin_that_does_not_take_the_keywords_is_refused_when_it_loads():
+    import warnings
+
+    from drillscope.io.formats import load_plugins
+
+    class Old:
+        name, version, suffixes = "old", "1", (".old",)
+
+        def sniff(self, path):
+            return False
+
+        def read(self, path):  # no channel_map, no policy: the core passes both
+            raise AssertionError
+
+    class Chunky(Old):
+        name = "chunky"
+
+        def read(self, path, *, channel_map=None, policy="strict"):
+            raise AssertionError
+
+        chunks = "not a method"
+
+    class Good(Chunky):
+        name = "good"
+
+        def chunks(self, path, *, channel_map=None, policy="strict"):
+            return None
+
+    class EntryPoint:
+        def __init__(self, obj):
+            self.obj, self.name, self.value = obj, obj.name, f"tests:{obj.__name__}"
+
+        def load(self):
+            return self.obj
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = load_plugins([EntryPoint(Old), EntryPoint(Chunky), EntryPoint(Good)])
+    assert list(found) == ["good"]
+    messages = [str(w.message) for w in caught]
+    assert any("'old'" in m and "channel_map and policy" in m for m in messages)
+    assert any("'chunky'" in m and "its chunks is not a method" in m for m in messages)
 
 
 def test_third_party_plugin_through_hand_built_entry_point():

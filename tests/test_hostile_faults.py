@@ -181,7 +181,8 @@ def test_a_job_run_again_takes_the_folder_its_run_finished(tmp_path):
     from dataclasses import replace
 
     from drillscope.errors import FormatError
-    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.fleet import run_token
+    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
     from drillscope.pipeline.outputs import MANIFEST
 
     out = tmp_path / "res"
@@ -330,7 +331,8 @@ def test_claim_of_a_dead_dask_worker_is_taken_over_by_its_run(tmp_path):
     from dataclasses import replace
 
     from drillscope.errors import FormatError
-    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.fleet import run_token
+    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 
     out = tmp_path / "res"
     job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),
@@ -495,12 +497,12 @@ def test_read_only_location_is_one_sentence(read_only_place, capsys):
 def test_disk_full_while_writing_estimates_is_one_sentence(tmp_path, monkeypatch, capsys):
     import errno
 
-    from drillscope.pipeline import analysis
+    from drillscope.pipeline import tables
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(analysis, "write_table", full)  # on the background thread (analysis.start_table)
+    monkeypatch.setattr(tables, "write_table", full)  # on the background thread (tables.start_table)
     out = tmp_path / "res"
     assert _analyze(LOG, out) == 2
     err = capsys.readouterr().err

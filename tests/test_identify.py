@@ -41,7 +41,7 @@ def _case(name: str):
 @pytest.fixture(scope="module", params=sorted(HELD_BACK))
 def held_back(request):
     scenario, _, log, true = _case(request.param)
-    return scenario, log, true, analyze(log, identify_string=True)
+    return scenario, log, true, analyze(log, identify=True)
 
 
 def test_held_back_first_natural_period_within_five_percent(held_back):
@@ -167,7 +167,7 @@ def test_not_identifiable_leads_the_warnings_and_keeps_the_start(held_back, monk
         pytest.skip("checked on the other case")
     # a standard-error limit no fit meets: the log then "does not pin down the period"
     monkeypatch.setattr(identify_module, "IDENTIFIABLE_STD", 1e-9)
-    result = analyze(log, identify_string=True)
+    result = analyze(log, identify=True)
     doc = summary(result)
     assert doc["identify"]["identifiable"] is False
     assert doc["warnings"][0].startswith("The string could not be identified from this log (the log does not pin "

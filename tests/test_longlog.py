@@ -16,7 +16,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from conftest import assert_cli_error
-from drillscope.pipeline import fleet
+from drillscope.pipeline import run as fleet
 from drillscope.cli import main
 from drillscope.sim.integrate import initial_state, integrate
 from drillscope.io.log import Channel, Log

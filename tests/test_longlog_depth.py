@@ -12,7 +12,8 @@ import pytest
 
 from conftest import assert_same_document
 from drillscope.cli import main
-from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file
+from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
+from drillscope.pipeline.settings import Settings
 from drillscope.sim.scenario import load_preset
 
 # Summary figures: 1e-6 relative (as tests/test_longlog.py: the chunks' estimates equal the
@@ -56,7 +57,7 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
     outs = {}
     for chunk in (0.0, 120.0):
         out = tmp_path / f"out-{chunk:g}"
-        options = AnalyzeOptions(string=geometry, string_source="well", depth=depth, chunk=chunk, report=False,
+        options = AnalyzeOptions(Settings(string=geometry, string_source="well", depth=depth), chunk=chunk, report=False,
                                  viewer="none")
         analyze_file(AnalyzeJob(well_csv, out, options=options, source=str(well_csv)))
         outs[chunk] = out

@@ -11,7 +11,7 @@ import pytest
 from conftest import assert_one_sentence
 from drillscope.detect.windows import load_detector_settings
 from drillscope.errors import ParameterError
-from drillscope.pipeline.fleet import ReadOptions, read_log
+from drillscope.pipeline.run import ReadOptions, read_log
 from drillscope.io.log import Channel, Log
 from drillscope.io.mnemonics import parse_map_option
 from drillscope.detect.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,

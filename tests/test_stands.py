@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.pipeline.analysis import analyze, summary, write_outputs
+from drillscope.pipeline.analysis import analyze, summary
+from drillscope.pipeline.folder import write_outputs
 from drillscope.io.log import Channel, Log
 from drillscope.detect.rigstate import DRILLING
 from drillscope.detect.stands import PSI, mse, to_csv

@@ -109,7 +109,7 @@ def test_state_names_are_the_rig_states_names():
     import pyarrow as pa
 
     from drillscope.detect.rigstate import STATES, RigStates
-    from drillscope.pipeline.analysis import state_names
+    from drillscope.pipeline.tables import state_names
 
     codes = np.random.default_rng(3).integers(0, len(STATES), 1000).astype(np.int8)
     want = pa.array(np.asarray(STATES, dtype=object)[codes], type=pa.string())
@@ -125,7 +125,9 @@ def test_the_table_written_beside_detection_equals_the_one_written_after(tmp_pat
 
     from drillscope.io.formats import reader_for
     from drillscope.io.mnemonics import parse_map_option
-    from drillscope.pipeline.analysis import analyze, check_output_folder, start_table, write_outputs
+    from drillscope.pipeline.analysis import analyze
+    from drillscope.pipeline.folder import check_output_folder, write_outputs
+    from drillscope.pipeline.tables import start_table
 
     log = reader_for(PDC).read(PDC, channel_map=parse_map_option(PDC_MAP[1::2]))  # with rig states
     for fmt in ("parquet", "csv"):
@@ -147,10 +149,10 @@ def test_the_table_written_beside_detection_equals_the_one_written_after(tmp_pat
 
 def test_a_failure_during_detection_leaves_no_table_beside_the_output(tmp_path, monkeypatch, capsys):
     from drillscope.errors import ParameterError
-    from drillscope.pipeline import analysis
+    from drillscope.pipeline import analysis, tables
 
     started = []
-    real = analysis.start_table
+    real = tables.start_table
 
     def start(*args, **kwargs):  # type: ignore[no-untyped-def]
         started.append(real(*args, **kwargs))
@@ -159,7 +161,7 @@ def test_a_failure_during_detection_leaves_no_table_beside_the_output(tmp_path, 
     def detect(*args, **kwargs):  # type: ignore[no-untyped-def]
         raise ParameterError("the detector fails for this test.")
 
-    monkeypatch.setattr(analysis, "start_table", start)
+    monkeypatch.setattr(tables, "start_table", start)
     monkeypatch.setattr(analysis, "detect", detect)
     out = tmp_path / "res"
     assert main(["analyze", str(SAMPLES / "no_stick_slip.csv"), "--out", str(out), "--viewer", "none",
@@ -170,9 +172,9 @@ def test_a_failure_during_detection_leaves_no_table_beside_the_output(tmp_path, 
 
 
 def test_an_existing_folder_is_refused_before_the_table_starts(tmp_path, monkeypatch, capsys):
-    from drillscope.pipeline import analysis
+    from drillscope.pipeline import tables
 
-    monkeypatch.setattr(analysis, "start_table", lambda *a, **k: pytest.fail("the table started"))
+    monkeypatch.setattr(tables, "start_table", lambda *a, **k: pytest.fail("the table started"))
     out = tmp_path / "res"
     out.mkdir()
     (out / "mine.txt").write_text("x")

@@ -33,7 +33,7 @@ def inspect(
     """Show what a reader found in a log: channels, units, time base, gaps, warnings."""
     import numpy as np
 
-    from ..estimation.estimator import RESTART_GAP, _blind_runs
+    from ..estimation.estimator import RESTART_GAP, blind_runs, restart_gap_for
     from ..io.formats import reader_for
     from ..io.qc import GAP_FACTOR, counted, step_stats
 
@@ -42,9 +42,9 @@ def inspect(
     depth = log.metadata.get("index") == "depth"
     steps = step_stats(log.time)
     # the runs the estimator leaves unestimated, as analyze does: its "gap" windows
-    restart = max(RESTART_GAP, 5.0 * steps["median_step_s"]) if len(log) > 1 else RESTART_GAP
+    restart = restart_gap_for(steps["median_step_s"]) if len(log) > 1 else RESTART_GAP
     speed = log["surface_speed"] if "surface_speed" in log else log["surface_angle"] if "surface_angle" in log else None
-    blind = [] if speed is None else _blind_runs(log.time, np.isfinite(speed), restart)
+    blind = [] if speed is None else blind_runs(log.time, np.isfinite(speed), restart)
     doc = {
         "source": log.source,
         "reader": f"{reader.name} {reader.version}",
@@ -186,67 +186,60 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
 @_guarded
 def analyze(
     logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files or glob patterns to analyze."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent)."),
-    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
-    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
-    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
-    reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML, lumped or a geometry (default: the paper's)."),
-    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string on a log without a depth channel (wins over the channel)."),
-    model: str = typer.Option("chain", "--model", help="Estimator model: chain (default) or reduced (the paper's)."),
-    causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's."),
-    speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log)."),
-    torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log)."),
-    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options)."),
-    window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods)."),
-    start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there)."),
-    states: str = typer.Option("drilling,sliding", "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding)."),
-    depth_step: float = typer.Option(10.0, "--depth-step", help="Depth interval of the per-depth results [m]."),
-    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default), csv, or a format plugin that writes tables (las)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent).", rich_help_panel="Outputs"),
+    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable.", rich_help_panel="Input"),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table).", rich_help_panel="Input"),
+    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing.", rich_help_panel="Input"),
+    reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing).", rich_help_panel="Input"),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML, lumped or a geometry (default: the paper's).", rich_help_panel="String and estimator"),
+    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string on a log without a depth channel (wins over the channel).", rich_help_panel="String and estimator"),
+    settings_file: Optional[Path] = typer.Option(None, "--settings", help="Settings TOML ([analysis] table, the options' names as keys); options given here win.", rich_help_panel="String and estimator"),
+    model: Optional[str] = typer.Option(None, "--model", help="Estimator model: chain (default) or reduced (the paper's).", rich_help_panel="String and estimator"),
+    causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's.", rich_help_panel="String and estimator"),
+    speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log).", rich_help_panel="String and estimator"),
+    torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log).", rich_help_panel="String and estimator"),
+    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options).", rich_help_panel="Detection"),
+    window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods).", rich_help_panel="Detection"),
+    start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there).", rich_help_panel="Rig and depth"),
+    states: Optional[str] = typer.Option(None, "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding).", rich_help_panel="Rig and depth"),
+    depth_step: Optional[float] = typer.Option(None, "--depth-step", help="Depth interval of the per-depth results [m] (default 10).", rich_help_panel="Rig and depth"),
+    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default), csv, or a format plugin that writes tables (las).", rich_help_panel="Outputs"),
     old_table_format: Optional[str] = typer.Option(None, "--format", hidden=True),  # the old spelling of --table-format
-    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder."),
-    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none."),
-    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
-    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
-    chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
-    force: bool = typer.Option(False, "--force", help="Replace existing output folders."),
-    identify: bool = typer.Option(False, "--identify", help="Identify the string from the log first (starting from --string), and analyze with it where the log pins it down."),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder.", rich_help_panel="Outputs"),
+    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none.", rich_help_panel="Viewer"),
+    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given).", rich_help_panel="Viewer"),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface).", rich_help_panel="Viewer"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available).", rich_help_panel="Scale"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask].", rich_help_panel="Scale"),
+    chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB).", rich_help_panel="Scale"),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output.", rich_help_panel="Outputs"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success.", rich_help_panel="Outputs"),
+    force: bool = typer.Option(False, "--force", help="Replace existing output folders.", rich_help_panel="Outputs"),
+    identify: bool = typer.Option(False, "--identify", help="Identify the string from the log first (starting from --string), and analyze with it where the log pins it down.", rich_help_panel="String and estimator"),
 ) -> None:
     """Estimate bit speed and friction from surface data, classify stick-slip, write the results.
 
     Several logs run on a local process pool (or a Dask cluster with --scheduler); a log
     that fails is reported and the others finish, and fleet.json sums them up.
     """
-    from dataclasses import replace
-
-    from ..detect.rigstate import STATES, load_rig_state_settings
-    from ..detect.windows import load_detector_settings
     from ..errors import FormatError, ParameterError
-    from ..io.noise import Noise
     from ..pipeline import pool
-    from ..pipeline.analysis import check_output_folder, table_formats
-    from ..pipeline.fleet import (
-        AnalyzeJob,
-        AnalyzeOptions,
-        ReadOptions,
-        analyze_file,
-        fleet_summary,
-        run_token,
-        write_fleet,
-    )
-    from ..string.geometry import Geometry, load_string_or_geometry
+    from ..pipeline.fleet import fleet_summary, run_token, write_fleet
+    from ..pipeline.folder import check_output_folder
+    from ..pipeline.run import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file
+    from ..pipeline.settings import Settings, load_settings
+    from ..pipeline.tables import table_formats
     from ..viewer import preflight
 
     table_format = old_table_format or table_format
     if table_format not in table_formats():
         raise ParameterError(f"--table-format {table_format!r} is unknown; use one of {', '.join(table_formats())}.")
-    for name, value in (("--speed-noise", speed_noise), ("--torque-noise", torque_noise), ("--window", window)):
-        if value is not None and not (0 < value < 1e12):
-            raise ParameterError(f"{name} = {value:g} is impossible; give a positive, finite number.")
+    # every analysis setting checked once, before any work (drillscope.pipeline.settings)
+    settings = Settings.from_options(
+        string=string, depth=depth, model=model, causal=causal or None, speed_noise=speed_noise,
+        torque_noise=torque_noise, detector=detector, window=window, states=states, depth_step=depth_step,
+        start_depth=start_depth, identify=identify or None,
+        base=load_settings(settings_file) if settings_file is not None else None)
     chunk_s = _chunk_length(chunk)
     logs, pattern = _expand(logs)
     fleet_run = pattern or len(logs) > 1  # one folder per log under --out, and fleet.json
@@ -271,30 +264,8 @@ def analyze(
     fleet_path = base / "fleet.json" if base is not None else None
     if fleet_path is not None and (fleet_path.is_dir() or (fleet_path.exists() and not force)):
         raise FormatError(f"{fleet_path}: already exists; pass --force to replace it, or choose another --out.")
-    settings = load_detector_settings(detector)
-    if window is not None:
-        settings = replace(settings, window_s=window)
-    chosen = tuple(x.strip() for x in states.split(",") if x.strip())
-    unknown = [x for x in chosen if x not in STATES]
-    if unknown or not chosen:
-        raise ParameterError(f"--states {states!r}: {unknown[0] + ' is not a rig state' if unknown else 'names none'}; "
-                             f"give some of {', '.join(STATES)}, comma-separated.")
-    if not (0 < depth_step < 1e6):
-        raise ParameterError(f"--depth-step = {depth_step:g} is impossible; give a positive number of metres.")
-    if start_depth is not None and not (-1e5 < start_depth < 1e5):
-        raise ParameterError(f"--start-depth = {start_depth:g} is impossible; give the bit depth in metres.")
-    drill_string = load_string_or_geometry(string)
-    if depth is not None:
-        if not isinstance(drill_string, Geometry):
-            raise ParameterError(f"--depth {depth:g} applies to a string geometry; give one with --string, or leave "
-                                 "out --depth for a lumped string.")
-        drill_string.lengths(depth)  # checked before any work
-    options = AnalyzeOptions(
-        string=drill_string, string_source=str(string) if string else "paper", depth=depth, model=model,
-        smoother=not causal, noise=Noise(speed_noise or 0.0, torque_noise or 0.0, 0.0), detector=settings,
-        table_format=table_format, force=force, report=report, viewer=viewer, url=url, chunk=chunk_s,
-        rig_state=load_rig_state_settings(detector), start_depth=start_depth, states=chosen, depth_step=depth_step,
-        identify=identify)
+    options = AnalyzeOptions(settings=settings, table_format=table_format, force=force, report=report, viewer=viewer,
+                             url=url, chunk=chunk_s)
     read = ReadOptions(_channel_spec(mapping, channel_map), policy, reader)
     token = run_token()  # a job Dask runs again finds the folder it finished by this (drillscope.pipeline.fleet)
     batch = [AnalyzeJob(path.absolute(), target, read, options, str(path), token)
@@ -303,7 +274,7 @@ def analyze(
     progress = _progress(quiet or as_json, len(batch))
     with progress:
         task = progress.add_task(f"analyzing {len(batch)} log{'s' if len(batch) > 1 else ''}", total=len(batch))
-        outcomes = pool.run(analyze_file, batch, jobs=jobs, scheduler=address, preload=("drillscope.pipeline.fleet",),
+        outcomes = pool.run(analyze_file, batch, jobs=jobs, scheduler=address, preload=("drillscope.pipeline.run",),
                             on_done=lambda o: progress.update(task, advance=1))
     docs = [(o.value["summary"], job.out) for o, job in zip(outcomes, batch) if o.ok]  # type: ignore[index]
     fleet = fleet_summary(batch, outcomes)
@@ -417,10 +388,11 @@ def report(
 @_guarded
 def list_plugins() -> None:
     """List the installed log-format plugins with their versions."""
+    from ..io.formats import capabilities
     from ..io.formats import plugins as installed
 
     for plugin in installed().values():
-        can = "read, write" if callable(getattr(plugin, "write", None)) else "read"
+        can = ", ".join(capabilities(plugin))
         typer.echo(f"{plugin.name:10s} {plugin.version:10s} {', '.join(plugin.suffixes):12s} {can}  ({type(plugin).__module__})")
 
 
@@ -469,7 +441,7 @@ def identify_command(
     if as_json:
         typer.echo(json.dumps(doc, indent=1))
         return
-    from ..pipeline.analysis import identify_sentence
+    from ..pipeline.summary import identify_sentence
 
     typer.echo(_shown(f"{log_path}: {identify_sentence(ident)}."))
     typer.echo(f"analyze with it: drillscope analyze {_shown(log_path)} --string {_shown(target)} "

@@ -306,7 +306,7 @@ def validate(
     from ..sim.scenario import load_preset, load_scenario, preset_names
 
     if truth is not None:
-        from ..pipeline.fleet import ReadOptions, read_log
+        from ..pipeline.run import ReadOptions, read_log
         from ..string.params import load_string
 
         if not scenarios:

@@ -54,12 +54,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..string.params import PAPER_STRING, DrillString
+from ..string.modes import natural_period
+from ..string.params import PAPER_STRING
 from ..io.strided import median_step
 from ..tomlio import read_toml
 from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "clip_estimate", "detect",
+           "detector_inputs",
            "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
@@ -174,6 +176,9 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
     if bad:
         raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(fields))}.")
     values = {k: _number(path, f"detector.{k}", v) for k, v in det.items()}
+    if "event_windows" in values and not values["event_windows"] <= 10_000:  # an integer field, bounded
+        raise ParameterError(f"{path}: detector.event_windows = {values['event_windows']:g} is more than the 10000 "
+                             "consecutive windows an event may need; give a whole number from 1 to 10000.")
     for k, v in values.items():
         if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)) or (k.endswith("_share") and v >= 1):
             raise ParameterError(f"{path}: detector.{k} = {v:g} is impossible; give a positive "
@@ -198,16 +203,6 @@ def stick_speed(settings: DetectorSettings, surface_mean: float) -> float:
     """Bit speed [rad/s] below which the bit is stuck: ``settings.stick_speed``, else
     ``stick_share`` of the mean surface speed ``surface_mean`` [rad/s]."""
     return settings.stick_speed if settings.stick_speed is not None else settings.stick_share * abs(surface_mean)
-
-
-def natural_period(string: DrillString) -> float:
-    """First torsional natural period [s] of the string: undamped, top drive held, bit free
-    (the pipe, collar and bit inertias on kp, kc, kb)."""
-    M = np.diag([string.Jp, string.Jc, string.Jb])
-    k = (string.kp, string.kc, string.kb)
-    K = np.array([[k[0] + k[1], -k[1], 0.0], [-k[1], k[1] + k[2], -k[2]], [0.0, -k[2], k[2]]])
-    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
-    return float(2 * np.pi / np.sqrt(w2.min()))
 
 
 def period_lags(step: float, natural: float | None) -> tuple[float, float]:
@@ -426,8 +421,20 @@ def _window_stats(idx: np.ndarray, bit: np.ndarray, surface: np.ndarray, settled
                        settings.stick_speed, settings.stick_share)
 
 
-def _edges(t0: float, t1: float, length: float) -> np.ndarray:
-    count = max(1, int((t1 - t0) // length))
+def _edges(t0: float, t1: float, length: float, max_windows: int = 1 << 21) -> np.ndarray:
+    """Edges [s] of windows ``length`` [s] long from ``t0`` to ``t1``, the last taking the
+    remainder; refused in one sentence past ``max_windows`` windows (2 097 152: eight months of
+    10 s windows), before anything is sized by the span (the readers bound a log's span by its
+    samples, :data:`drillscope.io.qc.MAX_SPAN_RATIO`)."""
+    span = t1 - t0
+    if not (np.isfinite(span) and np.isfinite(length) and length > 0):
+        raise ParameterError(f"windows of {length:g} s over a log of {span:g} s cannot be made; give a positive "
+                             "finite window length and a log with finite times.")
+    if span / length > max_windows:
+        raise ParameterError(f"a log spanning {span:g} s would be cut into {span / length:.3g} windows of {length:g} s, "
+                             f"more than the {max_windows} drillscope makes; cut the log at its gaps, or give a longer "
+                             "window.")
+    count = max(1, int(span // length))
     edges = t0 + np.arange(count + 1) * length
     edges[-1] = t1
     return edges
@@ -550,6 +557,20 @@ def check_lengths(window: float, settings: DetectorSettings, step: float, where:
                              f"({2 * step:g} s) with --window, or window_s in the --detector file.")
 
 
+def detector_inputs(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
+                    steady_std: float | None, settings: DetectorSettings,
+                    estimated: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, Clipped | None]:
+    """The bit speed the detector reads [rad/s] and its sample masks (:func:`sample_masks`):
+    an estimate (``estimated``) is read as zero below zero (:func:`clip_estimate`, whose
+    counts come back; ``None`` for a measured bit speed, read as it is). The first step of
+    detection, over the whole log (:func:`detect`) or a chunk of it (drillscope.pipeline.longlog)."""
+    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    clipped = None
+    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
+        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
+    return bit_speed, settled, stopped, clipped
+
+
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
@@ -592,10 +613,8 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
-    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
-    clipped = None
-    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
-        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
+    bit_speed, settled, stopped, clipped = detector_inputs(bit_speed, surface_speed, bit_speed_std, steady_std,
+                                                           settings, estimated)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
     lags = period_lags(step, natural_period_s)
     periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else

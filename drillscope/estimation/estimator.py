@@ -26,6 +26,7 @@ one; steps longer than ``restart_gap`` restart the filter. Each is counted in th
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -44,7 +45,7 @@ from ..io.qc import counted
 from .sensornoise import sensor_noise
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
+__all__ = ["estimate", "restart_gap_for", "blind_runs", "RESTART_GAP", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
 FRICTION_TIME = 400.0
@@ -269,7 +270,7 @@ def _initial_cov(sm: StateModel, string: DrillString, noise: Noise) -> np.ndarra
     return np.diag(sd**2)
 
 
-def _blind_runs(t: np.ndarray, measured: np.ndarray, limit: float) -> list[tuple[int, int]]:
+def blind_runs(t: np.ndarray, measured: np.ndarray, limit: float) -> list[tuple[int, int]]:
     """Index ranges ``[a, b)`` of the runs of samples without a measurement whose span,
     from the last measured sample before to the first after (the log's ends where there is
     none), is longer than ``limit`` [s]."""
@@ -467,6 +468,13 @@ def _observable_model(log: Log, string: DrillString, model: str, angle: bool, ha
     return sm, measured, np.array([sm.states.index(r) for r in measured], dtype=np.int64)
 
 
+def restart_gap_for(median_step: float) -> float:
+    """The estimator's restart limit [s] on samples every ``median_step`` [s]: a gap longer
+    than this restarts the filter (and the detector labels the window ``gap``).
+    :data:`RESTART_GAP`, and at least five steps of a slowly sampled log."""
+    return max(RESTART_GAP, 5.0 * median_step) if math.isfinite(median_step) else RESTART_GAP
+
+
 def _time_base(t: np.ndarray, median_step: float | None,
                restart_gap: float | None) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Step classes, the distinct steps [s], the median step [s] and the restart gap [s]
@@ -474,7 +482,7 @@ def _time_base(t: np.ndarray, median_step: float | None,
     if median_step is None:
         median_step = strided.median_step(t)
     if restart_gap is None:
-        restart_gap = max(RESTART_GAP, 5.0 * median_step)
+        restart_gap = restart_gap_for(median_step)
     classes, steps, median = step_classes(t, restart_gap, median_step)
     if restart_gap <= 2.0 * median:
         raise ParameterError(f"restart gap {restart_gap:g} s is not longer than two sample steps "
@@ -521,7 +529,7 @@ def _restarts(t: np.ndarray, y: np.ndarray, classes: np.ndarray,
     """The runs without any measurement longer than the restart gap (gaps too: the filter
     restarts after each, marked in ``classes`` in place) and every sample where the filter
     (re)starts."""
-    blind = _blind_runs(t, np.isfinite(y).any(axis=1), restart_gap)
+    blind = blind_runs(t, np.isfinite(y).any(axis=1), restart_gap)
     for _, b in blind:
         if b < t.size:
             classes[b] = -1

@@ -1,52 +1,114 @@
 """Log-format plugins: discovery and selection.
 
-A format plugin is an object with ``name`` (str), ``version`` (str), ``suffixes`` (tuple of
-lower-case file suffixes), ``sniff(path) -> bool``, ``read(path) -> Log`` and optionally
-``write(log, path)`` and ``chunks(path, channel_map, policy, rows) -> ChunkedLog | None``
-(the log in pieces, for long logs analysed in bounded memory: drillscope.io.chunks). Plugins are registered under the entry-point group
-:data:`ENTRY_POINT_GROUP` and discovered once per process; the core never imports one by
-name. A plugin that fails to load gives a warning and the others still work.
+A format plugin (:class:`FormatPlugin`) is an object with ``name`` (str), ``version`` (str),
+``suffixes`` (tuple of lower-case file suffixes), ``sniff(path) -> bool`` and
+``read(path, *, channel_map=None, policy="strict") -> Log``, and optionally
+``chunks(path, *, channel_map=None, policy="strict") -> ChunkedLog | None`` (the log in
+pieces, for long logs analysed in bounded memory: drillscope.io.chunks), ``write(log, path)``
+and ``write_table(path, schema)`` (a writer of the estimates table with ``write_table(table)``
+and ``close()``). What a plugin declares is checked when it loads (:func:`load_plugins`), and
+:func:`capabilities` tells callers which of the optional methods it has. Plugins are
+registered under the entry-point group :data:`ENTRY_POINT_GROUP` and discovered once per
+process; the core never imports one by name. A plugin that fails to load gives a warning and
+the others still work.
 """
 
 from __future__ import annotations
 
+import inspect
 import os
 import warnings
 from functools import lru_cache
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
-from typing import Iterable, Protocol, runtime_checkable
+from typing import Any, Iterable, Mapping, Protocol, runtime_checkable
 
 from ..errors import FormatError
 from .log import Log
 
-__all__ = ["FormatPlugin", "ENTRY_POINT_GROUP", "plugins", "load_plugins", "writer_for", "reader_for"]
+__all__ = ["FormatPlugin", "ENTRY_POINT_GROUP", "OPTIONAL", "plugins", "load_plugins", "capabilities", "check_plugin",
+           "writer_for", "reader_for"]
 
 ENTRY_POINT_GROUP = "drillscope.formats"
 
 
 @runtime_checkable
 class FormatPlugin(Protocol):
-    """The interface of a log-format plugin."""
+    """The interface of a log-format plugin (module notes).
+
+    Required: ``name``, ``version``, ``suffixes``, :meth:`sniff` and :meth:`read`. Optional,
+    and found by :func:`capabilities`: ``chunks(path, *, channel_map=None, policy="strict")
+    -> ChunkedLog | None`` (``None``: this file cannot be read in pieces), ``write(log,
+    path)`` and ``write_table(path, schema)``.
+    """
 
     name: str
     version: str
     suffixes: tuple[str, ...]
 
-    def sniff(self, path: Path) -> bool: ...
+    def sniff(self, path: Path) -> bool:
+        """Whether the file at ``path`` is in this format (read no more than its head)."""
+        ...
 
-    def read(self, path: Path) -> Log: ...
+    def read(self, path: Path, *, channel_map: Mapping[str, Any] | None = None, policy: str = "strict") -> Log:
+        """The canonical log of the file at ``path`` (SI units), its channels mapped by
+        ``channel_map`` (roles to column specifications) or by their names; ``policy``
+        ``strict`` refuses a backward time step or a bad cell, ``lenient`` counts and drops it."""
+        ...
+
+
+#: The optional methods of a plugin, and the keyword parameters each must take.
+OPTIONAL: dict[str, tuple[str, ...]] = {"chunks": ("channel_map", "policy"), "write": (), "write_table": ()}
+
+
+def _takes(method: Any, keywords: tuple[str, ...]) -> bool:
+    """Whether ``method`` accepts the keyword arguments ``keywords``."""
+    try:
+        params = inspect.signature(method).parameters
+    except (TypeError, ValueError):  # a builtin without a signature: trusted
+        return True
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return True
+    return all(k in params and params[k].kind is not inspect.Parameter.POSITIONAL_ONLY for k in keywords)
+
+
+def check_plugin(plugin: Any) -> None:
+    """Refuse a plugin that does not declare what the core calls: the attributes and
+    methods of :class:`FormatPlugin` (``read`` taking ``channel_map`` and ``policy``), and
+    any optional method (:data:`OPTIONAL`) with the keywords the core passes it.
+
+    Raises
+    ------
+    TypeError
+        Naming what is missing.
+    """
+    if not isinstance(plugin, FormatPlugin):
+        raise TypeError("it lacks name, version, suffixes, sniff or read")
+    if not (isinstance(plugin.name, str) and isinstance(plugin.version, str) and isinstance(plugin.suffixes, tuple)):
+        raise TypeError("its name and version must be text and its suffixes a tuple")
+    if not _takes(plugin.read, ("channel_map", "policy")):
+        raise TypeError("its read() does not take the channel_map and policy keywords")
+    for name, keywords in OPTIONAL.items():
+        method = getattr(plugin, name, None)
+        if method is not None and not (callable(method) and _takes(method, keywords)):
+            raise TypeError(f"its {name} is not a method taking {', '.join(keywords) or 'its arguments'}")
+
+
+def capabilities(plugin: FormatPlugin) -> tuple[str, ...]:
+    """What ``plugin`` can do: ``read``, and those of ``chunks``, ``write``, ``write_table``
+    it has (checked when it loaded, :func:`check_plugin`)."""
+    return ("read", *(name for name in OPTIONAL if callable(getattr(plugin, name, None))))
 
 
 def load_plugins(eps: Iterable[EntryPoint]) -> dict[str, FormatPlugin]:
-    """Load plugins from entry points; a broken one warns and is skipped."""
+    """Load plugins from entry points, each checked (:func:`check_plugin`); a broken one
+    warns and is skipped."""
     found: dict[str, FormatPlugin] = {}
     for ep in eps:
         try:
             obj = ep.load()
             plugin = obj() if isinstance(obj, type) else obj
-            if not isinstance(plugin, FormatPlugin):
-                raise TypeError("it lacks name, version, suffixes, sniff or read")
+            check_plugin(plugin)
         except Exception as exc:  # a broken third-party plugin must not break the rest
             warnings.warn(f"drillscope: format plugin {ep.name!r} ({ep.value}) failed to load: {exc}", stacklevel=2)
             continue
@@ -80,7 +142,7 @@ def writer_for(path: str | os.PathLike[str], fmt: str | None = None) -> FormatPl
                 f"use a suffix of one of: {_installed()}."
             )
         plugin = matches[0]
-    if not callable(getattr(plugin, "write", None)):
+    if "write" not in capabilities(plugin):
         raise FormatError(f"{path}: the {plugin.name} format cannot write; choose another suffix.")
     return plugin
 

@@ -14,7 +14,7 @@ renamed into the target's place, so it is never half written or half overwritten
   a folder without a manifest (written before manifests) is judged by its files' names,
   and only regular files count. The old folder is renamed aside, then only the files it
   listed are removed.
-- **Run token.** A fleet run gives every job its token (:attr:`drillscope.pipeline.fleet.AnalyzeJob.run`),
+- **Run token.** A fleet run gives every job its token (:attr:`drillscope.pipeline.run.AnalyzeJob.run`),
   and the manifest of a folder it finishes holds it (``"run"``). A job that Dask runs again
   (its worker died after the folder was finished, the result lost with it) finds the folder
   finished by its own run (:func:`finished_by`) and takes that result: nothing is analysed

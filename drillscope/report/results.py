@@ -18,7 +18,7 @@ from ..errors import FormatError
 from ..tomlio import atomic_write_bytes
 from .values import _start
 
-#: The summary schema this module reads (``drillscope.pipeline.analysis.SCHEMA``, repeated here so
+#: The summary schema this module reads (``drillscope.pipeline.summary.SCHEMA``, repeated here so
 #: that reading a report does not import the estimator).
 SCHEMA = "drillscope.summary/1"
 

@@ -179,7 +179,7 @@ def _events(doc: Mapping[str, Any]) -> list[Mapping[str, Any]]:
 
 def _share(doc: Mapping[str, Any], labels: Iterable[str]) -> float | None:
     """The log's time share of ``labels``; ``None`` where they are all withheld (``null``:
-    the model does not fit the log, drillscope.pipeline.analysis.document)."""
+    the model does not fit the log, drillscope.pipeline.summary.document)."""
     fractions = doc.get("severity_fraction")
     if not isinstance(fractions, Mapping):
         return 0.0

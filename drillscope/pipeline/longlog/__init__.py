@@ -19,7 +19,7 @@
 3. **Detect** (over the spilled inputs): the window length from the provisional windows'
    periods, then the windows in batches of whole windows.
 
-Modules: ``scan`` (the first pass), ``spans`` (where each chunk's estimate starts and ends,
+Modules: ``firstpass`` (the first pass), ``spans`` (where each chunk's estimate starts and ends,
 the samples kept meanwhile, what is carried across), ``kept`` (channels kept whole through
 the first pass), ``rig`` (rig states, depths and stands), ``alongdepth`` (a string
 geometry rebuilt along the bit depth).
@@ -35,30 +35,29 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ...io import qc
-from ..analysis import (depth_role, document, rescale_table, source_entry, table, table_writer, window_depths,
-                        withhold_rig)
-from ...io.chunks import ChunkedLog
-from ...detect.windows import (Clipped, DetectorSettings, check_lengths, classify_windows, clip_estimate,
-                               natural_period, period_lags,
-                               provisional_edges, provisional_periods, resolves, sample_masks, summarise,
+from ...detect.rigstate import RigStates, classify_rig_states
+from ...detect.windows import (Clipped, DetectorSettings, check_lengths, classify_windows, detector_inputs,
+                               period_lags, provisional_edges, provisional_periods, resolves, sample_masks, summarise,
                                window_edges, window_length, windup_mask, with_rotating_speed)
 from ...errors import FormatError
-from ..analysis import period_source, rig_summary
-from ...detect.rigstate import DRILLING, RigStates, RigStateSettings, classify_rig_states
-from ...detect.stands import window_states
+from ...estimation.estimator import Estimates, count_warnings, estimate, restart_gap_for
+from ...estimation.fit import FitSums, band_block, fit_statistics, window_slices
+from ...io import qc
+from ...io.chunks import ChunkedLog
+from ...io.log import Log
+from ...io.noise import Noise
+from ...string.geometry import Geometry
+from ...string.params import DrillString
+from .. import steps
+from ..analysis import period_source
+from ..memory import tune_allocator
+from ..settings import Settings
+from ..summary import depth_role, rig_summary, source_entry, summary_document, window_depth_entry, window_depths
+from ..tables import rescale_table, table, table_writer
+from .alongdepth import DEPTH_ROLES, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
 from .kept import KeptChannels
 from .rig import RIG_ROLES, has_rig_channels, rig_columns
-from .alongdepth import DEPTH_ROLES, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
-from ..analysis import segment_windows, segments_natural_period
-from ...string.geometry import Geometry
-from ...estimation.fit import FitSums, applied_scale, band_block, fit_statistics, std_scale, window_slices
-from ...estimation.estimator import RESTART_GAP, Estimates, count_warnings, estimate
-from ...io.log import Log
-from ...string.params import PAPER_STRING, DrillString
-from ...io.noise import Noise
-from ..memory import tune_allocator
-from .scan import Scan
+from .firstpass import Scan
 from .spans import (MIN_OVERLAP, OVERLAP_TIME_CONSTANTS, Buffer, chunk_bounds, complete_samples, gaps_and_spikes,
                     held_torque, left_start, merge_spans, overlap_for, padded, right_end)
 
@@ -93,7 +92,7 @@ class _Settings:
     @property
     def natural(self) -> float:
         """The string's first natural period [s] (along the depth: the stretches' median)."""
-        return natural_period(self.string) if self.natural_s is None else self.natural_s
+        return steps.natural_period_of(self.string) if self.natural_s is None else self.natural_s
 
     @property
     def measured(self) -> list[str]:
@@ -200,18 +199,17 @@ class _Estimation:
         log_estimates(self.recording, Log(time=interior["time_s"], channels={
             role: replace(ch, values=ch.values[a:b]) for role, ch in sub.channels.items()}), interior, self.gaps,
             more=True)
-        sign = -1.0 if s.backwards else 1.0
-        bit = sign * (sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"])
-        surface = sign * interior["surface_speed"]
+        bit, surface, torque = steps.oriented(s.backwards,
+                                              sub["downhole_speed"][a:b] if s.measured_bit else interior["bit_speed"],
+                                              interior["surface_speed"], interior["surface_torque"])
         std = np.full(b - a, np.nan) if s.measured_bit else interior["bit_speed_std"]
-        # (settled reads the standard deviation, or a measured bit speed's finiteness: the same after clipping)
-        settled, stopped = sample_masks(bit, surface, None if s.measured_bit else std,
-                                        self.settings.steady_bit_speed_std, s.detector)
-        if self.clipped is not None:  # as detect(estimated=True): after the sign flip; the table keeps the estimate
-            bit, counts = clip_estimate(bit, surface, s.detector, settled)
+        # as detect(): after the sign flip; the table keeps the estimate
+        bit, settled, stopped, counts = detector_inputs(bit, surface, None if s.measured_bit else std,
+                                                        self.settings.steady_bit_speed_std, s.detector,
+                                                        estimated=not s.measured_bit)
+        if self.clipped is not None and counts is not None:
             self.clipped = self.clipped.add(counts)
-        det = {"time": interior["time_s"], "bit": bit, "surface": surface,
-               "torque": sign * interior["surface_torque"], "std": std}
+        det = {"time": interior["time_s"], "bit": bit, "surface": surface, "torque": torque, "std": std}
         if s.depth is not None:
             det["depth"] = sub[s.depth][a:b]
         self.fit = self.fit or FitSums(est.settings.measured, band_block(s.step, s.natural))
@@ -228,15 +226,10 @@ class _Estimation:
                                                            swing=False))
 
 
-def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: DrillString | Geometry | None = None,
-                    model: str = "chain", smoother: bool = True, noise: Noise | None = None,
-                    detector: DetectorSettings | None = None, use_downhole: bool = True,
-                    string_source: str = "paper", table_format: str = "parquet",
-                    recording: Any = None, rig_state: RigStateSettings | None = None,
-                    start_depth: float | None = None, states: tuple[str, ...] = DRILLING,
-                    depth_step: float = 10.0, depth: float | None = None) -> dict[str, Any]:
-    """Analyze a log chunk by chunk into ``folder`` (``summary.json`` and the estimates
-    table); return the summary. See the module notes.
+def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: Settings | None = None,
+                    table_format: str = "parquet", recording: Any = None) -> dict[str, Any]:
+    """Analyze a log chunk by chunk into ``folder`` (the estimates table); return the
+    summary (:func:`drillscope.pipeline.summary.summary_document`). See the module notes.
 
     Parameters
     ----------
@@ -246,23 +239,21 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
         An empty folder to write into (the caller makes it appear atomically).
     chunk_s : float
         Chunk length [s], rounded to whole 120 s provisional windows.
-    string, model, smoother, noise, detector, use_downhole, string_source
-        As :func:`drillscope.pipeline.analysis.analyze`.
+    settings : Settings, optional
+        How to analyse (drillscope.pipeline.settings), as for the whole log; a string
+        geometry is rebuilt along the log's bit depth (module ``alongdepth``) unless
+        ``settings.depth`` [m] fixes it. ``settings.identify`` needs the whole log.
     table_format : str
         ``parquet`` or ``csv``.
     recording : rerun.RecordingStream, optional
         Where to stream the log and its estimates chunk by chunk, then the results
         (drillscope.viewer; ``None``: nowhere).
-    rig_state, start_depth, states, depth_step
-        As :func:`drillscope.pipeline.analysis.analyze`: rig states, depths, stands and
-        depth intervals of a log with rig channels (module ``rig``).
-    depth : float, optional
-        For a string geometry, a fixed bit depth [m]; without it the string is rebuilt along
-        the log's bit depth (module ``alongdepth``).
     """
     from ...viewer import log_results
 
-    string = string or PAPER_STRING
+    settings = settings or Settings()
+    string, model, smoother, depth = settings.string, settings.model, settings.smoother, settings.depth
+    use_downhole, string_source = settings.use_downhole, settings.string_source
     where = log.source or "the log"
     geometry = string if isinstance(string, Geometry) else None
     tune_allocator()  # the same arrays chunk after chunk: reused, not faulted in again (pipeline.memory)
@@ -282,8 +273,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                           "them with --map ROLE=COLUMN:UNIT.")
     reader_warnings, history = list(log.warnings), list(log.history)
     step = scan.median_step()
-    restart_gap = max(RESTART_GAP, 5.0 * step)
-    given = noise or Noise()
+    restart_gap = restart_gap_for(step)
+    given = settings.noise
     levels = Noise(*(g if g > 0 else m for g, m in zip(_fields(given), _fields(scan.noise()))))
     along = depth_runs(depth_channels.log(), geometry, restart_gap, depth) if geometry is not None else None
     strings = [string] if along is None else [r.string for r in along.strings]
@@ -292,12 +283,12 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     if not math.isfinite(overlap):
         raise FormatError(f"{where}: the estimator does not settle for this string and log; analyze it whole "
                           "(--chunk off).")
-    natural = natural_period(string) if along is None else segments_natural_period(along.segments)
+    natural = steps.natural_period_of(string, along.segments if along is not None else ())
     bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
     rig_log = rig_channels.log() if rig_channels is not None else None
-    rig = classify_rig_states(rig_log, rig_state, start_depth=start_depth) if rig_log is not None else None
+    rig = classify_rig_states(rig_log, settings.rig_state, start_depth=settings.start_depth) if rig_log else None
     s = _Settings(log, string, model, smoother, levels,
-                  with_rotating_speed(detector or DetectorSettings(), scan.direction.values()), step, restart_gap,
+                  with_rotating_speed(settings.detector, scan.direction.values()), step, restart_gap,
                   overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
                   use_downhole and "downhole_speed" in log, depth_role(log),
                   rig if rig is not None and rig.available else None, None if rig_log is None else rig_log.time,
@@ -323,10 +314,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                                           est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
                                           est_settings.measured)
     if fit is not None:
-        fit = {**fit, "windows": per_window}
-        fit["std_scale"] = std_scale(fit)
-        fit["band_scale"] = second.fit.band_scale()  # type: ignore[union-attr]
-        fit["applied_scale"] = applied_scale(fit)
+        fit = steps.fit_with_windows(fit, steps.fit_scales(fit, second.fit), per_window)  # type: ignore[arg-type]
         # the table was written before the fit was known; the recording keeps the model's bands
         if fit["applied_scale"] != 1.0:
             if rescale_table(folder / f"estimates.{table_format}", table_format, fit["applied_scale"]):
@@ -341,15 +329,10 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
     detection = summarise(windows, window, natural, s.detector, scan.t_last, step, clipped=second.clipped)
-    window_depth = None if s.depth is None else (s.depth, depths)
-    if s.rig is not None and rig_log is not None:  # as drillscope.pipeline.analysis.analyze and summary
+    if s.rig is not None and rig_log is not None:
         rig_log.gaps = second.gaps
-        speed = rig_log["surface_speed"] if "surface_speed" in rig_log else None
-        for w, extra in zip(windows, window_states(rig_log.time, s.rig.codes, windows, speed, s.rig.wob)):
-            w.update(extra)
-        if s.depth is None and s.rig.depth_source == "block":
-            window_depth = ("block", window_depths(rig_log.time, s.rig.depths.bit_depth, windows))  # type: ignore[union-attr]
-    doc = document(
+        steps.label_windows(windows, rig_log.time, s.rig, rig_log["surface_speed"] if "surface_speed" in rig_log else None)
+    doc = summary_document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
                   *scan.plausibility.warnings(),
@@ -358,15 +341,13 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, string: Dr
                   *(f"rig states: {n}" for n in (s.rig.notes if s.rig is not None else ()))],
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
-        detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate", depth=window_depth,
-        fit=fit)
-    if s.rig is not None and rig_log is not None:
-        diameter = s.rig.settings.bit_diameter or (geometry.bit_diameter if geometry is not None else 2 * string.Rh)
-        doc.update(withhold_rig(doc, rig_summary(rig_log, s.rig, detection, tuple(states), depth_step, diameter,
-                                                 start_depth)))
-    if along is not None:  # as drillscope.pipeline.analysis.summary
-        doc["windows"] = segment_windows(doc["windows"], along.segments)
-        doc["estimator"]["depth_segments"] = [seg.as_dict() for seg in along.segments]
+        detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate",
+        depth=window_depth_entry(s.depth, depths if s.depth is not None else None, s.rig,
+                                 rig_log.time if rig_log is not None else None, windows),
+        fit=fit, rig_sections=rig_summary(rig_log, s.rig, detection, settings.states, settings.depth_step,
+                                          steps.bit_diameter(s.rig, geometry or string), settings.start_depth)
+        if s.rig is not None and rig_log is not None else {},
+        segments=along.segments if along is not None else ())
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
     return doc
 

@@ -1,0 +1,83 @@
+"""The steps the whole-log analysis and the chunked one share.
+
+:func:`drillscope.pipeline.analysis.analyze` runs them over the whole log;
+:mod:`drillscope.pipeline.longlog` runs the same functions over chunks (detection's own steps
+are :mod:`drillscope.detect.windows`'s, the summary's :func:`drillscope.pipeline.summary.summary_document`).
+Both call them through this module (``steps.label_windows(...)``), so a step changed here
+changes both results (tests/test_pipeline_steps.py).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from ..detect.rigstate import RigStates
+from ..detect.stands import window_states
+from ..estimation.estimator import DepthSegment
+from ..estimation.fit import FitSums, applied_scale, std_scale
+from ..string.geometry import Geometry
+from ..string.modes import natural_period
+from ..string.params import DrillString
+
+__all__ = ["natural_period_of", "segments_natural_period", "oriented", "fit_scales", "fit_with_windows",
+           "label_windows", "bit_diameter"]
+
+
+def segments_natural_period(segments: Sequence[DepthSegment]) -> float:
+    """The natural period [s] the detector sizes its windows by when no stick-slip period
+    is found: the median over the samples of each depth segment's."""
+    periods = np.array([s.natural_period_s for s in segments])
+    weights = np.array([s.stop - s.start for s in segments], dtype=float)
+    order = np.argsort(periods)
+    cum = np.cumsum(weights[order])
+    return float(periods[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
+def natural_period_of(string: DrillString, segments: Sequence[DepthSegment] = ()) -> float:
+    """The first natural period [s] detection takes: a lumped string's
+    (:func:`drillscope.string.params.natural_period`), or along the depth of a geometry the
+    segments' median (:func:`segments_natural_period`)."""
+    return segments_natural_period(segments) if segments else natural_period(string)
+
+
+def oriented(backwards: bool, *signals: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The signals of a string turning the other way (negative speeds and torque) with
+    their sign flipped, so that it is classified as turning forwards."""
+    return tuple(-x for x in signals) if backwards else signals
+
+
+def fit_scales(whole: dict[str, Any], sums: FitSums) -> dict[str, float]:
+    """The factors the estimates' standard deviations take from the whole log's model fit
+    (drillscope.estimation.fit): ``band_scale`` (the innovations' long-run calibration) and
+    ``applied_scale`` (the one applied) [-]."""
+    band = sums.band_scale()
+    return {"band_scale": band, "applied_scale": applied_scale({**whole, "band_scale": band})}
+
+
+def fit_with_windows(whole: dict[str, Any], scales: dict[str, float], windows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The summary's model fit: the whole log's figures, each window's, ``std_scale`` and
+    the ``scales`` (:func:`fit_scales`)."""
+    fit = {**whole, "windows": windows}
+    fit["std_scale"] = std_scale(fit)
+    fit.update(scales)
+    return fit
+
+
+def label_windows(windows: list[dict[str, Any]], t: np.ndarray, rig: RigStates | None,
+                  surface_speed: np.ndarray | None) -> None:
+    """Add each window's rig states and drilling parameters
+    (:func:`drillscope.detect.stands.window_states`) to it in place, where the log has rig
+    states; ``t`` [s] and ``surface_speed`` [rad/s] are the rig channels' samples."""
+    if rig is None or not rig.available:
+        return
+    for w, extra in zip(windows, window_states(t, rig.codes, windows, surface_speed, rig.wob)):
+        w.update(extra)
+
+
+def bit_diameter(rig: RigStates | None, string: DrillString | Geometry) -> float:
+    """The bit diameter [m] the drilling parameters (MSE) take: the rig-state settings',
+    else the geometry's, else the lumped string's (twice its bit radius)."""
+    given = rig.settings.bit_diameter if rig is not None else None
+    return given or (string.bit_diameter if isinstance(string, Geometry) else 2 * string.Rh)

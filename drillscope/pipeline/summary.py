@@ -1,0 +1,301 @@
+"""The ``drillscope.summary/1`` document (docs/formats.md) from the stages' results.
+
+:func:`summary_document` is the one step both the whole-log analysis
+(:func:`drillscope.pipeline.analysis.summary`) and the chunked path
+(:mod:`drillscope.pipeline.longlog`) end in: :func:`document` (estimator, detector,
+windows, model fit and what it withholds), the rig-state sections
+(:func:`rig_summary`, withheld alike by :func:`withhold_rig`), the depth segments of a
+string geometry, the measured comparison and the identification.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .. import __version__
+from ..detect.rigstate import STATES, RigStates, agreement
+from ..detect.stands import intervals, sample_steps, stands, state_statistics
+from ..detect.windows import SEVERITIES, Detection
+from ..estimation.estimator import DepthSegment, EstimatorSettings
+from ..estimation.identify import Identification
+from ..io.log import Log
+
+__all__ = ["SCHEMA", "clean", "DEPTH_ROLES", "window_depths", "depth_role", "source_entry", "document",
+           "withhold_rig", "rig_summary", "misfit_sentence", "surface_indices", "identify_sentence", "segment_windows",
+           "write_summary", "summary_document"]
+
+SCHEMA = "drillscope.summary/1"
+
+
+def segment_windows(windows: list[dict[str, Any]], segments: Sequence[DepthSegment]) -> list[dict[str, Any]]:
+    """Each window with the ``natural_period_s`` of the string it was analysed with (the
+    depth segment holding its middle) and that string's ``depth_m`` where the window has no
+    depth from a channel."""
+    starts = np.array([s.t_start for s in segments])
+    out = []
+    for w in windows:
+        seg = segments[max(0, int(np.searchsorted(starts, 0.5 * (w["t_start"] + w["t_end"]), side="right")) - 1)]
+        extra = {"natural_period_s": seg.natural_period_s}
+        if w.get("depth_m") is None:
+            extra["depth_m"] = seg.depth_m
+        out.append({**w, **extra})
+    return out
+
+
+def clean(value: Any) -> Any:
+    """JSON-safe: non-finite floats become null, numpy scalars plain numbers."""
+    if isinstance(value, dict):
+        return {k: clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+DEPTH_ROLES = ("bit_depth", "hole_depth")
+
+
+def window_depths(t: np.ndarray, depth: np.ndarray, windows: list[dict[str, Any]]) -> list[float]:
+    """The median finite ``depth`` [m] over the samples ``t_start <= t < t_end`` of each
+    window (NaN where there is none)."""
+    depths = []
+    for lo, hi in np.searchsorted(t, [(w["t_start"], w["t_end"]) for w in windows]).reshape(-1, 2):
+        part = depth[lo:hi]
+        part = part[np.isfinite(part)]
+        depths.append(float(np.median(part)) if part.size else math.nan)
+    return depths
+
+
+def depth_role(log: Any) -> str | None:
+    """The channel window depths come from: ``bit_depth``, else ``hole_depth``, else None."""
+    return next((r for r in DEPTH_ROLES if r in log), None)
+
+
+def source_entry(log: Any) -> dict[str, Any]:
+    """The ``source`` entry of a summary, from a :class:`~drillscope.io.log.Log` or a
+    :class:`~drillscope.io.chunks.ChunkedLog`."""
+    return {
+        "path": log.source,
+        "reader": log.reader,
+        "start_time": log.start_time.isoformat() if log.start_time else None,
+        "channels": [{"role": role, "source_name": ch.source_name, "source_unit": ch.source_unit,
+                      "unit": ch.unit, "conversion": ch.conversion}
+                     for role, ch in log.channels.items()],
+    }
+
+
+def document(*, source: dict[str, Any], samples: int, duration: float, warnings: list[str], history: list[str],
+             gaps: list[tuple[float, float]], rotating: list[tuple[float, float]], settings: EstimatorSettings,
+             counts: dict[str, int], string_source: str, detection: Detection, bit_speed_source: str,
+             depth: tuple[str, list[float]] | None, fit: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)
+    from its parts: ``warnings`` are the reader's and the estimator's, ``history`` the
+    reader's, ``depth`` the depth channel's role and each window's depth, ``fit`` the
+    model-fit check (drillscope.estimation.fit.model_fit, with ``std_scale``).
+
+    Where the fit is inconsistent and the bit speed is the estimate's, the overall classes
+    and the events are withheld (moved to ``withheld``), ``overall.withheld`` says why, and
+    the sentence leads the warnings."""
+    det = detection
+    step = settings.median_step
+    doc = {
+        "schema": SCHEMA,
+        "drillscope_version": __version__,
+        "source": source,
+        "samples": samples,
+        "duration_s": duration,
+        "sample_rate_hz": 1.0 / step if step > 0 else None,
+        "warnings": [*warnings, *(f"{note}." for note in det.notes)],
+        "history": [*history,
+                    f"estimated: {settings.model} model, {'RTS smoother' if settings.smoother else 'causal filter'}, "
+                    f"string {string_source}",
+                    f"detected: {det.window_s:g} s windows"],
+        "estimator": {**settings.as_dict(), "string": string_source, "counts": counts},
+        "detector": {**det.settings.as_dict(), "window_s": det.window_s, "bit_speed_source": bit_speed_source,
+                     "clipped": det.clipped.as_dict() if det.clipped is not None else None, "notes": det.notes},
+        "overall": det.overall,
+        "period_s": det.period_s,
+        "torque_period_s": det.torque_period_s,
+        "natural_period_s": det.natural_period_s,
+        "severity_fraction": det.severity_fraction,
+        "events": det.events,
+        "gaps": [list(g) for g in gaps],
+        "rotating": [list(r) for r in rotating],
+        "windows": det.windows,
+    }
+    doc["overall"] = {**det.overall, "surface_indices": surface_indices(det.windows)}
+    if fit is not None:
+        doc["model_fit"] = {k: v for k, v in fit.items() if k != "windows"}
+        doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"], "consistent": f["consistent"]}}
+                          for w, f in zip(doc["windows"], fit["windows"])]
+        if fit["consistent"] is False and bit_speed_source == "estimate":
+            reason = misfit_sentence(fit)
+            fractions = doc["severity_fraction"]
+            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"], "period_s": doc["period_s"],
+                               "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions}}
+            doc["overall"] = {**dict.fromkeys(det.overall), "withheld": reason,
+                              "surface_indices": doc["overall"]["surface_indices"]}
+            doc["events"], doc["period_s"] = [], None
+            doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
+            doc["warnings"] = [reason, *doc["warnings"]]
+    if depth is not None:
+        doc["depth_source"] = depth[0]
+        doc["windows"] = [{**w, "depth_m": d} for w, d in zip(doc["windows"], depth[1])]
+    return clean(doc)
+
+
+#: The estimate's figures in ``by_state`` and ``off_bottom``, and in each row of ``stands``
+#: and ``intervals``, that :func:`withhold_rig` withholds (the drilling parameters stay).
+STATE_CLASSES = ("severity", "worst", "ssi", "period_s", "stick_fraction", "severity_fraction", "events")
+
+
+ROW_CLASSES = ("share", "ssi_median", "ssi_p90", "period_s")
+
+
+def withhold_rig(doc: dict[str, Any], sections: dict[str, Any]) -> dict[str, Any]:
+    """The rig-state ``sections`` (:func:`rig_summary`) of the summary ``doc``: where
+    :func:`document` withheld the estimate's classes (the model does not fit the log), those
+    of ``by_state``, ``off_bottom``, ``stands`` and ``intervals`` too. They move into
+    ``doc["withheld"]`` under the same keys (the rows' as lists in the same order), and
+    ``null`` (an empty ``events``, a ``share`` of ``null`` per label) takes their place. The
+    states' times and the drilling parameters (RPM, WOB, torque, ROP, MSE) read the surface
+    channels, so they stay."""
+    if "withheld" not in doc or not sections:
+        return sections
+    out = dict(sections)
+    for key in ("by_state", "off_bottom"):
+        if isinstance(out.get(key), dict):
+            doc["withheld"][key] = {k: out[key][k] for k in STATE_CLASSES if k in out[key]}
+            out[key] = {**out[key], **{k: [] if k == "events" else None for k in doc["withheld"][key]}}
+    for key in ("stands", "intervals"):
+        if isinstance(out.get(key), list):
+            doc["withheld"][key] = [{k: row[k] for k in ROW_CLASSES if k in row} for row in out[key]]
+            out[key] = [{**row, **{k: dict.fromkeys(row["share"]) if k == "share" else None
+                                   for k in ROW_CLASSES if k in row}} for row in out[key]]
+    return out
+
+
+def rig_summary(log: Log, rig: RigStates | None, det: Detection, states: tuple[str, ...], depth_step: float,
+                bit_diameter: float, start_depth: float | None) -> dict[str, Any]:
+    """:func:`rig_sections` from its parts: ``log`` holds (at least) the channels rig states
+    read and the log's gaps (drillscope.pipeline.longlog.rig)."""
+    if rig is None or not rig.available:
+        return {}
+    dt = sample_steps(log.time, log.gaps)
+    total = float(dt.sum())
+    counts = np.bincount(rig.codes, weights=dt, minlength=len(STATES))
+    entry: dict[str, Any] = {
+        "settings": rig.settings.as_dict(), "thresholds": rig.thresholds, "depth_source": rig.depth_source,
+        "start_depth_m": start_depth if rig.depth_source == "block" else None,
+        "bit_diameter_m": bit_diameter,
+        "time_s": {s: float(c) for s, c in zip(STATES, counts)},
+        "time_fraction": {s: float(c / total) if total > 0 else 0.0 for s, c in zip(STATES, counts)},
+        "connections": [[float(log.time[a]), float(log.time[min(b, len(log) - 1)])] for a, b in rig.connections()],
+        "activity": agreement(rig, log["rig_activity"]) if "rig_activity" in log else None,
+        "notes": rig.notes,
+    }
+    if rig.depths is not None:
+        entry.update(bit_depth_end_m=float(rig.depths.bit_depth[-1]), hole_depth_end_m=float(rig.depths.hole_depth[-1]))
+    thresholds = det.settings.thresholds
+    off = ("rotating_off_bottom", "reaming")
+    return clean({
+        "rig_state": entry,
+        "by_state": state_statistics(det.windows, states, thresholds, det.events),
+        "off_bottom": state_statistics(det.windows, off, thresholds, det.events),
+        "stands": stands(log, rig, det.windows, bit_diameter),
+        "intervals": intervals(log, rig, det.windows, bit_diameter, depth_step),
+        "depth_step_m": depth_step,
+    })
+
+
+def misfit_sentence(fit: dict[str, Any]) -> str:
+    """Why the estimate's classes are withheld: the model-fit figures, as one sentence."""
+    coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
+    return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
+            f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
+            f"±2σ bands are widened {fit.get('applied_scale', fit.get('std_scale', 1.0)):.3g} times; rely on the surface-only "
+            "indices, or give the string with --string.")
+
+
+def surface_indices(windows: list[dict[str, Any]]) -> dict[str, float | None]:
+    """Medians over the windows of the surface-only figures: ``torque_index``, ``rpm_index``
+    [-] and ``torque_period_s`` [s]."""
+    out = {}
+    for key in ("torque_index", "rpm_index", "torque_period_s"):
+        v = [w[key] for w in windows if w.get(key) is not None]
+        out[key] = float(np.median(v)) if v else None
+    return out
+
+
+def identify_sentence(ident: Identification) -> str:
+    """What identification found (or why it found nothing), as one sentence."""
+    if not ident.identifiable:
+        return (f"The string could not be identified from this log ({'; '.join(ident.reasons)}), so it is analysed "
+                "with the string it started from; give the string with --string.")
+    check = ident.period_check()
+    torque = ("no oscillation of the surface torque to check it against" if check["agrees"] is None else
+              f"the surface torque oscillates every {check['torque_period_s']:.4g} s, "
+              f"{check['ratio']:.3g} times it ({'consistent with' if check['agrees'] else 'not consistent with'} "
+              "stick-slip of this string)")
+    return (f"string identified from the log: first natural period {ident.natural_period_s:.4g} ± "
+            f"{ident.natural_period_std_s:.2g} s (the start's {ident.start_natural_period_s:.4g} s), {torque}")
+
+
+def write_summary(doc: dict[str, Any], folder: Path) -> None:
+    """``summary.json`` into ``folder`` (one space of indent, UTF-8, a final newline)."""
+    (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+
+def window_depth_entry(role: str | None, depths: list[float] | None, rig: RigStates | None,
+                       rig_time: np.ndarray | None, windows: list[dict[str, Any]]) -> tuple[str, list[float]] | None:
+    """Where the windows' depths come from and each window's depth [m]: the ``depths`` of
+    the depth channel ``role`` (:func:`depth_role`), else, for a log whose rig states track
+    the bit depth from the block, the median tracked bit depth of each window (the rig
+    channels' times ``rig_time`` [s]); ``None`` without either."""
+    if role is not None and depths is not None:
+        return role, depths
+    if role is None and rig is not None and rig.available and rig.depth_source == "block" and rig_time is not None:
+        return "block", window_depths(rig_time, rig.depths.bit_depth, windows)  # type: ignore[union-attr]
+    return None
+
+
+def summary_document(*, source: dict[str, Any], samples: int, duration: float, warnings: list[str],
+                     history: list[str], gaps: list[tuple[float, float]], rotating: list[tuple[float, float]],
+                     settings: EstimatorSettings, counts: dict[str, int], string_source: str, detection: Detection,
+                     bit_speed_source: str, depth: tuple[str, list[float]] | None, fit: dict[str, Any] | None,
+                     rig_sections: dict[str, Any], segments: Sequence[DepthSegment] = (),
+                     measured_comparison: dict[str, Any] | None = None,
+                     identification: Identification | None = None) -> dict[str, Any]:
+    """The ``drillscope.summary/1`` document of one analysis, whole or chunked.
+
+    :func:`document` of the estimator's and the detector's results; then the rig-state
+    ``rig_sections`` (:func:`rig_summary`; withheld where the classes are,
+    :func:`withhold_rig`); for a string geometry each window's ``natural_period_s`` and
+    the depth ``segments``; the bit speed estimated against a measured one; what
+    identification found (a string that could not be identified leads the warnings)."""
+    doc = document(source=source, samples=samples, duration=duration, warnings=warnings, history=history, gaps=gaps,
+                   rotating=rotating, settings=settings, counts=counts, string_source=string_source,
+                   detection=detection, bit_speed_source=bit_speed_source, depth=depth, fit=fit)
+    doc.update(withhold_rig(doc, clean(rig_sections)))
+    if segments:
+        doc["windows"] = clean(segment_windows(doc["windows"], segments))
+        doc["estimator"]["depth_segments"] = [s.as_dict() for s in segments]
+    if measured_comparison is not None:
+        doc["measured_comparison"] = clean(measured_comparison)
+    if identification is not None:
+        doc["identify"] = clean(identification.as_dict())
+        sentence = identify_sentence(identification)
+        if identification.identifiable:
+            doc["history"].append(sentence)
+        else:  # what the log cannot show comes first
+            doc["warnings"] = [sentence, *doc["warnings"]]
+    return doc
