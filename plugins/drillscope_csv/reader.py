@@ -352,10 +352,13 @@ def _layout(path: Path, channel_map: ChannelMap | None, policy: str, required: t
             continue
         if ROLES[role][0] != "-" and is_plain_unit(unit):
             label = _column_label(j, names)
-            if role == "surface_torque" or role in required:
+            if role == "surface_torque":
                 raise FormatError(f"{path}: {label} ({role}) is logged {unit!r}, a plain number (on some rigs a "
                                   "share of motor current), not a torque; give its unit (and scale) with --map "
                                   f"{role}={j + 1}:kft.lbf or a channel-map file.")
+            if role in required:
+                raise FormatError(f"{path}: {label} ({role}) is logged {unit!r}, a plain number without a unit; "
+                                  f"give its unit with --map {role}={j + 1}:UNIT or a channel-map file.")
             notes.append(f"{role}: {label} is logged {unit!r}, a plain number, so it is left out; map it with "
                          f"--map {role}={j + 1}:UNIT to use it")
             del specs[role]
