@@ -42,7 +42,7 @@ from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
 from drillscope.detect.metrics import classify_bit_speed
 from drillscope.sim.sweep import SweepSpec, point_scenario
-from drillscope.pipeline.sweep import run_sweep, write_sweep
+from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 
 _parser = argparse.ArgumentParser(description="Benchmark of a pi stick-slip map.")
 _parser.add_argument("per_axis", nargs="?", type=int, default=20)

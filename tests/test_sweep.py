@@ -15,7 +15,7 @@ import pytest
 
 from conftest import assert_one_sentence
 from drillscope.pipeline import sweepmap
-from drillscope.pipeline import sweep as sweeprun
+from drillscope.pipeline import sweeprun
 from drillscope.detect.windows import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from drillscope.errors import FormatError, ScenarioError
 from drillscope.sim.integrate import initial_state
@@ -24,7 +24,7 @@ from drillscope.sim.simulate import simulate
 from drillscope.detect.metrics import classify_bit_speed
 from drillscope.sim.sweep import SweepSpec, load_sweep, point_scenario
 from drillscope.pipeline.sweepmap import map_figure
-from drillscope.pipeline.sweep import run_sweep, write_sweep
+from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 
 #: the small map: 150 s runs from rest (as the pi preset), classified over the last 60 s
 SETPOINTS = [5.0, 12.0, 30.0]  # rad/s

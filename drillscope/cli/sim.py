@@ -141,7 +141,7 @@ def simulate_sweep(
     from ..detect.windows import load_detector_settings
     from ..errors import ScenarioError
     from ..pipeline import pool
-    from ..pipeline.sweep import check_sweep_folder, run_sweep, write_sweep
+    from ..pipeline.sweeprun import check_sweep_folder, run_sweep, write_sweep
     from ..sim.sweep import load_sweep
     from ..string.params import load_string
 

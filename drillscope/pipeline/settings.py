@@ -34,14 +34,13 @@ from ..detect.rigstate import DRILLING, STATES, RigStateSettings, load_rig_state
 from ..detect.windows import DetectorSettings, load_detector_settings
 from ..errors import ParameterError
 from ..estimation.statespace import MODELS
+from ..io.log import MAX_WELL_DEPTH
 from ..io.noise import Noise
 from ..string.geometry import Geometry
 from ..string.params import PAPER_STRING, DrillString
 
-__all__ = ["Settings", "load_settings", "MAX_DEPTH_M", "SETTINGS_KEYS"]
+__all__ = ["Settings", "load_settings", "SETTINGS_KEYS"]
 
-#: The deepest bit depth [m] an analysis takes (the deepest wells drilled reach 12.3 km).
-MAX_DEPTH_M = 15_000.0
 #: Largest noise level or window length taken [rad/s, N·m, s]: anything larger is a typing slip.
 _LARGEST = 1e12
 
@@ -122,11 +121,11 @@ class Settings:
         object.__setattr__(self, "states", states)
         _check(0 < self.depth_step < 1e6, "--depth-step", self.depth_step, "give a positive number of metres")
         if self.start_depth is not None:
-            _check(0 <= self.start_depth <= MAX_DEPTH_M, "--start-depth", self.start_depth,
-                   f"give the bit depth at the first sample in metres, from 0 to {MAX_DEPTH_M:g}")
+            _check(0 <= self.start_depth <= MAX_WELL_DEPTH, "--start-depth", self.start_depth,
+                   f"give the bit depth at the first sample in metres, from 0 to {MAX_WELL_DEPTH:g}")
         if self.depth is not None:
-            _check(0 < self.depth <= MAX_DEPTH_M, "--depth", self.depth,
-                   f"give the bit depth in metres, above 0 and at most {MAX_DEPTH_M:g}")
+            _check(0 < self.depth <= MAX_WELL_DEPTH, "--depth", self.depth,
+                   f"give the bit depth in metres, above 0 and at most {MAX_WELL_DEPTH:g}")
             if not isinstance(self.string, Geometry):
                 raise ParameterError(f"--depth {self.depth:g} applies to a string geometry; give one with --string, "
                                      "or leave out --depth for a lumped string.")

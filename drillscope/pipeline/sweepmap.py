@@ -11,10 +11,10 @@ import numpy as np
 from ..detect.windows import SEVERITIES
 from ..sim.integrate import initial_state
 from ..report import COLOURS
-from ..sim.sweep import _FRICTION, _RPM, SweepSpec, _axis_doc, axis_unit
+from ..sim.sweep import FRICTION_AXES, RPM, SweepSpec, axis_doc, axis_unit
 
 if TYPE_CHECKING:
-    from .sweep import SweepResult
+    from .sweeprun import SweepResult
     from matplotlib.figure import Figure
 
 __all__ = ["map_figure", "SEVERITY_COLOURS"]
@@ -40,7 +40,7 @@ def _axis_text(name: str) -> tuple[str, str, float]:
     if name == "wob":
         return "weight on bit", "kN", 1e-3
     unit = axis_unit(name)
-    return f"{_axis_doc(name)} {name}", "" if unit == "-" else unit, 1.0
+    return f"{axis_doc(name)} {name}", "" if unit == "-" else unit, 1.0
 
 
 def _axis_label(name: str) -> tuple[str, float]:
@@ -52,7 +52,7 @@ def _axis_label(name: str) -> tuple[str, float]:
 def _base_value(spec: SweepSpec, name: str) -> float | None:
     if name == "setpoint":
         return getattr(spec.base.controller, "setpoint", None)
-    if name in _FRICTION:
+    if name in FRICTION_AXES:
         return float(getattr(spec.base.string.friction, name))
     return float(getattr(spec.base.string, name))
 
@@ -154,7 +154,7 @@ def map_figure(result: SweepResult) -> "Figure":
     fig = Figure(figsize=(width, height), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True)
     font = float(np.clip(cell * 72.0 / 4.5, 5.0, 10.0))  # four characters ("16.4") to a cell
-    to_rpm = (lambda v: v / _RPM, lambda v: v * _RPM)
+    to_rpm = (lambda v: v / RPM, lambda v: v * RPM)
     for p, ax in enumerate(axes.flat):
         if p >= npanel:
             ax.set_visible(False)

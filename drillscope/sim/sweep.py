@@ -1,6 +1,6 @@
 """Simulator sweeps, the specification: a grid of scenarios around a base one.
 
-The run (drillscope.pipeline.sweep) simulates and classifies every point; the map
+The run (drillscope.pipeline.sweeprun) simulates and classifies every point; the map
 (drillscope.pipeline.sweepmap) draws the result.
 
 A sweep simulates a base scenario at every point of a grid of set-points, weights on bit
@@ -70,7 +70,8 @@ from ..tomlio import read_toml
 if TYPE_CHECKING:
     pass
 
-__all__ = ["SweepSpec", "load_sweep", "sweep_from_dict", "point_scenario", "axis_names", "axis_unit", "STARTS",
+__all__ = ["SweepSpec", "load_sweep", "sweep_from_dict", "point_scenario", "axis_names", "axis_unit", "axis_doc", "RPM",
+           "FRICTION_AXES", "STARTS",
            "MAX_PANELS", "DEFAULT_SKIP_FRACTION"]
 
 #: Start rules of the points (see the module docstring).
@@ -89,28 +90,31 @@ MIN_SAMPLES = 16
 #: Most output samples of one point (a day at 100 Hz is 8.64 million): every worker holds
 #: a point's whole trajectory.
 MAX_SAMPLES = 10_000_000
-_RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
+#: Radians per second in one rpm.
+RPM = 2.0 * math.pi / 60.0
 
 _STRING = {f.name: f for f in fields(DrillString) if f.name != "friction"}
-_FRICTION = {f.name: f for f in fields(Friction)}
+#: The bit-friction axes: the fields of :class:`~drillscope.string.params.Friction` by name.
+FRICTION_AXES = {f.name: f for f in fields(Friction)}
 
 
 def axis_names() -> list[str]:
     """Every key a sweep axis may have: ``setpoint`` and the string and friction symbols."""
-    return ["setpoint", *_STRING, *_FRICTION]
+    return ["setpoint", *_STRING, *FRICTION_AXES]
 
 
 def axis_unit(name: str) -> str:
     """SI unit of an axis."""
     if name == "setpoint":
         return "rad/s"
-    return (_STRING.get(name) or _FRICTION[name]).metadata["unit"]
+    return (_STRING.get(name) or FRICTION_AXES[name]).metadata["unit"]
 
 
-def _axis_doc(name: str) -> str:
+def axis_doc(name: str) -> str:
+    """What an axis is, in words (the parameter's description)."""
     if name == "setpoint":
         return "top-drive speed set-point"
-    return (_STRING.get(name) or _FRICTION[name]).metadata["doc"]
+    return (_STRING.get(name) or FRICTION_AXES[name]).metadata["doc"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -203,11 +207,11 @@ def _check_spec(spec: SweepSpec) -> None:
             raise ScenarioError(f"{where} has a value that is not finite; give finite numbers [{unit}].")
         if values.size > 1 and not np.all(np.diff(values) > 0):
             raise ScenarioError(f"{where} values must increase without repeats; write them in increasing order.")
-        rule = ">0" if name == "setpoint" else (_STRING.get(name) or _FRICTION[name]).metadata["rule"]
+        rule = ">0" if name == "setpoint" else (_STRING.get(name) or FRICTION_AXES[name]).metadata["rule"]
         low = float(values[0])
         if (rule in (">0", ">R") and not low > 0) or (rule == ">=0" and not low >= 0):
             need = "zero or positive" if rule == ">=0" else "positive"
-            raise ScenarioError(f"{where} = {low:g} is impossible ({_axis_doc(name)} must be {need}); "
+            raise ScenarioError(f"{where} = {low:g} is impossible ({axis_doc(name)} must be {need}); "
                                 f"give values {'>= 0' if rule == '>=0' else '> 0'} [{unit}].")
     if len(spec.axes) == 3 and spec.shape[2] > MAX_PANELS:
         name = list(spec.axes)[2]
@@ -347,7 +351,7 @@ def sweep_from_dict(doc: Mapping[str, Any], source: str = "sweep", folder: str |
     for key, value in table.items():
         values = _axis_from_toml(source, key, value)
         if key == "setpoint_rpm":
-            key, values = "setpoint", values * _RPM
+            key, values = "setpoint", values * RPM
         axes[key] = values
     return SweepSpec(base=base, axes=axes, skip=changes.get("skip"), start=start, name=name,
                      source=source)
@@ -391,7 +395,7 @@ def point_scenario(spec: SweepSpec, index: int) -> Scenario:
     base = spec.base
     where = f"{spec.source}: point {index} ({_label(values)})"
     string = string_from_tables({k: v for k, v in values.items() if k in _STRING},
-                                {k: v for k, v in values.items() if k in _FRICTION}, base=base.string, source=where)
+                                {k: v for k, v in values.items() if k in FRICTION_AXES}, base=base.string, source=where)
     controller = base.controller
     if "setpoint" in values:
         controller = replace(controller, setpoint=values["setpoint"])  # type: ignore[type-var]

@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 
 from .. import __version__
-from ..detect.windows import SEVERITIES, DetectorSettings, natural_period
+from ..detect.windows import SEVERITIES, DetectorSettings
+from ..string.modes import natural_period
 from .outputs import atomic_folder, check_folder
 from .pool import Outcome, default_jobs, run
 from ..detect.metrics import classify_bit_speed
@@ -191,7 +192,7 @@ def run_sweep(spec: SweepSpec, *, jobs: int | None = None, scheduler: str | None
     settings = settings or DetectorSettings()
     tasks = [(spec, i, settings) for i in range(spec.size)]
     t0 = time.perf_counter()
-    outcomes = run(_run_point, tasks, jobs=jobs, scheduler=scheduler, preload=("drillscope.pipeline.sweep",),
+    outcomes = run(_run_point, tasks, jobs=jobs, scheduler=scheduler, preload=("drillscope.pipeline.sweeprun",),
                    on_done=on_done)
     elapsed = time.perf_counter() - t0
     n = jobs or default_jobs()
