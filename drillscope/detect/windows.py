@@ -54,14 +54,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..string.modes import natural_period
-from ..string.params import PAPER_STRING
+from ..string.params import PAPER_STRING, DrillString
 from ..io.strided import median_step
 from ..tomlio import read_toml
 from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "clip_estimate", "detect",
-           "detector_inputs",
            "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
@@ -189,6 +187,8 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
 
 
 def _number(path: str | Path, key: str, value: object) -> float:
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**15:  # TOML integers are unbounded
+        raise ParameterError(f"{path}: {key} = {value:.3g} is out of range; give a number below 1e15.")
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
         raise ParameterError(f"{path}: {key} = {value!r} is not a number; write a plain number.")
     return float(value)
@@ -203,6 +203,16 @@ def stick_speed(settings: DetectorSettings, surface_mean: float) -> float:
     """Bit speed [rad/s] below which the bit is stuck: ``settings.stick_speed``, else
     ``stick_share`` of the mean surface speed ``surface_mean`` [rad/s]."""
     return settings.stick_speed if settings.stick_speed is not None else settings.stick_share * abs(surface_mean)
+
+
+def natural_period(string: DrillString) -> float:
+    """First torsional natural period [s] of the string: undamped, top drive held, bit free
+    (the pipe, collar and bit inertias on kp, kc, kb)."""
+    M = np.diag([string.Jp, string.Jc, string.Jb])
+    k = (string.kp, string.kc, string.kb)
+    K = np.array([[k[0] + k[1], -k[1], 0.0], [-k[1], k[1] + k[2], -k[2]], [0.0, -k[2], k[2]]])
+    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
+    return float(2 * np.pi / np.sqrt(w2.min()))
 
 
 def period_lags(step: float, natural: float | None) -> tuple[float, float]:
@@ -431,9 +441,9 @@ def _edges(t0: float, t1: float, length: float, max_windows: int = 1 << 21) -> n
         raise ParameterError(f"windows of {length:g} s over a log of {span:g} s cannot be made; give a positive "
                              "finite window length and a log with finite times.")
     if span / length > max_windows:
-        raise ParameterError(f"a log spanning {span:g} s would be cut into {span / length:.3g} windows of {length:g} s, "
-                             f"more than the {max_windows} drillscope makes; cut the log at its gaps, or give a longer "
-                             "window.")
+        raise ParameterError(f"a log spanning {span:g} s would be cut into {span / length:.3g} windows of "
+                             f"{length:g} s, more than the {max_windows} drillscope makes; cut the log at its gaps, "
+                             "or give a longer window.")
     count = max(1, int(span // length))
     edges = t0 + np.arange(count + 1) * length
     edges[-1] = t1
@@ -557,20 +567,6 @@ def check_lengths(window: float, settings: DetectorSettings, step: float, where:
                              f"({2 * step:g} s) with --window, or window_s in the --detector file.")
 
 
-def detector_inputs(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
-                    steady_std: float | None, settings: DetectorSettings,
-                    estimated: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, Clipped | None]:
-    """The bit speed the detector reads [rad/s] and its sample masks (:func:`sample_masks`):
-    an estimate (``estimated``) is read as zero below zero (:func:`clip_estimate`, whose
-    counts come back; ``None`` for a measured bit speed, read as it is). The first step of
-    detection, over the whole log (:func:`detect`) or a chunk of it (drillscope.pipeline.longlog)."""
-    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
-    clipped = None
-    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
-        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
-    return bit_speed, settled, stopped, clipped
-
-
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
            natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
@@ -613,8 +609,10 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
-    bit_speed, settled, stopped, clipped = detector_inputs(bit_speed, surface_speed, bit_speed_std, steady_std,
-                                                           settings, estimated)
+    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    clipped = None
+    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
+        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
     lags = period_lags(step, natural_period_s)
     periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
