@@ -143,7 +143,7 @@ def parse_map_option(options: list[str]) -> ChannelMap:
         if not sep or not rest:
             raise FormatError(f"--map {option!r} must read ROLE=COLUMN or ROLE=COLUMN:UNIT, e.g. surface_speed=5:rpm.")
         column, _, unit = rest.partition(":")
-        value: dict[str, Any] = {"column": int(column) if column.isdigit() else column}
+        value: dict[str, Any] = {"column": int(column) if column.isascii() and column.isdigit() else column}
         if unit:
             value["unit"] = unit
         out[role.strip()] = _spec(role.strip(), value, f"--map {option}")
