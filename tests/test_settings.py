@@ -102,3 +102,13 @@ def test_the_public_api_reads_and_analyzes(tmp_path):
     # from a path, with keywords, the same as from the log with the settings
     again = drillscope.summary(drillscope.analyze(LOG, detector=DetectorSettings(window_s=30.0)))
     assert again["windows"] == doc["windows"]
+
+
+def test_analyze_help_groups_its_options_by_stage(capsys):
+    assert main(["analyze", "--help"]) == 0
+    out = capsys.readouterr().out
+    headings = [line[:-1] for line in out.splitlines() if line.endswith(":") and not line.startswith(" ")]
+    assert headings == ["Arguments", "Input", "String and estimator", "Detection", "Rig and depth", "Outputs",
+                        "Viewer", "Scale", "Options"]
+    block = out[out.index("Detection:"):out.index("Rig and depth:")]
+    assert "--window" in block and "--detector" in block and "--states" not in block

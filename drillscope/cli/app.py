@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 import typer
+import typer.core
 
 from .. import __version__
 from ..errors import DrillscopeError
@@ -21,6 +22,30 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # help text is plain: "[rad/s]", "drillscope[dask]" shown as written
 )
+
+
+class PanelledCommand(typer.core.TyperCommand):
+    """A command whose plain help (rich markup is off, module ``app``) groups its options
+    under their ``rich_help_panel`` headings, in the order they first appear; options
+    without one stay under "Options"."""
+
+    def format_options(self, ctx: Any, formatter: Any) -> None:
+        args: list[tuple[str, str]] = []
+        panels: dict[str, list[tuple[str, str]]] = {}
+        for param in self.get_params(ctx):
+            record = param.get_help_record(ctx)
+            if record is None:
+                continue
+            if param.param_type_name == "argument":
+                args.append(record)
+            else:
+                panels.setdefault(getattr(param, "rich_help_panel", None) or "Options", []).append(record)
+        if args:
+            with formatter.section("Arguments"):
+                formatter.write_dl(args)
+        for name, rows in panels.items():
+            with formatter.section(name):
+                formatter.write_dl(rows)
 
 
 def _fail(message: str, code: int) -> None:

@@ -9,7 +9,7 @@ from typing import Any, Optional
 
 import typer
 
-from .app import _channel_spec, _console, _guarded, _progress, _serve, _shown, app
+from .app import PanelledCommand, _channel_spec, _console, _guarded, _progress, _serve, _shown, app
 
 
 def _listed(lines: list[str], noun: str, shown: int = 5) -> list[str]:
@@ -182,11 +182,10 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     console.print(f"wrote {_shown(out)}/: {', '.join(sorted(_shown(p.name) for p in out.iterdir() if not p.name.startswith('.')))}")
 
 
-@app.command()
+@app.command(cls=PanelledCommand)
 @_guarded
 def analyze(
     logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files or glob patterns to analyze."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent).", rich_help_panel="Outputs"),
     mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable.", rich_help_panel="Input"),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table).", rich_help_panel="Input"),
     policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing.", rich_help_panel="Input"),
@@ -203,6 +202,7 @@ def analyze(
     start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there).", rich_help_panel="Rig and depth"),
     states: Optional[str] = typer.Option(None, "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding).", rich_help_panel="Rig and depth"),
     depth_step: Optional[float] = typer.Option(None, "--depth-step", help="Depth interval of the per-depth results [m] (default 10).", rich_help_panel="Rig and depth"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent).", rich_help_panel="Outputs"),
     table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default), csv, or a format plugin that writes tables (las).", rich_help_panel="Outputs"),
     old_table_format: Optional[str] = typer.Option(None, "--format", hidden=True),  # the old spelling of --table-format
     report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder.", rich_help_panel="Outputs"),
