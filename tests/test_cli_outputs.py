@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 import rerun as rr
+from ports import refusing_port
 
 from drillscope.cli import main
 
@@ -41,17 +42,20 @@ def test_simulate_saves_the_recording_beside_the_log(tmp_path, headless, capsys)
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--viewer", "connect", "--url", "rerun+http://127.0.0.1:9/proxy"], "no rerun viewer answers"),
+    (["--viewer", "connect", "--url", "rerun+http://127.0.0.1:{refused}/proxy"], "no rerun viewer answers"),
     (["--url", "http://127.0.0.1:9876"], "must start with rerun+http://"),
     (["--viewer", "spawn"], "no display"),
     (["--viewer", "sometimes"], "--viewer 'sometimes' is unknown"),
 ])
 def test_viewer_sinks_are_checked_before_any_work(tmp_path, headless, capsys, args, message):
-    assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "--out", str(tmp_path / "o"), *args]) == 2
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "o").exists()
-    assert main(["simulate", "--preset", "pi", "--out", str(tmp_path / "s.csv"), *args]) == 2
-    assert not (tmp_path / "s.csv").exists()
+    with refusing_port() as port:  # a URL nothing answers at, held by the test (no port assumed free)
+        args = [a.format(refused=port) for a in args]
+        assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "--out", str(tmp_path / "o"), *args]) == 2
+        assert message in capsys.readouterr().err
+        assert not (tmp_path / "o").exists()
+        assert main(["simulate", "--preset", "pi", "--out", str(tmp_path / "s.csv"), *args]) == 2
+        assert message in capsys.readouterr().err
+        assert not (tmp_path / "s.csv").exists()
 
 
 def test_report_command_combines_folders_in_start_time_order(tmp_path, headless, capsys):

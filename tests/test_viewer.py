@@ -25,11 +25,13 @@ import pytest
 rr = pytest.importorskip("rerun")
 
 from conftest import free_port  # noqa: E402
+from ports import refusing_port  # noqa: E402
+
 from drillscope import viewer  # noqa: E402
-from drillscope.pipeline.analysis import analyze, summary  # noqa: E402
 from drillscope.errors import FormatError, ParameterError  # noqa: E402
 from drillscope.io.log import Channel, Log  # noqa: E402
 from drillscope.io.qc import find_gaps  # noqa: E402
+from drillscope.pipeline.analysis import analyze, summary  # noqa: E402
 from drillscope.sim.scenario import load_preset  # noqa: E402
 from drillscope.sim.simulate import simulate  # noqa: E402
 
@@ -119,7 +121,6 @@ def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type:
     import pyarrow.parquet as pq
 
     from drillscope.cli import main
-
     from drillscope.io.formats import writer_for
     from drillscope.sim.integrate import initial_state, integrate
 
@@ -255,7 +256,8 @@ def test_auto_without_display_or_url_saves_and_says_why(short, tmp_path, headles
 def test_sink_choice():
     exe = Path("/opt/rerun")
     assert viewer.choose_sink("auto", url="rerun+http://h:1/proxy", display=True, executable=exe)[0] == "connect"
-    assert viewer.choose_sink("auto", url=None, display=True, executable=exe) == ("spawn", "a display is available, so ")
+    assert viewer.choose_sink("auto", url=None, display=True, executable=exe) == \
+        ("spawn", "a display is available, so ")
     assert viewer.choose_sink("auto", url=None, display=True, executable=None)[0] == "save"
     assert viewer.choose_sink("auto", url=None, display=False, executable=exe) == ("save", "no display, so ")
     assert viewer.choose_sink("serve", url=None, display=False, executable=None) == ("serve", "")
@@ -290,12 +292,23 @@ def test_url_parts():
     assert viewer.parse_url("rerun+https://viewer.example.com/proxy") == ("viewer.example.com", 443)
 
 
-def test_no_viewer_at_the_url_is_an_error_not_a_silent_loss():
-    url = f"rerun+http://127.0.0.1:{free_port()}/proxy"
-    start = time.monotonic()
-    with pytest.raises(ParameterError, match=f"no rerun viewer answers at {re.escape(url)}.*--viewer save"):
-        viewer.open_stream("connect", application_id="x", recording_name="x", save_path=None, url=url)
-    assert time.monotonic() - start < 5.0
+def test_no_viewer_at_the_url_is_an_error_not_a_silent_loss(monkeypatch):
+    """The URL is tried once, with a bounded timeout, and the refusal said in a sentence
+    (the probe's work counted, not timed)."""
+    attempts = []
+    real = viewer.sinks.socket.create_connection
+
+    def connect(address, timeout=None, *args, **kwargs):  # type: ignore[no-untyped-def]
+        attempts.append((address, timeout))
+        return real(address, timeout, *args, **kwargs)
+
+    monkeypatch.setattr(viewer.sinks.socket, "create_connection", connect)
+    with refusing_port() as port:
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        with pytest.raises(ParameterError, match=f"no rerun viewer answers at {re.escape(url)}.*--viewer save"):
+            viewer.open_stream("connect", application_id="x", recording_name="x", save_path=None, url=url)
+    assert len(attempts) == 1 and attempts[0][0] == ("127.0.0.1", port)
+    assert attempts[0][1] is not None and 0 < attempts[0][1] <= 5.0  # never waits without bound
 
 
 def test_bad_save_targets(tmp_path):  # type: ignore[no-untyped-def]
@@ -361,21 +374,44 @@ def test_a_viewer_that_goes_away_is_reported(short, tmp_path):  # type: ignore[n
             receiver.kill()
 
 
-def test_serve_gives_the_url_and_stops_on_close(short):  # type: ignore[no-untyped-def]
+def test_serve_gives_the_url_and_stops_on_close(short, monkeypatch):  # type: ignore[no-untyped-def]
     _, _, analysis, doc = short
     port = free_port()
     rec, sentence = viewer.open_stream("serve", application_id="drillscope-test", recording_name="served",
                                        save_path=None, url=f"rerun+http://127.0.0.1:{port}/proxy")
     assert f"rerun --connect rerun+http://127.0.0.1:{port}/proxy" in sentence
     viewer.log_analysis(rec, analysis, doc)
-    start = time.monotonic()
-    viewer.keep_serving(rec, timeout_s=0.3)
-    assert time.monotonic() - start >= 0.3
+    clock = _FakeClock()
+    with monkeypatch.context() as patch:  # keep_serving's clock: it waits out timeout_s, counted not timed
+        patch.setattr(viewer.sinks, "time", clock)
+        viewer.keep_serving(rec, timeout_s=1.3)
+    assert clock.now >= 1.3 and clock.sleeps and max(clock.sleeps) <= 0.5  # in steps, to stay interruptible
+    assert clock.now - clock.sleeps[-1] < 1.3  # and no longer than asked (the clock starts at 0)
     socket.create_connection(("127.0.0.1", port), timeout=2).close()  # served while open
     viewer.close_stream(rec, "serve")
-    time.sleep(0.2)
-    with pytest.raises(OSError):
-        socket.create_connection(("127.0.0.1", port), timeout=2).close()
+    for _ in range(200):  # the server's socket closes as rerun shuts it down: polled, no fixed delay
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=2).close()
+        except OSError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"port {port} still served after close_stream")
+
+
+class _FakeClock:
+    """``time.monotonic`` and ``time.sleep`` of a clock that moves only when slept on."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+        self.sleeps: list[float] = []
+
+    def monotonic(self) -> float:
+        return self.now
+
+    def sleep(self, seconds: float) -> None:
+        self.sleeps.append(seconds)
+        self.now += seconds
 
 
 # --------------------------------------------------------------------------- simulation
