@@ -7,15 +7,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_one_sentence
+
+from drillscope.detect.rigstate import (
+    STATES,
+    RigStateSettings,
+    agreement,
+    classify_rig_states,
+    connections,
+    load_rig_state_settings,
+)
 from drillscope.detect.windows import load_detector_settings
 from drillscope.errors import ParameterError
-from drillscope.pipeline.run import ReadOptions, read_log
 from drillscope.io.log import Channel, Log
 from drillscope.io.mnemonics import parse_map_option
-from drillscope.detect.rigstate import (STATES, RigStateSettings, agreement, classify_rig_states, connections,
-                                 load_rig_state_settings)
+from drillscope.pipeline.run import ReadOptions, read_log
 
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc"  # the bundled copy (sample_logs/pdc/README.md)
 PDC_MAP = ["time=1:s", "block_height=2:ft", "flow_out=3:%", "hook_load=4:klbf", "surface_speed=5:rpm",
@@ -150,6 +156,8 @@ def pdc(tmp_path_factory):  # type: ignore[no-untyped-def]
 
 
 def test_pdc_states_against_the_contractors_codes(pdc):
+    """A regression check at the figure the code measures today (82.4 %), not the
+    requirement: that is :func:`test_pdc_states_meet_the_required_agreement`, beside it."""
     log, rs = pdc
     a = agreement(rs, log["rig_activity"])
     assert a["labelled"] == 42_653  # the 42 655 coded rows less the two repeated time stamps dropped
@@ -167,6 +175,16 @@ def test_pdc_states_against_the_contractors_codes(pdc):
     per = {int(c): v["agreement"] for c, v in a["per_code"].items()}
     assert per[2] > 0.925 and per[3] > 0.987 and per[4] > 0.832 and per[7] > 0.866 and per[9] > 0.259
     assert a["connections"] == a["connections_activity"] == 15
+
+
+@pytest.mark.xfail(strict=True, reason="the rig states agree with the contractor's codes on 82.4 % of the samples; "
+                   "the requirement is 90 % (docs/model.md, section 15): not met yet")
+def test_pdc_states_meet_the_required_agreement(pdc):
+    """The requirement: the rig states agree with the contractor's codes on at least 90 % of
+    the labelled samples. Expected to fail until the classification meets it (strict: it
+    says so when it does, and the regression check above is then raised to the new figure)."""
+    log, rs = pdc
+    assert agreement(rs, log["rig_activity"])["agreement"] >= 0.90
 
 
 def test_pdc_bit_depth_tracks_the_block(pdc):
