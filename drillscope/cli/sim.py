@@ -70,7 +70,7 @@ def simulate(
     log = sim.log()
     write_file(out, lambda path: writer.write(log, path), force, "writing the simulated log")  # exclusive, atomic
     try:
-        note = _stream_simulation(sim, viewer, recording, url) if viewer != "serve" else None
+        note = _stream_simulation(sim, viewer, recording, url, force) if viewer != "serve" else None
     except OSError as exc:
         raise output_fault(recording, exc, "writing the rerun recording") from None
     if not quiet:
@@ -92,11 +92,14 @@ def simulate(
         _serve(lambda rec: log_simulation(rec, sim), out.stem, url, bind)
 
 
-def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str]) -> str | None:
+def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str], force: bool = False) -> str | None:
     """Send a simulation to the rerun sink; a saved recording is written beside it and
-    renamed into place when complete. Return the sentence saying where it went."""
+    put into place when complete, exclusively (:func:`drillscope.pipeline.outputs.write_file`:
+    another run's recording is replaced only with ``force``). Return the sentence saying
+    where it went."""
     import tempfile
 
+    from ..pipeline.outputs import write_file
     from ..tomlio import shared_mode
     from ..viewer import close_stream, log_simulation, open_stream
 
@@ -113,7 +116,7 @@ def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str])
             close_stream(rec, mode)
         if Path(tmp).stat().st_size:
             os.chmod(tmp, shared_mode())  # mkstemp makes it private
-            os.replace(tmp, recording)
+            write_file(recording, lambda path: os.replace(tmp, path), force, "writing the rerun recording")
             note = note.replace(tmp, str(recording))
     finally:
         Path(tmp).unlink(missing_ok=True)
