@@ -20,14 +20,18 @@ def simulate(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (or use --preset)."),
     preset: Optional[str] = typer.Option(None, "--preset", "-p", help="Bundled scenario: pi, lqg, smooth, mild, well."),
     out: Path = typer.Option(..., "--out", "-o", help="Output log file; the suffix picks the format (.csv)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML; the scenario's [string] table overrides it."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML; the scenario's "
+                                                                 "[string] table overrides it."),
     duration: Optional[float] = typer.Option(None, help="Override the duration [s]."),
     rate: Optional[float] = typer.Option(None, help="Override the output rate [Hz]."),
     seed: Optional[int] = typer.Option(None, help="Override the noise seed."),
     fmt: Optional[str] = typer.Option(None, "--format", help="Output format plugin name (default: by suffix)."),
-    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>.rrd beside the log), spawn, connect (with --url), serve, none."),
-    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given)."),
-    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface)."),
+    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>.rrd beside the log), "
+                                                        "spawn, connect (with --url), serve, none."),
+    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects "
+                                                          "when given)."),
+    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, "
+                                       "this machine only; 0.0.0.0 for every interface)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
 ) -> None:
@@ -78,7 +82,8 @@ def simulate(
             typer.echo(_shown(note))
         t, wb = log.time, log["truth_bit_speed"]
         late = t >= min(30.0, 0.5 * t[-1])
-        typer.echo(f"wrote {_shown(out)} ({writer.name}): {len(log)} samples, {sc.duration:g} s at {sc.output_rate:g} Hz, scenario {sc.name!r}")
+        typer.echo(f"wrote {_shown(out)} ({writer.name}): {len(log)} samples, {sc.duration:g} s at "
+                   f"{sc.output_rate:g} Hz, scenario {sc.name!r}")
         ssi = swing_index(wb[late])
         cycle = crossing_period(t[late], wb[late]) if ssi >= 0.05 else float("nan")
         period = f", period {cycle:.2f} s" if cycle == cycle else ", no full oscillation period"
@@ -126,16 +131,20 @@ def _stream_simulation(sim: Any, mode: str, recording: Path, url: Optional[str],
 @app.command("simulate-sweep", hidden=True)
 @_guarded
 def simulate_sweep(
-    spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Sweep file: base scenario and [sweep] axes (docs/sweep.md)."),
+    spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Sweep file: base scenario and [sweep] axes "
+                                                                    "(docs/sweep.md)."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default sweep-out/<spec stem>)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML under the base scenario."),
-    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, stick speed)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string parameter TOML under the base "
+                                                                 "scenario."),
+    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, "
+                                                                     "stick speed)."),
     duration: Optional[float] = typer.Option(None, help="Override the duration of every run [s]."),
     rate: Optional[float] = typer.Option(None, help="Override the output rate [Hz]."),
     skip: Optional[float] = typer.Option(None, help="Seconds of each run left out of its classification."),
     start: Optional[str] = typer.Option(None, help="Initial state of every run: base, rest or steady."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes (default: the cores available)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or "
+                                                                      "DRILLSCOPE_SCHEDULER); needs drillscope[dask]."),
     as_json: bool = typer.Option(False, "--json", help="Print sweep.json to standard output."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output folder."),
@@ -163,7 +172,8 @@ def simulate_sweep(
     with progress:
         task = progress.add_task(f"simulating {spec.size} points", total=spec.size)
         result = run_sweep(spec, jobs=jobs, scheduler=pool.scheduler_address(scheduler),
-                           settings=load_detector_settings(detector), on_done=lambda o: progress.update(task, advance=1))
+                           settings=load_detector_settings(detector),
+                           on_done=lambda o: progress.update(task, advance=1))
     write_sweep(result, target, force=force)
     if as_json:
         typer.echo((target / "sweep.json").read_text(encoding="utf-8"), nl=False)
@@ -219,16 +229,19 @@ def design(
     np.set_printoptions(precision=5, suppress=False, linewidth=100)
     lines = [
         f"reduced model (eqs 17-26) from {doc['string']} parameters",
-        f"  J1 = {model.J1:g} kg·m²   J2 = {model.J2:g} kg·m²   kT = {model.kT:.5g} N·m/rad   cT = {model.cT:.5g} N·m·s/rad",
+        f"  J1 = {model.J1:g} kg·m²   J2 = {model.J2:g} kg·m²   kT = {model.kT:.5g} N·m/rad   cT = "
+        f"{model.cT:.5g} N·m·s/rad",
         f"  A_m =\n{np.array2string(model.A_m, prefix='  ')}",
         f"  B_m = {model.B_m.ravel()}   B_dm = {model.B_dm.ravel()}",
         f"  A0 =\n{np.array2string(model.A0, prefix='  ')}",
         f"  B0 = {model.B0.ravel()}   D0 = {model.D0.ravel()}",
         f"  C0 =\n{np.array2string(model.C0, prefix='  ')}",
-        f"LQR (eq 31), Qc = diag{PAPER_QC}, Rc = {PAPER_RC:g}: {'controllable' if d.controllable else 'NOT controllable'}",
+        f"LQR (eq 31), Qc = diag{PAPER_QC}, Rc = {PAPER_RC:g}: "
+        f"{'controllable' if d.controllable else 'NOT controllable'}",
         f"  K = {np.array2string(d.K, precision=2)}",
         f"  closed-loop poles = {np.array2string(d.controller_poles, precision=4)} 1/s",
-        f"Kalman estimator (eqs 27-28), Q = {PAPER_QN:g}, R = {PAPER_RN[0]:g}·I: {'observable' if d.observable else 'NOT observable'}",
+        f"Kalman estimator (eqs 27-28), Q = {PAPER_QN:g}, R = {PAPER_RN[0]:g}·I: "
+        f"{'observable' if d.observable else 'NOT observable'}",
         f"  L =\n{np.array2string(d.L, prefix='  ', precision=5)}",
         f"  estimator poles = {np.array2string(d.estimator_poles, precision=4)} 1/s",
     ]
@@ -292,15 +305,18 @@ def string_command(
 @app.command()
 @_guarded
 def validate(
-    scenarios: Optional[list[Path]] = typer.Argument(None, metavar="[SCENARIO.toml...]", help="Scenario files (default: the bundled presets)."),
+    scenarios: Optional[list[Path]] = typer.Argument(None, metavar="[SCENARIO.toml...]",
+                                                     help="Scenario files (default: the bundled presets)."),
     out: Path = typer.Option(Path("validation.json"), "--out", "-o", help="Where to write the results."),
     skip: float = typer.Option(30.0, "--skip", help="Seconds of each simulation left out (the wind-up from rest)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing; the exit code tells."),
-    truth: Optional[str] = typer.Option(None, "--truth", help="Validate logs (the arguments) against their measured bit speed, the channel of this role (e.g. downhole_speed)."),
+    truth: Optional[str] = typer.Option(None, "--truth", help="Validate logs (the arguments) against their measured "
+                                        "bit speed, the channel of this role (e.g. downhole_speed)."),
     mapping: Optional[list[str]] = typer.Option(None, "--map", help="With --truth: ROLE=COLUMN[:UNIT]; repeatable."),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="With --truth: channel-map TOML file."),
-    string: Optional[Path] = typer.Option(None, "--string", help="With --truth: drill-string TOML (default: the paper's)."),
+    string: Optional[Path] = typer.Option(None, "--string", help="With --truth: drill-string TOML (default: the "
+                                                                 "paper's)."),
 ) -> None:
     """Simulate, analyze and compare with the ground truth (or, with --truth, analyze logs and
     compare with their measured bit speed); exit 1 when a figure misses its tolerance."""
@@ -333,7 +349,8 @@ def validate(
     chosen = [load_scenario(p) for p in scenarios] if scenarios else [load_preset(n) for n in preset_names()]
     for sc in chosen:
         if sc.duration <= skip + 10.0:
-            raise ParameterError(f"scenario {sc.name!r} lasts {sc.duration:g} s, too short to score after --skip {skip:g} s; "
+            raise ParameterError(f"scenario {sc.name!r} lasts {sc.duration:g} s, too short to score after "
+                                 f"--skip {skip:g} s; "
                                  "make it longer or lower --skip.")
     results = [validate_scenario(sc, skip_s=skip) for sc in chosen]
     _validation_output(results, out, "scenario", f"validation against ground truth (from {skip:g} s); written to {out}",
@@ -351,8 +368,9 @@ def _validation_output(results: list[dict[str, Any]], out: Path, name: str, titl
     if out.is_dir() or not out.parent.is_dir():
         raise ParameterError(f"{out}: {'is a folder' if out.is_dir() else f'the folder {out.parent} does not exist'}; "
                              "give a file in an existing folder with --out.")
-    doc = {"schema": "drillscope.pipeline.validation/1", "drillscope_version": __version__, "tolerances": results[0]["tolerances"],
-           "ok": all(r["ok"] for r in results), f"{name}s": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
+    doc = {"schema": "drillscope.pipeline.validation/1", "drillscope_version": __version__,
+           "tolerances": results[0]["tolerances"], "ok": all(r["ok"] for r in results),
+           f"{name}s": [{k: v for k, v in r.items() if k != "tolerances"} for r in results]}
     data = (json.dumps(doc, indent=1) + "\n").encode()
     write_file(out, lambda path: atomic_write_bytes(path, data), force, "writing the validation")
     if not quiet:
@@ -364,7 +382,8 @@ def _validation_output(results: list[dict[str, Any]], out: Path, name: str, titl
         console = _console()
         console.print(_shown(title))
         table = Table()
-        for col in (name, "Hz", "filter RMS", "smoother RMS", "±2σ coverage", "SSI rel err", "SSI abs err", "period err",
+        for col in (name, "Hz", "filter RMS", "smoother RMS", "±2σ coverage", "SSI rel err", "SSI abs err",
+                    "period err",
                     "class agreement", "severity", ""):
             table.add_column(col, justify="left" if col in (name, "severity") else "right")
         for r in results:
