@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error
+
 from drillscope.cli import main
 from drillscope.io.formats import reader_for
 
@@ -182,8 +182,8 @@ def test_a_job_run_again_takes_the_folder_its_run_finished(tmp_path):
 
     from drillscope.errors import FormatError
     from drillscope.pipeline.fleet import run_token
-    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
     from drillscope.pipeline.outputs import MANIFEST
+    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 
     out = tmp_path / "res"
     job = AnalyzeJob(LOG.absolute(), out, options=AnalyzeOptions(report=False, viewer="none"), source=str(LOG),

@@ -13,13 +13,13 @@ import sys
 import zlib
 from pathlib import Path
 
+import hostile_files as hf
 import numpy as np
 import pytest
+from conftest import assert_cli_error
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import hostile_files as hf
-from conftest import assert_cli_error
 from drillscope.cli import main
 from drillscope.errors import DrillscopeError, FormatError
 from drillscope.io.formats import reader_for

@@ -25,8 +25,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from drillscope.io import qc
 from drillscope.errors import FormatError
+from drillscope.io import qc
 from drillscope.io.log import Log
 from drillscope.io.mnemonics import ChannelMap, ColumnSpec, build_log, normalise_name, resolve_channels
 from drillscope.io.units import si_factor
