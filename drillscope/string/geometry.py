@@ -380,7 +380,12 @@ def _fitted_chain(geometry: Geometry, lengths: np.ndarray, rigidity: np.ndarray,
     from scipy.optimize import brentq
 
     # the chain's period grows as the square root of the scale (exactly so without a bit inertia)
-    scale = math.exp(brentq(miss, -20.0, 20.0, xtol=1e-13))
+    try:  # brentq is bounded (100 iterations) and raises when the bracket holds no root
+        scale = math.exp(brentq(miss, -20.0, 20.0, xtol=1e-13))
+    except (ValueError, RuntimeError, OverflowError, ZeroDivisionError):
+        where = f"{geometry.source}: " if geometry.source else ""
+        raise ParameterError(f"{where}no lumped chain of the geometry at {depth:g} m has the continuum's first period "
+                             f"{target:.4g} s; check the sections, the bit and the top-drive inertia.") from None
     return chain(scale), scale
 
 
