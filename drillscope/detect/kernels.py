@@ -245,9 +245,10 @@ def _next(t, x, mask, j, b, use_mask):  # type: ignore[no-untyped-def]
 
 
 @njit
-def _plan(t, x, mask, a, b, use_mask, shortest, longest, finest):  # type: ignore[no-untyped-def]
+def _plan(t, x, mask, a, b, use_mask, shortest, longest, finest, parts, points):  # type: ignore[no-untyped-def]
     """Per window: the resampling grid's length (-1: no period to search), step [s] and
-    the lag range searched (in grid steps)."""
+    the lag range searched (in grid steps): at most a ``parts``-th of the grid; the grid
+    holds at most ``points`` steps where ``points`` is positive (its step is widened)."""
     w = a.size
     length, step, lag_lo, lag_hi = np.full(w, -1, np.int64), np.empty(w), np.zeros(w, np.int64), np.zeros(w, np.int64)
     longest_window = 1
@@ -284,10 +285,12 @@ def _plan(t, x, mask, a, b, use_mask, shortest, longest, finest):  # type: ignor
             if not median > 0:
                 continue
             h = max(median, finest)
+        if points > 0 and t[last] - t[first] > points * h:  # a bounded grid: fewer, wider steps
+            h = (t[last] - t[first]) / points
         span = (t[last] - t[first]) / h  # np.arange's length
         n = int(np.ceil(span)) if span > 0 else 0
         lo = int(np.ceil(shortest / h))
-        hi = min(int(longest / h) if np.isfinite(longest) else n, n // 2)
+        hi = min(int(longest / h) if np.isfinite(longest) else n, n // parts)
         if hi <= lo + 1:
             continue
         length[i], step[i], lag_lo[i], lag_hi[i] = n, h, lo, hi
@@ -380,13 +383,18 @@ def _pick(r, lo, hi, step, min_correlation, peak_share):  # type: ignore[no-unty
 
 def batched_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, lags: tuple[float, float], *,
                     grid_share: float, min_correlation: float, peak_share: float,
-                    mask: np.ndarray | None = None, use_mask: np.ndarray | None = None) -> np.ndarray:
+                    mask: np.ndarray | None = None, use_mask: np.ndarray | None = None,
+                    span_parts: int = 2, max_points: int = 0) -> np.ndarray:
     """The period search (drillscope.detect.windows.dominant_period) of every window
     ``a[i]:b[i]`` of ``t`` [s] and ``x`` at once; NaN where a window shows none.
 
     ``lags`` (shortest, longest) [s]; each window is resampled to the longer of its
     median step and ``grid_share`` of the shortest lag. Where ``use_mask[i]``, only the
-    samples where ``mask`` holds count (default: every finite sample counts).
+    samples where ``mask`` holds count (default: every finite sample counts). The lags
+    searched reach at most a ``span_parts``-th of each window's span (half by default);
+    with ``max_points`` positive, a window's grid holds at most that many steps (a longer
+    window is resampled to a wider step, which also raises its shortest lag to
+    ``ceil(shortest / step)`` steps of it; 0: unbounded).
     """
     t_in, x_in = kernel_input(t), kernel_input(x)
     a_in, b_in = kernel_input(np.asarray(a), np.int64), kernel_input(np.asarray(b), np.int64)
@@ -394,7 +402,7 @@ def batched_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, 
     use = kernel_input(np.zeros(a_in.size, bool) if use_mask is None else use_mask, np.bool_)
     shortest, longest = float(lags[0]), float(lags[1])
     length, step, lag_lo, lag_hi = _plan(t_in, x_in, mask_in, a_in, b_in, use, shortest, longest,
-                                         float(grid_share * shortest))
+                                         float(grid_share * shortest), int(span_parts), int(max_points))
     out = np.full(a_in.size, np.nan)
     for n in np.unique(length[length > 0]):
         rows = np.flatnonzero(length == n)

@@ -54,12 +54,14 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
-from ..string.params import PAPER_STRING, DrillString
+from ..string.modes import natural_period
+from ..string.params import PAPER_STRING
 from ..io.strided import median_step
 from ..tomlio import read_toml
 from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "clip_estimate", "detect",
+           "detector_inputs",
            "load_detector_settings",
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
@@ -78,6 +80,14 @@ PERIOD_MIN_SAMPLES = 4
 PERIOD_MIN_NATURAL = 0.25
 #: ... to this many natural periods (or half the samples' span, whichever is shorter).
 PERIOD_MAX_NATURAL = 12.0
+#: A search that no string bounds (a measured bit speed, or no string: :func:`period_lags`)
+#: reaches a third of a provisional window's span (three cycles at least in it), half of a
+#: detection window's (docs/model.md, 18).
+UNBOUNDED_SPAN_PARTS = 3
+#: An unbounded search resamples a provisional window to at most this many steps (2**17:
+#: 131 s at 1 kHz kept as logged; a longer or faster window gets a wider step), so its
+#: cost is bounded whatever the sampling rate (docs/model.md, 18).
+UNBOUNDED_MAX_POINTS = 1 << 17
 #: The period search's grid is at most this fraction of its shortest period (finer
 #: samples are kept as they are; the parabola refines below it).
 PERIOD_GRID = 1.0 / 30.0
@@ -205,22 +215,17 @@ def stick_speed(settings: DetectorSettings, surface_mean: float) -> float:
     return settings.stick_speed if settings.stick_speed is not None else settings.stick_share * abs(surface_mean)
 
 
-def natural_period(string: DrillString) -> float:
-    """First torsional natural period [s] of the string: undamped, top drive held, bit free
-    (the pipe, collar and bit inertias on kp, kc, kb)."""
-    M = np.diag([string.Jp, string.Jc, string.Jb])
-    k = (string.kp, string.kc, string.kb)
-    K = np.array([[k[0] + k[1], -k[1], 0.0], [-k[1], k[1] + k[2], -k[2]], [0.0, -k[2], k[2]]])
-    w2 = np.linalg.eigvals(np.linalg.solve(M, K)).real
-    return float(2 * np.pi / np.sqrt(w2.min()))
-
-
-def period_lags(step: float, natural: float | None) -> tuple[float, float]:
+def period_lags(step: float, natural: float | None, measured: bool = False) -> tuple[float, float]:
     """Shortest and longest period [s] the search considers on samples every ``step`` [s]
     for a string of first natural period ``natural`` [s]: from :data:`PERIOD_MIN_SAMPLES`
     steps (or :data:`PERIOD_MIN_NATURAL` natural periods, if longer) to
-    :data:`PERIOD_MAX_NATURAL` natural periods (unbounded without a string)."""
-    if natural is None or not natural > 0:
+    :data:`PERIOD_MAX_NATURAL` natural periods.
+
+    A ``measured`` bit speed needs no string, and without a string (``natural`` ``None``)
+    there is none to follow: the search then runs from :data:`PERIOD_MIN_SAMPLES` steps and
+    is unbounded above (``inf``; the windows' spans bound it: a third of a provisional
+    window's, :data:`UNBOUNDED_SPAN_PARTS`, half of a detection window's; docs/model.md, 18)."""
+    if measured or natural is None or not natural > 0:
         return PERIOD_MIN_SAMPLES * step, np.inf
     return max(PERIOD_MIN_SAMPLES * step, PERIOD_MIN_NATURAL * natural), PERIOD_MAX_NATURAL * natural
 
@@ -228,6 +233,7 @@ def period_lags(step: float, natural: float | None) -> tuple[float, float]:
 #: Provisional windows last this many natural periods: 120 s for the paper's string (whose
 #: first natural period is 13.63 s).
 PROVISIONAL_PERIODS = 120.0 / natural_period(PAPER_STRING)
+_PAPER_NATURAL = natural_period(PAPER_STRING)
 
 
 def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | None = None) -> float | None:
@@ -255,12 +261,15 @@ def dominant_period(t: np.ndarray, x: np.ndarray, lags: tuple[float, float] | No
 
 
 def window_periods(t: np.ndarray, x: np.ndarray, a: np.ndarray, b: np.ndarray, lags: tuple[float, float],
-                   mask: np.ndarray | None = None, use_mask: np.ndarray | None = None) -> np.ndarray:
+                   mask: np.ndarray | None = None, use_mask: np.ndarray | None = None, span_parts: int = 2,
+                   max_points: int = 0) -> np.ndarray:
     """:func:`dominant_period` [s] of the samples ``a[i]:b[i]`` of ``t`` [s] and ``x``,
     every window at once (NaN where there is none); where ``use_mask[i]``, only the
-    samples where ``mask`` holds count."""
+    samples where ``mask`` holds count. ``span_parts`` and ``max_points`` bound the lags
+    and the grid (:func:`drillscope.detect.kernels.batched_periods`)."""
     return batched_periods(t, x, a, b, lags, grid_share=PERIOD_GRID, min_correlation=_MIN_CORRELATION,
-                           peak_share=_PEAK_SHARE, mask=mask, use_mask=use_mask)
+                           peak_share=_PEAK_SHARE, mask=mask, use_mask=use_mask, span_parts=span_parts,
+                           max_points=max_points)
 
 
 def _or_none(value: float) -> float | None:
@@ -468,14 +477,20 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
     tenths rotating and settled; the rest is left out) and swing at least as much as
     ``mild`` (unless not ``swing``: a surface torque's periods) (``None`` where such a
     window shows no period). The arrays cover the samples from ``edges[0]`` on; the last
-    window takes the rest. ``lags`` bound the period search (:func:`period_lags`)."""
+    window takes the rest. ``lags`` bound the period search (:func:`period_lags`); lags that
+    no string bounds (an infinite longest: a measured bit speed, or no string) reach a
+    third of each window's span (:data:`UNBOUNDED_SPAN_PARTS`) on a grid of at most
+    :data:`UNBOUNDED_MAX_POINTS` steps."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     chosen = mostly_usable(bit, usable, idx[:-1], idx[1:], 0.9, swing, settings.thresholds[0])  # none if empty
     a, b = idx[:-1][chosen], idx[1:][chosen]
     if lags is None:  # each window's own lags, from its median step
         return [dominant_period(t[i:j][usable[i:j]], bit[i:j][usable[i:j]]) for i, j in zip(a, b)]
-    return [_or_none(p) for p in window_periods(t, bit, a, b, lags, usable, np.ones(a.size, bool))]
+    unbounded = not np.isfinite(lags[1])
+    return [_or_none(p) for p in window_periods(t, bit, a, b, lags, usable, np.ones(a.size, bool),
+                                                span_parts=UNBOUNDED_SPAN_PARTS if unbounded else 2,
+                                                max_points=UNBOUNDED_MAX_POINTS if unbounded else 0)]
 
 
 #: A chosen window holds at least this many sample steps (it matters only where the
@@ -483,15 +498,17 @@ def provisional_periods(t: np.ndarray, bit: np.ndarray, usable: np.ndarray, edge
 WINDOW_MIN_SAMPLES = 12
 
 
-def window_length(periods: list[float | None], settings: DetectorSettings, natural: float,
+def window_length(periods: list[float | None], settings: DetectorSettings, natural: float | None,
                   step: float = 0.0) -> tuple[float, float | None]:
     """Window length [s]: the configured one, else ``periods`` times the median of the
-    provisional windows' periods (the natural period when there is none), at least
-    :data:`WINDOW_MIN_SAMPLES` steps ``step`` [s]; and that median."""
+    provisional windows' periods (the natural period when there is none; the paper's
+    string's without a string, ``natural`` ``None``), at least :data:`WINDOW_MIN_SAMPLES`
+    steps ``step`` [s]; and that median."""
     if settings.window_s is not None:
         return settings.window_s, None
     period = _median(periods)
-    return max(settings.periods * (period or natural), WINDOW_MIN_SAMPLES * step), period
+    fallback = natural if natural is not None else _PAPER_NATURAL
+    return max(settings.periods * (period or fallback), WINDOW_MIN_SAMPLES * step), period
 
 
 def resolves(natural: float, step: float) -> bool:
@@ -567,11 +584,26 @@ def check_lengths(window: float, settings: DetectorSettings, step: float, where:
                              f"({2 * step:g} s) with --window, or window_s in the --detector file.")
 
 
+def detector_inputs(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_std: np.ndarray | None,
+                    steady_std: float | None, settings: DetectorSettings,
+                    estimated: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, Clipped | None]:
+    """The bit speed the detector reads [rad/s] and its sample masks (:func:`sample_masks`):
+    an estimate (``estimated``) is read as zero below zero (:func:`clip_estimate`, whose
+    counts come back; ``None`` for a measured bit speed, read as it is). The first step of
+    detection, over the whole log (:func:`detect`) or a chunk of it (drillscope.pipeline.longlog)."""
+    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
+    clipped = None
+    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
+        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
+    return bit_speed, settled, stopped, clipped
+
+
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
-           natural_period_s: float, gaps: list[tuple[float, float]] | None = None,
+           natural_period_s: float | None, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
            restart_gap: float = 5.0, settings: DetectorSettings | None = None,
-           period_source: str = "bit_speed", where: str = "", estimated: bool = False) -> Detection:
+           period_source: str = "bit_speed", where: str = "", estimated: bool = False,
+           measured: bool = False) -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -582,8 +614,9 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         Bit speed, estimated or measured [rad/s].
     surface_speed, surface_torque : ndarray
         Surface channels [rad/s], [N·m] (NaN where missing).
-    natural_period_s : float
-        First natural period of the string model [s] (:func:`natural_period`).
+    natural_period_s : float or None
+        First natural period of the string model [s] (:func:`natural_period`); ``None``:
+        no string (the period search is then that of a ``measured`` bit speed).
     gaps : list of (float, float), optional
         Gaps of the log [s] (Log.gaps).
     bit_speed_std : ndarray, optional
@@ -606,16 +639,21 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         Whether ``bit_speed`` is an estimate: it is then read as zero below zero
         (:func:`clip_estimate`; the counts in ``Detection.clipped``). A measured bit speed
         is read as it is.
+    measured : bool
+        Whether ``bit_speed`` is measured downhole: its period search then does not follow
+        the string (:func:`period_lags`: from a few samples to a third of a provisional
+        window, half of a detection window), it runs whether or not the log's step
+        resolves the string's natural period, and its windows are never ``unresolved``
+        for the string's sake (docs/model.md, 18).
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
-    settled, stopped = sample_masks(bit_speed, surface_speed, bit_speed_std, steady_std, settings)
-    clipped = None
-    if estimated:  # (settled reads the standard deviation, or the estimate's finiteness: the same after)
-        bit_speed, clipped = clip_estimate(bit_speed, surface_speed, settings, settled)
+    bit_speed, settled, stopped, clipped = detector_inputs(bit_speed, surface_speed, bit_speed_std, steady_std,
+                                                           settings, estimated)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
-    lags = period_lags(step, natural_period_s)
-    periods = ([] if settings.window_s is not None or not resolves(natural_period_s, step) else
+    unbounded = measured or natural_period_s is None  # no string bounds the period search
+    lags = period_lags(step, natural_period_s, measured)
+    periods = ([] if settings.window_s is not None or not (unbounded or resolves(natural_period_s, step)) else
                provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,
                                    settled & ~stopped & ~windup, provisional_edges(t[0], t[-1], natural_period_s),
                                    settings, lags, swing=period_source != "surface_torque"))
@@ -624,8 +662,9 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
                                window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings, windup=windup, step=step,
-                               natural=natural_period_s)
-    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step, clipped=clipped)
+                               natural=None if unbounded else natural_period_s)  # a measured speed: no string
+    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step, clipped=clipped,
+                     measured=measured)
 
 
 def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
@@ -651,8 +690,11 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
     statistics, and a window more than half wound up is labelled ``windup``. ``step`` is
     the log's median step [s] (default: of ``t``); where it does not resolve the first
     natural period ``natural`` [s] (:func:`resolves`), the windows that would be classified
-    are ``unresolved`` and keep only their surface-only figures. ``settings.rotating_speed``
-    must be resolved (:func:`with_rotating_speed`)."""
+    are ``unresolved`` and keep only their surface-only figures. Without a string
+    (``natural`` ``None``: so a measured bit speed is classified, :func:`detect`) the periods
+    are searched from :data:`PERIOD_MIN_SAMPLES` steps to half a window
+    (:func:`period_lags`) and no window is ``unresolved``. ``settings.rotating_speed`` must
+    be resolved (:func:`with_rotating_speed`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     step = step if step is not None else (median_step(t) if t.size > 1 else 1.0)
@@ -731,12 +773,15 @@ def weighted_median(values: list[float], weights: list[float]) -> float | None:
     return float(v[int(np.searchsorted(cum, 0.5 * cum[-1] - 1e-12 * abs(cum[-1])))])
 
 
-def summarise(windows: list[dict[str, Any]], window: float, natural: float, settings: DetectorSettings,
-              duration: float, step: float | None = None, clipped: Clipped | None = None) -> Detection:
+def summarise(windows: list[dict[str, Any]], window: float, natural: float | None, settings: DetectorSettings,
+              duration: float, step: float | None = None, clipped: Clipped | None = None,
+              measured: bool = False) -> Detection:
     """The :class:`Detection` of classified ``windows``: overall figures (the severity of
     the time-weighted median SSI), label shares, events, and the notes on what the log
     cannot show at samples every ``step`` [s]; ``clipped`` (an estimate's samples read as
-    zero, :func:`clip_estimate`) adds its warning (:meth:`Clipped.note`)."""
+    zero, :func:`clip_estimate`) adds its warning (:meth:`Clipped.note`). A ``measured``
+    bit speed (or no string, ``natural`` ``None``) gets no note on the string's natural
+    period (:func:`classify_windows` does not withhold it for that)."""
     classified = [w for w in windows if w["severity"] in SEVERITIES]
     lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
     oscillating = [w for w in classified if w["severity"] != "none"]
@@ -767,7 +812,7 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float, sett
         run = []
     notes = []
     if step is not None:
-        if not resolves(natural, step):
+        if not measured and natural is not None and not resolves(natural, step):
             notes.append(f"samples every {step:g} s cannot resolve the string's first natural period of {natural:.3g} s "
                          f"(it needs {RESOLVE_SAMPLES:g} samples a period, a step of {natural / RESOLVE_SAMPLES:.3g} s "
                          "or less): the windows are unresolved, and only the surface-only indices are given")

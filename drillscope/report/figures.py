@@ -240,9 +240,10 @@ def _fit_lines(ax, arrays: Sequence[np.ndarray | None]) -> bool:  # type: ignore
 
 
 def _signals_png(est: Mapping[str, np.ndarray], windows: _Windows, axis: _Axis,
-                 span: tuple[float, float]) -> str | None:
-    """Surface speed with the estimated bit speed and its ±2σ band; surface torque with the
-    estimated friction torque."""
+                 span: tuple[float, float], bit_label: str = "bit speed (estimated)") -> str | None:
+    """Surface speed with the table's bit speed (labelled ``bit_label``: a measured one is
+    named so, :func:`drillscope.report.page.bit_speed_label`) and its ±2σ band; surface
+    torque with the estimated friction torque."""
     t = np.asarray(est.get("time_s", np.empty(0)), dtype=float)
     if t.size < 2:
         return None
@@ -279,7 +280,7 @@ def _signals_png(est: Mapping[str, np.ndarray], windows: _Windows, axis: _Axis,
     if surface is not None:
         line(speed, surface, color="#444444", linewidth=0.8, label="surface speed (logged)")
     if bit is not None:
-        line(speed, bit, color="#08519c", linewidth=0.9, label="bit speed (estimated)")
+        line(speed, bit, color="#08519c", linewidth=0.9, label=bit_label)
     speed.axhline(0.0, color="#999999", linewidth=0.6)
     speed.set_ylabel("speed [rad/s]", fontsize=9)
     rpm = speed.secondary_yaxis("right", functions=(lambda w: w * 60 / _TAU, lambda r: r * _TAU / 60))

@@ -163,6 +163,23 @@ def _kv(rows: Iterable[tuple[str, str]]) -> str:
     return f'<table class="kv">{body}</table>'
 
 
+def bit_speed_label(doc: Mapping[str, Any]) -> tuple[str, str, str]:
+    """How the report names the bit speeds of a summary ``doc``: the one classified
+    (``detector.bit_speed_source``: ``measured (downhole_speed)`` or ``estimated``), the
+    estimates table's ``bit_speed`` line in the speed figure, and that figure's title part.
+    A measured speed is named measured: where the log allowed no estimate
+    (``estimator.model`` ``none``) the table's bit speed is the measured one; otherwise the
+    table's line is the estimate, and the label says that the measured one was classified."""
+    source = _get(doc, "detector", "bit_speed_source")
+    if source != "downhole_speed":
+        return ("estimated" if source == "estimate" else _e(source or "—"), "bit speed (estimated)",
+                "the estimated bit speed (±2σ band)")
+    if _get(doc, "estimator", "model") == "none":
+        return "measured (downhole_speed)", "bit speed (measured)", "the measured bit speed"
+    return ("measured (downhole_speed)", "bit speed (estimated; the measured downhole speed is classified)",
+            "the estimated bit speed (±2σ band; the measured downhole speed is the one classified)")
+
+
 def _summary_table(doc: Mapping[str, Any]) -> str:
     overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
     start = _get(doc, "source", "start_time")
@@ -183,7 +200,7 @@ def _summary_table(doc: Mapping[str, Any]) -> str:
         ("events", str(len(_events(doc)))),
         ("warnings", str(len(_list(doc.get("warnings"))))),
         ("windows", f"{len(_list(doc.get('windows')))} of {_num(_get(doc, 'detector', 'window_s'), 'g', ' s')}"),
-        ("bit speed classified", _e(_get(doc, "detector", "bit_speed_source") or "—")),
+        ("bit speed classified", bit_speed_label(doc)[0]),
         ("written by", f"drillscope {_e(doc.get('drillscope_version'))}"),
     ])
 
@@ -274,9 +291,10 @@ def _log_section(result: Result, anchor: str, heading: str | None) -> str:
                      f'{_legend(doc)}</div>')
     else:
         parts.append('<p class="note">The summary holds no windows: no severity timeline.</p>')
-    signals = _signals_png(result.estimates, windows, axis, span)
+    _, bit_line, bit_title = bit_speed_label(doc)
+    signals = _signals_png(result.estimates, windows, axis, span, bit_line)
     if signals is not None:
-        parts.append('<div class="panel"><h3>Surface speed and torque, with the estimated bit speed (±2σ band) and '
+        parts.append(f'<div class="panel"><h3>Surface speed and torque, with {bit_title} and '
                      f'friction torque</h3>{_img(signals, "surface speed and torque with estimates", _WIDTH_IN)}</div>')
     else:
         parts.append('<p class="note">The estimates table is empty: no speed and torque figure.</p>')

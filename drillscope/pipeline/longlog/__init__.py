@@ -217,10 +217,10 @@ class _Estimation:
         for r, z in enumerate(est.innovations[:, a:b]):
             det[f"z{r}"] = z
         np.savez(self.spill / f"{k:06d}.npz", **det)
-        if s.detector.window_s is None and resolves(s.natural, s.step):
+        if s.detector.window_s is None and (s.measured_bit or resolves(s.natural, s.step)):
             windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free, settled)
             edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
-            usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural)
+            usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural, s.measured_bit)
             self.periods.extend(provisional_periods(det["time"], det["bit"], usable, edges, s.detector, lags))
             self.torque_periods.extend(provisional_periods(det["time"], det["torque"], usable, edges, s.detector, lags,
                                                            swing=False))
@@ -328,7 +328,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
-    detection = summarise(windows, window, natural, s.detector, scan.t_last, step, clipped=second.clipped)
+    detection = summarise(windows, window, natural, s.detector, scan.t_last, step, clipped=second.clipped,
+                          measured=s.measured_bit)
     if s.rig is not None and rig_log is not None:
         rig_log.gaps = second.gaps
         steps.label_windows(windows, rig_log.time, s.rig, rig_log["surface_speed"] if "surface_speed" in rig_log else None)
@@ -345,7 +346,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
         depth=window_depth_entry(s.depth, depths if s.depth is not None else None, s.rig,
                                  rig_log.time if rig_log is not None else None, windows),
         fit=fit, rig_sections=rig_summary(rig_log, s.rig, detection, settings.states, settings.depth_step,
-                                          steps.bit_diameter(s.rig, geometry or string), settings.start_depth)
+                                          steps.bit_diameter(s.rig, geometry or string, settings.bit_diameter),
+                                          settings.start_depth)
         if s.rig is not None and rig_log is not None else {},
         segments=along.segments if along is not None else ())
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)
@@ -414,7 +416,7 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
         windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0], settled)
         found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
                                  edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
-                                 windup=windup, step=step, natural=natural)
+                                 windup=windup, step=step, natural=None if measured_bit else natural)
         windows.extend(found)
         z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
         fits.extend(fit_statistics(z[:, cut], roles, whole=False) for cut in window_slices(part["time"], found, last))
