@@ -61,9 +61,12 @@ def test_summary_lists_the_warnings_counts_right_and_does_not_wrap(tmp_path, cap
 def test_many_warnings_are_cut_with_how_many_more(tmp_path, capsys):
     out = _analyze(capsys, str(SAMPLES / "pdc" / "SampleData1.csv"), *PDC_MAP, "--out", str(tmp_path / "p"))
     doc = json.loads((tmp_path / "p" / "summary.json").read_text())
-    assert len(doc["warnings"]) > 5
-    assert f"  and {len(doc['warnings']) - 5} more warnings (summary.json lists them all)" in out.splitlines()
-    assert sum(line.startswith("  ") and line.strip() in doc["warnings"] for line in out.splitlines()) == 5
+    rest = [w for w in doc["warnings"] if w not in doc["consequences"]]  # the consequences are shown in full
+    assert doc["consequences"] and len(rest) > 5
+    assert f"  and {len(rest) - 5} more warnings (summary.json lists them all)" in out.splitlines()
+    assert sum(line.startswith("  ") and line.strip() in rest for line in out.splitlines()) == 5
+    lines = out.splitlines()
+    assert all(sentence in lines for sentence in doc["consequences"])  # each on a line of its own, first
 
 
 def test_inspect_names_the_unmeasured_runs_analyze_calls_gaps(capsys):

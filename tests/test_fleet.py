@@ -166,7 +166,8 @@ def test_dask_runs_a_finished_log_again_after_its_worker_dies_and_it_is_not_fail
     import signal
 
     distributed = pytest.importorskip("distributed")
-    from drillscope.pipeline.fleet import AnalyzeJob, AnalyzeOptions, analyze_file, run_token
+    from drillscope.pipeline.fleet import run_token
+    from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 
     log = SAMPLES / "no_stick_slip.csv"
     out = tmp_path / "res"

@@ -173,6 +173,7 @@ def test_the_rig_sections_withhold_what_the_overall_withholds(tmp_path, chunk):
     assert main(["analyze", str(part), "--map", "time=1:s", "--map", "block_height=2:ft", "--map", "hook_load=4:klbf",
                  "--map", "surface_speed=5:rpm", "--map", "pump_strokes=6:1/min", "--map", "standpipe_pressure=8:psi",
                  "--map", "surface_torque=9:ft.lbf", "--start-depth", "914.4", "--policy", "lenient", "--chunk", chunk,
+                 "--bit-diameter", "0.2159",  # 8.5 in: the export names no bit, and MSE needs one
                  "--out", str(out), "--viewer", "none", "--no-report", "--quiet"]) == 0
     doc = json.loads((out / "summary.json").read_text())
     assert doc["overall"]["withheld"] and doc["overall"]["severity"] is None

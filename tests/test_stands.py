@@ -18,7 +18,7 @@ from drillscope.detect.rigstate import DRILLING
 from drillscope.detect.stands import PSI, mse, to_csv
 
 STANDS = 4
-HOLE0 = 1500.0  # [m] hole depth at the start; the bit starts on bottom
+HOLE0 = 2500.0  # [m] hole depth at the start; the bit starts on bottom (a depth the paper's string can be at)
 STRING_WEIGHT, BLOCK_WEIGHT, WOB = 500e3, 150e3, 60e3  # [N]
 ROP = 0.05  # [m/s]
 TOP, BOTTOM = 29.0, 1.5  # [m] block height at the start and the end of a stand's drilling
@@ -79,7 +79,7 @@ def _log() -> tuple[Log, list[tuple[float, float, float, float]]]:
 @pytest.fixture(scope="module")
 def synthetic():  # type: ignore[no-untyped-def]
     log, truth = _log()
-    analysis = analyze(log, start_depth=HOLE0, depth_step=10.0)
+    analysis = analyze(log, start_depth=HOLE0, depth_step=10.0, bit_diameter=0.2159)  # 8.5 in: MSE
     return analysis, summary(analysis), truth
 
 

@@ -16,7 +16,8 @@ def _listed(lines: list[str], noun: str, shown: int = 5) -> list[str]:
     """The first ``shown`` of ``lines``, indented, and how many more there are."""
     from ..io.qc import counted
 
-    more = [f"  and {counted(len(lines) - shown, 'more ' + noun)} (summary.json lists them all)"] if len(lines) > shown else []
+    more = ([f"  and {counted(len(lines) - shown, 'more ' + noun)} (summary.json lists them all)"]
+            if len(lines) > shown else [])
     return [f"  {_shown(line)}" for line in lines[:shown]] + more
 
 
@@ -24,10 +25,14 @@ def _listed(lines: list[str], noun: str, shown: int = 5) -> list[str]:
 @_guarded
 def inspect(
     log_path: Path = typer.Argument(..., metavar="LOG", help="Log file to read."),
-    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map",
+                                                help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; "
+                                                     "repeatable."),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
-    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
-    reader_name: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
+    policy: str = typer.Option("strict",
+                               help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
+    reader_name: Optional[str] = typer.Option(None, "--reader",
+                                              help="Reader plugin name (default: by suffix, then sniffing)."),
     as_json: bool = typer.Option(False, "--json", help="Print JSON for scripts."),
 ) -> None:
     """Show what a reader found in a log: channels, units, time base, gaps, warnings."""
@@ -74,10 +79,12 @@ def inspect(
                 f"depth step: median {steps['median_step_s']:.6g} m, min {steps['min_step_s']:.6g} m, "
                 f"max {steps['max_step_s']:.6g} m"]
     else:
-        head = [f"{_shown(log.source)}: read by {doc['reader']}, {counted(doc['samples'], 'sample')} over {doc['duration_s']:g} s"
+        head = [f"{_shown(log.source)}: read by {doc['reader']}, {counted(doc['samples'], 'sample')} over "
+                f"{doc['duration_s']:g} s"
                 + (f" from {doc['start_time']}" if doc["start_time"] else ""),
                 f"time step: median {steps['median_step_s']:.6g} s ({steps['sample_rate_hz']:.6g} Hz), "
-                f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s (std)"]
+                f"min {steps['min_step_s']:.6g} s, max {steps['max_step_s']:.6g} s, jitter {steps['jitter_s']:.3g} s "
+                "(std)"]
     facts = {k: v for k, v in log.metadata.items() if k != "index"}
     lines = [
         *head,
@@ -85,16 +92,21 @@ def inspect(
         f"{'role':24s} {'source name':24s} {'source unit':12s} {'SI unit':8s} {'conversion':18s} valid",
     ]
     for ch in doc["channels"]:
-        lines.append(f"{ch['role']:24s} {_shown(ch['source_name']):24s} {_shown(ch['source_unit']):12s} {ch['unit']:8s} "
+        lines.append(f"{ch['role']:24s} {_shown(ch['source_name']):24s} {_shown(ch['source_unit']):12s} "
+                     f"{ch['unit']:8s} "
                      f"{ch['conversion']:18s} {ch['valid']}")
+    unit = "m" if depth else "s"  # a depth-indexed log's index is its depth
+
     def spans(head: str, found: list[list[float]], shown: int = 20) -> str:
-        return (head + "".join(f"\n  {a:g} s to {b:g} s" for a, b in found[:shown])
+        return (head + "".join(f"\n  {a:g} {unit} to {b:g} {unit}" for a, b in found[:shown])
                 + (f"\n  ... {len(found) - shown} more" if len(found) > shown else ""))
 
     unmeasured = sum(b - a for a, b in blind)
-    lines.append(spans(f"gaps in time (steps over {GAP_FACTOR:g} median steps): {len(log.gaps)}", doc["gaps"]))
+    lines.append(spans(f"gaps in {'depth' if depth else 'time'} (steps over {GAP_FACTOR:g} median steps): "
+                       f"{len(log.gaps)}", doc["gaps"]))
     lines.append(spans(f"runs without a speed measurement over {restart:g} s (analyze's gap windows): {len(blind)}"
-                       + (f", {counted(unmeasured, 'sample')} ({unmeasured / len(log):.0%} of the log)" if blind else ""),
+                       + (f", {counted(unmeasured, 'sample')} ({unmeasured / len(log):.0%} of the log)"
+                          if blind else ""),
                        doc["unmeasured_runs"]))
     lines.append(spans(f"rotating segments: {len(log.rotating)}", doc["rotating"]))
     lines.append(f"warnings: {len(log.warnings)}" + "".join(f"\n  {_shown(w)}" for w in log.warnings))
@@ -135,8 +147,10 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
 
     o = doc["overall"]
     console = _console()
-    for sentence in [o.get("withheld"), *(f"{n}." for n in doc["detector"].get("notes", []))]:
-        if sentence:  # what the log cannot show comes first
+    leading = doc.get("consequences") or [o.get("withheld")]
+    notes = [f"{n}." for n in doc["detector"].get("notes", []) if f"{n}." not in leading]
+    for sentence in [*leading, *notes]:
+        if sentence:  # what the log cannot show, and what withholds or changes a result, comes first
             console.print(_shown(sentence))
     console.print(f"{_shown(doc['source']['path'])}: {counted(doc['samples'], 'sample')}, {doc['duration_s']:.6g} s")
     table = Table()
@@ -153,12 +167,16 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_row("stick-slip period", num(o["period_s"], ".2f", " s"))
     table.add_row("period from surface torque", num(doc["torque_period_s"], ".2f", " s"))
     table.add_row("first natural period", num(doc["natural_period_s"], ".2f", " s"))
+    if doc.get("limits", {}).get("shortest_period_s") is not None:  # what the sampling can show
+        table.add_row("shortest period resolved", num(doc["limits"]["shortest_period_s"], ".3g", " s"))
     if "identify" in doc:  # analyze --identify
         ident = doc["identify"]
-        table.add_row("string identified", f"yes, ± {num(ident['natural_period_std_s'], '.2g', ' s')}" if ident["identifiable"]
+        table.add_row("string identified", f"yes, ± {num(ident['natural_period_std_s'], '.2g', ' s')}"
+                      if ident["identifiable"]
                       else "no (see the first warning)")
     table.add_row("stick fraction", num(o["stick_fraction"], ".0%"))
-    table.add_row("windows", f"{counted(len(doc['windows']), 'window')} of {num(doc['detector']['window_s'], '.4g', ' s')}")
+    table.add_row("windows",
+                  f"{counted(len(doc['windows']), 'window')} of {num(doc['detector']['window_s'], '.4g', ' s')}")
     shares = ", ".join(f"{k} {v:.0%}" for k, v in doc["severity_fraction"].items() if v)
     if None in doc["severity_fraction"].values():
         shares += f"{', ' if shares else ''}classes withheld"
@@ -175,47 +193,109 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
                           f"{rig['activity']['labelled']} labelled samples")
     table.add_row("warnings", str(len(doc["warnings"])))
     console.print(table)
-    events = [f"event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, period {num(e['period_s'], '.2f', ' s')}"
+    events = [f"event {e['t_start']:.6g} s to {e['t_end']:.6g} s: worst {e['worst']}, "
+              f"period {num(e['period_s'], '.2f', ' s')}"
               for e in doc["events"]]
-    for line in _listed(events, "event", 10) + (["warnings:"] if doc["warnings"] else []) + _listed(doc["warnings"], "warning"):
+    rest = [w for w in doc["warnings"] if w not in leading]  # the leading ones were shown in full above
+    warnings = (["other warnings:"] if rest else []) + _listed(rest, "warning")
+    for line in _listed(events, "event", 10) + warnings:
         console.print(line)
-    console.print(f"wrote {_shown(out)}/: {', '.join(sorted(_shown(p.name) for p in out.iterdir() if not p.name.startswith('.')))}")
+    written = sorted(_shown(p.name) for p in out.iterdir() if not p.name.startswith("."))
+    console.print(f"wrote {_shown(out)}/: {', '.join(written)}")
 
 
 @app.command(cls=PanelledCommand)
 @_guarded
 def analyze(
     logs: list[Path] = typer.Argument(..., metavar="LOG...", help="Log files or glob patterns to analyze."),
-    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable.", rich_help_panel="Input"),
-    channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table).", rich_help_panel="Input"),
-    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing.", rich_help_panel="Input"),
-    reader: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing).", rich_help_panel="Input"),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML, lumped or a geometry (default: the paper's).", rich_help_panel="String and estimator"),
-    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string on a log without a depth channel (wins over the channel).", rich_help_panel="String and estimator"),
-    settings_file: Optional[Path] = typer.Option(None, "--settings", help="Settings TOML ([analysis] table, the options' names as keys); options given here win.", rich_help_panel="String and estimator"),
-    model: Optional[str] = typer.Option(None, "--model", help="Estimator model: chain (default) or reduced (the paper's).", rich_help_panel="String and estimator"),
-    causal: bool = typer.Option(False, "--causal", help="Report the causal filter's estimates instead of the smoother's.", rich_help_panel="String and estimator"),
-    speed_noise: Optional[float] = typer.Option(None, "--speed-noise", help="Surface-speed noise std [rad/s] (default: measured on the log).", rich_help_panel="String and estimator"),
-    torque_noise: Optional[float] = typer.Option(None, "--torque-noise", help="Surface-torque noise std [N·m] (default: measured on the log).", rich_help_panel="String and estimator"),
-    detector: Optional[Path] = typer.Option(None, "--detector", help="Detector TOML ([severity] thresholds, [detector] options).", rich_help_panel="Detection"),
-    window: Optional[float] = typer.Option(None, "--window", help="Window length [s] (default: three stick-slip periods).", rich_help_panel="Detection"),
-    start_depth: Optional[float] = typer.Option(None, "--start-depth", help="Bit depth [m] at the first sample, for depth tracked from the block (default 0: depths from there).", rich_help_panel="Rig and depth"),
-    states: Optional[str] = typer.Option(None, "--states", help="Rig states the stick-slip statistics cover, comma-separated (default drilling,sliding).", rich_help_panel="Rig and depth"),
-    depth_step: Optional[float] = typer.Option(None, "--depth-step", help="Depth interval of the per-depth results [m] (default 10).", rich_help_panel="Rig and depth"),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder (default drillscope-out/<log stem>; with several logs, their parent).", rich_help_panel="Outputs"),
-    table_format: str = typer.Option("parquet", "--table-format", help="Estimates table file: parquet (default), csv, or a format plugin that writes tables (las).", rich_help_panel="Outputs"),
+    mapping: Optional[list[str]] = typer.Option(None, "--map",
+                                                help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; "
+                                                     "repeatable.", rich_help_panel="Input"),
+    channel_map: Optional[Path] = typer.Option(None, "--channel-map",
+                                               help="Channel-map TOML file ([channels] table).",
+                                               rich_help_panel="Input"),
+    policy: str = typer.Option("strict",
+                               help="strict, or lenient: drop backward time steps, treat bad cells as missing.",
+                               rich_help_panel="Input"),
+    reader: Optional[str] = typer.Option(None, "--reader",
+                                         help="Reader plugin name (default: by suffix, then sniffing).",
+                                         rich_help_panel="Input"),
+    string: Optional[Path] = typer.Option(None, "--string",
+                                          help="Drill-string TOML, lumped or a geometry (default: the paper's).",
+                                          rich_help_panel="String and estimator"),
+    depth: Optional[float] = typer.Option(None, "--depth",
+                                          help="Bit depth [m] for a geometry --string on a log without a depth channel "
+                                               "(wins over the channel).", rich_help_panel="String and estimator"),
+    settings_file: Optional[Path] = typer.Option(None, "--settings",
+                                                 help="Settings TOML ([analysis] table, the options' names as keys); "
+                                                      "options given here win.",
+                                                      rich_help_panel="String and estimator"),
+    model: Optional[str] = typer.Option(None, "--model",
+                                        help="Estimator model: chain (default) or reduced (the paper's).",
+                                        rich_help_panel="String and estimator"),
+    causal: bool = typer.Option(False, "--causal",
+                                help="Report the causal filter's estimates instead of the smoother's.",
+                                rich_help_panel="String and estimator"),
+    speed_noise: Optional[float] = typer.Option(None, "--speed-noise",
+                                                help="Surface-speed noise std [rad/s] (default: measured on the log).",
+                                                rich_help_panel="String and estimator"),
+    torque_noise: Optional[float] = typer.Option(None, "--torque-noise",
+                                                 help="Surface-torque noise std [N·m] (default: measured on the log).",
+                                                 rich_help_panel="String and estimator"),
+    detector: Optional[Path] = typer.Option(None, "--detector",
+                                            help="Detector TOML ([severity] thresholds, [detector] options).",
+                                            rich_help_panel="Detection"),
+    window: Optional[float] = typer.Option(None, "--window",
+                                           help="Window length [s] (default: three stick-slip periods).",
+                                           rich_help_panel="Detection"),
+    start_depth: Optional[float] = typer.Option(None, "--start-depth",
+                                                help="Bit depth [m] at the first sample, for depth tracked from the "
+                                                     "block (default 0: depths from there).",
+                                                     rich_help_panel="Rig and depth"),
+    states: Optional[str] = typer.Option(None, "--states",
+                                         help="Rig states the stick-slip statistics cover, comma-separated (default "
+                                              "drilling,sliding).", rich_help_panel="Rig and depth"),
+    depth_step: Optional[float] = typer.Option(None, "--depth-step",
+                                               help="Depth interval of the per-depth results [m] (default 10).",
+                                               rich_help_panel="Rig and depth"),
+    bit_diameter: Optional[float] = typer.Option(None, "--bit-diameter",
+                                                 help="Bit diameter [m] for MSE (default: the geometry's [bit] "
+                                                      "diameter; without one, no MSE).", rich_help_panel="Rig and depth"),
+    out: Optional[Path] = typer.Option(None, "--out", "-o",
+                                       help="Output folder (default drillscope-out/<log stem>; with several logs, "
+                                            "their parent).", rich_help_panel="Outputs"),
+    table_format: str = typer.Option("parquet", "--table-format",
+                                     help="Estimates table file: parquet (default), csv, or a format plugin that "
+                                          "writes tables (las).", rich_help_panel="Outputs"),
     old_table_format: Optional[str] = typer.Option(None, "--format", hidden=True),  # the old spelling of --table-format
-    report: bool = typer.Option(True, "--report/--no-report", help="Write report.html into each output folder.", rich_help_panel="Outputs"),
-    viewer: str = typer.Option("auto", "--viewer", help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, none.", rich_help_panel="Viewer"),
-    url: Optional[str] = typer.Option(None, "--url", help="Viewer address for --viewer connect (auto connects when given).", rich_help_panel="Viewer"),
-    bind: Optional[str] = typer.Option(None, "--bind", help="IP address --viewer serve listens on (default 127.0.0.1, this machine only; 0.0.0.0 for every interface).", rich_help_panel="Viewer"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Worker processes for several logs (default: the cores available).", rich_help_panel="Scale"),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs drillscope[dask].", rich_help_panel="Scale"),
-    chunk: Optional[str] = typer.Option(None, "--chunk", help="Chunk length [s] for a long log analysed in bounded memory, or off (default: 3600 s chunks for files over 512 MB).", rich_help_panel="Scale"),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary JSON to standard output.", rich_help_panel="Outputs"),
+    report: bool = typer.Option(True, "--report/--no-report",
+                                help="Write report.html into each output folder.", rich_help_panel="Outputs"),
+    viewer: str = typer.Option("auto", "--viewer",
+                               help="rerun sink: auto, save (<out>/<stem>.rrd), spawn, connect (with --url), serve, "
+                                    "none.", rich_help_panel="Viewer"),
+    url: Optional[str] = typer.Option(None, "--url",
+                                      help="Viewer address for --viewer connect (auto connects when given).",
+                                      rich_help_panel="Viewer"),
+    bind: Optional[str] = typer.Option(None, "--bind",
+                                       help="IP address --viewer serve listens on (default 127.0.0.1, this machine "
+                                            "only; 0.0.0.0 for every interface).", rich_help_panel="Viewer"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j",
+                                       help="Worker processes for several logs (default: the cores available).",
+                                       rich_help_panel="Scale"),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler",
+                                            help="Dask scheduler address (or DRILLSCOPE_SCHEDULER); needs "
+                                                 "drillscope[dask].", rich_help_panel="Scale"),
+    chunk: Optional[str] = typer.Option(None, "--chunk",
+                                        help="Chunk length [s] for a long log analysed in bounded memory, or off "
+                                             "(default: 3600 s chunks for files over 512 MB).",
+                                             rich_help_panel="Scale"),
+    as_json: bool = typer.Option(False, "--json",
+                                 help="Print the summary JSON to standard output.", rich_help_panel="Outputs"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing on success.", rich_help_panel="Outputs"),
     force: bool = typer.Option(False, "--force", help="Replace existing output folders.", rich_help_panel="Outputs"),
-    identify: bool = typer.Option(False, "--identify", help="Identify the string from the log first (starting from --string), and analyze with it where the log pins it down.", rich_help_panel="String and estimator"),
+    identify: bool = typer.Option(False, "--identify",
+                                  help="Identify the string from the log first (starting from --string), and analyze "
+                                       "with it where the log pins it down.", rich_help_panel="String and estimator"),
 ) -> None:
     """Estimate bit speed and friction from surface data, classify stick-slip, write the results.
 
@@ -238,7 +318,7 @@ def analyze(
     settings = Settings.from_options(
         string=string, depth=depth, model=model, causal=causal or None, speed_noise=speed_noise,
         torque_noise=torque_noise, detector=detector, window=window, states=states, depth_step=depth_step,
-        start_depth=start_depth, identify=identify or None,
+        start_depth=start_depth, identify=identify or None, bit_diameter=bit_diameter,
         base=load_settings(settings_file) if settings_file is not None else None)
     chunk_s = _chunk_length(chunk)
     logs, pattern = _expand(logs)
@@ -250,7 +330,8 @@ def analyze(
         raise FormatError(f"two logs share the name {next(s for s in stems if stems.count(s) > 1)!r}; analyze them "
                           "in separate runs with --out.")
     if len(logs) > 1 and viewer in ("spawn", "serve"):
-        raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or none.")
+        raise ParameterError(f"--viewer {viewer} takes one log; with {len(logs)} logs use --viewer save, connect or "
+                             "none.")
     if len(logs) > 1 and viewer == "auto":  # resolved once: workers must not race to open viewers
         viewer = "connect" if url else "save"
     preflight(viewer, url, bind)
@@ -329,7 +410,8 @@ def _fleet_table(fleet: dict[str, Any], path: Path) -> None:
     console = _console()
     console.print(f"{counted(fleet['logs_total'], 'log')}, {fleet['logs_failed']} failed")
     table = Table()
-    table.add_column("log", no_wrap=True, min_width=max((len(_shown(Path(e["path"]).name)) for e in fleet["logs"]), default=3))
+    width = max((len(_shown(Path(e["path"]).name)) for e in fleet["logs"]), default=3)
+    table.add_column("log", no_wrap=True, min_width=width)
     for name in ("severity", "worst", "period", "time share (moderate and worse)", "events"):
         table.add_column(name)
     for e in fleet["logs"]:
@@ -348,7 +430,8 @@ def _fleet_table(fleet: dict[str, Any], path: Path) -> None:
 @app.command()
 @_guarded
 def report(
-    folders: list[Path] = typer.Argument(..., metavar="DIR...", help="Analysis folders (or folders of them, e.g. drillscope-out)."),
+    folders: list[Path] = typer.Argument(..., metavar="DIR...",
+                                         help="Analysis folders (or folders of them, e.g. drillscope-out)."),
     out: Path = typer.Option(Path("report.html"), "--out", "-o", help="The report file to write."),
     title: Optional[str] = typer.Option(None, "--title", help="Report title (default: from the logs)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing report."),
@@ -393,24 +476,35 @@ def list_plugins() -> None:
 
     for plugin in installed().values():
         can = ", ".join(capabilities(plugin))
-        typer.echo(f"{plugin.name:10s} {plugin.version:10s} {', '.join(plugin.suffixes):12s} {can}  ({type(plugin).__module__})")
+        typer.echo(f"{plugin.name:10s} {plugin.version:10s} {', '.join(plugin.suffixes):12s} {can}  "
+                   f"({type(plugin).__module__})")
 
 
 @app.command("identify")
 @_guarded
 def identify_command(
     log_path: Path = typer.Argument(..., metavar="LOG", help="Log file to identify the string from."),
-    mapping: Optional[list[str]] = typer.Option(None, "--map", help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; repeatable."),
+    mapping: Optional[list[str]] = typer.Option(None, "--map",
+                                                help="ROLE=COLUMN[:UNIT], COLUMN a header name or 1-based number; "
+                                                     "repeatable."),
     channel_map: Optional[Path] = typer.Option(None, "--channel-map", help="Channel-map TOML file ([channels] table)."),
-    policy: str = typer.Option("strict", help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
-    reader_name: Optional[str] = typer.Option(None, "--reader", help="Reader plugin name (default: by suffix, then sniffing)."),
-    string: Optional[Path] = typer.Option(None, "--string", help="Drill-string TOML to start from, lumped or a geometry (default: the paper's, scaled to the log)."),
-    depth: Optional[float] = typer.Option(None, "--depth", help="Bit depth [m] for a geometry --string (default: the log's median bit depth)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="String TOML to write (default <log stem>.string.toml here)."),
+    policy: str = typer.Option("strict",
+                               help="strict, or lenient: drop backward time steps, treat bad cells as missing."),
+    reader_name: Optional[str] = typer.Option(None, "--reader",
+                                              help="Reader plugin name (default: by suffix, then sniffing)."),
+    string: Optional[Path] = typer.Option(None, "--string",
+                                          help="Drill-string TOML to start from, lumped or a geometry (default: the "
+                                               "paper's, scaled to the log)."),
+    depth: Optional[float] = typer.Option(None, "--depth",
+                                          help="Bit depth [m] for a geometry --string (default: the log's median bit "
+                                               "depth)."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o",
+                                       help="String TOML to write (default <log stem>.string.toml here)."),
     as_json: bool = typer.Option(False, "--json", help="Print the identification's figures as JSON."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
 ) -> None:
-    """Identify the string (first natural period, noise levels) from a log by maximum likelihood, write it as a string TOML."""
+    """Identify the string (first natural period, noise levels) from a log by maximum likelihood, write it as a string "
+      "TOML."""
     from ..errors import FormatError
     from ..io.formats import reader_for
     from ..pipeline.analysis import identify_log
@@ -465,7 +559,8 @@ def identified_toml(ident: Any, source: str, start: str) -> str:
         f"(start {ident.start_natural_period_s:.6g} s)",
         "# surface torque period: " + ("none found" if check["torque_period_s"] is None else
                                         f"{check['torque_period_s']:.6g} s, {check['ratio']:.3g} times the natural "
-                                        f"period ({'consistent' if check['agrees'] else 'not consistent'} with stick-slip)"),
+                                        f"period ({'consistent' if check['agrees'] else 'not consistent'} with "
+                                        "stick-slip)"),
         "# factors on the start (standard error of the log-factor): "
         + ", ".join(f"{k} {ident.parameters[k]:.4g} ({std[k]:.2g})" for k in ("period", "impedance")),
         f"# noise levels identified: --speed-noise {ident.noise.speed:.4g} --torque-noise {ident.noise.torque:.4g}",

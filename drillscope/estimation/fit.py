@@ -11,13 +11,18 @@ normal variables. Three statistics test that, over the whole log and per window:
   variable;
 * whiteness: the lag-one autocorrelation of ``z``, 0 for independent innovations.
 
-The NIS is reported but not tested: a few spikes (which the reader flags and keeps) raise
-it a hundredfold on a log the model fits, while the coverage and the whiteness barely
-move. Measured (docs/model.md "Model fit"): on the simulated sample logs the NIS per
+The NIS itself is reported but not tested: a few spikes (which the reader flags and keeps)
+raise it a hundredfold on a log the model fits, while the coverage and the whiteness barely
+move. Its robust form is tested: the mean of ``z²`` over the central :data:`ROBUST_SHARE`
+of the innovations (the largest ``|z|`` left out), which spikes cannot raise, must not
+exceed :data:`ROBUST_NIS_HIGH`; a prediction that misses every sample by a few standard
+deviations (a string or a torque channel that do not fit the log) fails it even where the
+coverage, inflated by the spikes' share of the variance, passes. Measured (docs/model.md "Model fit"): on the simulated sample logs the NIS per
 channel is 0.87 to 1.00, the coverage 94 to 97 % and the lag-one autocorrelation at most
 0.24 in magnitude (0.54 on the validation sweep's 1 Hz case, whose bands are wide: NIS
 0.5, coverage 100 %); on the real rig export (1 Hz, the paper's string) they are 75, 76 %
-and −0.89. A fit is consistent when no channel's coverage is below :data:`COVERAGE_LOW`
+and −0.89. A fit is consistent when no channel's coverage is below :data:`COVERAGE_LOW`, no channel's
+robust NIS is above :data:`ROBUST_NIS_HIGH`
 (lowered to the binomial 99.9 % interval where there are few samples) and, over the whole
 log, the autocorrelation is at most :data:`WHITENESS` in magnitude (a window's is too
 noisy to test). Bands wider than the innovations need (coverage above
@@ -50,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["window_fits", "NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
+__all__ = ["window_fits", "ROBUST_SHARE", "ROBUST_NIS_HIGH", "NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
            "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
            "BAND_LEVEL", "applied_scale"]
 
@@ -60,6 +65,16 @@ NORMAL_COVERAGE = 0.9545
 #: binomial 99.9 % interval where there are few samples; above :data:`COVERAGE_HIGH` the
 #: bands are wider than the innovations (reported as ``conservative``, not a misfit).
 COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
+#: Share of the innovations, the smallest in magnitude, that the robust NIS is the mean
+#: square of [-]: the largest 1 % (spikes, a flagged outlier's run) left out.
+ROBUST_SHARE = 0.99
+#: Largest robust NIS of a consistent fit [-]. For standard normal innovations it is below 1
+#: (the central 99 %: 0.92); on the simulated sample logs and the validation presets it stays
+#: below 1.2 (docs/model.md, 18), and a prediction that misses by 2σ on every sample gives
+#: 4 or more.
+ROBUST_NIS_HIGH = 4.0
+#: Bins of ``|z|`` the robust NIS is summed in: 0.02 wide up to 40 (and one beyond).
+_BIN, _BINS = 0.02, 2000
 #: Largest magnitude of the innovations' lag-one autocorrelation [-].
 WHITENESS = 0.75
 #: Two-sided probability of the intervals that widen the bounds for few samples.
@@ -132,6 +147,8 @@ class FitSums:
         self.block = int(block)
         self.blocks, self.block_squares = np.zeros(m), np.zeros(m)
         self.rest: list[np.ndarray] = [np.zeros(0) for _ in range(m)]
+        # the robust NIS: count and sum of z² per bin of |z| (the last bin holds all beyond)
+        self.bins, self.bin_squares = np.zeros((m, _BINS + 1)), np.zeros((m, _BINS + 1))
 
     def add(self, z: np.ndarray) -> "FitSums":
         """The next samples ``z`` (channels × samples, NaN where missing)."""
@@ -142,6 +159,9 @@ class FitSums:
             self.n[r] += zr.size
             self.z2[r] += float(zr @ zr)
             self.inside[r] += int(np.count_nonzero(np.abs(zr) <= 2.0))
+            idx = np.minimum((np.abs(zr) / _BIN).astype(np.int64), _BINS)
+            self.bins[r] += np.bincount(idx, minlength=_BINS + 1)
+            self.bin_squares[r] += np.bincount(idx, weights=zr * zr, minlength=_BINS + 1)
             x = np.concatenate([self.last[r:r + 1][np.isfinite(self.last[r:r + 1])], zr[:-1]])
             y = zr[zr.size - x.size:]
             self.pairs[r] += (x.size, x.sum(), y.sum(), x @ x, y @ y, x @ y)
@@ -165,6 +185,24 @@ class FitSums:
                      for q, k in zip(self.block_squares, self.blocks) if k >= BAND_MIN_BLOCKS), default=0.0)
         return float(np.sqrt(worst)) if worst > 0 else 1.0
 
+    def robust_nis(self) -> dict[str, float | None]:
+        """Each channel's mean ``z²`` over the :data:`ROBUST_SHARE` of its innovations
+        smallest in magnitude [-] (``None`` without innovations); the bin where the share
+        ends is taken pro rata."""
+        out: dict[str, float | None] = {}
+        for role, counts, squares in zip(self.roles, self.bins, self.bin_squares):
+            n = counts.sum()
+            if n == 0:
+                out[role] = None
+                continue
+            keep = ROBUST_SHARE * n
+            cum = np.cumsum(counts)
+            k = int(np.searchsorted(cum, keep))
+            before = cum[k - 1] if k > 0 else 0.0
+            part = (keep - before) / counts[k] if counts[k] > 0 else 0.0
+            out[role] = float((squares[:k].sum() + part * squares[k]) / keep)
+        return out
+
     def statistics(self, whole: bool = True) -> dict[str, Any]:
         """The figures (:func:`fit_statistics`)."""
         n = int(self.n.sum())
@@ -176,8 +214,10 @@ class FitSums:
             lo, hi = _coverage_bounds(int(k))
             ok = ok and (coverage[role] is None or lo <= coverage[role])
             conservative = conservative and coverage[role] is not None and coverage[role] > hi
+        robust = self.robust_nis()
+        ok = ok and all(v is None or v <= ROBUST_NIS_HIGH for v in robust.values())
         out: dict[str, Any] = {"nis": float(self.z2.sum() / n), "samples": n, "coverage": coverage,
-                               "conservative": conservative}
+                               "robust_nis": robust, "conservative": conservative}
         if whole:
             whiteness = {}
             for role, (k, sx, sy, sxx, syy, sxy) in zip(self.roles, self.pairs):
@@ -197,10 +237,12 @@ def fit_statistics(z: np.ndarray, roles: tuple[str, ...], *, whole: bool = True)
     -------
     dict
         ``nis`` (mean NIS per channel [-], 1 expected), ``samples`` (finite innovations),
-        ``coverage`` (role to the share within ±2σ [-]), ``conservative`` (every coverage
+        ``coverage`` (role to the share within ±2σ [-]), ``robust_nis`` (role to the mean
+        ``z²`` of the central :data:`ROBUST_SHARE` [-]), ``conservative`` (every coverage
         above its upper bound: the bands are wider than they need be), ``whiteness`` (role to the lag-one
         autocorrelation [-]; with ``whole``), ``consistent`` (bool, or ``None`` without
-        innovations): no coverage below its lower bound and, with ``whole``, every
+        innovations): no coverage below its lower bound, no robust NIS above
+        :data:`ROBUST_NIS_HIGH` and, with ``whole``, every
         whiteness within :data:`WHITENESS`.
     """
     return FitSums(roles).add(z).statistics(whole)

@@ -12,6 +12,11 @@ far outside drilling practice, so that a real log does not trip them:
 - surface torque while rotating: top drives deliver up to about 100 kN·m; a median above
   :data:`TORQUE_HIGH` (1 MN·m) is three orders too large for any, one below
   :data:`TORQUE_LOW` (30 N·m) too small to turn a string;
+- a held torque: a top drive's torque moves while it turns a string; one that sits at one
+  value (within :data:`HELD_TOLERANCE` of its median) on :data:`HELD_SHARE` of the rotating
+  samples, spikes or not, is a held or dead channel. The estimate is driven by the torque, so
+  this warning withholds its verdict (:data:`HELD_TORQUE` starts it;
+  drillscope.pipeline.summary);
 - linear interpolation: in measured data with noise, second differences are almost never
   zero while the signal moves; in a log interpolated from one ``k`` times slower, all but one
   in ``k`` are (exactly, up to rounding), with the knots ``k`` samples apart.
@@ -31,7 +36,8 @@ import numpy as np
 from .log import Log
 from .strided import Strided, stride_for
 
-__all__ = ["check", "Plausibility", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE", "POINTS"]
+__all__ = ["check", "Plausibility", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE", "POINTS",
+           "HELD_SHARE", "HELD_TOLERANCE", "HELD_TORQUE"]
 
 #: Median rotating surface speed above which no top drive turns [rad/s] (382 rpm).
 SPEED_LIMIT = 40.0
@@ -39,6 +45,12 @@ SPEED_LIMIT = 40.0
 TORQUE_HIGH = 1.0e6
 #: Median rotating surface torque below which no string turns [N·m].
 TORQUE_LOW = 30.0
+#: Share of the rotating samples at one torque value that marks a held torque channel [-].
+HELD_SHARE = 0.75
+#: How close to the rotating median a torque sample counts as "at that value" [-, relative].
+HELD_TOLERANCE = 1e-3
+#: How the held-torque warning starts (what the summary withholds the verdict on).
+HELD_TORQUE = "surface_torque: held at one value"
 #: Share of moving samples with a zero second difference that marks an interpolated log.
 LINEAR_SHARE = 0.6
 #: Samples the speed and torque medians are taken from, at most: every ``s``-th
@@ -118,6 +130,7 @@ def _warnings(channels: Mapping[str, Any], n: int, speed: np.ndarray, torque: np
             turning = turning[np.isfinite(turning)]
             if turning.size >= 10:
                 warnings += _torque(channels, float(np.median(turning)))
+                warnings += _held(turning)
     if n >= 200:
         warnings += _interpolated(time_prefix, speed_prefix)
     return warnings
@@ -151,6 +164,17 @@ def _torque(channels: Mapping[str, Any], median: float) -> list[str]:
         return [f"surface_torque: implausible (median {median:.4g} N·m while rotating, below the {TORQUE_LOW:g} N·m "
                 f"that turns a string); {likely}; give the unit with --map or in the header"]
     return []
+
+
+def _held(turning: np.ndarray) -> list[str]:
+    """The held-torque warning (module notes) of the rotating torque magnitudes ``turning`` [N·m]."""
+    median = float(np.median(turning))
+    at = float(np.mean(np.abs(turning - median) <= HELD_TOLERANCE * max(median, 1e-12)))
+    if at < HELD_SHARE:
+        return []
+    return [f"{HELD_TORQUE} ({median:.4g} N·m on {at:.0%} of the rotating samples, a held or dead channel): the "
+            "estimated bit speed, which the torque drives, cannot be trusted and its classes are withheld; map a "
+            "torque channel that moves (--map surface_torque=COLUMN:UNIT)"]
 
 
 def _interpolated(time: np.ndarray, x: np.ndarray) -> list[str]:

@@ -83,7 +83,7 @@ class Analysis:
     rig: RigStates | None = None
     states: tuple[str, ...] = DRILLING
     depth_step: float = 10.0
-    bit_diameter: float = 2 * PAPER_STRING.Rh
+    bit_diameter: float | None = None
     start_depth: float | None = None
     model_fit: dict[str, Any] | None = None
     measured_comparison: dict[str, Any] | None = None
@@ -182,7 +182,7 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
                                      window_fits(log.time, est.innovations, est.settings.measured, det.windows))
     steps.label_windows(det.windows, log.time, rig, log["surface_speed"] if "surface_speed" in log else None)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig=rig,
-                    states=s.states, depth_step=s.depth_step, bit_diameter=steps.bit_diameter(rig, string),
+                    states=s.states, depth_step=s.depth_step, bit_diameter=steps.bit_diameter(rig, string, s.bit_diameter),
                     start_depth=s.start_depth, model_fit=fit, measured_comparison=comparison,
                     identification=identification, settings=s)
 

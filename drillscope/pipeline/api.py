@@ -31,9 +31,9 @@ def read_log(path: str | os.PathLike[str], *, channel_map: Mapping[str, Any] | N
     path : path-like
         The log file (CSV, MCAP, WITSML, LAS, DLIS, or a format a plugin reads).
     channel_map : mapping, optional
-        Roles to column specifications, as ``--map`` takes them (``{"surface_torque":
-        "9:ft.lbf"}``) or as a channel-map file's ``[channels]`` table; by default the
-        readers map columns by their names.
+        Roles to columns, each as ``--map`` takes it after the ``=`` (``{"surface_torque":
+        "9:ft.lbf", "time": "Time"}``: a header name or a 1-based number, then the unit) or
+        a :class:`drillscope.io.ColumnSpec`; by default the readers map columns by their names.
     policy : {"strict", "lenient"}
         ``lenient`` drops backward time steps and reads bad cells as missing (each one
         counted in the log's warnings); ``strict`` refuses them.
@@ -50,7 +50,12 @@ def read_log(path: str | os.PathLike[str], *, channel_map: Mapping[str, Any] | N
     drillscope.DrillscopeError
         A file that cannot be read, in one sentence naming the file, the place and the fix.
     """
-    return _read(Path(path), ReadOptions(dict(channel_map) if channel_map else None, policy, reader))
+    from ..io.mnemonics import ColumnSpec, parse_map_option
+
+    specs: dict[str, Any] = {}
+    for role, value in (channel_map or {}).items():
+        specs.update({role: value} if isinstance(value, ColumnSpec) else parse_map_option([f"{role}={value}"]))
+    return _read(Path(path), ReadOptions(specs or None, policy, reader))
 
 
 def analyze(source: str | os.PathLike[str] | Log, settings: Settings | None = None, *,

@@ -21,6 +21,7 @@ A settings file (``drillscope analyze --settings FILE``, :func:`load_settings`) 
     depth_step = 10.0           # [m]
     start_depth = 0.0           # [m]
     identify = false
+    bit_diameter = 0.2159       # [m], for MSE
 """
 
 from __future__ import annotations
@@ -77,6 +78,9 @@ class Settings:
         Length of the per-depth intervals [m].
     identify : bool
         Identify the string from the log first (whole logs only).
+    bit_diameter : float or None
+        Bit diameter [m] for the mechanical specific energy (default: a geometry's ``[bit]
+        diameter``; without either, no MSE is reported).
 
     Raises
     ------
@@ -97,6 +101,7 @@ class Settings:
     states: tuple[str, ...] = DRILLING
     depth_step: float = 10.0
     identify: bool = False
+    bit_diameter: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.string, (DrillString, Geometry)):
@@ -120,6 +125,9 @@ class Settings:
                                  f"give some of {', '.join(STATES)}, comma-separated.")
         object.__setattr__(self, "states", states)
         _check(0 < self.depth_step < 1e6, "--depth-step", self.depth_step, "give a positive number of metres")
+        if self.bit_diameter is not None:
+            _check(0.02 <= self.bit_diameter <= 2.0, "--bit-diameter", self.bit_diameter,
+                   "give the bit diameter in metres, from 0.02 to 2 (8.5 in is 0.2159 m)")
         if self.start_depth is not None:
             _check(0 <= self.start_depth <= MAX_WELL_DEPTH, "--start-depth", self.start_depth,
                    f"give the bit depth at the first sample in metres, from 0 to {MAX_WELL_DEPTH:g}")
@@ -136,7 +144,7 @@ class Settings:
                      causal: bool | None = None, speed_noise: float | None = None, torque_noise: float | None = None,
                      detector: Path | None = None, window: float | None = None, states: str | None = None,
                      depth_step: float | None = None, start_depth: float | None = None, identify: bool | None = None,
-                     base: Settings | None = None) -> Settings:
+                     bit_diameter: float | None = None, base: Settings | None = None) -> Settings:
         """The settings the command line's options give (files read, then checked); an
         option left at ``None`` keeps ``base``'s value (a settings file's, else the default)."""
         from ..string.geometry import load_string_or_geometry
@@ -157,7 +165,8 @@ class Settings:
             start_depth=start_depth if start_depth is not None else base.start_depth,
             states=tuple(x.strip() for x in states.split(",") if x.strip()) if states is not None else base.states,
             depth_step=depth_step if depth_step is not None else base.depth_step,
-            identify=base.identify if identify is None else identify)
+            identify=base.identify if identify is None else identify,
+            bit_diameter=bit_diameter if bit_diameter is not None else base.bit_diameter)
 
     def replace(self, **changes: Any) -> Settings:
         """A copy with ``changes``, checked again."""
@@ -166,7 +175,7 @@ class Settings:
 
 #: The keys of a settings file's ``[analysis]`` table.
 SETTINGS_KEYS = ("string", "depth", "model", "causal", "speed_noise", "torque_noise", "detector", "window", "states",
-                 "depth_step", "start_depth", "identify")
+                 "depth_step", "start_depth", "identify", "bit_diameter")
 
 
 def load_settings(path: str | Path) -> Settings:

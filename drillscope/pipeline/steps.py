@@ -76,8 +76,9 @@ def label_windows(windows: list[dict[str, Any]], t: np.ndarray, rig: RigStates |
         w.update(extra)
 
 
-def bit_diameter(rig: RigStates | None, string: DrillString | Geometry) -> float:
-    """The bit diameter [m] the drilling parameters (MSE) take: the rig-state settings',
-    else the geometry's, else the lumped string's (twice its bit radius)."""
-    given = rig.settings.bit_diameter if rig is not None else None
-    return given or (string.bit_diameter if isinstance(string, Geometry) else 2 * string.Rh)
+def bit_diameter(rig: RigStates | None, string: DrillString | Geometry, given: float | None = None) -> float | None:
+    """The bit diameter [m] the drilling parameters (MSE) take: ``given`` (``--bit-diameter``),
+    else the rig-state settings', else a geometry's ``[bit] diameter``; ``None`` for a lumped
+    string without one (its borehole radius is a model parameter, not the bit: no MSE)."""
+    from_rig = rig.settings.bit_diameter if rig is not None else None
+    return given or from_rig or (string.bit_diameter if isinstance(string, Geometry) else None)

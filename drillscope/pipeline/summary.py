@@ -24,6 +24,7 @@ from ..detect.windows import SEVERITIES, Detection
 from ..estimation.estimator import DepthSegment, EstimatorSettings
 from ..estimation.identify import Identification
 from ..io.log import Log
+from ..io.plausibility import HELD_TORQUE
 
 __all__ = ["SCHEMA", "clean", "DEPTH_ROLES", "window_depths", "depth_role", "source_entry", "document",
            "withhold_rig", "rig_summary", "misfit_sentence", "surface_indices", "identify_sentence", "segment_windows",
@@ -132,24 +133,130 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "windows": det.windows,
     }
     doc["overall"] = {**det.overall, "surface_indices": surface_indices(det.windows)}
+    # one torque period everywhere: the surface-only figure (the windows' median), not the
+    # classified windows' (which a withheld verdict would hide)
+    doc["torque_period_s"] = doc["overall"]["surface_indices"]["torque_period_s"]
     if fit is not None:
         doc["model_fit"] = {k: v for k, v in fit.items() if k != "windows"}
         doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"], "consistent": f["consistent"]}}
                           for w, f in zip(doc["windows"], fit["windows"])]
         if fit["consistent"] is False and bit_speed_source == "estimate":
-            reason = misfit_sentence(fit)
-            fractions = doc["severity_fraction"]
-            doc["withheld"] = {"overall": doc["overall"], "events": doc["events"], "period_s": doc["period_s"],
-                               "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions}}
-            doc["overall"] = {**dict.fromkeys(det.overall), "withheld": reason,
-                              "surface_indices": doc["overall"]["surface_indices"]}
-            doc["events"], doc["period_s"] = [], None
-            doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
-            doc["warnings"] = [reason, *doc["warnings"]]
+            withhold(doc, misfit_sentence(fit))
     if depth is not None:
         doc["depth_source"] = depth[0]
         doc["windows"] = [{**w, "depth_m": d} for w, d in zip(doc["windows"], depth[1])]
+    doc["limits"] = limits(step, det.natural_period_s)
     return clean(doc)
+
+
+#: The summary's headline keys (``overall``), what :func:`withhold` and the rig-state gate replace.
+HEADLINE = ("severity", "worst", "ssi", "period_s", "stick_fraction")
+
+
+def withhold(doc: dict[str, Any], reason: str) -> None:
+    """Withhold the estimate's verdict of ``doc`` in place: the headline classes, the events,
+    the period and the class time shares move into ``doc["withheld"]`` (the first reason's;
+    a second reason only adds its sentence), ``overall.withheld`` says why, and the sentence
+    leads the warnings and ``consequences`` (what withholds or changes a result)."""
+    if "withheld" not in doc:
+        fractions = doc["severity_fraction"]
+        doc["withheld"] = {"overall": {k: v for k, v in doc["overall"].items() if k != "surface_indices"},
+                           "events": doc["events"], "period_s": doc["period_s"],
+                           "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions}}
+        doc["overall"] = {**dict.fromkeys(HEADLINE), "withheld": reason,
+                          "surface_indices": doc["overall"]["surface_indices"]}
+        doc["events"], doc["period_s"] = [], None
+        doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
+    else:
+        doc["overall"]["withheld"] = f"{reason} {doc['overall']['withheld']}"
+    doc["warnings"] = [reason, *(w for w in doc["warnings"] if w != reason)]
+
+
+def limits(step: float, natural: float | None) -> dict[str, Any]:
+    """What the log's sampling can show: the shortest period [s] the detector resolves
+    (:data:`drillscope.detect.windows.RESOLVE_SAMPLES` samples a period) and one sentence."""
+    from ..detect.windows import RESOLVE_SAMPLES
+
+    if not (step > 0 and math.isfinite(step)):
+        return {"shortest_period_s": None, "sentence": "the log has no regular time step: no period is resolved"}
+    shortest = RESOLVE_SAMPLES * step
+    rate = 1.0 / step
+    sentence = (f"{rate:.3g} Hz resolves stick-slip periods of {shortest:.3g} s and longer"
+                + ("" if natural is None else
+                   f"; the string's first natural period, {natural:.3g} s, is "
+                   + ("resolved" if natural >= shortest else "not resolved")))
+    return {"shortest_period_s": shortest, "sentence": sentence}
+
+
+#: Torsional wave speed of steel drill pipe [m/s], sqrt(G/ρ) with G = 79.3 GPa, ρ = 7850 kg/m³.
+WAVE_SPEED = 3178.0
+#: How many times the bare pipe's period (4 L / c, a rod fixed at the top drive and free at
+#: the bit) a string's first natural period may be at most: the bottom-hole assembly's inertia
+#: lengthens it (1.6 to 2 times on the distributed-string wells of 1,200 to 3,600 m, issue 27);
+#: five times leaves room for a heavy assembly on a short string.
+BHA_FACTOR = 5.0
+
+
+def string_depth_check(natural: float | None, depths: Sequence[float | None],
+                       string_source: str) -> tuple[str | None, bool]:
+    """Whether a lumped string of first natural period ``natural`` [s] can be the string at
+    the log's bit depth (the median of the windows' ``depths`` [m]): its period must lie
+    between the bare pipe's 4 L / c (:data:`WAVE_SPEED`) and :data:`BHA_FACTOR` times that.
+    Returns the sentence saying it cannot (``None`` where it can, or where the log has no
+    depth), and whether the classes are withheld: the default (paper's) string, ruled out,
+    withholds them; a string the user gave is only warned about."""
+    finite = [d for d in depths if d is not None and math.isfinite(d)]
+    if natural is None or not finite:
+        return None, False
+    depth = max(float(np.median(finite)), 1.0)  # a bit at or above the rig floor: at the surface
+    bare = 4.0 * depth / WAVE_SPEED
+    if bare <= natural <= BHA_FACTOR * bare:
+        return None, False
+    lo, hi = WAVE_SPEED * natural / (4.0 * BHA_FACTOR), WAVE_SPEED * natural / 4.0
+    default = string_source == "paper"
+    sentence = (f"The {'paper' if default else 'given'} string (first natural period {natural:.3g} s, a bit at "
+                f"{lo:,.0f} to {hi:,.0f} m) cannot be the string of this log, whose bit is at {depth:,.0f} m "
+                f"(median), so {'the estimated bit speed' + chr(39) + 's classes are withheld' if default else 'its estimate may be far off'}; "
+                "give the string with --string (a geometry follows the depth).")
+    return sentence, default
+
+
+def _no_drilling(doc: dict[str, Any], by: dict[str, Any]) -> str:
+    """The sentence of a log with rig states and none of the ``--states`` ones."""
+    shares = doc.get("rig_state", {}).get("time_fraction", {})
+    seen = ", ".join(f"{k.replace('_', ' ')} {v:.0%}" for k, v in sorted(shares.items(), key=lambda kv: -kv[1])
+                     if v >= 0.01)
+    return (f"No {' or '.join(by['states'])} in this log: no stick-slip verdict (rig states: {seen or 'none'}); "
+            "every window's figures are under all_states, not a verdict.")
+
+
+def rig_state_gate(doc: dict[str, Any]) -> None:
+    """The headline of a log with rig states covers the ``--states`` windows only
+    (``by_state``, drilling and sliding by default): ``overall``, ``events``, ``period_s``
+    and ``severity_fraction`` become theirs, and every window's figures move to
+    ``all_states`` (off-bottom rotation included, labelled as not the verdict). A log with
+    none of those states gets no verdict, and says so first."""
+    by = doc.get("by_state")
+    if not isinstance(by, dict):
+        return
+    if "withheld" in doc:  # withheld already: a log without drilling says so too, first
+        if not by["windows"]:
+            withhold(doc, _no_drilling(doc, by))
+        return
+    doc["all_states"] = {"overall": {k: doc["overall"][k] for k in HEADLINE}, "events": doc["events"],
+                         "period_s": doc["period_s"], "severity_fraction": doc["severity_fraction"],
+                         "note": "every window whatever the rig state (off-bottom rotation, reaming and "
+                                 "connections included): not the verdict"}
+    surface = doc["overall"]["surface_indices"]
+    if not by["windows"]:
+        sentence = _no_drilling(doc, by)
+        doc["overall"] = {**dict.fromkeys(HEADLINE), "withheld": sentence, "surface_indices": surface}
+        doc["events"], doc["period_s"] = [], None
+        doc["severity_fraction"] = {k: None for k in doc["severity_fraction"]}
+        doc["warnings"] = [sentence, *doc["warnings"]]
+        return
+    doc["overall"] = {**{k: by[k] for k in HEADLINE}, "states": by["states"], "surface_indices": surface}
+    doc["events"], doc["period_s"], doc["severity_fraction"] = by["events"], by["period_s"], by["severity_fraction"]
 
 
 #: The estimate's figures in ``by_state`` and ``off_bottom``, and in each row of ``stands``
@@ -183,8 +290,13 @@ def withhold_rig(doc: dict[str, Any], sections: dict[str, Any]) -> dict[str, Any
     return out
 
 
+#: Why a log's stands and intervals have no MSE.
+NO_BIT = ("MSE not reported: no bit diameter was given (a lumped string's borehole radius is a model parameter, not "
+          "the bit); give --bit-diameter in metres or a geometry's [bit] diameter")
+
+
 def rig_summary(log: Log, rig: RigStates | None, det: Detection, states: tuple[str, ...], depth_step: float,
-                bit_diameter: float, start_depth: float | None) -> dict[str, Any]:
+                bit_diameter: float | None, start_depth: float | None) -> dict[str, Any]:
     """:func:`rig_sections` from its parts: ``log`` holds (at least) the channels rig states
     read and the log's gaps (drillscope.pipeline.longlog.rig)."""
     if rig is None or not rig.available:
@@ -206,12 +318,15 @@ def rig_summary(log: Log, rig: RigStates | None, det: Detection, states: tuple[s
         entry.update(bit_depth_end_m=float(rig.depths.bit_depth[-1]), hole_depth_end_m=float(rig.depths.hole_depth[-1]))
     thresholds = det.settings.thresholds
     off = ("rotating_off_bottom", "reaming")
+    diameter = bit_diameter if bit_diameter is not None else math.nan  # no bit: MSE is NaN, written null
+    if bit_diameter is None:
+        entry["notes"] = [*rig.notes, NO_BIT]
     return clean({
         "rig_state": entry,
         "by_state": state_statistics(det.windows, states, thresholds, det.events),
         "off_bottom": state_statistics(det.windows, off, thresholds, det.events),
-        "stands": stands(log, rig, det.windows, bit_diameter),
-        "intervals": intervals(log, rig, det.windows, bit_diameter, depth_step),
+        "stands": stands(log, rig, det.windows, diameter),
+        "intervals": intervals(log, rig, det.windows, diameter, depth_step),
         "depth_step_m": depth_step,
     })
 
@@ -285,7 +400,18 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
     doc = document(source=source, samples=samples, duration=duration, warnings=warnings, history=history, gaps=gaps,
                    rotating=rotating, settings=settings, counts=counts, string_source=string_source,
                    detection=detection, bit_speed_source=bit_speed_source, depth=depth, fit=fit)
+    held = next((w for w in doc["warnings"] if w.startswith(HELD_TORQUE)), None)
+    if held is not None and bit_speed_source == "estimate":  # the estimate's input is a held channel
+        withhold(doc, held)
+    if not segments:  # a lumped string: can it be the string at the log's bit depth?
+        sentence, withheld = string_depth_check(doc["natural_period_s"], [w.get("depth_m") for w in doc["windows"]],
+                                                string_source)
+        if withheld and bit_speed_source == "estimate":
+            withhold(doc, sentence)  # type: ignore[arg-type]
+        elif sentence is not None:
+            doc["warnings"] = [sentence, *doc["warnings"]]
     doc.update(withhold_rig(doc, clean(rig_sections)))
+    rig_state_gate(doc)
     if segments:
         doc["windows"] = clean(segment_windows(doc["windows"], segments))
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in segments]
@@ -298,4 +424,21 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
             doc["history"].append(sentence)
         else:  # what the log cannot show comes first
             doc["warnings"] = [sentence, *doc["warnings"]]
-    return doc
+    doc["consequences"] = consequences(doc)
+    doc["warnings"] = [*doc["consequences"], *(w for w in doc["warnings"] if w not in doc["consequences"])]
+    return clean(doc)
+
+
+def consequences(doc: dict[str, Any]) -> list[str]:
+    """The warnings that withhold or change a result, each saying its consequence: why the
+    verdict is withheld, what the sampling cannot resolve, a string that cannot be this
+    log's, a string that could not be identified. They lead ``warnings`` (and the console
+    and the report show every one of them)."""
+    leading = []
+    for w in doc["warnings"]:
+        if (w == doc["overall"].get("withheld") or w in (doc["overall"].get("withheld") or "")
+                or w.startswith(("The string model does not fit", "No ", "The paper string", "The given string",
+                                 "The string could not be identified", HELD_TORQUE))
+                or "cannot resolve the string's first natural period" in w):
+            leading.append(w)
+    return leading

@@ -94,8 +94,12 @@ def _verdict(doc: Mapping[str, Any]) -> str:
     surface = overall.get("surface_indices") if isinstance(overall.get("surface_indices"), Mapping) else {}
     indices = (f"Surface-only indices (median window): torque {_num(surface.get('torque_index'), '.2f')}, "
                f"speed {_num(surface.get('rpm_index'), '.2f')}, torque period {_num(surface.get('torque_period_s'), '.3g')} s.")
-    if overall.get("withheld"):  # the model does not fit: say so first, the surface indices lead
-        return f"<b>The string model does not fit this log.</b> {_e(str(overall['withheld']))} {indices}"
+    limits = _get(doc, "limits", "sentence")
+    limits = f" The log's limits: {_e(str(limits))}." if limits else ""
+    if overall.get("withheld"):  # no verdict: each reason first (what withholds it), the surface indices lead
+        reasons = _list(doc.get("consequences")) or [overall["withheld"]]
+        return ("<b>No stick-slip verdict for this log.</b> " + " ".join(_e(str(r)) for r in reasons)
+                + f" {indices}{limits}")
     notes = _list(_get(doc, "detector", "notes"))
     if severity is None and notes:
         return f"No window of this {duration} log is classified: {_e(str(notes[0]))}. {indices}"

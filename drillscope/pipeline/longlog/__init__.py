@@ -346,7 +346,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
         depth=window_depth_entry(s.depth, depths if s.depth is not None else None, s.rig,
                                  rig_log.time if rig_log is not None else None, windows),
         fit=fit, rig_sections=rig_summary(rig_log, s.rig, detection, settings.states, settings.depth_step,
-                                          steps.bit_diameter(s.rig, geometry or string), settings.start_depth)
+                                          steps.bit_diameter(s.rig, geometry or string, settings.bit_diameter),
+                                          settings.start_depth)
         if s.rig is not None and rig_log is not None else {},
         segments=along.segments if along is not None else ())
     log_results(recording, doc, 0.0, scan.t_last, log.start_time, log.source)

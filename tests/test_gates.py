@@ -1,0 +1,160 @@
+"""A verdict only where the log can show it (issue 25): each gate with a known truth.
+
+The gates live in drillscope.pipeline.summary (the rig states, a held torque, a string that
+cannot be at the log's bit depth, what withholds first) and drillscope.estimation.fit (the
+robust NIS); the whole-log and the chunked path share them."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import drillscope
+from drillscope.cli import main
+from drillscope.estimation.fit import ROBUST_NIS_HIGH, FitSums
+from drillscope.io.log import Channel, Log
+from drillscope.io.plausibility import HELD_TORQUE
+from drillscope.pipeline.summary import NO_BIT, WAVE_SPEED
+from test_stands import BLOCK_WEIGHT, STRING_WEIGHT, _log
+
+SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
+
+
+def _sample() -> Log:
+    return drillscope.read_log(SAMPLES / "stick_slip.csv")
+
+
+def test_the_robust_nis_sees_a_misfit_that_spikes_would_hide_and_ignores_the_spikes():
+    rng = np.random.default_rng(5)
+    z = rng.standard_normal((1, 100_000))
+    spiked = z.copy()
+    spiked[0, ::200] = 400.0  # 0.5 % spikes: the plain NIS is 800, the fit is right
+    fit = FitSums(("surface_speed",)).add(spiked).statistics()
+    assert fit["nis"] > 100 and fit["robust_nis"]["surface_speed"] < 1.1 and fit["consistent"] is True
+    # 5 % of the innovations miss by 10σ (a prediction off for whole stretches), the rest fit: the coverage
+    # (91 %) passes, the robust NIS (central 99 %: 4 % of them at 100) does not
+    missed = z.copy()
+    missed[0, ::20] = 10.0
+    fit = FitSums(("surface_speed",)).add(missed).statistics()
+    assert fit["coverage"]["surface_speed"] > 0.9  # the coverage test alone would pass it
+    assert fit["robust_nis"]["surface_speed"] > ROBUST_NIS_HIGH and fit["consistent"] is False
+
+
+def test_off_bottom_rotation_only_gives_no_verdict_and_says_so_first():
+    """Half an hour at 1 Hz rotating with the bit lifted 5 m off bottom right after the
+    first sample (block up, string on the hook: no weight on the bit), one 200 s stop in the
+    slips; the surface torque oscillates every 6 s, as stick-slip would show."""
+    n = 1800
+    t = np.arange(n, dtype=float)
+    rng = np.random.default_rng(3)
+    block = np.concatenate([[20.0], np.full(n - 1, 25.0)])
+    hook = np.full(n, STRING_WEIGHT)
+    hook[900:1100] = BLOCK_WEIGHT
+    speed = np.full(n, 12.0)
+    speed[880:1120] = 0.0
+    torque = np.where(speed > 1, 8000.0 + 3000.0 * np.sin(2 * np.pi * t / 6.0), 0.0) + rng.normal(0, 50, n)
+    channels = {
+        "surface_speed": Channel(speed + rng.normal(0, 0.05, n) * (speed > 1), "rad/s", "RPM", "rad/s"),
+        "surface_torque": Channel(torque, "N·m", "TQ", "N·m"),
+        "block_height": Channel(block, "m", "BPOS", "m"),
+        "hook_load": Channel(hook + rng.normal(0, 2e3, n), "N", "HKLD", "N"),
+        "pump_strokes": Channel(np.full(n, 1.5), "1/s", "SPM", "1/s"),
+    }
+    doc = drillscope.summary(drillscope.analyze(Log(t, channels, source="off-bottom", reader="test"),
+                                                start_depth=2500.0))
+    assert doc["rig_state"]["time_fraction"]["rotating_off_bottom"] > 0.8 and doc["by_state"]["windows"] == 0
+    assert doc["overall"]["severity"] is None and doc["events"] == []
+    assert doc["warnings"][0].startswith("No drilling or sliding in this log: no stick-slip verdict")
+    assert doc["consequences"][0] == doc["warnings"][0]
+    assert "all_states" in doc and "not the verdict" in doc["all_states"]["note"]
+    assert doc["all_states"]["overall"]["severity"] is not None  # what every window showed, reported apart
+
+
+def test_a_log_with_drilling_headlines_its_drilling_windows_only():
+    log, _ = _log()
+    doc = drillscope.summary(drillscope.analyze(log, start_depth=0.0, bit_diameter=0.2159))
+    by = doc["by_state"]
+    if "withheld" in doc:  # the paper's string may not fit this synthetic log: then nothing is headlined
+        assert doc["overall"]["severity"] is None
+        return
+    assert doc["overall"]["states"] == by["states"] == ["drilling", "sliding"]
+    assert doc["overall"]["severity"] == by["severity"] and doc["events"] == by["events"]
+    assert doc["all_states"]["overall"]["severity"] is not None  # every window, apart
+
+
+def test_a_held_torque_withholds_the_estimate():
+    log = _sample()
+    torque = log.channels["surface_torque"]
+    held = np.full(len(log), 95_000.0)
+    held[::50] = 140_000.0  # spikes on a held value: 2 % of the samples move
+    log.channels["surface_torque"] = Channel(held, torque.unit, torque.source_name, torque.source_unit)
+    from drillscope.io.plausibility import check
+
+    log.warnings = [*log.warnings, *check(log)]
+    doc = drillscope.summary(drillscope.analyze(log))
+    assert doc["warnings"][0].startswith(HELD_TORQUE) and "withheld" in doc
+    assert doc["overall"]["severity"] is None
+
+
+def _with_bit_depth(depth: float) -> Log:
+    log = _sample()
+    log.channels["bit_depth"] = Channel(np.full(len(log), depth), "m", "BITDEP", "m")
+    return log
+
+
+def test_the_default_string_at_a_depth_that_rules_it_out_is_withheld():
+    natural = drillscope.summary(drillscope.analyze(_sample()))["natural_period_s"]
+    shallow = 0.5 * WAVE_SPEED * natural / (4.0 * 5.0)  # half the shallowest bit the paper's string can be
+    doc = drillscope.summary(drillscope.analyze(_with_bit_depth(shallow)))
+    assert doc["overall"]["severity"] is None and doc["warnings"][0].startswith("The paper string")
+    deep = WAVE_SPEED * natural / (4.0 * 2.0)  # within its range: analysed as before
+    assert drillscope.summary(drillscope.analyze(_with_bit_depth(deep)))["overall"]["severity"] == "severe"
+
+
+def test_a_given_string_at_a_depth_that_rules_it_out_is_warned_about_first(tmp_path):
+    from drillscope.string.params import PAPER_STRING
+
+    log = _with_bit_depth(100.0)
+    doc = drillscope.summary(drillscope.analyze(log, string=PAPER_STRING, string_source="mine.toml"))
+    assert doc["warnings"][0].startswith("The given string") and doc["overall"]["severity"] == "severe"
+
+
+def test_no_mse_without_a_bit_diameter_and_mse_with_one():
+    log, _ = _log()
+    without = drillscope.summary(drillscope.analyze(log, start_depth=2500.0))
+    assert all(s["mse_pa"] is None for s in without["stands"]) and NO_BIT in without["rig_state"]["notes"]
+    with_bit = drillscope.summary(drillscope.analyze(log, start_depth=2500.0, bit_diameter=0.2159))
+    assert all(s["mse_pa"] > 0 for s in with_bit["stands"] if s["drilling_s"] > 0)
+    assert with_bit["rig_state"]["bit_diameter_m"] == 0.2159
+
+
+def test_one_torque_period_in_the_summary_and_the_console(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "--out", str(out), "--viewer", "none",
+                 "--no-report"]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["torque_period_s"] == doc["overall"]["surface_indices"]["torque_period_s"] is not None
+    assert f"{doc['torque_period_s']:.2f} s" in capsys.readouterr().out
+
+
+def test_the_log_states_what_its_sampling_resolves():
+    doc = drillscope.summary(drillscope.analyze(drillscope.read_log(SAMPLES / "recorder_1hz.csv")))
+    assert doc["limits"]["shortest_period_s"] == pytest.approx(4.0, rel=0.02)
+    assert doc["limits"]["sentence"].startswith("1.01 Hz resolves stick-slip periods of 3.96 s and longer")
+
+
+def test_every_consequence_is_shown_in_the_console_however_many_warnings(tmp_path, capsys):
+    log = _with_bit_depth(100.0)
+    doc = drillscope.summary(drillscope.analyze(log))
+    from drillscope.cli.logs import _summary_table
+
+    doc["warnings"] = [*doc["warnings"], *(f"filler warning {i}" for i in range(20))]
+    out = tmp_path / "o"
+    out.mkdir()
+    _summary_table(doc, out)
+    text = " ".join(capsys.readouterr().out.split())
+    for sentence in doc["consequences"]:
+        assert " ".join(sentence.split()) in text
