@@ -343,10 +343,6 @@ def test_plugins_import_only_the_log_stage(path):
     assert not direction_violations(REAL, path)
 
 
-@pytest.mark.xfail(strict=True, reason="the tree still takes private names across subpackages: "
-                   "pipeline/analysis.py's ANALYSIS_KERNELS names io.qc's, estimation's and detect.kernels' "
-                   "compiled kernels (_time_order ... _block_medians) and pipeline/longlog/spans.py calls "
-                   "qc._long_steps; issue 23 item 3 makes them public, and this test then passes (strict: it says so)")
 def test_no_private_name_crosses_a_subpackage():
     found = [v for path in PACKAGE_FILES + PLUGIN_FILES for v in private_violations(REAL, path)]
     assert not found, "\n".join(found)

@@ -56,7 +56,9 @@ def test_a_csv_analysis_imports_no_pandas_pint_scipy_stats_or_simulator(tmp_path
 
 
 def test_the_preloaded_kernels_are_those_an_analysis_calls_and_load_from_the_cache(tmp_path):
-    from drillscope.pipeline.analysis import ANALYSIS_KERNELS
+    from drillscope.pipeline.analysis import analysis_kernels
+
+    ANALYSIS_KERNELS = analysis_kernels()
 
     # a first process analyses a log (compiling or loading its kernels) and lists the kernels
     # it called from Python; a second loads the list on the background thread alone
@@ -75,7 +77,8 @@ def test_the_preloaded_kernels_are_those_an_analysis_calls_and_load_from_the_cac
     assert called and set(called) <= set(ANALYSIS_KERNELS)
     loaded = json.loads(_run("""
         import json
-        from drillscope.pipeline.analysis import ANALYSIS_KERNELS, preload_kernels
+        from drillscope.pipeline.analysis import analysis_kernels, preload_kernels
+        ANALYSIS_KERNELS = analysis_kernels()
         from importlib import import_module
         preload_kernels().join()
         out = {}

@@ -31,7 +31,7 @@ import numpy as np
 from .._numba import njit
 from ..io.strided import median_step
 
-__all__ = ["Discrete", "discretize", "step_classes", "STEP_RESOLUTION", "MAX_NORM_STEP"]
+__all__ = ["KERNELS", "Discrete", "discretize", "step_classes", "STEP_RESOLUTION", "MAX_NORM_STEP"]
 
 #: Steps are rounded to this fraction of the median step before discretisation.
 STEP_RESOLUTION = 1e-3
@@ -154,3 +154,8 @@ def step_classes(t: np.ndarray, restart_gap: float, median: float | None = None)
     classes[odd] = inverse + 1
     steps = np.concatenate([[nominal * quantum], uniq * quantum])
     return classes, steps, median
+
+
+#: The compiled kernels of this module an analysis calls from Python, in the order it first calls
+#: them (drillscope.pipeline.analysis.preload_kernels loads their cached code early).
+KERNELS = ("_classify",)

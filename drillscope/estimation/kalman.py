@@ -23,7 +23,7 @@ from .._numba import njit, njit_inline
 from .discretize import Discrete
 from ..errors import ParameterError
 
-__all__ = ["Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors", "rts_smoother", "STEADY_TOL"]
+__all__ = ["KERNELS", "Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors", "rts_smoother", "STEADY_TOL"]
 
 #: Relative agreement with the steady-state covariance at which the loops switch to it.
 STEADY_TOL = 1e-10
@@ -575,3 +575,8 @@ def rts_smoother(result: FilterResult, classes: np.ndarray, disc: Discrete, stea
               result.covariance, result.update, steady.K, steady.Pf, steady.Pp, steady.G, steady.Ps,
               np.ascontiguousarray(H, dtype=np.float64), STEADY_TOL)
     return result.mean, result.var
+
+
+#: The compiled kernels of this module an analysis calls from Python, in the order it first calls
+#: them (drillscope.pipeline.analysis.preload_kernels loads their cached code early).
+KERNELS = ("_forward", "_backward")

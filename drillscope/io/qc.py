@@ -17,7 +17,7 @@ from . import plausibility
 from .log import DEPTH_ROLES, MAX_WELL_DEPTH, Log
 from .strided import STEP_POINTS, median_step, stride_for
 
-__all__ = ["NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
+__all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
            "non_finite_warning", "MAX_SPAN_RATIO", "check_span", "stamps_ns", "STAMP_RANGE"]
@@ -621,3 +621,13 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
     if "surface_speed" in log:
         log.rotating = rotating_segments(log.time, log["surface_speed"])
     return log
+
+
+#: The compiled kernels of this module an analysis calls from Python, in the order it first calls
+#: them (drillscope.pipeline.analysis.preload_kernels loads their cached code early).
+KERNELS = ("_time_order", "_convert_into", "_long_steps", "_count_med3_outliers", "_rotating_runs")
+
+
+def long_steps(t: np.ndarray, limit: float) -> np.ndarray:
+    """Indices ``i`` [-] of the steps ``t[i + 1] - t[i]`` longer than ``limit`` [s] (the gaps)."""
+    return _long_steps(t, limit)

@@ -33,28 +33,29 @@ from . import steps
 from .settings import Settings
 from .summary import depth_role, rig_summary, source_entry, summary_document, window_depth_entry, window_depths
 
-__all__ = ["Analysis", "analyze", "identify_log", "summary", "rig_sections", "preload_kernels", "ANALYSIS_KERNELS",
+__all__ = ["Analysis", "analyze", "identify_log", "summary", "rig_sections", "preload_kernels", "analysis_kernels", "KERNEL_MODULES",
            "turns_backwards", "direction_speeds", "period_source", "compare_measured", "unestimated",
            "DIRECTION_POINTS"]
 
-#: The kernels an analysis of a whole log calls from Python, in the order it first calls
-#: them (the reader's quality control, the discretisation, the Kalman filter and smoother,
-#: detection's compiled passes):
-#: :func:`preload_kernels` loads their cached code while the log is parsed.
+#: The modules whose compiled kernels an analysis of a whole log calls from Python, in the
+#: order it first calls them (the reader's quality control, the discretisation, the Kalman
+#: filter and smoother, detection's compiled passes); each declares them in its ``KERNELS``.
+#: :func:`preload_kernels` loads their cached code while the log is parsed;
 #: tests/test_startup.py checks that an analysis calls no other.
-ANALYSIS_KERNELS = ("drillscope.io.qc:_time_order", "drillscope.io.qc:_convert_into", "drillscope.io.qc:_long_steps",
-                    "drillscope.io.qc:_count_med3_outliers", "drillscope.io.qc:_rotating_runs",
-                    "drillscope.estimation.discretize:_classify", "drillscope.estimation.kalman:_forward",
-                    "drillscope.estimation.kalman:_backward", "drillscope.detect.kernels:_windup",
-                    "drillscope.detect.kernels:_mostly_usable", "drillscope.detect.kernels:_plan",
-                    "drillscope.detect.kernels:_resample", "drillscope.detect.kernels:_pick",
-                    "drillscope.detect.kernels:_block_values", "drillscope.detect.kernels:_window_sums",
-                    "drillscope.detect.kernels:_block_medians")
+KERNEL_MODULES = ("drillscope.io.qc", "drillscope.estimation.discretize", "drillscope.estimation.kalman",
+                  "drillscope.detect.kernels")
 
 
-def preload_kernels(names: Sequence[str] = ANALYSIS_KERNELS):  # type: ignore[no-untyped-def]
-    """Start loading the cached machine code of the kernels ``names`` (``module:function``)
-    on a background thread (:func:`drillscope._numba.preload`) and return the thread. The
+def analysis_kernels(modules: Sequence[str] = KERNEL_MODULES) -> tuple[str, ...]:
+    """The kernels (``module:function``) the ``modules`` declare in their ``KERNELS``."""
+    from importlib import import_module
+
+    return tuple(f"{m}:{name}" for m in modules for name in import_module(m).KERNELS)
+
+
+def preload_kernels(names: Sequence[str] | None = None):  # type: ignore[no-untyped-def]
+    """Start loading the cached machine code of the kernels ``names`` (``module:function``;
+    default: :func:`analysis_kernels`) on a background thread (:func:`drillscope._numba.preload`) and return the thread. The
     modules are imported here, on the calling thread (two threads importing the same
     modules could see each other's half-initialised modules); a name that is no longer a
     kernel is skipped."""
@@ -63,7 +64,7 @@ def preload_kernels(names: Sequence[str] = ANALYSIS_KERNELS):  # type: ignore[no
     from .._numba import preload
 
     kernels = []
-    for name in names:
+    for name in analysis_kernels() if names is None else names:
         module, _, attr = name.partition(":")
         kernel = getattr(import_module(module), attr, None)
         if hasattr(kernel, "overloads"):

@@ -180,7 +180,7 @@ def gaps_and_spikes(chunk: Chunk, tail: dict[str, np.ndarray], gap_limit: float,
     included) and spikes (qc.count_outliers, centred on the samples whose both neighbours
     have arrived)."""
     t = np.concatenate([tail.get("time", np.empty(0))[-1:], chunk.time])
-    gaps.extend((float(t[i]), float(t[i + 1])) for i in qc._long_steps(t, gap_limit))
+    gaps.extend((float(t[i]), float(t[i + 1])) for i in qc.long_steps(t, gap_limit))
     for role, limit in limits.items():
         x = np.concatenate([tail.get(role, np.empty(0))[-2:], chunk.values[role]])
         spikes[role] += qc.count_outliers(x, limit)
