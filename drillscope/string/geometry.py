@@ -61,6 +61,7 @@ from ..errors import FormatError, ParameterError
 from ..io.log import MAX_WELL_DEPTH
 from ..io.units import si_factor
 from ..tomlio import read_toml
+from .modes import chain_periods, held_chain
 from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
 
 __all__ = ["Section", "Geometry", "Reduction", "load_geometry", "geometry_from_doc", "load_string_or_geometry",
@@ -71,24 +72,11 @@ STEEL_SHEAR_MODULUS = 79.3e9
 STEEL_DENSITY = 7850.0
 
 
-def _held_chain(string: DrillString, a: float, b: float, c: float) -> np.ndarray:
-    """The chain's matrix of three springs (or dampers) ``a, b, c``, top drive held."""
-    return np.array([[a + b, -b, 0.0], [-b, b + c, -c], [0.0, -c, c]])
-
-
-def chain_periods(string: DrillString) -> np.ndarray:
-    """Undamped natural periods [s] of the chain, top drive held, bit free, longest first."""
-    M = np.diag([string.Jp, string.Jc, string.Jb])
-    K = _held_chain(string, string.kp, string.kc, string.kb)
-    w2 = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
-    return 2 * np.pi / np.sqrt(w2)
-
-
 def _first_mode_damping_ratio(string: DrillString) -> float:
     """Damping ratio [-] of the chain's first mode from cp, cc, cb, top drive held."""
     M = np.diag([string.Jp, string.Jc, string.Jb])
-    K = _held_chain(string, string.kp, string.kc, string.kb)
-    C = _held_chain(string, string.cp, string.cc, string.cb)
+    K = held_chain(string.kp, string.kc, string.kb)
+    C = held_chain(string.cp, string.cc, string.cb)
     A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     ev = np.linalg.eigvals(A)
     ev = ev[ev.imag > 0]
