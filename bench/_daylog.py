@@ -42,7 +42,8 @@ def write_vendor_csv(path: Path, t: np.ndarray, speed: np.ndarray, torque: np.nd
     import pyarrow.csv as pacsv
 
     n = t.size
-    table = pa.table({"TIME (s)": t, "TD_RPM (rpm)": speed * 60 / (2 * np.pi), "TQ (kft.lbf)": torque / 1355.8179483314004,
+    table = pa.table({"TIME (s)": t, "TD_RPM (rpm)": speed * 60 / (2 * np.pi),
+                      "TQ (kft.lbf)": torque / 1355.8179483314004,
                       "HKLD (klbf)": np.full(n, 210.0) + 0.01 * (np.arange(n) % 100)})
     pacsv.write_csv(table, path)
 

@@ -5,9 +5,9 @@ vendor-style CSV and as MCAP (bench/_daylog.py). ``drillscope analyze`` runs as 
 runs it, in its own process (``python -m drillscope.cli analyze FILE --out DIR --quiet``):
 read, units and quality control, sensor noise, filter and smoother, detection, and the
 summary, parquet table, report and (no display: ``--viewer auto`` saves) rerun recording
-written; once more on the CSV with ``--viewer none --no-report`` (the analysis alone). Its wall time is measured around the process (Python
-start-up, imports and the numba cache load included) and its peak resident memory from
-the operating system (``ru_maxrss`` of the child). Baselines, each in its own process:
+written; once more on the CSV with ``--viewer none --no-report`` (the analysis alone). Its wall time is
+measured around the process (Python start-up, imports and the numba cache load included) and its peak
+resident memory from the operating system (``ru_maxrss`` of the child). Baselines, each in its own process:
 plain ``pandas.read_csv`` of the CSV (default C engine; the pyarrow engine for
 information), and the mcap library's ``iter_messages`` (undecoded) on the MCAP, timed on
 the first 500 000 messages and scaled per message (the whole file takes about two minutes).

@@ -64,11 +64,13 @@ if kind == "depth":
     # 1 % of depth (30 m), against the same geometry at one fixed depth
     from drillscope.estimation.estimator import estimate_along_depth
     from drillscope.string.geometry import Geometry, Section
-    geometry = Geometry(sections=(Section("collars", 230.0, 0.1715, 0.0714), Section("drill pipe", None, 0.127, 0.1086)),
+    geometry = Geometry(sections=(Section("collars", 230.0, 0.1715, 0.0714),
+                                  Section("drill pipe", None, 0.127, 0.1086)),
                         top_drive_inertia=2900.0, mud_density=1200.0, bit_diameter=0.2159)
     channels["bit_depth"] = Channel(3000.0 + t * 10.0 / 3600.0, "", "", "")
     tracked = Log(time=t, channels=channels, source="pi, a day, drilling")
-    estimate_along_depth(Log(time=t[:2000], channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()}),
+    estimate_along_depth(Log(time=t[:2000],
+                             channels={r: Channel(c.values[:2000], "", "", "") for r, c in channels.items()}),
                          geometry)
     fixed_s, depth_s = [], []
     for _ in range(2):

@@ -71,7 +71,8 @@ def main() -> dict[str, object]:
         same = all((folder / "j1" / Path(p).stem / "summary.json").read_bytes()
                    == (folder / d / Path(p).stem / "summary.json").read_bytes() for p in paths for d in ("j2", "dask"))
     samples = LOGS * MINUTES * 60 * RATE
-    print(f"{LOGS} logs of {MINUTES:g} min at {RATE:g} Hz ({samples / 1e6:.2f} M samples), load {os.getloadavg()[0]:.2f}")
+    print(f"{LOGS} logs of {MINUTES:g} min at {RATE:g} Hz ({samples / 1e6:.2f} M samples), "
+          f"load {os.getloadavg()[0]:.2f}")
     print(f"--jobs 1: {serial:.2f} s   --jobs 2: {local:.2f} s (speed-up {serial / local:.2f})   "
           f"Dask, 2 workers: {dask:.2f} s ({dask / local:.2f} of the local pool)")
     print(f"throughput per core: {samples / serial / 1e6:.2f} M samples/s (--jobs 1), "
@@ -80,7 +81,8 @@ def main() -> dict[str, object]:
         "bench": "fleet", "baseline": "drillscope analyze --jobs 1 (same logs, same run)",
         "ratio": round(serial / local, 3), "dask_over_local": round(dask / local, 3),
         "jobs1_s": round(serial, 2), "jobs2_s": round(local, 2), "dask_s": round(dask, 2),
-        "logs": LOGS, "samples": int(samples), "options": OPTIONS, "identical": same, "goal_ratio": 1.7, "goal_dask_over_local": 1.2,
+        "logs": LOGS, "samples": int(samples), "options": OPTIONS, "identical": same, "goal_ratio": 1.7,
+        "goal_dask_over_local": 1.2,
     }
     print(json.dumps(result))
     return result

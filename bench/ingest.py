@@ -158,7 +158,8 @@ def field_formats(rows: int) -> dict[str, object]:
         witsml, las = write_field_logs(Path(tmp), rows)
         (Path(tmp) / "warm").mkdir()
         warm_x, warm_l = (str(p) for p in write_field_logs(Path(tmp) / "warm", 100))  # warm-up files
-        print(f"field logs, {rows} rows x {len(_FIELD_CURVES) + 1} curves: WITSML {witsml.stat().st_size / 1e6:.0f} MB, "
+        print(f"field logs, {rows} rows x {len(_FIELD_CURVES) + 1} curves: "
+              f"WITSML {witsml.stat().st_size / 1e6:.0f} MB, "
               f"LAS {las.stat().st_size / 1e6:.0f} MB")
         _run("drillscope", str(witsml), warm_x)  # compile and cache numba kernels outside the timing
         best_x = _best_runs({"drillscope": (str(witsml), warm_x), "etree-iterparse": (str(witsml),)})
@@ -170,13 +171,15 @@ def field_formats(rows: int) -> dict[str, object]:
     print(f"{'reader':48s} {'seconds':>9s} {'rows/s':>10s} {'peak MB':>9s}")
     for name, r in table:
         print(f"{name:48s} {r['seconds']:9.2f} {r['n'] / r['seconds']:10.3g} {r['peak_mb']:9.0f}")
-    rate = {k: r["n"] / r["seconds"] for k, r in (("witsml", best_x["drillscope"]), ("etree", best_x["etree-iterparse"]),
+    rate = {k: r["n"] / r["seconds"] for k, r in (("witsml", best_x["drillscope"]),
+                                                   ("etree", best_x["etree-iterparse"]),
                                                    ("las", best_l["drillscope"]), ("lasio", best_l["lasio"]))}
     return {"field_rows": rows, "witsml_rows_per_s": round(rate["witsml"]), "etree_rows_per_s": round(rate["etree"]),
             "witsml_ratio_vs_etree": round(rate["witsml"] / rate["etree"], 2),
             "las_rows_per_s": round(rate["las"]), "lasio_rows_per_s": round(rate["lasio"]),
             "las_ratio_vs_lasio": round(rate["las"] / rate["lasio"], 2),
-            "witsml_peak_mb": round(best_x["drillscope"]["peak_mb"]), "las_peak_mb": round(best_l["drillscope"]["peak_mb"])}
+            "witsml_peak_mb": round(best_x["drillscope"]["peak_mb"]),
+            "las_peak_mb": round(best_l["drillscope"]["peak_mb"])}
 
 
 def main() -> dict[str, object]:
@@ -193,7 +196,8 @@ def main() -> dict[str, object]:
         mcap_ours = _run("drillscope", str(mcap), samples)
         mcap_base = _run("mcap-decoded", str(mcap), str(BASELINE_MESSAGES))
     rate = {k: v["n"] / v["seconds"] for k, v in
-            {"csv_ours": csv_ours, "csv_pa": csv_pa, "csv_c": csv_c, "mcap_ours": mcap_ours, "mcap_base": mcap_base}.items()}
+            {"csv_ours": csv_ours, "csv_pa": csv_pa, "csv_c": csv_c, "mcap_ours": mcap_ours,
+             "mcap_base": mcap_base}.items()}
     rows = [
         (f"CSV drillscope reader (units + QC), best of {CSV_REPEATS}", csv_ours, rate["csv_ours"], "rows/s"),
         (f"CSV pandas.read_csv engine=pyarrow, best of {CSV_REPEATS}", csv_pa, rate["csv_pa"], "rows/s"),

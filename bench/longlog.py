@@ -3,8 +3,8 @@
 Each log is the pi preset run without a break (bench/_daylog.py), written as the
 vendor-style CSV. ``drillscope analyze LOG --chunk 3600`` runs as a user runs it, in its
 own process, with the summary, parquet table and report (``--viewer none``: the rerun
-recording, sent chunk by chunk, is bench/rrd.py's subject), and its peak resident memory is taken from the operating system
-(``ru_maxrss`` of the child), its CPU time from ``getrusage``. Baseline, same run: the same
+recording, sent chunk by chunk, is bench/rrd.py's subject), and its peak resident memory is taken from the
+operating system (``ru_maxrss`` of the child), its CPU time from ``getrusage``. Baseline, same run: the same
 command on the 24 h log; the ratio is the 7-day peak over the 24 h peak (goal: at most 1.2,
 flat). For comparison the 24 h log is also analysed whole (``--chunk off``).
 
@@ -72,7 +72,8 @@ def main() -> dict[str, object]:
     longest, base = runs[max(HOURS)], runs.get(24.0, runs[min(HOURS)])
     result = {
         "bench": "longlog",
-        "baseline": f"drillscope analyze --chunk {CHUNK} --viewer none of the {24 if 24.0 in runs else min(HOURS):g} h log, same run",
+        "baseline": f"drillscope analyze --chunk {CHUNK} --viewer none of the "
+                    f"{24 if 24.0 in runs else min(HOURS):g} h log, same run",
         "ratio": round(longest["peak_mb"] / base["peak_mb"], 3),
         "chunk_s": float(CHUNK),
         "runs": [{"hours": h, "samples": r["samples"], "csv_mb": round(r["csv_mb"]), "seconds": round(r["seconds"], 1),

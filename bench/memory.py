@@ -80,7 +80,8 @@ def main() -> dict[str, object]:
     whole, chunked = runs["off", "program"], runs["3600", "program"]
     result = {
         "bench": "memory",
-        "baseline": f"drillscope analyze --chunk off --viewer none of the same {HOURS:g} h log, program's allocator settings, same run",
+        "baseline": f"drillscope analyze --chunk off --viewer none of the same {HOURS:g} h log, "
+                    "program's allocator settings, same run",
         "ratio": round(chunked["cpu_s"] / whole["cpu_s"], 3),
         "ratio_before": round(runs["3600", "before"]["cpu_s"] / runs["off", "before"]["cpu_s"], 3),
         "same_results": same,

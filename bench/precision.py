@@ -43,10 +43,10 @@ def main() -> dict[str, object]:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from drillscope.estimation.estimator import COLUMNS
     from drillscope.io.formats import reader_for
     from drillscope.pipeline.analysis import analyze
     from drillscope.pipeline.tables import table, table_writer
-    from drillscope.estimation.estimator import COLUMNS
 
     load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="drillscope-precision-") as tmp:
@@ -74,9 +74,11 @@ def main() -> dict[str, object]:
             times["float64"].append(write(wide, work / f"wide{i}.parquet"))
             times["float32"].append(write(narrow, work / f"narrow{i}.parquet"))
         same = (work / "wide0.parquet").read_bytes() == (work / "warm.parquet").read_bytes()
-        sizes = {"float64": (work / "wide0.parquet").stat().st_size, "float32": (work / "narrow0.parquet").stat().st_size}
+        sizes = {"float64": (work / "wide0.parquet").stat().st_size,
+                 "float32": (work / "narrow0.parquet").stat().st_size}
         meta = pq.ParquetFile(work / "wide0.parquet").metadata.row_group(0)
-        by_column = {meta.column(k).path_in_schema: meta.column(k).total_compressed_size for k in range(meta.num_columns)}
+        by_column = {meta.column(k).path_in_schema: meta.column(k).total_compressed_size
+                     for k in range(meta.num_columns)}
     copies = sum(by_column[name] for name in INPUT_COPIES) / sum(by_column.values())
     rounding = {}
     for name, std in PAIRS.items():

@@ -17,9 +17,9 @@ import json
 import numpy as np
 from scipy.signal import lsim
 
-from drillscope.string.geometry import Geometry, chain_periods, reduce
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
+from drillscope.string.geometry import Geometry, chain_periods, reduce
 
 ELEMENTS = 400
 

@@ -41,7 +41,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from _daylog import day_surface
 
 ARGS = [a for a in sys.argv[1:] if not a.startswith("--")]
@@ -141,7 +140,8 @@ def main() -> dict[str, object]:
         if n > THIN_ROWS:
             t_all, t_loaded = analysis.estimates.columns["time_s"], loaded.estimates["time_s"]
             at = np.searchsorted(t_all, t_loaded)
-            assert THIN_BINS <= loaded_rows < n and np.all(np.diff(t_loaded) > 0) and np.array_equal(t_all[at], t_loaded)
+            assert (THIN_BINS <= loaded_rows < n and np.all(np.diff(t_loaded) > 0)
+                    and np.array_equal(t_all[at], t_loaded))
             assert np.array_equal(loaded.estimates["bit_speed"], analysis.estimates.columns["bit_speed"][at])
         else:
             assert loaded_rows == n
@@ -160,7 +160,7 @@ def main() -> dict[str, object]:
     baseline_name = ("the same speed figure at full resolution, no envelope: matplotlib Figure + Agg, ax.plot of "
                      f"surface and bit speed ({n} samples each)"
                      + ("" if LINES_ONLY else " and fill_between of the +-2 sigma band")
-                     + f", saved as PNG at 12 x 5 in, 150 dpi")
+                     + ", saved as PNG at 12 x 5 in, 150 dpi")
 
     print(f"{HOURS:g} h at {RATE:g} Hz with a {STOP[1] / 60:g}-minute stop and a {GAP[1] / 60:g}-minute gap: "
           f"{n} samples (built in {build_s:.1f} s); {len(windows)} windows of {doc['detector']['window_s']:g} s "

@@ -6,8 +6,8 @@ The measurement is what ``drillscope analyze --viewer save`` adds: ``open_stream
 ``log_analysis`` and ``close_stream`` into a temporary folder, the file complete (footer
 written) when the clock stops. It runs twice: the first run counts, as a command records
 once per process (the second reuses memory pages the first had to fault in, and is
-reported too); the machine is shared, so the load average is printed. rerun's import and a first small recording happen before the
-clock starts. The file is checked afterwards from its manifest: every scalar entity holds
+reported too); the machine is shared, so the load average is printed. rerun's import and a first small
+recording happen before the clock starts. The file is checked afterwards from its manifest: every scalar entity holds
 one row per sample. The peak resident memory of the process is read before and after
 the recordings (the analysis sets the first).
 
@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from _daylog import day_surface
 
 HOURS = float(sys.argv[1]) if len(sys.argv) > 1 else 24.0
@@ -54,7 +53,7 @@ def _peak_mb() -> float | None:
     """Peak resident memory of this process so far [MB] (Linux; None elsewhere)."""
     try:
         with open("/proc/self/status") as f:
-            return next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024
+            return next(int(line.split()[1]) for line in f if line.startswith("VmHWM")) / 1024
     except (OSError, StopIteration):
         return None
 

@@ -24,8 +24,8 @@ import time
 
 import numpy as np
 
-from drillscope.sim.integrate import integrate, integrate_reference
 from drillscope.detect.metrics import crossing_period
+from drillscope.sim.integrate import integrate, integrate_reference
 from drillscope.sim.scenario import load_preset
 
 DURATION = 150.0
@@ -87,9 +87,11 @@ def main() -> dict[str, object]:
     print(f"{'run':36s} {'seconds':>9s} {'period err %':>13s} {'peak err %':>11s} {'ratio':>7s}")
     for row in rows:
         ratio = row["seconds"] / compiled_s
-        print(f"{row['run']:36s} {row['seconds']:9.4f} {row['period_err_pct']:13.4f} {row['peak_err_pct']:11.4f} {ratio:7.1f}")
+        print(f"{row['run']:36s} {row['seconds']:9.4f} {row['period_err_pct']:13.4f} "
+              f"{row['peak_err_pct']:11.4f} {ratio:7.1f}")
     print(f"compile, empty cache: import {cold['import_s']:.2f} s, first call {cold['first_call_s']:.2f} s")
-    print(f"compile, warm cache (new process): import {warm['import_s']:.2f} s, first call {warm['first_call_s']:.3f} s")
+    print(f"compile, warm cache (new process): import {warm['import_s']:.2f} s, "
+          f"first call {warm['first_call_s']:.3f} s")
     result = {
         "bench": "simulate",
         "baseline": "scipy solve_ivp LSODA rtol=atol=1e-8 max_step=0.01, same compiled right-hand side",

@@ -58,7 +58,8 @@ for threads in (1, 2, 1, 2, 1, 2):
     t0 = time.perf_counter()
     est = E.estimate(log)
     whole = time.perf_counter() - t0
-    runs[threads].append({"estimate_s": whole, "stage_s": stage[-1][0], "pieces": stage[-1][1], "stage_cpu_s": stage[-1][2],
+    runs[threads].append({"estimate_s": whole, "stage_s": stage[-1][0], "pieces": stage[-1][1],
+                          "stage_cpu_s": stage[-1][2],
                           "minor_faults": resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults})
     bits[threads] = est["bit_speed"]
     del est

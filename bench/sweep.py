@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
+from drillscope.detect.metrics import classify_bit_speed
+from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
-from drillscope.detect.metrics import classify_bit_speed
 from drillscope.sim.sweep import SweepSpec, point_scenario
-from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 
 _parser = argparse.ArgumentParser(description="Benchmark of a pi stick-slip map.")
 _parser.add_argument("per_axis", nargs="?", type=int, default=20)
@@ -116,7 +116,8 @@ def _map_figures(spec: SweepSpec, result) -> dict[str, object]:  # type: ignore[
         "operating_neighbours": [[round(float(sp[i]), 2), round(float(wob[j]) / 1e3), sev[i, j],
                                   None if not np.isfinite(period[i, j]) else round(float(period[i, j]), 2)]
                                  for i, j in near],
-        "slowest_point": [round(float(table["setpoint"].iloc[slowest]), 2), round(float(table["wob"].iloc[slowest]) / 1e3),
+        "slowest_point": [round(float(table["setpoint"].iloc[slowest]), 2),
+                          round(float(table["wob"].iloc[slowest]) / 1e3),
                           int(tr.steps), int(tr.rejected)],
         "corner_ssi_windows": {"window_s": WINDOW_S, "setpoint": float(sp[-1]), "wob_kn": round(wob[-1] / 1e3),
                                "ssi": ssi},
@@ -172,7 +173,8 @@ def main() -> dict[str, object]:
     n = spec.size
     counts = result.severity_count()
     print(f"{n} points ({PER_AXIS} set-points 4-30 rad/s × {PER_AXIS} WOB 100-400 kN), {spec.base.duration:g} s "
-          f"runs at {spec.base.output_rate:g} Hz, start {spec.start}, classified after {spec.skip_s:g} s; {cores} cores")
+          f"runs at {spec.base.output_rate:g} Hz, start {spec.start}, classified after {spec.skip_s:g} s; "
+          f"{cores} cores")
     print(f"load average before {load_before[0]:.2f}, after the parallel run {load_mid[0]:.2f}, "
           f"at the end {load_after[0]:.2f}")
     print(f"jobs={JOBS}: {wall:.2f} s wall, {n / wall:.1f} points/s ({1e3 * wall / n:.1f} ms per point)")

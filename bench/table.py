@@ -60,7 +60,8 @@ def main() -> dict[str, object]:
                 start = time.perf_counter()
                 run(work / f"{name}{i}")
                 times[name].append(time.perf_counter() - start)
-        same = (work / "after0" / "estimates.parquet").read_bytes() == (work / "beside0" / "estimates.parquet").read_bytes()
+        same = ((work / "after0" / "estimates.parquet").read_bytes()
+                == (work / "beside0" / "estimates.parquet").read_bytes())
         size = (work / "after0" / "estimates.parquet").stat().st_size
     load_after = os.getloadavg()
     med = {name: statistics.median(v) for name, v in times.items()}

@@ -56,8 +56,8 @@ def main() -> None:
     out, keep = args.out.resolve(), args.html.resolve() if args.html else None
     os.chdir(ROOT)  # the summary shows the log's path as given: sample_logs/stick_slip.mcap
 
-    from drillscope.pipeline.analysis import analyze, summary
     from drillscope.io.formats import reader_for
+    from drillscope.pipeline.analysis import analyze, summary
     from drillscope.report import Result, render_report, write_report
 
     log = reader_for(LOG, None).read(LOG, channel_map=None, policy="strict")

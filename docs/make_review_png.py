@@ -34,9 +34,9 @@ def main() -> None:
     parser.add_argument("--log", type=Path, default=PDC)
     args = parser.parse_args()
 
+    from drillscope.io.mnemonics import parse_map_option
     from drillscope.pipeline.analysis import analyze, summary
     from drillscope.pipeline.run import ReadOptions, read_log
-    from drillscope.io.mnemonics import parse_map_option
     from drillscope.report import Result, render_report, write_report
 
     log = read_log(args.log, ReadOptions(parse_map_option(MAP), "lenient"))

@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
 from conftest import assert_cli_error, assert_one_sentence
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.io.formats import reader_for

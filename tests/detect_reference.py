@@ -8,10 +8,21 @@ from typing import Any
 
 import numpy as np
 
-from drillscope.detect.windows import (_MIN_CORRELATION, _PEAK_SHARE, _UNCLASSIFIED, BREAK_FREE_SHARE, PERIOD_GRID,
-                                       SEVERITIES,
-                                       DetectorSettings, _overlaps, period_lags, resolves, severity_of, short_window,
-                                       stick_speed)
+from drillscope.detect.windows import (
+    _MIN_CORRELATION,
+    _PEAK_SHARE,
+    _UNCLASSIFIED,
+    BREAK_FREE_SHARE,
+    PERIOD_GRID,
+    SEVERITIES,
+    DetectorSettings,
+    _overlaps,
+    period_lags,
+    resolves,
+    severity_of,
+    short_window,
+    stick_speed,
+)
 from drillscope.io.strided import median_step
 
 

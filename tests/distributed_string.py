@@ -116,7 +116,8 @@ def schedule() -> list[Phase]:
         t += DRILL_S
         if i + 1 < len(STAGES):
             nxt = STAGES[i + 1]
-            out += [Phase(t, t + RAMP_DOWN_S, "down", end, end), Phase(t + RAMP_DOWN_S, t + RAMP_DOWN_S + HOLD_S, "hold", end, nxt),
+            out += [Phase(t, t + RAMP_DOWN_S, "down", end, end),
+                    Phase(t + RAMP_DOWN_S, t + RAMP_DOWN_S + HOLD_S, "hold", end, nxt),
                     Phase(t + RAMP_DOWN_S + HOLD_S, t + RAMP_DOWN_S + HOLD_S + RAMP_UP_S, "up", nxt, nxt)]
             t += RAMP_DOWN_S + HOLD_S + RAMP_UP_S
     return out
@@ -242,7 +243,8 @@ def simulate(seed: int = 15) -> dict[str, np.ndarray]:
     out = np.empty((3, t.size))
     steps = round(1.0 / (RATE * DT))
     _run(theta, omega, k_pipe, k_bha, j_pipe, j_bha, PIPE_ELEMENTS, BHA_ELEMENTS, depth_bit, mode, setpoint, steps,
-         1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION), np.array([MUD_DRAG, MATERIAL_DAMPING, TOP_DRIVE_DAMPING, BIT_MUD_DAMPING, TOP_DRIVE_INERTIA, BHA[0]]), out)
+         1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION),
+         np.array([MUD_DRAG, MATERIAL_DAMPING, TOP_DRIVE_DAMPING, BIT_MUD_DAMPING, TOP_DRIVE_INERTIA, BHA[0]]), out)
     rng = np.random.default_rng(seed)
     kinds = {"startup": 1, "drill": 0, "down": 2, "hold": 3, "up": 4}
     code = np.empty(t.size, np.int64)
@@ -259,7 +261,8 @@ def field_csv(columns: dict[str, np.ndarray]) -> str:
     table = np.column_stack([columns["time"], columns["surface_speed"] * rpm, columns["surface_torque"] / 1e3,
                              columns["bit_depth"], columns["hole_depth"], columns["true_bit_speed"] * rpm])
     head = "TIME [s],TDRPM [rpm],TDTORQUE [kN.m],BITDEPTH [m],HOLEDEPTH [m],TRUE_BIT_SPEED [rpm]\n"
-    return head + "\n".join(",".join(f"{v:.6g}" if j else f"{v:.2f}" for j, v in enumerate(row)) for row in table) + "\n"
+    return (head + "\n".join(",".join(f"{v:.6g}" if j else f"{v:.2f}" for j, v in enumerate(row)) for row in table)
+            + "\n")
 
 
 if __name__ == "__main__":  # pragma: no cover - a tool

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import assert_cli_error
+from sweep import sweep
+
 from drillscope.cli import main
 from drillscope.detect.windows import SEVERITIES
 from drillscope.estimation.estimator import COLUMNS
 from drillscope.pipeline.validation import validate_scenario
-from sweep import sweep
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc" / "SampleData1.csv"  # the real rig export, bundled
@@ -84,7 +84,8 @@ def test_bad_input_exit_2_and_no_output(tmp_path, capsys, args, where):
 
 
 def test_real_pdc_rig_log_end_to_end(tmp_path, capsys):
-    args = ["analyze", str(PDC), "--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map", "surface_torque=9:ft.lbf",
+    args = ["analyze", str(PDC), "--map", "time=1:s", "--map", "surface_speed=5:rpm",
+            "--map", "surface_torque=9:ft.lbf",
             "--map", "hook_load=4:klbf", "--map", "bit_depth=2:ft", "--out", str(tmp_path / "pdc"), "--json"]
     assert main(args) == 0
     doc = json.loads(capsys.readouterr().out)

@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from conftest import preset_simulation
+
 from drillscope.cli import main
 from drillscope.io.formats import reader_for
 from drillscope.io.log import ROLES
@@ -92,7 +92,8 @@ def test_console_script_exit_codes(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[scenario]\nduration = -1\n")
     env = dict(os.environ)
-    run = subprocess.run([sys.executable, "-m", "drillscope.cli", "simulate", str(bad), "--out", str(tmp_path / "o.csv")],
+    run = subprocess.run([sys.executable, "-m", "drillscope.cli", "simulate", str(bad),
+                          "--out", str(tmp_path / "o.csv")],
                          capture_output=True, text=True, env=env, timeout=120)
     assert run.returncode == 2
     assert run.stderr.strip().count("\n") == 0 and "Traceback" not in run.stderr

@@ -6,8 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.detect.windows import (CLIP_WARN_SHARE, Clipped, DetectorSettings, clip_estimate, detect,
-                                       with_rotating_speed)
+from drillscope.detect.windows import (
+    CLIP_WARN_SHARE,
+    Clipped,
+    DetectorSettings,
+    clip_estimate,
+    detect,
+    with_rotating_speed,
+)
 
 
 def _stick_slip(undershoot: float, seconds: float = 600.0, rate: float = 10.0) -> tuple[np.ndarray, ...]:

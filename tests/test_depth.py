@@ -9,16 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.pipeline.analysis import analyze, summary
 from drillscope.cli import main
 from drillscope.errors import ParameterError
 from drillscope.estimation.estimator import depth_segments, estimate, estimate_along_depth, stop_runs
-from drillscope.string.geometry import reduce
-from drillscope.string.params import PAPER_STRING
+from drillscope.estimation.fit import fit_statistics
+from drillscope.pipeline.analysis import analyze, summary
+from drillscope.pipeline.validation import Tolerances, _surface_log, validate_scenario
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
-from drillscope.estimation.fit import fit_statistics
-from drillscope.pipeline.validation import Tolerances, _surface_log, validate_scenario
+from drillscope.string.geometry import reduce
+from drillscope.string.params import PAPER_STRING
 
 
 @pytest.fixture(scope="module")
@@ -130,7 +130,8 @@ def test_constant_depth_is_the_fixed_string(well) -> None:  # type: ignore[no-un
     log = _surface_log(sim_log, 30.0)
     keep = log.time < 100.0  # the first stand only: no stop
     part = type(log)(time=log.time[keep], channels={r: type(c)(c.values[keep], c.unit, c.source_name, c.source_unit)
-                                                     for r, c in log.channels.items() if r in ("surface_speed", "surface_torque")})
+                                                     for r, c in log.channels.items()
+                                                     if r in ("surface_speed", "surface_torque")})
     fixed = estimate(part, reduce(scenario.geometry, 1500.0).string)
     tracked = estimate_along_depth(part, scenario.geometry, depth=1500.0)
     assert len(tracked.segments) == 1 and tracked.segments[0].depth_m == 1500.0

@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.detect.windows import (DetectorSettings, detect, dominant_period, load_detector_settings, natural_period,
-                               severity_of)
+from drillscope.detect.windows import (
+    DetectorSettings,
+    detect,
+    dominant_period,
+    load_detector_settings,
+    natural_period,
+    severity_of,
+)
 from drillscope.errors import ParameterError
 from drillscope.string.params import PAPER_STRING
 
@@ -80,4 +86,5 @@ def test_default_window_is_three_periods():
     # three periods as computed, not rounded (the parabola's peak is within 0.5 % of 12 s)
     assert det.window_s == pytest.approx(36.0, rel=0.005)
     smooth = detect(t, np.full(t.size, 11.6), np.full(t.size, 11.6), np.full(t.size, 3e4), natural_period_s=13.6)
-    assert smooth.window_s == pytest.approx(3 * 13.6) and smooth.events == []  # nothing oscillates: three natural periods
+    # nothing oscillates: three natural periods
+    assert smooth.window_s == pytest.approx(3 * 13.6) and smooth.events == []

@@ -20,8 +20,15 @@ import pytest
 
 from drillscope.cli import main
 from drillscope.detect import windows
-from drillscope.detect.windows import (DetectorSettings, dominant_period, natural_period, period_lags, sample_masks,
-                                       windup_mask, with_rotating_speed)
+from drillscope.detect.windows import (
+    DetectorSettings,
+    dominant_period,
+    natural_period,
+    period_lags,
+    sample_masks,
+    windup_mask,
+    with_rotating_speed,
+)
 from drillscope.string.params import PAPER_STRING
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
@@ -122,7 +129,8 @@ def _synthetic(seed: int, measured: bool, n: int = 60_000, rate: float = 50.0): 
     for x in (bit, surface, torque) if measured else (surface, torque):
         x[rng.integers(0, n, n // 200)] = np.nan
     torque[n // 2:n // 2 + 700] = np.nan  # a stretch without torque
-    gaps = [(float(t[int(0.7 * n)]), float(t[int(0.7 * n)] + 3.0)), (float(t[int(0.8 * n)]), float(t[int(0.8 * n)] + 9.0))]
+    gaps = [(float(t[int(0.7 * n)]), float(t[int(0.7 * n)] + 3.0)),
+            (float(t[int(0.8 * n)]), float(t[int(0.8 * n)] + 9.0))]
     return t, bit, surface, torque, None if measured else std, gaps
 
 

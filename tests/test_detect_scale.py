@@ -13,8 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.detect.windows import (LABELS, DetectorSettings, detect, natural_period, period_lags, weighted_median,
-                               windup_mask)
+from drillscope.detect.windows import (
+    LABELS,
+    DetectorSettings,
+    detect,
+    natural_period,
+    period_lags,
+    weighted_median,
+    windup_mask,
+)
 from drillscope.io.formats import reader_for
 from drillscope.string.params import PAPER_STRING
 
@@ -46,7 +53,8 @@ def by_rate(sample):
 def test_same_classes_periods_and_stick_at_every_rate(by_rate, rate):
     ref, det = by_rate[20.0], by_rate[rate]
     # the start from rest is the wind-up, then sustained stick-slip (severe: SSI 1.17)
-    assert [w["severity"] for w in det.windows] == [w["severity"] for w in ref.windows] == ["windup", "severe", "severe"]
+    assert ([w["severity"] for w in det.windows] == [w["severity"] for w in ref.windows]
+            == ["windup", "severe", "severe"])
     # periods within 0.5 % of the native rate's (1 Hz samples a 16 s cycle 16 times; the
     # parabola refines the lag to a small fraction of a step)
     assert det.period_s == pytest.approx(ref.period_s, rel=0.005)

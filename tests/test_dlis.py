@@ -9,9 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_one_sentence
 from corpus import check_broken
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.io.formats import plugins, reader_for
@@ -79,7 +79,8 @@ def check_time_log(log, series) -> None:
 
 
 def test_one_time_frame(files, series):
-    assert "dlis" in plugins() and plugins()["dlis"].sniff(files["one"]) and not plugins()["dlis"].sniff(files["garbage"])
+    assert ("dlis" in plugins() and plugins()["dlis"].sniff(files["one"])
+            and not plugins()["dlis"].sniff(files["garbage"]))
     log = reader_for(files["one"]).read(files["one"])
     check_time_log(log, series)
     assert log.metadata["well"] == "Test Well" and log.metadata["service_company"] == "Baker Hughes"

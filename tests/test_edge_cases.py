@@ -9,14 +9,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error, preset_simulation
-from drillscope.pipeline.analysis import analyze
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.estimation.estimator import estimate
-from drillscope.io.log import Channel, Log
 from drillscope.estimation.sensornoise import noise_std
+from drillscope.io.log import Channel, Log
+from drillscope.pipeline.analysis import analyze
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
@@ -24,7 +24,8 @@ SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 def _log(channels, t=None, gaps=None):  # type: ignore[no-untyped-def]
     sim = preset_simulation("pi").log()
     t = sim.time if t is None else t
-    log = Log(time=t, source="edge", channels={r: Channel(np.asarray(v, float), "", "", "") for r, v in channels.items()})
+    log = Log(time=t, source="edge",
+              channels={r: Channel(np.asarray(v, float), "", "", "") for r, v in channels.items()})
     log.gaps = gaps or []
     return log
 
@@ -37,7 +38,8 @@ def pi():  # type: ignore[no-untyped-def]
 def test_missing_downhole_sample_is_left_out(pi):  # type: ignore[no-untyped-def]
     down = pi["truth_bit_speed"].copy()
     down[3000] = np.nan
-    a = analyze(_log({"surface_speed": pi["surface_speed"], "surface_torque": pi["surface_torque"], "downhole_speed": down}))
+    a = analyze(_log({"surface_speed": pi["surface_speed"], "surface_torque": pi["surface_torque"],
+                      "downhole_speed": down}))
     assert a.bit_speed_source == "downhole_speed"
     assert all(w["ssi"] is None or np.isfinite(w["ssi"]) for w in a.detection.windows)
     assert a.detection.overall["severity"] == "severe"

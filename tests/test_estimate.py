@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import preset_simulation
+
+from drillscope.detect.metrics import crossing_period, swing_index
 from drillscope.errors import FormatError, ParameterError
 from drillscope.estimation.estimator import COLUMNS, estimate
-from drillscope.io.log import Channel, Log
-from drillscope.detect.metrics import crossing_period, swing_index
-from drillscope.string.params import PAPER_STRING
-from drillscope.io.noise import Noise
 from drillscope.estimation.sensornoise import sensor_noise
+from drillscope.io.log import Channel, Log
+from drillscope.io.noise import Noise
+from drillscope.string.params import PAPER_STRING
 
 STICK = 1.0  # rad/s
 
@@ -211,10 +211,12 @@ def test_missing_samples_and_gaps_are_counted(pi_log):  # type: ignore[no-untype
 
 
 def test_missing_channels_and_bad_settings(pi_log):  # type: ignore[no-untyped-def]
-    only_torque = Log(time=pi_log.time, source="t.csv", channels={"surface_torque": Channel(pi_log["surface_torque"], "", "", "")})
+    only_torque = Log(time=pi_log.time, source="t.csv",
+                      channels={"surface_torque": Channel(pi_log["surface_torque"], "", "", "")})
     with pytest.raises(FormatError, match=r"^t\.csv: no surface_speed channel.*--map surface_speed="):
         estimate(only_torque)
-    only_speed = Log(time=pi_log.time, source="s.csv", channels={"surface_speed": Channel(pi_log["surface_speed"], "", "", "")})
+    only_speed = Log(time=pi_log.time, source="s.csv",
+                     channels={"surface_speed": Channel(pi_log["surface_speed"], "", "", "")})
     with pytest.raises(FormatError, match=r"^s\.csv: no surface_torque channel"):
         estimate(only_speed)
     with pytest.raises(ParameterError, match="unknown estimator model 'kalman'"):
@@ -227,7 +229,8 @@ def test_missing_channels_and_bad_settings(pi_log):  # type: ignore[no-untyped-d
 
 def test_angle_only_log_is_observable(pi_log):  # type: ignore[no-untyped-def]
     log = preset_simulation("pi").log()
-    angle_only = Log(time=log.time, source="a", channels={r: log.channels[r] for r in ("surface_angle", "surface_torque")})
+    angle_only = Log(time=log.time, source="a",
+                     channels={r: log.channels[r] for r in ("surface_angle", "surface_torque")})
     est = estimate(angle_only)
     assert est.settings.measured == ("surface_angle",)
     m = log.time >= 30

@@ -84,9 +84,10 @@ def test_mutated_toml(edits):
 
 
 def _small_mcap() -> bytes:
-    from drillscope.io.log import Channel, Log
-    from drillscope.io.formats import writer_for
     import numpy as np
+
+    from drillscope.io.formats import writer_for
+    from drillscope.io.log import Channel, Log
 
     t = np.arange(200) * 0.01
     log = Log(time=t, channels={"surface_speed": Channel(np.sin(t) + 11, "rad/s", "s", "rad/s"),

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_stands import BLOCK_WEIGHT, STRING_WEIGHT, _log
 
 import drillscope
 from drillscope.cli import main
@@ -18,7 +19,6 @@ from drillscope.estimation.fit import ROBUST_NIS_HIGH, FitSums
 from drillscope.io.log import Channel, Log
 from drillscope.io.plausibility import HELD_TORQUE
 from drillscope.pipeline.summary import NO_BIT, WAVE_SPEED
-from test_stands import BLOCK_WEIGHT, STRING_WEIGHT, _log
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 

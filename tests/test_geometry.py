@@ -13,8 +13,15 @@ from scipy.optimize import brentq
 from drillscope import load_string
 from drillscope.cli import main
 from drillscope.errors import ParameterError
-from drillscope.string.geometry import (Geometry, Section, chain_periods, continuum_periods, load_geometry,
-                                 load_string_or_geometry, reduce)
+from drillscope.string.geometry import (
+    Geometry,
+    Section,
+    chain_periods,
+    continuum_periods,
+    load_geometry,
+    load_string_or_geometry,
+    reduce,
+)
 from drillscope.string.params import PAPER_STRING, DrillString
 
 WELL = """

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import after
 
-from conftest import after, preset_simulation
-from drillscope.sim.integrate import integrate, integrate_reference
 from drillscope.detect.metrics import crossing_period
+from drillscope.sim.integrate import integrate, integrate_reference
 from drillscope.sim.scenario import load_preset
 
 

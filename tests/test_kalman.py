@@ -8,8 +8,8 @@ from scipy.linalg import expm
 
 from drillscope.estimation.discretize import STEP_RESOLUTION, discretize, step_classes
 from drillscope.estimation.kalman import kalman_filter, rts_smoother, steady_state
-from drillscope.string.params import PAPER_STRING
 from drillscope.estimation.statespace import state_model
+from drillscope.string.params import PAPER_STRING
 
 
 def test_zoh_matches_the_integral_definition():

@@ -6,19 +6,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from drillscope.estimation.discretize import MAX_NORM_STEP, discretize
 from drillscope.errors import ParameterError
+from drillscope.estimation.discretize import MAX_NORM_STEP, discretize
 from drillscope.estimation.estimator import estimate
 from drillscope.estimation.kalman import steady_state
+from drillscope.estimation.statespace import state_model
 from drillscope.io.log import Channel, Log
 from drillscope.string.params import PAPER_STRING
-from drillscope.estimation.statespace import state_model
 
 
 def _short_string(scale: float):
     """The paper's string shortened ``scale`` times: inertias times ``scale``, stiffnesses over it."""
     s = PAPER_STRING
-    return s.updated(Jp=s.Jp * scale, Jc=s.Jc * scale, Jb=s.Jb * scale, kp=s.kp / scale, kc=s.kc / scale, kb=s.kb / scale)
+    return s.updated(Jp=s.Jp * scale, Jc=s.Jc * scale, Jb=s.Jb * scale,
+                     kp=s.kp / scale, kc=s.kc / scale, kb=s.kb / scale)
 
 
 def test_doubled_discretisation_equals_the_direct_one():

@@ -11,8 +11,8 @@ import lasio
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
 from corpus import check_broken
+
 from drillscope.cli import main
 from drillscope.io.formats import plugins, reader_for, writer_for
 from drillscope.io.log import Channel, Log

@@ -14,16 +14,16 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import assert_cli_error
-from drillscope.pipeline import run as fleet
+
 from drillscope.cli import main
-from drillscope.sim.integrate import initial_state, integrate
 from drillscope.io.log import Channel, Log
+from drillscope.io.strided import Strided, stride_for
+from drillscope.pipeline import run as fleet
 from drillscope.report import envelope
 from drillscope.report.results import THIN_BINS, thin_rows
+from drillscope.sim.integrate import initial_state, integrate
 from drillscope.sim.scenario import load_preset
-from drillscope.io.strided import Strided, stride_for
 
 # Estimates of a chunk and of the whole log may differ by the start of the chunk's filter
 # (wide prior, one overlap of 50 filter time constants before the chunk: e^-50 of the start
@@ -242,7 +242,8 @@ def test_thinned_table_draws_the_same_envelope() -> None:
                "surface_speed": rng.normal(12, 1, t.size)}
     columns["surface_speed"][rng.choice(t.size, 50, replace=False)] = np.nan
     rows = thin_rows(t, columns, (0.0, 5000.0))
-    assert rows.size < t.size / 4  # at most ten rows of 55 per bin: a bin's first, the lowest and highest of four series, a NaN
+    # at most ten rows of 55 per bin: a bin's first, the lowest and highest of four series, a NaN
+    assert rows.size < t.size / 4
     for name in ("bit_speed", "surface_speed"):
         full = envelope(t, columns[name], THIN_BINS // 10, (0.0, 5000.0))
         thin = envelope(t[rows], columns[name][rows], THIN_BINS // 10, (0.0, 5000.0))

@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import assert_same_document
+
 from drillscope.cli import main
 from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 from drillscope.pipeline.settings import Settings
@@ -57,8 +57,8 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
     outs = {}
     for chunk in (0.0, 120.0):
         out = tmp_path / f"out-{chunk:g}"
-        options = AnalyzeOptions(Settings(string=geometry, string_source="well", depth=depth), chunk=chunk, report=False,
-                                 viewer="none")
+        options = AnalyzeOptions(Settings(string=geometry, string_source="well", depth=depth), chunk=chunk,
+                                 report=False, viewer="none")
         analyze_file(AnalyzeJob(well_csv, out, options=options, source=str(well_csv)))
         outs[chunk] = out
     a, b = (json.loads((outs[c] / "summary.json").read_text()) for c in (0.0, 120.0))

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import assert_same_document
+
 from drillscope.cli import main
 
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc"

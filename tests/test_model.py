@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from drillscope.sim.controllers import OpenLoop
-from drillscope.sim.integrate import integrate, initial_state
+from drillscope.sim.integrate import initial_state, integrate
 from drillscope.sim.model import COUPLINGS, N_AUX, N_STATE, energy, pack_string, rhs
 from drillscope.string.params import PAPER_STRING
 

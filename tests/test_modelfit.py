@@ -11,13 +11,20 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from drillscope.pipeline.analysis import analyze, summary
 from drillscope.cli import main
-from drillscope.io.formats import reader_for
 from drillscope.estimation.estimator import estimate
-from drillscope.estimation.fit import (BAND_MIN_BLOCKS, FitSums, applied_scale, band_scale, fit_statistics, model_fit,
-                                     std_scale)
+from drillscope.estimation.fit import (
+    BAND_MIN_BLOCKS,
+    FitSums,
+    applied_scale,
+    band_scale,
+    fit_statistics,
+    model_fit,
+    std_scale,
+)
+from drillscope.io.formats import reader_for
 from drillscope.io.mnemonics import parse_map_option
+from drillscope.pipeline.analysis import analyze, summary
 
 ROOT = Path(__file__).resolve().parents[1]
 PDC = ROOT / "sample_logs" / "pdc" / "SampleData1.csv"  # the bundled copy (sample_logs/pdc/README.md)
@@ -149,7 +156,8 @@ def test_real_rig_export_with_the_default_string_does_not_fit(tmp_path):
     assert f"bands are widened {fit['applied_scale']:.3g} times" in doc["warnings"][0]
     # the recording draws the analysis' own estimates: the same widened columns
     analysis = analyze(log)
-    np.testing.assert_allclose(analysis.estimates["bit_speed_std"], table.column("bit_speed_std").to_numpy(), rtol=1e-12)
+    np.testing.assert_allclose(analysis.estimates["bit_speed_std"], table.column("bit_speed_std").to_numpy(),
+                               rtol=1e-12)
     # the estimate's classes are withheld, the surface-only indices lead, and the misfit is
     # the first warning and the first sentence of the report
     assert doc["overall"]["severity"] is None and doc["overall"]["withheld"] == doc["warnings"][0]

@@ -6,8 +6,8 @@ from dataclasses import asdict
 from pathlib import Path
 
 import pytest
-
 from conftest import assert_cli_error, assert_one_sentence
+
 from drillscope.errors import ParameterError
 from drillscope.string.params import PAPER_STRING, dump_string, load_string, string_from_tables
 

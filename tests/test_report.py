@@ -16,13 +16,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_one_sentence
+
+from drillscope.detect.windows import DetectorSettings
+from drillscope.errors import FormatError
 from drillscope.pipeline.analysis import analyze, summary
 from drillscope.pipeline.folder import write_outputs
 from drillscope.pipeline.summary import SCHEMA
-from drillscope.detect.windows import DetectorSettings
-from drillscope.errors import FormatError
 from drillscope.report import COLOURS, Result, envelope, load_result, render_report, write_report
 from drillscope.report import SCHEMA as REPORT_SCHEMA
 from drillscope.sim.scenario import load_preset

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.io.formats import reader_for
 from drillscope.detect.metrics import crossing_period, swing_index
+from drillscope.io.formats import reader_for
 from drillscope.io.mnemonics import parse_map_option
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"

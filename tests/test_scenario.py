@@ -6,12 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error, assert_one_sentence, preset_simulation
+
 from drillscope.cli import main
-from drillscope.sim.controllers import LQG, PI
-from drillscope.errors import ScenarioError
 from drillscope.detect.metrics import swing_index
+from drillscope.errors import ScenarioError
+from drillscope.sim.controllers import LQG, PI
 from drillscope.sim.scenario import load_preset, load_scenario, preset_names, steady_state
 
 BAD = Path(__file__).parent / "data" / "bad_scenarios"

@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import assert_cli_error
 
 import drillscope
-from conftest import assert_cli_error
 from drillscope.cli import main
 from drillscope.detect.windows import DetectorSettings
 from drillscope.errors import ParameterError

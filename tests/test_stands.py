@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drillscope.pipeline.analysis import analyze, summary
-from drillscope.pipeline.folder import write_outputs
-from drillscope.io.log import Channel, Log
 from drillscope.detect.rigstate import DRILLING
 from drillscope.detect.stands import PSI, mse, to_csv
+from drillscope.io.log import Channel, Log
+from drillscope.pipeline.analysis import analyze, summary
+from drillscope.pipeline.folder import write_outputs
 
 STANDS = 4
 HOLE0 = 2500.0  # [m] hole depth at the start; the bit starts on bottom (a depth the paper's string can be at)

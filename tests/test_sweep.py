@@ -12,19 +12,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
 from conftest import assert_one_sentence
-from drillscope.pipeline import sweepmap
-from drillscope.pipeline import sweeprun
+
+from drillscope.detect.metrics import classify_bit_speed
 from drillscope.detect.windows import DetectorSettings, dominant_period, natural_period, severity_of, stick_speed
 from drillscope.errors import FormatError, ScenarioError
+from drillscope.pipeline import sweepmap, sweeprun
+from drillscope.pipeline.sweepmap import map_figure
+from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 from drillscope.sim.integrate import initial_state
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
-from drillscope.detect.metrics import classify_bit_speed
 from drillscope.sim.sweep import SweepSpec, load_sweep, point_scenario
-from drillscope.pipeline.sweepmap import map_figure
-from drillscope.pipeline.sweeprun import run_sweep, write_sweep
 
 #: the small map: 150 s runs from rest (as the pi preset), classified over the last 60 s
 SETPOINTS = [5.0, 12.0, 30.0]  # rad/s
@@ -52,7 +51,8 @@ def _write(folder: Path, text: str, name: str = "sweep.toml") -> Path:
 
 
 def test_spec_file_axes_defaults_and_units(tmp_path):
-    path = _write(tmp_path, 'base = "pi"\n[sweep]\nsetpoint_rpm = [60, 110]\nwob = {start = 1e5, stop = 3e5, num = 3}\n')
+    path = _write(tmp_path, 'base = "pi"\n[sweep]\nsetpoint_rpm = [60, 110]\n'
+                            'wob = {start = 1e5, stop = 3e5, num = 3}\n')
     spec = load_sweep(path)
     assert list(spec.axes) == ["setpoint", "wob"]  # the file's order: the map's x, then y
     np.testing.assert_allclose(spec.axes["setpoint"], [2 * np.pi, 110 * 2 * np.pi / 60])  # rpm -> rad/s
@@ -174,7 +174,8 @@ def test_small_map_matches_direct_runs(small_spec, small_serial):
     base = load_preset("pi").with_(output_rate=20.0)
     settings = DetectorSettings()
     for i, row in table.iterrows():
-        sc = base.with_(controller=replace(base.controller, setpoint=row.setpoint), string=base.string.updated(wob=row.wob))
+        sc = base.with_(controller=replace(base.controller, setpoint=row.setpoint),
+                        string=base.string.updated(wob=row.wob))
         tr = simulate(sc).trajectory
         keep = tr.t >= 90.0
         x = tr.states[keep, 7]

@@ -39,7 +39,8 @@ def test_a_log_with_measured_bit_speed_and_no_torque_is_analysed(tmp_path):
     import math
 
     rows = ["time [s],rpm [rad/s],bit encoder [rad/s]"]
-    rows += [f"{x:.3f},{10.0 + 0.1 * math.sin(x):.4f},{max(0.0, 10 + 15 * math.sin(2 * math.pi * x / 0.37)):.4f}" for x in t]
+    rows += [f"{x:.3f},{10.0 + 0.1 * math.sin(x):.4f},{max(0.0, 10 + 15 * math.sin(2 * math.pi * x / 0.37)):.4f}"
+             for x in t]
     path = tmp_path / "lab.csv"
     path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "out"
