@@ -503,8 +503,8 @@ def identify_command(
     as_json: bool = typer.Option(False, "--json", help="Print the identification's figures as JSON."),
     force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
 ) -> None:
-    """Identify the string (first natural period, noise levels) from a log by maximum likelihood, write it as a string "
-      "TOML."""
+    """Identify the string (first natural period, noise levels) from a log by maximum likelihood, write it as a
+    string TOML."""
     from ..errors import FormatError
     from ..io.formats import reader_for
     from ..pipeline.analysis import identify_log

@@ -23,7 +23,8 @@ _PLUGIN_API = {
     # channels: names, maps and units
     "ChannelMap": "mnemonics", "ColumnSpec": "mnemonics", "DEFAULT_UNITS": "mnemonics", "build_log": "mnemonics",
     "is_plain_unit": "mnemonics", "match_columns": "mnemonics", "match_role": "mnemonics",
-    "normalise_name": "mnemonics", "resolve_channels": "mnemonics", "si_factor": "units",
+    "normalise_name": "mnemonics", "resolve_channels": "mnemonics", "unmapped_columns": "mnemonics",
+    "vendor_unit": "mnemonics", "si_factor": "units",
     # logs read in pieces
     "Chunk": "chunks", "ChunkedLog": "chunks", "CHUNK_ROWS": "chunks", "text_blocks": "chunks",
     # the plugin protocol

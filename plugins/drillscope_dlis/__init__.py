@@ -25,11 +25,17 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from drillscope.errors import FormatError
-from drillscope.io import qc
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap, ColumnSpec, build_log, normalise_name, resolve_channels
-from drillscope.io.units import si_factor
+from drillscope.io import (
+    ChannelMap,
+    ColumnSpec,
+    FormatError,
+    Log,
+    build_log,
+    normalise_name,
+    qc,
+    resolve_channels,
+    si_factor,
+)
 
 __all__ = ["DlisFormat", "read_dlis", "REQUIRED"]
 

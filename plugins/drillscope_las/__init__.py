@@ -10,8 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap
+from drillscope.io import ChannelMap, Log
 
 from .reader import LasTableWriter, is_las, read_las, write_las
 

@@ -25,12 +25,18 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from drillscope.errors import FormatError
-from drillscope.io import qc
-from drillscope.io.log import ROLES, Log
-from drillscope.io.mnemonics import ChannelMap, build_log, match_role, resolve_channels
-from drillscope.io.units import si_factor
-from drillscope.tomlio import atomic_write_bytes
+from drillscope.io import (
+    ROLES,
+    ChannelMap,
+    FormatError,
+    Log,
+    atomic_write_bytes,
+    build_log,
+    match_role,
+    qc,
+    resolve_channels,
+    si_factor,
+)
 
 __all__ = ["read_las", "write_las", "is_las", "LasTableWriter", "REQUIRED", "NULL"]
 

@@ -16,11 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drillscope.io import qc
-from drillscope.io.chunks import CHUNK_ROWS, ChunkedLog
-from drillscope.errors import FormatError
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap
+from drillscope.io import CHUNK_ROWS, ChannelMap, ChunkedLog, FormatError, Log, qc
 
 from .generic import read_generic
 from .layout import is_drillscope_layout, layout_chunks, read_layout, read_metadata, write_layout

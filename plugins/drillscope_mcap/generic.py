@@ -21,11 +21,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from drillscope.io import qc
-from drillscope.errors import FormatError
-from drillscope.io.log import Channel, Log, role_unit
-from drillscope.io.mnemonics import ChannelMap, ColumnSpec
-from drillscope.io.units import si_factor
+from drillscope.io import Channel, ChannelMap, ColumnSpec, FormatError, Log, qc, role_unit, si_factor
 
 from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, iter_chunks
 

@@ -14,11 +14,19 @@ from typing import Iterator
 
 import numpy as np
 
-from drillscope.errors import FormatError
-from drillscope.io import qc
-from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog
-from drillscope.io.log import ROLES, TRUTH_PREFIX, Channel, Log, role_unit
-from drillscope.tomlio import shared_mode
+from drillscope.io import (
+    CHUNK_ROWS,
+    ROLES,
+    TRUTH_PREFIX,
+    Channel,
+    Chunk,
+    ChunkedLog,
+    FormatError,
+    Log,
+    qc,
+    role_unit,
+    shared_mode,
+)
 
 from .scan import MAX_CHUNK_BYTES, ChunkRefused, decompress, gather_float64, iter_chunks, scan_messages
 

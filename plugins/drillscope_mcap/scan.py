@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-from drillscope._numba import njit
+from drillscope.io import njit
 
 __all__ = ["scan_messages", "decompress", "gather_float64", "iter_chunks", "MAX_CHUNK_BYTES", "ChunkRefused"]
 

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap
+from drillscope.io import ChannelMap, Log
 
 from .reader import is_witsml, read_witsml
 

@@ -24,11 +24,7 @@ from xml.etree.ElementTree import ParseError
 
 import numpy as np
 
-from drillscope.errors import FormatError
-from drillscope.io import qc
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap, build_log, resolve_channels
-from drillscope.io.units import si_factor
+from drillscope.io import ChannelMap, FormatError, Log, build_log, qc, resolve_channels, si_factor
 
 __all__ = ["read_witsml", "witsml_files", "is_witsml", "BLOCK_ROWS", "REQUIRED"]
 
