@@ -11,8 +11,8 @@ the kernel modules and the package modules they import, under the first writable
 from __future__ import annotations
 
 import hashlib
-import re
 import os
+import re
 import tempfile
 import threading
 from pathlib import Path

@@ -260,7 +260,8 @@ def analyze(
                                                rich_help_panel="Rig and depth"),
     bit_diameter: Optional[float] = typer.Option(None, "--bit-diameter",
                                                  help="Bit diameter [m] for MSE (default: the geometry's [bit] "
-                                                      "diameter; without one, no MSE).", rich_help_panel="Rig and depth"),
+                                                      "diameter; without one, no MSE).",
+                                                      rich_help_panel="Rig and depth"),
     out: Optional[Path] = typer.Option(None, "--out", "-o",
                                        help="Output folder (default drillscope-out/<log stem>; with several logs, "
                                             "their parent).", rich_help_panel="Outputs"),

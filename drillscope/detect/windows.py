@@ -54,9 +54,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ParameterError
+from ..io.strided import median_step
 from ..string.modes import natural_period
 from ..string.params import PAPER_STRING
-from ..io.strided import median_step
 from ..tomlio import read_toml
 from .kernels import batched_periods, block_medians, block_values, mostly_usable, window_sums, windup_flags
 
@@ -168,11 +168,13 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
     doc = read_toml(path, ParameterError)
     unknown = set(doc) - {"severity", "detector", "rig_state"}  # [rig_state]: drillscope.detect.rigstate
     if unknown:
-        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity], [detector] and [rig_state].")
+        raise ParameterError(f"{path}: unknown table [{sorted(unknown)[0]}]; use [severity], [detector] and "
+                             "[rig_state].")
     sev = doc.get("severity", {})
     bad = set(sev) - set(SEVERITIES[1:])
     if bad:
-        raise ParameterError(f"{path}: [severity] has unknown key {sorted(bad)[0]!r}; use mild, moderate, severe, critical.")
+        raise ParameterError(f"{path}: [severity] has unknown key {sorted(bad)[0]!r}; use mild, moderate, severe, "
+                             "critical.")
     thresholds = tuple(_number(path, f"severity.{k}", sev.get(k, d)) for k, d in zip(SEVERITIES[1:], settings.thresholds))
     if not all(0 < a < b for a, b in zip(thresholds, thresholds[1:])) or thresholds[0] <= 0:
         raise ParameterError(f"{path}: [severity] thresholds {list(thresholds)} must be positive and increasing "
@@ -813,7 +815,8 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float | Non
     notes = []
     if step is not None:
         if not measured and natural is not None and not resolves(natural, step):
-            notes.append(f"samples every {step:g} s cannot resolve the string's first natural period of {natural:.3g} s "
+            notes.append(f"samples every {step:g} s cannot resolve the string's first natural period of {natural:.3g} "
+                         "s "
                          f"(it needs {RESOLVE_SAMPLES:g} samples a period, a step of {natural / RESOLVE_SAMPLES:.3g} s "
                          "or less): the windows are unresolved, and only the surface-only indices are given")
         _, why = short_window(settings, step, window)

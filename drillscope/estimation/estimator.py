@@ -32,17 +32,17 @@ from typing import Any
 
 import numpy as np
 
-from ..io import strided
-from .discretize import discretize, step_classes
 from ..errors import FormatError, ParameterError
-from ..string.geometry import Geometry, reduce
-from .kalman import steady_state
-from .split import filter_and_smooth
+from ..io import strided
 from ..io.log import Log
-from ..string.params import PAPER_STRING, DrillString
 from ..io.noise import Noise
 from ..io.qc import counted
+from ..string.geometry import Geometry, reduce
+from ..string.params import PAPER_STRING, DrillString
+from .discretize import discretize, step_classes
+from .kalman import steady_state
 from .sensornoise import sensor_noise
+from .split import filter_and_smooth
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
 __all__ = ["estimate", "restart_gap_for", "blind_runs", "RESTART_GAP", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
@@ -573,10 +573,12 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
     unestimated."""
     warnings = []
     if counts["speed_missing_predicted"]:
-        warnings.append(f"estimator: {counted(counts['speed_missing_predicted'], 'sample')} without surface speed predicted "
+        warnings.append(f"estimator: {counted(counts['speed_missing_predicted'], 'sample')} without surface speed "
+                        "predicted "
                         "through")
     if counts["torque_held"]:
-        warnings.append(f"estimator: {counted(counts['torque_held'], 'missing torque sample')} held at the previous value")
+        warnings.append(f"estimator: {counted(counts['torque_held'], 'missing torque sample')} held at the previous "
+                        "value")
     if blind_runs:
         warnings.append(f"estimator: {counted(counts['samples_unestimated'], 'sample')} in {counted(blind_runs, 'run')} without a "
                         f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")

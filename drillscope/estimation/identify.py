@@ -521,7 +521,8 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     on_bound = [p for p, x, (lo, hi) in zip(free, theta, bounds) if p in ("period", "impedance")
                 and min(x - lo, hi - x) < 1e-3]
     if on_bound:
-        reasons.append(f"the {' and '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the start")
+        reasons.append(f"the {' and '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the "
+                       "start")
     loose = [p for p in ("period", "impedance") if p in free and not log_std[p] <= IDENTIFIABLE_STD]
     if loose:
         reasons.append(f"the log does not pin down the {' and '.join(loose)} (standard error of the log-factor "

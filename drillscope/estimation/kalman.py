@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import njit, njit_inline
-from .discretize import Discrete
 from ..errors import ParameterError
+from .discretize import Discrete
 
 __all__ = ["KERNELS", "Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors", "rts_smoother", "STEADY_TOL"]
 

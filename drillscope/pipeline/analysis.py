@@ -19,8 +19,15 @@ import numpy as np
 from ..detect.rigstate import DRILLING, RigStates, classify_rig_states
 from ..detect.windows import Detection, detect, dominant_period, period_lags, with_rotating_speed
 from ..errors import ParameterError
-from ..estimation.estimator import (COLUMNS, Estimates, EstimatorSettings, estimate, estimate_along_depth,
-                                    restart_gap_for, scaled)
+from ..estimation.estimator import (
+    COLUMNS,
+    Estimates,
+    EstimatorSettings,
+    estimate,
+    estimate_along_depth,
+    restart_gap_for,
+    scaled,
+)
 from ..estimation.fit import FitSums, band_block, window_fits
 from ..estimation.identify import Identification, identify
 from ..io.log import Log
@@ -242,7 +249,8 @@ def unestimated(log: Log) -> Estimates:
     counts = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
                             "covariance_propagated", "samples_unestimated"), 0)
     missing = [r for r in ("surface_torque", "surface_speed") if r not in log]
-    return Estimates(columns, settings, counts, [f"no estimate: the log has no {' and no '.join(missing)}; the measured "
+    return Estimates(columns, settings, counts, [f"no estimate: the log has no {' and no '.join(missing)}; the "
+                                                 "measured "
                                                  "downhole_speed is classified as it is"])
 
 

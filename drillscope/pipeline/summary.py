@@ -336,7 +336,8 @@ def misfit_sentence(fit: dict[str, Any]) -> str:
     coverage = ", ".join(f"{role} {c:.0%}" for role, c in fit["coverage"].items() if c is not None)
     return (f"The string model does not fit this log (normalised innovations {fit['nis']:.3g} against 1 expected, "
             f"±2σ coverage {coverage} against 95 %), so the estimated bit speed's classes are withheld and its "
-            f"±2σ bands are widened {fit.get('applied_scale', fit.get('std_scale', 1.0)):.3g} times; rely on the surface-only "
+            f"±2σ bands are widened {fit.get('applied_scale', fit.get('std_scale', 1.0)):.3g} times; rely on the "
+            "surface-only "
             "indices, or give the string with --string.")
 
 

@@ -9,13 +9,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..detect.windows import SEVERITIES
-from ..sim.integrate import initial_state
 from ..report import COLOURS
+from ..sim.integrate import initial_state
 from ..sim.sweep import FRICTION_AXES, RPM, SweepSpec, axis_doc, axis_unit
 
 if TYPE_CHECKING:
-    from .sweeprun import SweepResult
     from matplotlib.figure import Figure
+
+    from .sweeprun import SweepResult
 
 __all__ = ["map_figure", "SEVERITY_COLOURS"]
 

@@ -16,12 +16,12 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 
 from .. import __version__
+from ..detect.metrics import classify_bit_speed
 from ..detect.windows import SEVERITIES, DetectorSettings
+from ..sim.sweep import SweepSpec, axis_unit, point_scenario
 from ..string.modes import natural_period
 from .outputs import atomic_folder, check_folder
 from .pool import Outcome, default_jobs, run
-from ..detect.metrics import classify_bit_speed
-from ..sim.sweep import SweepSpec, axis_unit, point_scenario
 from .sweepmap import map_figure
 
 if TYPE_CHECKING:

@@ -31,14 +31,21 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import Analysis, analyze, turns_backwards
-from ..detect.windows import (SEVERITIES, UNSETTLED_STD, dominant_period, period_lags, sample_masks, severity_of,
-                               windup_mask)
+from ..detect.windows import (
+    SEVERITIES,
+    UNSETTLED_STD,
+    dominant_period,
+    period_lags,
+    sample_masks,
+    severity_of,
+    windup_mask,
+)
 from ..errors import FormatError
 from ..io.log import Channel, Log
-from ..string.params import DrillString
 from ..sim.scenario import Scenario
 from ..sim.simulate import simulate
+from ..string.params import DrillString
+from .analysis import Analysis, analyze, turns_backwards
 
 __all__ = ["Tolerances", "validate_scenario", "validate_log", "compare", "stage_figures", "stage_samples"]
 

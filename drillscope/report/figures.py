@@ -20,8 +20,20 @@ import numpy as np
 
 from ..detect.windows import LABELS, SEVERITIES
 from .decimation import _band, envelope
-from .values import (COLOURS, _DARK_TEXT, _Windows, _colour, _e, _events, _get, _real, _start, _thresholds, _windows,
-                     _zone_name)
+from .values import (
+    _DARK_TEXT,
+    COLOURS,
+    _colour,
+    _e,
+    _events,
+    _get,
+    _real,
+    _start,
+    _thresholds,
+    _Windows,
+    _windows,
+    _zone_name,
+)
 
 if TYPE_CHECKING:
     from .results import Result

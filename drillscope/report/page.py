@@ -13,12 +13,39 @@ import numpy as np
 
 from .. import __version__
 from ..detect.windows import LABELS, SEVERITIES
-from .figures import (_HALF_IN, _WIDTH_IN, _axis_for, _depth_png, _histogram_png, _img, _overview_png, _period_png,
-                      _signals_png, _timeline_png)
+from .figures import (
+    _HALF_IN,
+    _WIDTH_IN,
+    _axis_for,
+    _depth_png,
+    _histogram_png,
+    _img,
+    _overview_png,
+    _period_png,
+    _signals_png,
+    _timeline_png,
+)
 from .results import Result, order_results
+from .values import (
+    _DARK_TEXT,
+    _STICK_SLIP,
+    _clock,
+    _colour,
+    _duration,
+    _e,
+    _events,
+    _get,
+    _label,
+    _list,
+    _num,
+    _pct,
+    _real,
+    _share,
+    _start,
+    _windows,
+    _zone_name,
+)
 from .wells import rig_strip_png, well_section
-from .values import (_DARK_TEXT, _STICK_SLIP, _clock, _colour, _duration, _e, _events, _get, _label, _list, _num, _pct,
-                     _real, _share, _start, _windows, _zone_name)
 
 # --------------------------------------------------------------------------- HTML
 

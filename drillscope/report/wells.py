@@ -14,11 +14,11 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from ..detect.windows import SEVERITIES
 from ..detect.rigstate import STATES
+from ..detect.windows import SEVERITIES
 from ..io.units import si_factor
 from .figures import _WIDTH_IN, _Axis, _figure, _img, _label_row, _png, _rects, _style
-from .values import COLOURS, _STICK_SLIP, _clock, _duration, _e, _get, _list, _num, _pct, _real, _start
+from .values import _STICK_SLIP, COLOURS, _clock, _duration, _e, _get, _list, _num, _pct, _real, _start
 
 __all__ = ["STATE_COLOURS", "well_section", "rig_strip_png", "depth_track_png", "depth_track_figure",
            "operating_map_png", "operating_map_figure"]

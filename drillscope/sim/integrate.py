@@ -25,12 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._numba import njit
-from .controllers import N_CTL, Controller
 from ..errors import ScenarioError
-from .friction import BAND_RULES
-from .model import (COUPLINGS, N_AUX, N_PAR, N_STATE, aux_outputs, derivatives, load_tuple, pack_string, rhs,
-                    store_tuple)
 from ..string.params import DrillString
+from .controllers import N_CTL, Controller
+from .friction import BAND_RULES
+from .model import COUPLINGS, N_AUX, N_PAR, N_STATE, aux_outputs, derivatives, load_tuple, pack_string, rhs, store_tuple
 
 __all__ = ["Trajectory", "integrate", "integrate_reference", "initial_state", "DEFAULT_RTOL"]
 

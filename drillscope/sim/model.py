@@ -26,12 +26,14 @@ import math
 import numpy as np
 
 from .._numba import njit_inline
+from ..string.params import DrillString
 from .controllers import control
 from .friction import bit_torque
-from ..string.params import DrillString
 
+# isort: off
 from numba.core import cgutils, types  # noqa: E402  (after ._numba, which sets numba's cache folder)
 from numba.extending import intrinsic  # noqa: E402
+# isort: on
 
 __all__ = ["pack_string", "rhs", "derivatives", "outputs", "aux_outputs", "energy", "N_STATE", "N_AUX", "AUX_NAMES",
            "COUPLINGS"]

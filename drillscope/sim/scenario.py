@@ -61,15 +61,15 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .controllers import LQG, PI, Controller, OpenLoop
 from ..errors import ParameterError, ScenarioError
-from .friction import BAND_RULES
-from .integrate import DEFAULT_RTOL, initial_state
-from .model import COUPLINGS
 from ..io.noise import Noise
 from ..string.geometry import Geometry, geometry_from_doc, reduce
 from ..string.params import PAPER_STRING, DrillString, string_from_tables
 from ..tomlio import read_toml
+from .controllers import LQG, PI, Controller, OpenLoop
+from .friction import BAND_RULES
+from .integrate import DEFAULT_RTOL, initial_state
+from .model import COUPLINGS
 
 __all__ = ["Noise", "Scenario", "load_scenario", "load_preset", "preset_names", "scenario_from_dict"]
 

@@ -7,8 +7,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import __version__
-from .integrate import Trajectory, integrate
 from ..io.log import ROLES, Channel, Log
+from .integrate import Trajectory, integrate
 from .scenario import Scenario
 
 __all__ = ["Simulation", "simulate", "to_log"]
@@ -104,8 +104,8 @@ def _staged(scenario: Scenario) -> Trajectory:
     (modelled as an inertia :data:`BRAKE_FACTOR` times the top drive's, stopped at the
     start of the connection) while the string unwinds, and the controller's integral is
     held for the restart."""
-    from .controllers import OpenLoop
     from ..string.geometry import reduce
+    from .controllers import OpenLoop
 
     assert scenario.geometry is not None
     rate = scenario.output_rate

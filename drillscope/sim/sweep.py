@@ -60,12 +60,12 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
-from .controllers import LQG, PI
 from ..errors import ScenarioError
-from .integrate import initial_state
 from ..string.params import PAPER_STRING, DrillString, Friction, string_from_tables
-from .scenario import Scenario, settle_controller, load_preset, load_scenario, preset_names, steady_state
 from ..tomlio import read_toml
+from .controllers import LQG, PI
+from .integrate import initial_state
+from .scenario import Scenario, load_preset, load_scenario, preset_names, settle_controller, steady_state
 
 if TYPE_CHECKING:
     pass

@@ -26,13 +26,51 @@ it; never the pipeline.
 from __future__ import annotations
 
 from .blueprint import plot_range
-from .entities import (CHUNK_ROWS, LABEL_COLORS, Column, log_analysis, log_estimates, log_results,  # noqa: F401
-                       log_simulation, series_rows, wall_circle)
-from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, COLLAR_PATH, COLLAR_WALL, EVENTS, GAPS, SEVERITY_CLASS,  # noqa: F401
-                    SEVERITY_SSI, SEVERITY_THRESHOLDS, SPEED_BIT, SPEED_DOWNHOLE, SPEED_SURFACE, TIMELINE,
-                    TORQUE_FRICTION, TORQUE_SURFACE, TRUTH_GROUPS, truth_path)
-from .sinks import (DEFAULT_PORT, DEFAULT_URL, SERVE_MEMORY, SINKS, choose_sink, close_stream,  # noqa: F401
-                    has_display, keep_serving, open_stream, parse_url, preflight, serve_port, viewer_executable)
+from .entities import (  # noqa: F401
+                       CHUNK_ROWS,
+                       LABEL_COLORS,
+                       Column,
+                       log_analysis,
+                       log_estimates,
+                       log_results,
+                       log_simulation,
+                       series_rows,
+                       wall_circle,
+)
+from .paths import (  # noqa: F401
+                       ANGLE_SURFACE,
+                       COLLAR_CENTRE,
+                       COLLAR_PATH,
+                       COLLAR_WALL,
+                       EVENTS,
+                       GAPS,
+                       SEVERITY_CLASS,
+                       SEVERITY_SSI,
+                       SEVERITY_THRESHOLDS,
+                       SPEED_BIT,
+                       SPEED_DOWNHOLE,
+                       SPEED_SURFACE,
+                       TIMELINE,
+                       TORQUE_FRICTION,
+                       TORQUE_SURFACE,
+                       TRUTH_GROUPS,
+                       truth_path,
+)
+from .sinks import (  # noqa: F401
+                       DEFAULT_PORT,
+                       DEFAULT_URL,
+                       SERVE_MEMORY,
+                       SINKS,
+                       choose_sink,
+                       close_stream,
+                       has_display,
+                       keep_serving,
+                       open_stream,
+                       parse_url,
+                       preflight,
+                       serve_port,
+                       viewer_executable,
+)
 
 __all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "preflight", "log_analysis", "log_estimates", "log_results",
            "log_simulation", "close_stream", "keep_serving", "has_display", "viewer_executable", "parse_url", "choose_sink",

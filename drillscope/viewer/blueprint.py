@@ -15,8 +15,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, RIG_DEPTH, RIG_STATE, SEVERITY_CLASS, SEVERITY_SSI, SEVERITY_THRESHOLDS, TRUTH_GROUPS,
-                    truth_path)
+from .paths import (
+    ANGLE_SURFACE,
+    COLLAR_CENTRE,
+    RIG_DEPTH,
+    RIG_STATE,
+    SEVERITY_CLASS,
+    SEVERITY_SSI,
+    SEVERITY_THRESHOLDS,
+    TRUTH_GROUPS,
+    truth_path,
+)
 
 if TYPE_CHECKING:
     import rerun.blueprint as rrb

@@ -26,19 +26,34 @@ from ..io.log import TRUTH_PREFIX
 from ..report import COLOURS
 from ..report.wells import STATE_COLOURS
 from .blueprint import _blueprint, plot_range
-from .paths import (ANGLE_SURFACE, COLLAR_CENTRE, COLLAR_PATH, COLLAR_WALL, EVENTS, GAPS, RIG_DEPTH, RIG_STATE,
-                    SEVERITY_CLASS,
-                    SEVERITY_SSI, SEVERITY_THRESHOLDS, SPEED_BIT, SPEED_DOWNHOLE, SPEED_SURFACE, TIMELINE,
-                    TORQUE_FRICTION, TORQUE_SURFACE, truth_path)
-from .sinks import _Stream, _flush, _stream
+from .paths import (
+    ANGLE_SURFACE,
+    COLLAR_CENTRE,
+    COLLAR_PATH,
+    COLLAR_WALL,
+    EVENTS,
+    GAPS,
+    RIG_DEPTH,
+    RIG_STATE,
+    SEVERITY_CLASS,
+    SEVERITY_SSI,
+    SEVERITY_THRESHOLDS,
+    SPEED_BIT,
+    SPEED_DOWNHOLE,
+    SPEED_SURFACE,
+    TIMELINE,
+    TORQUE_FRICTION,
+    TORQUE_SURFACE,
+    truth_path,
+)
+from .sinks import _flush, _Stream, _stream
 
 if TYPE_CHECKING:
     import rerun as rr
 
+    from ..estimation.estimator import Estimates
     from ..io.log import Log
     from ..sim.simulate import Simulation
-
-    from ..estimation.estimator import Estimates
 
 
 class AnalysisLike(Protocol):

@@ -211,7 +211,8 @@ def read_generic(path: Path, channel_map: ChannelMap, policy: str = "strict", ve
             aligned, missing = _align(t, tr[o], v[o])
         if missing:
             warnings.append(f"{role}: {missing} samples missing after alignment on the surface-speed time base")
-        channels[role] = Channel(aligned[keep], si, str(spec.column), unit, "none" if factor == 1 else f"× {factor:.10g}")
+        channels[role] = Channel(aligned[keep], si, str(spec.column), unit, "none" if factor == 1 else f"× "
+                                                                                                       f"{factor:.10g}")
     t = t[keep]
     return qc.finish(Log(
         time=t,

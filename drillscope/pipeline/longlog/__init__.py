@@ -36,9 +36,23 @@ from typing import Any, Iterator
 import numpy as np
 
 from ...detect.rigstate import RigStates, classify_rig_states
-from ...detect.windows import (Clipped, DetectorSettings, check_lengths, classify_windows, detector_inputs,
-                               period_lags, provisional_edges, provisional_periods, resolves, sample_masks, summarise,
-                               window_edges, window_length, windup_mask, with_rotating_speed)
+from ...detect.windows import (
+    Clipped,
+    DetectorSettings,
+    check_lengths,
+    classify_windows,
+    detector_inputs,
+    period_lags,
+    provisional_edges,
+    provisional_periods,
+    resolves,
+    sample_masks,
+    summarise,
+    window_edges,
+    window_length,
+    windup_mask,
+    with_rotating_speed,
+)
 from ...errors import FormatError
 from ...estimation.estimator import Estimates, count_warnings, estimate, restart_gap_for
 from ...estimation.fit import FitSums, band_block, fit_statistics, window_slices
@@ -55,11 +69,23 @@ from ..settings import Settings
 from ..summary import depth_role, rig_summary, source_entry, summary_document, window_depth_entry, window_depths
 from ..tables import rescale_table, table, table_writer
 from .alongdepth import DEPTH_ROLES, DepthRuns, chunk_estimate, depth_runs, steady_std, stops_warning
+from .firstpass import Scan
 from .kept import KeptChannels
 from .rig import RIG_ROLES, has_rig_channels, rig_columns
-from .firstpass import Scan
-from .spans import (MIN_OVERLAP, OVERLAP_TIME_CONSTANTS, Buffer, chunk_bounds, complete_samples, gaps_and_spikes,
-                    held_torque, left_start, merge_spans, overlap_for, padded, right_end)
+from .spans import (
+    MIN_OVERLAP,
+    OVERLAP_TIME_CONSTANTS,
+    Buffer,
+    chunk_bounds,
+    complete_samples,
+    gaps_and_spikes,
+    held_torque,
+    left_start,
+    merge_spans,
+    overlap_for,
+    padded,
+    right_end,
+)
 
 __all__ = ["analyze_chunked", "Scan", "overlap_for", "MIN_OVERLAP", "OVERLAP_TIME_CONSTANTS"]
 

@@ -23,10 +23,18 @@ from typing import Any
 
 import numpy as np
 
-from ...estimation.estimator import (DEPTH_OVERLAP, DepthSegment, Estimates, depth_segments, estimate, stop_runs,
-                                     string_depth)
 from ...estimation.discretize import discretize
-from ...estimation.estimator import measured_roles, weights
+from ...estimation.estimator import (
+    DEPTH_OVERLAP,
+    DepthSegment,
+    Estimates,
+    depth_segments,
+    estimate,
+    measured_roles,
+    stop_runs,
+    string_depth,
+    weights,
+)
 from ...estimation.kalman import steady_state
 from ...estimation.statespace import state_model
 from ...io.log import Log

@@ -7,13 +7,13 @@ import math
 
 import numpy as np
 
+from ...estimation.sensornoise import MAX_POINTS, NOISE_PERIODS, noise_of_triples
 from ...io import qc
-from ..analysis import DIRECTION_POINTS, turns_backwards
 from ...io.chunks import Chunk, ChunkedLog
 from ...io.noise import Noise
-from ...estimation.sensornoise import MAX_POINTS, NOISE_PERIODS, noise_of_triples
 from ...io.plausibility import Plausibility
 from ...io.strided import STEP_POINTS, Strided
+from ..analysis import DIRECTION_POINTS, turns_backwards
 
 __all__ = ["Scan", "wrapped"]
 

@@ -9,16 +9,16 @@ from typing import Any
 
 import numpy as np
 
-from ...io import qc
-from ...io.chunks import Chunk
 from ...detect.windows import provisional_edges
 from ...estimation.discretize import discretize
 from ...estimation.estimator import measured_roles, weights
 from ...estimation.kalman import steady_state
-from ...io.log import Log
-from ...string.params import DrillString
-from ...io.noise import Noise
 from ...estimation.statespace import state_model
+from ...io import qc
+from ...io.chunks import Chunk
+from ...io.log import Log
+from ...io.noise import Noise
+from ...string.params import DrillString
 
 __all__ = ["OVERLAP_TIME_CONSTANTS", "MIN_OVERLAP", "overlap_for", "Buffer", "chunk_bounds", "complete_samples",
            "left_start", "right_end", "held_torque", "padded", "merge_spans", "gaps_and_spikes"]
