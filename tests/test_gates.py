@@ -158,3 +158,30 @@ def test_every_consequence_is_shown_in_the_console_however_many_warnings(tmp_pat
     text = " ".join(capsys.readouterr().out.split())
     for sentence in doc["consequences"]:
         assert " ".join(sentence.split()) in text
+
+
+PDC = SAMPLES / "pdc" / "SampleData1.csv"
+PDC_MAP = ["--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map", "surface_torque=9:ft.lbf"]
+
+
+@pytest.mark.skipif(not PDC.exists(), reason="sample_logs/pdc is absent: the real rig log cannot be tested")
+def test_identify_writes_a_complete_string_and_the_command_it_prints_runs(tmp_path, capsys):
+    """On the real rig export: the string file identify writes carries its noise levels, the
+    command it prints runs as printed, and gives what analyze --identify gives."""
+    import shlex
+
+    string = tmp_path / "pdc.string.toml"
+    assert main(["identify", str(PDC), *PDC_MAP, "--out", str(string)]) == 0
+    printed = capsys.readouterr().out
+    command = next(line for line in printed.splitlines() if line.startswith("analyze with it: "))
+    words = shlex.split(command[len("analyze with it: "):])
+    assert words[:2] == ["drillscope", "analyze"] and "[noise]" in string.read_text()
+    assert main([*words[1:], "--out", str(tmp_path / "with-string"), "--viewer", "none", "--no-report", "-q"]) == 0
+    assert main(["analyze", str(PDC), *PDC_MAP, "--identify", "--out", str(tmp_path / "identified"),
+                 "--viewer", "none", "--no-report", "-q"]) == 0
+    a = json.loads((tmp_path / "with-string" / "summary.json").read_text())
+    b = json.loads((tmp_path / "identified" / "summary.json").read_text())
+    assert a["estimator"]["noise"]["speed"] == pytest.approx(b["estimator"]["noise"]["speed"], rel=1e-3)
+    assert a["estimator"]["noise"]["torque"] == pytest.approx(b["estimator"]["noise"]["torque"], rel=1e-3)
+    assert a["overall"]["severity"] == b["overall"]["severity"] and a["overall"]["worst"] == b["overall"]["worst"]
+    assert [w["severity"] for w in a["windows"]] == [w["severity"] for w in b["windows"]]

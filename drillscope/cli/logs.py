@@ -539,8 +539,14 @@ def identify_command(
     from ..pipeline.summary import identify_sentence
 
     typer.echo(_shown(f"{log_path}: {identify_sentence(ident)}."))
-    typer.echo(f"analyze with it: drillscope analyze {_shown(log_path)} --string {_shown(target)} "
-               f"--speed-noise {ident.noise.speed:.4g} --torque-noise {ident.noise.torque:.4g}")
+    import shlex
+
+    # the command as it runs: the same reading options, the string file (which holds the noise levels)
+    again = ["drillscope", "analyze", str(log_path), *(f"--map={m}" for m in mapping or []),
+             *(["--channel-map", str(channel_map)] if channel_map else []),
+             *(["--policy", policy] if policy != "strict" else []), *(["--reader", reader_name] if reader_name else []),
+             "--string", str(target)]
+    typer.echo(_shown(f"analyze with it: {shlex.join(again)}"))
     typer.echo(f"wrote {_shown(target)}")
 
 
@@ -569,4 +575,6 @@ def identified_toml(ident: Any, source: str, start: str) -> str:
         f"negative log-likelihood per sample {ident.nll:.6g} (start {ident.start_nll:.6g})",
         "",
     ]
-    return "\n".join(lines) + tomli_w.dumps(string_tables(ident.string))
+    # the noise levels fitted with the string: analyze --string reads them (drillscope.pipeline.settings)
+    noise = {"noise": {"speed": float(ident.noise.speed), "torque": float(ident.noise.torque)}}
+    return "\n".join(lines) + tomli_w.dumps({**string_tables(ident.string), **noise})

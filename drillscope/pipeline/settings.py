@@ -155,8 +155,18 @@ class Settings:
             det = replace(det, window_s=window)
         noise = Noise(base.noise.speed if speed_noise is None else speed_noise,
                       base.noise.torque if torque_noise is None else torque_noise, base.noise.angle)
+        loaded = load_string_or_geometry(string) if string is not None else base.string  # sized and checked first
+        if string is not None and isinstance(loaded, DrillString):
+            # a lumped string file's [noise] (drillscope identify writes it) fills the levels not given
+            from ..string.params import string_noise
+            from ..tomlio import read_toml
+
+            filed = string_noise(read_toml(string, ParameterError), str(string))
+            if filed is not None:
+                noise = Noise(noise.speed if speed_noise is not None else filed[0],
+                              noise.torque if torque_noise is not None else filed[1], noise.angle)
         return cls(
-            string=load_string_or_geometry(string) if string is not None else base.string,
+            string=loaded,
             string_source=str(string) if string is not None else base.string_source,
             depth=depth if depth is not None else base.depth, model=model if model is not None else base.model,
             smoother=base.smoother if causal is None else not causal, noise=noise, detector=det,

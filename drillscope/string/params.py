@@ -25,7 +25,7 @@ from typing import Any, Mapping
 from ..errors import ParameterError
 from ..tomlio import read_toml, write_toml
 
-__all__ = ["DrillString", "Friction", "load_string", "dump_string", "string_from_tables"]
+__all__ = ["DrillString", "Friction", "load_string", "dump_string", "string_from_tables", "string_noise", "NOISE_KEYS"]
 
 
 def _p(unit: str, doc: str, rule: str) -> Any:
@@ -199,6 +199,36 @@ def load_string(path: str | os.PathLike[str] | None) -> DrillString:
     return string_from_doc(read_toml(path, ParameterError), str(path))
 
 
+#: The keys of a string file's optional ``[noise]`` table and their units: the sensor-noise
+#: levels the string was identified with (``drillscope identify`` writes them).
+NOISE_KEYS = {"speed": "rad/s", "torque": "N·m"}
+
+
+def string_noise(doc: Mapping[str, Any], path: str) -> tuple[float, float] | None:
+    """The ``[noise]`` table of a parsed string file: the surface speed's and torque's
+    noise standard deviations [rad/s, N·m], or ``None`` without one.
+
+    Raises
+    ------
+    ParameterError
+        On an unknown key or a value that is not a finite number of at least 0.
+    """
+    table = doc.get("noise")
+    if table is None:
+        return None
+    if not isinstance(table, dict) or set(table) - set(NOISE_KEYS):
+        raise ParameterError(f"{path}: [noise] holds only {' and '.join(NOISE_KEYS)} (standard deviations in "
+                             f"{' and '.join(NOISE_KEYS.values())}).")
+    values = []
+    for key, unit in NOISE_KEYS.items():
+        value = table.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            raise ParameterError(f"{path}: noise.{key} = {value!r} is impossible; give a standard deviation in {unit}, "
+                                 "0 or more.")
+        values.append(float(value))
+    return values[0], values[1]
+
+
 def string_from_doc(doc: Mapping[str, Any], path: str) -> DrillString:
     """Build a :class:`DrillString` from a parsed lumped string file ``path``.
 
@@ -218,11 +248,12 @@ def string_from_doc(doc: Mapping[str, Any], path: str) -> DrillString:
         raise ParameterError(
             f"{path}: key {loose[0]!r} stands outside any table; put it under [string] or [friction]."
         )
-    extra = sorted(set(doc) - {"string", "friction"})
+    extra = sorted(set(doc) - {"string", "friction", "noise"})
     if extra:
         raise ParameterError(
-            f"{path}: unknown table [{extra[0]}]; a string file holds only [string] and [friction]."
+            f"{path}: unknown table [{extra[0]}]; a string file holds only [string], [friction] and [noise]."
         )
+    string_noise(doc, path)  # checked with the string
     return string_from_tables(doc.get("string", {}), doc.get("friction", {}), source=str(path))
 
 

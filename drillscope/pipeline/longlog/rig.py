@@ -4,7 +4,8 @@ The rig-state rules (:mod:`drillscope.detect.rigstate`) take their thresholds fr
 percentiles of the whole log and track the depth from the block sample by sample, and the
 stands and depth intervals (:mod:`drillscope.detect.stands`) sum over the whole log, so the
 first pass keeps the channels they read (:data:`RIG_ROLES` that the log has, and the time)
-whole (:class:`~drillscope.pipeline.longlog.kept.KeptChannels`), and the same public functions classify them once, before the estimation pass writes
+whole (:class:`~drillscope.pipeline.longlog.kept.KeptChannels`), and the same public functions
+classify them once, before the estimation pass writes
 each chunk's ``rig_state``, ``bit_depth`` and ``hole_depth`` columns. The estimates, the
 innovations and the detector's inputs stay chunked; these channels cost 8 bytes per channel
 per sample (docs/model.md, 14).
@@ -22,7 +23,7 @@ __all__ = ["RIG_ROLES", "has_rig_channels", "rig_columns"]
 
 #: The channels rig states, depths, stands and intervals read (when the log has them).
 RIG_ROLES = ("hook_load", "bit_depth", "hole_depth", "block_height", "surface_speed", "surface_torque", "flow_in",
-             "flow_out", "pump_strokes", "standpipe_pressure", "wob", "rop", "rig_activity")
+             "flow_out", "pump_strokes", "standpipe_pressure", "wob", "rop", "rig_activity", "on_bottom", "in_slips")
 _NAMES = np.asarray(STATES, dtype=object)
 
 
