@@ -17,7 +17,8 @@ move. Its robust form is tested: the mean of ``z²`` over the central :data:`ROB
 of the innovations (the largest ``|z|`` left out), which spikes cannot raise, must not
 exceed :data:`ROBUST_NIS_HIGH`; a prediction that misses every sample by a few standard
 deviations (a string or a torque channel that do not fit the log) fails it even where the
-coverage, inflated by the spikes' share of the variance, passes. Measured (docs/model.md "Model fit"): on the simulated sample logs the NIS per
+coverage, inflated by the spikes' share of the variance, passes.
+Measured (docs/model.md "Model fit"): on the simulated sample logs the NIS per
 channel is 0.87 to 1.00, the coverage 94 to 97 % and the lag-one autocorrelation at most
 0.24 in magnitude (0.54 on the validation sweep's 1 Hz case, whose bands are wide: NIS
 0.5, coverage 100 %); on the real rig export (1 Hz, the paper's string) they are 75, 76 %
@@ -55,8 +56,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["window_fits", "ROBUST_SHARE", "ROBUST_NIS_HIGH", "NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH", "WHITENESS", "FitSums", "fit_statistics", "model_fit",
-           "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES", "BAND_MIN_BLOCKS",
+__all__ = ["window_fits", "ROBUST_SHARE", "ROBUST_NIS_HIGH", "NORMAL_COVERAGE", "COVERAGE_LOW", "COVERAGE_HIGH",
+           "WHITENESS", "FitSums", "fit_statistics", "model_fit",
+           "window_slices", "std_scale", "band_scale", "band_block", "BAND_BLOCK", "BAND_MIN_SAMPLES",
+           "BAND_MIN_BLOCKS",
            "BAND_LEVEL", "applied_scale"]
 
 #: Expected share of a normal variable within ±2 standard deviations [-].
@@ -68,10 +71,9 @@ COVERAGE_LOW, COVERAGE_HIGH = 0.90, 0.99
 #: Share of the innovations, the smallest in magnitude, that the robust NIS is the mean
 #: square of [-]: the largest 1 % (spikes, a flagged outlier's run) left out.
 ROBUST_SHARE = 0.99
-#: Largest robust NIS of a consistent fit [-]. For standard normal innovations it is below 1
-#: (the central 99 %: 0.92); on the simulated sample logs and the validation presets it stays
-#: below 1.2 (docs/model.md, 18), and a prediction that misses by 2σ on every sample gives
-#: 4 or more.
+#: Largest robust NIS of a consistent fit [-]. For standard normal innovations it is 0.92
+#: (their central 99 %); on the simulated sample logs 0.80 to 0.96 (docs/model.md, 19); a
+#: prediction that misses by 2σ on every sample gives 4 or more.
 ROBUST_NIS_HIGH = 4.0
 #: Bins of ``|z|`` the robust NIS is summed in: 0.02 wide up to 40 (and one beyond).
 _BIN, _BINS = 0.02, 2000
@@ -222,7 +224,8 @@ class FitSums:
             whiteness = {}
             for role, (k, sx, sy, sxx, syy, sxy) in zip(self.roles, self.pairs):
                 vx, vy = sxx / k - (sx / k) ** 2 if k else 0.0, syy / k - (sy / k) ** 2 if k else 0.0
-                whiteness[role] = float((sxy / k - sx * sy / k**2) / np.sqrt(vx * vy)) if k > 1 and vx > 0 and vy > 0 else None
+                whiteness[role] = (float((sxy / k - sx * sy / k**2) / np.sqrt(vx * vy))
+                                   if k > 1 and vx > 0 and vy > 0 else None)
             out["whiteness"] = whiteness
             ok = ok and all(w is None or abs(w) <= WHITENESS for w in whiteness.values())
         out["consistent"] = bool(ok)
@@ -267,7 +270,8 @@ def model_fit(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: lis
     return doc
 
 
-def window_fits(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def window_fits(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...],
+                windows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Each window's :func:`fit_statistics` (without whiteness) of the normalised
     innovations ``z`` at times ``t`` [s]."""
     return [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
