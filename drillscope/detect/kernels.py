@@ -23,7 +23,8 @@ import numpy as np
 
 from .._numba import kernel_input, njit
 
-__all__ = ["KERNELS", "batched_periods", "block_medians", "block_values", "mostly_usable", "window_sums", "windup_flags"]
+__all__ = ["KERNELS", "batched_periods", "block_medians", "block_values", "mostly_usable", "window_sums",
+           "windup_flags"]
 
 
 @njit
@@ -489,4 +490,5 @@ def mostly_usable(x: np.ndarray, usable: np.ndarray, a: np.ndarray, b: np.ndarra
 
 #: The compiled kernels of this module an analysis calls from Python, in the order it first calls
 #: them (drillscope.pipeline.analysis.preload_kernels loads their cached code early).
-KERNELS = ("_windup", "_mostly_usable", "_plan", "_resample", "_pick", "_block_values", "_window_sums", "_block_medians")
+KERNELS = ("_windup", "_mostly_usable", "_plan", "_resample", "_pick", "_block_values", "_window_sums",
+           "_block_medians")

@@ -63,7 +63,8 @@ from .kernels import batched_periods, block_medians, block_values, mostly_usable
 __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "clip_estimate", "detect",
            "detector_inputs",
            "load_detector_settings",
-           "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges", "provisional_periods",
+           "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges",
+           "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
            "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median"]
 
@@ -175,7 +176,8 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
     if bad:
         raise ParameterError(f"{path}: [severity] has unknown key {sorted(bad)[0]!r}; use mild, moderate, severe, "
                              "critical.")
-    thresholds = tuple(_number(path, f"severity.{k}", sev.get(k, d)) for k, d in zip(SEVERITIES[1:], settings.thresholds))
+    thresholds = tuple(_number(path, f"severity.{k}", sev.get(k, d))
+                       for k, d in zip(SEVERITIES[1:], settings.thresholds))
     if not all(0 < a < b for a, b in zip(thresholds, thresholds[1:])) or thresholds[0] <= 0:
         raise ParameterError(f"{path}: [severity] thresholds {list(thresholds)} must be positive and increasing "
                              "(mild < moderate < severe < critical).")
@@ -184,13 +186,15 @@ def load_detector_settings(path: str | Path | None) -> DetectorSettings:
               "rotating_share"}
     bad = set(det) - fields
     if bad:
-        raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of {', '.join(sorted(fields))}.")
+        raise ParameterError(f"{path}: [detector] has unknown key {sorted(bad)[0]!r}; use one of "
+                             f"{', '.join(sorted(fields))}.")
     values = {k: _number(path, f"detector.{k}", v) for k, v in det.items()}
     if "event_windows" in values and not values["event_windows"] <= 10_000:  # an integer field, bounded
         raise ParameterError(f"{path}: detector.event_windows = {values['event_windows']:g} is more than the 10000 "
                              "consecutive windows an event may need; give a whole number from 1 to 10000.")
     for k, v in values.items():
-        if v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v)) or (k.endswith("_share") and v >= 1):
+        if (v <= 0 or (k == "periods" and v < 1) or (k == "event_windows" and v != int(v))
+                or (k.endswith("_share") and v >= 1)):
             raise ParameterError(f"{path}: detector.{k} = {v:g} is impossible; give a positive "
                                  f"{'whole number' if k == 'event_windows' else 'number'}.")
     if "event_windows" in values:
@@ -360,7 +364,8 @@ class Clipped:
         if not self.rotating or self.below_stick <= CLIP_WARN_SHARE * self.rotating:
             return None
         lowest = f" (the lowest estimate {self.minimum:.3g} rad/s)" if self.minimum is not None else ""
-        return (f"the estimated bit speed is below minus the stick speed on {100 * self.below_stick / self.rotating:.3g} % "
+        return ("the estimated bit speed is below minus the stick speed on "
+                f"{100 * self.below_stick / self.rotating:.3g} % "
                 f"of the settled rotating samples{lowest} and detection reads it as zero there "
                 "(docs/model.md, 13); an undershoot this large may mean that the string model does not fit the log")
 
@@ -675,8 +680,8 @@ def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
     return _edges(t0, t1, window)
 
 
-_UNCLASSIFIED = dict.fromkeys(("ssi", "period_s", "torque_period_s", "stick_fraction", "bit_speed_min", "bit_speed_mean",
-                               "bit_speed_max", "max_surface_ratio", "torque_index", "rpm_index"))
+_UNCLASSIFIED = dict.fromkeys(("ssi", "period_s", "torque_period_s", "stick_fraction", "bit_speed_min",
+                               "bit_speed_mean", "bit_speed_max", "max_surface_ratio", "torque_index", "rpm_index"))
 
 
 def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray,

@@ -118,7 +118,8 @@ def _classify(t, quantum, nominal, restart_gap):  # type: ignore[no-untyped-def]
     return classes, ticks
 
 
-def step_classes(t: np.ndarray, restart_gap: float, median: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+def step_classes(t: np.ndarray, restart_gap: float,
+                 median: float | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """Classify the steps of a time axis for discretisation.
 
     Parameters

@@ -45,7 +45,9 @@ from .sensornoise import sensor_noise
 from .split import filter_and_smooth
 from .statespace import MODELS, StateModel, state_model, unobservable_modes
 
-__all__ = ["estimate", "restart_gap_for", "blind_runs", "RESTART_GAP", "estimate_along_depth", "depth_segments", "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates", "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
+__all__ = ["estimate", "restart_gap_for", "blind_runs", "RESTART_GAP", "estimate_along_depth", "depth_segments",
+           "string_depth", "DepthSegment", "count_warnings", "weights", "measured_roles", "Estimates",
+           "EstimatorSettings", "COLUMNS", "STD_COLUMNS", "FRICTION_TIME", "FRICTION_RATE_TIME", "scaled"]
 
 #: Time scale [s] of the default friction random walk of the ``chain`` model.
 FRICTION_TIME = 400.0
@@ -297,7 +299,8 @@ def weights(string: DrillString, model: str, measured: tuple[str, ...], levels: 
     levels and ``median`` the median step [s]."""
     if model == "chain":
         q = friction_q if friction_q is not None else (string.wob * string.R) ** 2 / FRICTION_TIME
-        q_rate = friction_rate_q if friction_rate_q is not None else (string.wob * string.R) ** 2 / FRICTION_RATE_TIME**3
+        q_rate = (friction_rate_q if friction_rate_q is not None
+                  else (string.wob * string.R) ** 2 / FRICTION_RATE_TIME**3)
         sd = {"surface_speed": levels.speed, "surface_angle": levels.angle}
         R = np.array([max(sd[r], NOISE_FLOOR[r]) ** 2 for r in measured])
         return q, q_rate, R, max(levels.torque, NOISE_FLOOR["surface_torque"])
@@ -580,10 +583,12 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
         warnings.append(f"estimator: {counted(counts['torque_held'], 'missing torque sample')} held at the previous "
                         "value")
     if blind_runs:
-        warnings.append(f"estimator: {counted(counts['samples_unestimated'], 'sample')} in {counted(blind_runs, 'run')} without a "
+        warnings.append(f"estimator: {counted(counts['samples_unestimated'], 'sample')} in "
+                        f"{counted(blind_runs, 'run')} without a "
                         f"measurement longer than {restart_gap:g} s left unestimated (NaN), as gaps")
     if counts["restarts"]:
-        warnings.append(f"estimator: restarted after {counted(counts['restarts'], 'gap')} longer than {restart_gap:g} s")
+        warnings.append(f"estimator: restarted after {counted(counts['restarts'], 'gap')} longer than "
+                        f"{restart_gap:g} s")
     return warnings
 
 
@@ -748,7 +753,8 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
     classes, _, median, restart_gap = _time_base(t, options.pop("median_step", None), options.pop("restart_gap", None))
     given, levels = _noise_levels(log, options.pop("noise", None), angle)
     pieces_at = stop_runs(t, log["surface_speed"] if has_speed else None, restart_gap)
-    runs = [(a + lo, a + hi, d) for a, b in pieces_at for lo, hi, d in depth_segments(t[a:b], bit_depth[a:b], depth_step)]
+    runs = [(a + lo, a + hi, d) for a, b in pieces_at
+            for lo, hi, d in depth_segments(t[a:b], bit_depth[a:b], depth_step)]
     strings = [reduce(geometry, d) for _, _, d in runs]
     if len(runs) == 1:
         est = estimate(log, strings[0].string, model, noise=levels, median_step=median, restart_gap=restart_gap,

@@ -68,7 +68,8 @@ from .kalman import kalman_filter, steady_state
 from .sensornoise import noise_std
 from .statespace import state_model
 
-__all__ = ["Identification", "identify", "PARAMETERS", "FREE", "PERIOD_RATIO", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS", "BURN_IN_PERIODS",
+__all__ = ["Identification", "identify", "PARAMETERS", "FREE", "PERIOD_RATIO", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS",
+           "BURN_IN_PERIODS",
            "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters"]
 
 #: The identified parameters, in order (module notes).

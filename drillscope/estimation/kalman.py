@@ -23,7 +23,8 @@ from .._numba import njit, njit_inline
 from ..errors import ParameterError
 from .discretize import Discrete
 
-__all__ = ["KERNELS", "Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors", "rts_smoother", "STEADY_TOL"]
+__all__ = ["KERNELS", "Steady", "steady_state", "FilterResult", "kalman_filter", "finish_filter", "segment_priors",
+           "rts_smoother", "STEADY_TOL"]
 
 #: Relative agreement with the steady-state covariance at which the loops switch to it.
 STEADY_TOL = 1e-10
@@ -79,7 +80,8 @@ def steady_state(Ad: np.ndarray, Qd: np.ndarray, idx: np.ndarray, R: np.ndarray)
     except (np.linalg.LinAlgError, ValueError) as error:
         raise ParameterError("the estimator's steady state (the discrete Riccati equation) has no solution for this "
                              f"string at this log's sample step ({error}); check the string's stiffnesses and "
-                             "inertias, or give the measured sensor noise with --speed-noise and --torque-noise.") from None
+                             "inertias, or give the measured sensor noise with --speed-noise and "
+                             "--torque-noise.") from None
     for _ in range(200):
         Pf, K = _update_all(0.5 * (Pp + Pp.T), idx, R)
         new = Ad @ Pf @ Ad.T + Qd
@@ -533,7 +535,8 @@ def kalman_filter(y: np.ndarray, u: np.ndarray, classes: np.ndarray, disc: Discr
     """
     H = np.ascontiguousarray(H, dtype=np.float64)
     y = np.ascontiguousarray(y, dtype=np.float64)
-    mean, var, innovation = np.empty((H.shape[0], y.shape[0])), np.empty((H.shape[0], y.shape[0])), np.zeros(y.shape[::-1])
+    mean, var, innovation = (np.empty((H.shape[0], y.shape[0])), np.empty((H.shape[0], y.shape[0])),
+                             np.zeros(y.shape[::-1]))
     normalized = np.full(y.shape[::-1], np.nan)
     idx = np.asarray(idx, dtype=np.int64)
     out = _forward(y, np.ascontiguousarray(u, dtype=np.float64), classes, disc.Ad, disc.Bd, disc.Qd,

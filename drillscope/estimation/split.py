@@ -169,7 +169,8 @@ def filter_and_smooth(y: np.ndarray, u: np.ndarray, classes: np.ndarray, disc: D
     R = np.asarray(R, dtype=np.float64)
     N = y.shape[0]
     want = threads() if pieces is None else pieces
-    plan = _plan(y, classes, disc.Ad[0], steady, idx, P0, H, want, smoother) if want > 1 and N >= 2 * MIN_PIECE else None
+    plan = (_plan(y, classes, disc.Ad[0], steady, idx, P0, H, want, smoother)
+            if want > 1 and N >= 2 * MIN_PIECE else None)
     if plan is not None:
         done = _split(y, u, classes, disc, idx, R, X0, P0, steady, H, smoother, plan)
         if done is not None:

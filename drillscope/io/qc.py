@@ -17,7 +17,8 @@ from . import plausibility
 from .log import DEPTH_ROLES, MAX_WELL_DEPTH, Log
 from .strided import STEP_POINTS, median_step, stride_for
 
-__all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder", "find_gaps", "count_spikes",
+__all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder",
+           "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
            "non_finite_warning", "MAX_SPAN_RATIO", "check_span", "stamps_ns", "STAMP_RANGE"]

@@ -40,7 +40,8 @@ from . import steps
 from .settings import Settings
 from .summary import depth_role, rig_summary, source_entry, summary_document, window_depth_entry, window_depths
 
-__all__ = ["Analysis", "analyze", "identify_log", "summary", "rig_sections", "preload_kernels", "analysis_kernels", "KERNEL_MODULES",
+__all__ = ["Analysis", "analyze", "identify_log", "summary", "rig_sections", "preload_kernels", "analysis_kernels",
+           "KERNEL_MODULES",
            "turns_backwards", "direction_speeds", "period_source", "compare_measured", "unestimated",
            "DIRECTION_POINTS"]
 
@@ -62,7 +63,8 @@ def analysis_kernels(modules: Sequence[str] = KERNEL_MODULES) -> tuple[str, ...]
 
 def preload_kernels(names: Sequence[str] | None = None):  # type: ignore[no-untyped-def]
     """Start loading the cached machine code of the kernels ``names`` (``module:function``;
-    default: :func:`analysis_kernels`) on a background thread (:func:`drillscope._numba.preload`) and return the thread. The
+    default: :func:`analysis_kernels`) on a background thread (:func:`drillscope._numba.preload`)
+    and return the thread. The
     modules are imported here, on the calling thread (two threads importing the same
     modules could see each other's half-initialised modules); a name that is no longer a
     kernel is skipped."""
@@ -190,7 +192,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
                                      window_fits(log.time, est.innovations, est.settings.measured, det.windows))
     steps.label_windows(det.windows, log.time, rig, log["surface_speed"] if "surface_speed" in log else None)
     return Analysis(log, est, det, string_source, "downhole_speed" if measured else "estimate", rig=rig,
-                    states=s.states, depth_step=s.depth_step, bit_diameter=steps.bit_diameter(rig, string, s.bit_diameter),
+                    states=s.states, depth_step=s.depth_step,
+                    bit_diameter=steps.bit_diameter(rig, string, s.bit_diameter),
                     start_depth=s.start_depth, model_fit=fit, measured_comparison=comparison,
                     identification=identification, settings=s)
 

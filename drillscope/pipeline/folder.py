@@ -51,7 +51,8 @@ def check_output_folder(out: Path, force: bool, run: str | None = None) -> list[
 Extra = Callable[["Analysis", dict[str, Any], Path], None]
 
 
-def fill_folder(folder: Path, doc: dict[str, Any], extras: Sequence[Callable[[dict[str, Any], Path], None]] = ()) -> None:
+def fill_folder(folder: Path, doc: dict[str, Any],
+                extras: Sequence[Callable[[dict[str, Any], Path], None]] = ()) -> None:
     """Write the summary ``doc`` into a result ``folder`` being made (``summary.json``, the
     rig tables), then each of ``extras`` as ``extra(doc, folder)`` (the report, the
     recording): the last step of the whole-log and the chunked path alike."""

@@ -62,7 +62,8 @@ def _call(func: Callable[[T], R], item: T) -> tuple[R | None, str | None, bool]:
         return None, str(exc), False
     except Exception as exc:  # internal: keep the last frame for the user's bug report
         where = traceback.extract_tb(exc.__traceback__)[-1]
-        return None, f"internal error: {type(exc).__name__}: {exc} (at {os.path.basename(where.filename)}:{where.lineno})", True
+        return None, (f"internal error: {type(exc).__name__}: {exc} "
+                      f"(at {os.path.basename(where.filename)}:{where.lineno})"), True
 
 
 def default_jobs() -> int:

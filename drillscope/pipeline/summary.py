@@ -138,7 +138,8 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
     doc["torque_period_s"] = doc["overall"]["surface_indices"]["torque_period_s"]
     if fit is not None:
         doc["model_fit"] = {k: v for k, v in fit.items() if k != "windows"}
-        doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"], "consistent": f["consistent"]}}
+        doc["windows"] = [{**w, "model_fit": {"nis": f["nis"], "coverage": f["coverage"],
+                                              "consistent": f["consistent"]}}
                           for w, f in zip(doc["windows"], fit["windows"])]
         if fit["consistent"] is False and bit_speed_source == "estimate":
             withhold(doc, misfit_sentence(fit))
@@ -216,7 +217,8 @@ def string_depth_check(natural: float | None, depths: Sequence[float | None],
     default = string_source == "paper"
     sentence = (f"The {'paper' if default else 'given'} string (first natural period {natural:.3g} s, a bit at "
                 f"{lo:,.0f} to {hi:,.0f} m) cannot be the string of this log, whose bit is at {depth:,.0f} m "
-                f"(median), so {'the estimated bit speed' + chr(39) + 's classes are withheld' if default else 'its estimate may be far off'}; "
+                "(median), so "
+                f"{'the estimated bit speed' + chr(39) + 's classes are withheld' if default else 'its estimate may be far off'}; "  # noqa: E501
                 "give the string with --string (a geometry follows the depth).")
     return sentence, default
 

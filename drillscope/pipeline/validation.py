@@ -145,7 +145,8 @@ def validate_log(log: Log, truth: str, string: DrillString | None = None, *, str
             **compare(result, np.asarray(log[truth], dtype=float), low_rate=step > 0.1, tolerances=tolerances)}
 
 
-def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: Tolerances | None = None) -> dict[str, Any]:
+def compare(result: Analysis, true: np.ndarray, *, low_rate: bool,
+            tolerances: Tolerances | None = None) -> dict[str, Any]:
     """The estimate of ``result`` against the true bit speed ``true`` [rad/s] (NaN where not
     known), over the samples the detector uses: the figures of the module notes, the share
     of true values inside the smoother's ±2σ band (``coverage``), their limits (``low_rate``:
@@ -158,7 +159,8 @@ def compare(result: Analysis, true: np.ndarray, *, low_rate: bool, tolerances: T
     if not settled.any():
         raise FormatError(f"{result.log.source or 'the log'}: no sample has both a settled estimate and a measured "
                           "bit speed; nothing to compare.")
-    rms = {k: float(np.sqrt(np.mean((est[k][settled] - true[settled]) ** 2))) for k in ("bit_speed_filtered", "bit_speed")}
+    rms = {k: float(np.sqrt(np.mean((est[k][settled] - true[settled]) ** 2)))
+           for k in ("bit_speed_filtered", "bit_speed")}
     coverage = float(np.mean(np.abs(est["bit_speed"][settled] - true[settled]) <= 2 * est["bit_speed_std"][settled]))
     rms_limit = max(1.5, tol.smoother_rms * float(true[settled].max() - true[settled].min()))
     if low_rate:

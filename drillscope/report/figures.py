@@ -146,7 +146,8 @@ def _rects(ax, x0: np.ndarray, x1: np.ndarray, y0: Any, y1: Any, colours: Sequen
     from matplotlib.collections import PolyCollection
 
     x0, x1 = np.asarray(x0, dtype=float), np.asarray(x1, dtype=float)
-    y0, y1 = np.broadcast_to(np.asarray(y0, dtype=float), x0.shape), np.broadcast_to(np.asarray(y1, dtype=float), x0.shape)
+    y0, y1 = (np.broadcast_to(np.asarray(y0, dtype=float), x0.shape),
+              np.broadcast_to(np.asarray(y1, dtype=float), x0.shape))
     verts = np.stack([np.column_stack([x0, y0]), np.column_stack([x0, y1]), np.column_stack([x1, y1]),
                       np.column_stack([x1, y0])], axis=1)
     style.setdefault("linewidth", 0)

@@ -51,7 +51,8 @@ from .wells import rig_strip_png, well_section
 
 _CSS = """
 *{box-sizing:border-box}
-body{margin:0;background:#f4f5f7;color:#1d1f23;font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",Arial,sans-serif}
+body{margin:0;background:#f4f5f7;color:#1d1f23;\
+font:14px/1.45 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans",Arial,sans-serif}
 main{max-width:1240px;margin:0 auto;padding:14px 20px 40px}
 h1{font-size:21px;margin:4px 0 2px}
 h2{font-size:18px;margin:26px 0 6px;padding-top:10px;border-top:2px solid #d5d9de}
@@ -69,7 +70,8 @@ h3{font-size:14.5px;margin:4px 2px 6px}
 .fig{display:block;max-width:100%;height:auto}
 .legend{display:flex;flex-wrap:wrap;gap:4px 14px;font-size:12.5px;padding:2px 6px 2px}
 .legend span{white-space:nowrap}
-.sw{display:inline-block;width:12px;height:12px;border-radius:2px;vertical-align:-1px;margin-right:4px;border:1px solid rgba(0,0,0,.15)}
+.sw{display:inline-block;width:12px;height:12px;border-radius:2px;vertical-align:-1px;margin-right:4px;\
+border:1px solid rgba(0,0,0,.15)}
 .row{display:flex;flex-wrap:wrap;gap:12px}
 .row>.panel,.row>.col{flex:1 1 560px;min-width:0}
 .col>.panel:first-child{margin-top:8px}
@@ -120,7 +122,8 @@ def _verdict(doc: Mapping[str, Any]) -> str:
     duration = _duration(doc.get("duration_s"))
     surface = overall.get("surface_indices") if isinstance(overall.get("surface_indices"), Mapping) else {}
     indices = (f"Surface-only indices (median window): torque {_num(surface.get('torque_index'), '.2f')}, "
-               f"speed {_num(surface.get('rpm_index'), '.2f')}, torque period {_num(surface.get('torque_period_s'), '.3g')} s.")
+               f"speed {_num(surface.get('rpm_index'), '.2f')}, torque period "
+               f"{_num(surface.get('torque_period_s'), '.3g')} s.")
     limits = _get(doc, "limits", "sentence")
     limits = f" The log's limits: {_e(str(limits))}." if limits else ""
     if overall.get("withheld"):  # no verdict: each reason first (what withholds it), the surface indices lead
@@ -318,7 +321,8 @@ def _log_section(result: Result, anchor: str, heading: str | None) -> str:
         strip = rig_strip_png(doc, axis, span)
         rig = _img(strip, "rig state over time", _WIDTH_IN) if strip is not None else ""
         parts.append('<div class="panel"><h3>Severity over time (window SSI, coloured by class; events numbered as '
-                     f'in the table below)</h3>{rig}{_img(_timeline_png(doc, windows, axis, span), "severity timeline", _WIDTH_IN)}'
+                     f'in the table below)</h3>{rig}'
+                     f'{_img(_timeline_png(doc, windows, axis, span), "severity timeline", _WIDTH_IN)}'
                      f'{_legend(doc)}</div>')
     else:
         parts.append('<p class="note">The summary holds no windows: no severity timeline.</p>')
@@ -368,7 +372,8 @@ def _overview(results: Sequence[Result]) -> str:
     stick = sum(share * d for share, d in shares if share is not None)
     total = sum(d for share, d in shares if share is not None)  # the logs whose classes are not withheld
     worst_logs = [r.name for r, w in zip(results, worst) if w == worst_all] if worst_all else []
-    shown = ", ".join(_e(n) for n in worst_logs[:3]) + (f" and {len(worst_logs) - 3} more" if len(worst_logs) > 3 else "")
+    shown = (", ".join(_e(n) for n in worst_logs[:3])
+             + (f" and {len(worst_logs) - 3} more" if len(worst_logs) > 3 else ""))
     verdict = (f"{len(results)} logs, {_duration(total)} in all: stick-slip (moderate or worse) during "
                f"{_pct(stick / total) if total > 0 else '—'} of the time, {events} events; worst window "
                f"<b>{_e(worst_all) if worst_all else '—'}</b>{f' (in {shown})' if worst_all else ''}.")
@@ -380,8 +385,10 @@ def _overview(results: Sequence[Result]) -> str:
         doc = r.summary
         start = _get(doc, "source", "start_time")
         rows.append(f'<tr><td><a href="#log-{i}">{_e(r.name)}</a></td><td>{_e(start) if start else "—"}</td>'
-                    f"<td class=r>{_duration(doc.get('duration_s'))}</td><td>{_chip(_get(doc, 'overall', 'severity'))}</td>"
-                    f"<td>{_chip(_get(doc, 'overall', 'worst'))}</td><td class=r>{_num(_get(doc, 'overall', 'ssi'), '.2f')}</td>"
+                    f"<td class=r>{_duration(doc.get('duration_s'))}</td>"
+                    f"<td>{_chip(_get(doc, 'overall', 'severity'))}</td>"
+                    f"<td>{_chip(_get(doc, 'overall', 'worst'))}</td>"
+                    f"<td class=r>{_num(_get(doc, 'overall', 'ssi'), '.2f')}</td>"
                     f"<td class=r>{_num(doc.get('period_s'), '.4g')}</td>"
                     f"<td class=r>{_pct(_get(doc, 'overall', 'stick_fraction'))}</td>"
                     f"<td class=r>{_pct(_share(doc, _STICK_SLIP))}</td><td class=r>{len(_events(doc))}</td>"
@@ -417,7 +424,8 @@ def render_report(results: Sequence[Result], *, title: str | None = None) -> str
         raise ValueError("render_report needs at least one result")
     ordered = order_results(results)
     if title is None:
-        title = f"Stick-slip report: {ordered[0].name}" if len(ordered) == 1 else f"Stick-slip report: {len(ordered)} logs"
+        title = (f"Stick-slip report: {ordered[0].name}" if len(ordered) == 1
+                 else f"Stick-slip report: {len(ordered)} logs")
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',

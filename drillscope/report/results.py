@@ -56,7 +56,8 @@ def _read_summary(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
-        raise FormatError(f"{path}: byte {exc.start} is not UTF-8 text; rerun drillscope analyze to rewrite it.") from None
+        raise FormatError(f"{path}: byte {exc.start} is not UTF-8 text; rerun drillscope analyze to "
+                          "rewrite it.") from None
     except OSError as exc:
         raise FormatError(f"{path}: cannot be read ({exc.strerror}); check its permissions.") from None
     try:

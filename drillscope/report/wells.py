@@ -95,7 +95,8 @@ def depth_track_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     top, bottom = _col(rows, "depth_from_m"), _col(rows, "depth_to_m")
     mid, step = 0.5 * (top + bottom), bottom - top
     fig = _figure(_WIDTH_IN, 6.2)
-    tracks = [("class share [%]", None), ("SSI [-]", None), ("period [s]", None), ("RPM [rpm]", (math.pi / 30, "[rad/s]")),
+    tracks = [("class share [%]", None), ("SSI [-]", None), ("period [s]", None),
+              ("RPM [rpm]", (math.pi / 30, "[rad/s]")),
               ("WOB [kN]", (1e3 / _KLBF, "[klbf]")), ("ROP [m/h]", (1 / 3600 / _FT_H, "[ft/h]")),
               ("MSE [MPa]", (1e6 / _KSI, "[ksi]"))]
     grid = fig.add_gridspec(1, len(tracks), wspace=0.28, left=0.06, right=0.985, top=0.86, bottom=0.09)
@@ -116,7 +117,8 @@ def depth_track_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     for value, name in zip(_real_thresholds(doc), SEVERITIES[1:]):
         axes[1].axvline(value, color=COLOURS[name], linewidth=0.8, linestyle=(0, (4, 3)))
     axes[2].plot(_col(rows, "period_s"), mid, "o-", color="#08519c", markersize=3, linewidth=0.8)
-    values = [_col(rows, "rpm_mean"), _col(rows, "wob_mean", 1e-3), _col(rows, "rop_m_per_h"), _col(rows, "mse_pa", 1e-6)]
+    values = [_col(rows, "rpm_mean"), _col(rows, "wob_mean", 1e-3), _col(rows, "rop_m_per_h"),
+              _col(rows, "mse_pa", 1e-6)]
     for ax, v in zip(axes[3:], values):
         ax.plot(v, mid, "o-", color="#333333", markersize=3, linewidth=0.8)
     for ax, (label, second) in zip(axes, tracks):

@@ -325,7 +325,8 @@ def settle_controller(state: np.ndarray, string: DrillString, controller: Contro
         state[14:19] = (state[0], state[3], state[4], state[7], torque - string.cr * state[4])
 
 
-def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>", base_string: DrillString = PAPER_STRING) -> Scenario:
+def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>",
+                       base_string: DrillString = PAPER_STRING) -> Scenario:
     """Build a validated :class:`Scenario` from a parsed TOML document.
 
     Parameters

@@ -318,7 +318,8 @@ def sweep_from_dict(doc: Mapping[str, Any], source: str = "sweep", folder: str |
         base_doc = read_toml(path, ScenarioError)
         base = load_scenario(path, strings)
     elif base_name in preset_names():
-        base_doc = tomllib.loads((resources.files("drillscope.sim") / "presets" / f"{base_name}.toml").read_text("utf-8"))
+        base_doc = tomllib.loads((resources.files("drillscope.sim") / "presets" / f"{base_name}.toml")
+                                 .read_text("utf-8"))
         base = load_preset(base_name, strings)
     else:
         raise ScenarioError(f"{source}: base = {base_name!r} is neither a preset ({', '.join(preset_names())}) nor "

@@ -72,6 +72,8 @@ from .sinks import (  # noqa: F401
                        viewer_executable,
 )
 
-__all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "preflight", "log_analysis", "log_estimates", "log_results",
-           "log_simulation", "close_stream", "keep_serving", "has_display", "viewer_executable", "parse_url", "choose_sink",
+__all__ = ["SINKS", "TIMELINE", "CHUNK_ROWS", "SERVE_MEMORY", "DEFAULT_URL", "open_stream", "preflight", "log_analysis",
+           "log_estimates", "log_results",
+           "log_simulation", "close_stream", "keep_serving", "has_display", "viewer_executable", "parse_url",
+           "choose_sink",
            "series_rows", "plot_range", "truth_path", "wall_circle"]

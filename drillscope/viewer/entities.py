@@ -288,7 +288,8 @@ def log_estimates(rec: "rr.RecordingStream | None", log: "Log", est: dict[str, n
     fr, fr_std = est["friction_torque"], est["friction_torque_std"]
     entities = [
         *_measured(log, est["surface_speed"]),
-        _Series(SPEED_BIT, (_col(bit), _band(bit, bit_std, -2.0), _band(bit, bit_std, 2.0), _col(est["bit_speed_filtered"])),
+        _Series(SPEED_BIT, (_col(bit), _band(bit, bit_std, -2.0), _band(bit, bit_std, 2.0),
+                            _col(est["bit_speed_filtered"])),
                 ("bit speed (estimate)", "bit speed −2σ", "bit speed +2σ", "bit speed (causal filter)"),
                 (_BLUE, _PALE_BLUE, _PALE_BLUE, _ORANGE), (1.5, 0.75, 0.75, 1.0)),
         _Series(TORQUE_FRICTION, (_col(fr), _band(fr, fr_std, -2.0), _band(fr, fr_std, 2.0)),
@@ -333,7 +334,8 @@ def _log_severity(rec: "rr.RecordingStream", stream: _Stream, doc: dict[str, Any
         return
     labels = [w["severity"] for w in windows]
     known = list(LABEL_COLORS)
-    rec.log(SEVERITY_CLASS, rr.StateConfiguration(values=known, colors=_rgba([LABEL_COLORS[k] for k in known])), static=True)
+    rec.log(SEVERITY_CLASS, rr.StateConfiguration(values=known, colors=_rgba([LABEL_COLORS[k] for k in known])),
+            static=True)
     # each window's label from its start; the timeline ends (a reset) at the last window's end
     starts = _nanos([w["t_start"] for w in windows] + [windows[-1]["t_end"]])
     rec.send_columns(SEVERITY_CLASS, indexes=[rr.TimeColumn(TIMELINE, duration=starts.view("timedelta64[ns]"))],
@@ -379,7 +381,8 @@ def _log_events(rec: "rr.RecordingStream", stream: _Stream, doc: dict[str, Any])
         rec.send_columns(EVENTS, indexes=[rr.TimeColumn(TIMELINE, duration=_nanos([e["t_start"] for e in events])
                                                         .view("timedelta64[ns]"))],
                          columns=rr.TextLog.columns(text=text,
-                                                    level=["ERROR" if e["worst"] == "critical" else "WARN" for e in events],
+                                                    level=["ERROR" if e["worst"] == "critical" else "WARN"
+                                                           for e in events],
                                                     color=_rgba([LABEL_COLORS.get(e["worst"], _GREY) for e in events])))
         stream.sent.add(EVENTS)
     gaps = doc.get("gaps") or []

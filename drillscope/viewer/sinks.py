@@ -432,7 +432,8 @@ def _last_line(log: Any, code: int) -> str:
     """The last line of a viewer's log that says something, without terminal colours."""
     log.seek(0)
     lines = [re.sub(r"\x1b\[[0-9;]*m", "", line).strip() for line in log.read().decode(errors="replace").splitlines()]
-    useful = [line for line in lines if line and ("rror" in line or "panicked" in line)] or [line for line in lines if line]
+    useful = ([line for line in lines if line and ("rror" in line or "panicked" in line)]
+              or [line for line in lines if line])
     return useful[-1][:300] if useful else f"exit code {code}"
 
 

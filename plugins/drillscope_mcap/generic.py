@@ -5,7 +5,8 @@ Columns of the channel map are ``/topic.field.path[index]`` (e.g.
 ``json`` (schema ``jsonschema``), ``cdr`` (ROS 2, schema ``ros2msg``) and ``protobuf``.
 
 Time: each message's log time, or with ``--map time=header`` its ``header.stamp``
-(``sec`` + ``nanosec``), which then every mapped topic must have. Alignment rule: the time base is the surface-speed topic's
+(``sec`` + ``nanosec``), which then every mapped topic must have. Alignment rule: the time base is the
+surface-speed topic's
 message times; every other channel is interpolated linearly onto it, and set missing where
 the nearest samples of its own topic are more than three of that topic's median steps apart
 (a gap is never bridged). The count of such missing samples is in the warnings.

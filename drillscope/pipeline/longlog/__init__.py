@@ -358,7 +358,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
                           measured=s.measured_bit)
     if s.rig is not None and rig_log is not None:
         rig_log.gaps = second.gaps
-        steps.label_windows(windows, rig_log.time, s.rig, rig_log["surface_speed"] if "surface_speed" in rig_log else None)
+        steps.label_windows(windows, rig_log.time, s.rig,
+                            rig_log["surface_speed"] if "surface_speed" in rig_log else None)
     doc = summary_document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
         warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
@@ -402,7 +403,10 @@ def _tally(totals: dict[str, int], est: Estimates, sub: Log, raw_torque: np.ndar
     """Add the counts of samples ``a:b`` of a chunk's estimate (the overlaps not counted);
     ``raw_torque`` is the chunk's torque as read (before :func:`held_torque`)."""
     n_blind = int(np.count_nonzero(np.isnan(est["bit_speed"][a:b])))
-    inside = (lambda idx: int(np.count_nonzero((idx >= a) & (idx < b))))
+
+    def inside(idx: np.ndarray) -> int:
+        return int(np.count_nonzero((idx >= a) & (idx < b)))
+
     totals["samples_unestimated"] += n_blind
     if "surface_speed" in sub:
         totals["speed_missing_predicted"] += int(np.count_nonzero(~np.isfinite(sub["surface_speed"][a:b]))) - n_blind

@@ -119,7 +119,8 @@ def chunk_estimate(sub: Log, first: int, a: int, b: int, runs: DepthRuns, model:
         if kb <= ka:
             continue
         sa, sb = max(ea - first, 0), min(eb - first, n)
-        part = Log(time=sub.time[sa:sb], channels={r: replace(c, values=c.values[sa:sb]) for r, c in sub.channels.items()},
+        part = Log(time=sub.time[sa:sb],
+                   channels={r: replace(c, values=c.values[sa:sb]) for r, c in sub.channels.items()},
                    source=sub.source)
         est = estimate(part, red.string, model, **options)
         if settings is None:
@@ -136,7 +137,10 @@ def chunk_estimate(sub: Log, first: int, a: int, b: int, runs: DepthRuns, model:
             store.append(idx[(idx >= ka) & (idx < kb)])
         blind.extend(span for span in est.blind if sub.time[ka] <= span[1] and span[0] <= sub.time[kb - 1])
     assert settings is not None  # b > a: some stretch holds the chunk's samples
-    cat = (lambda parts: np.unique(np.concatenate(parts)).astype(np.int64))
+
+    def cat(parts: list[np.ndarray]) -> np.ndarray:
+        return np.unique(np.concatenate(parts)).astype(np.int64)
+
     return Estimates(columns, replace(settings, steady_bit_speed_std=steady), {}, [], blind, cat(starts),
                      cat(propagated), cat(irregular), innovations=innovations)
 

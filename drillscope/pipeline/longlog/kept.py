@@ -41,5 +41,6 @@ class KeptChannels:
         """These channels as one :class:`~drillscope.io.log.Log` (the parts released)."""
         joined = {k: np.concatenate(v) if v else np.empty(0) for k, v in self.parts.items()}
         self.parts = {}
-        return Log(time=joined.pop("time"), channels={r: replace(self.channels[r], values=v) for r, v in joined.items()},
+        return Log(time=joined.pop("time"),
+                   channels={r: replace(self.channels[r], values=v) for r, v in joined.items()},
                    source=self.source)

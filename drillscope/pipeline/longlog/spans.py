@@ -158,7 +158,8 @@ def padded(sub: Log, restart_gap: float) -> Log:
     if sub.time.size != 1:
         return sub
     return replace(sub, time=np.append(sub.time, sub.time[0] + 3.0 * restart_gap),
-                   channels={role: replace(ch, values=np.append(ch.values, np.nan)) for role, ch in sub.channels.items()})
+                   channels={role: replace(ch, values=np.append(ch.values, np.nan))
+                             for role, ch in sub.channels.items()})
 
 
 def merge_spans(spans: list[tuple[float, float]]) -> list[tuple[float, float]]:
