@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import assert_cli_error, assert_one_sentence
+
 from drillscope.cli import main
 from drillscope.errors import FormatError
 from drillscope.io.formats import reader_for
@@ -187,8 +187,8 @@ def test_latin1_lenient():
 def test_real_pdc_rig_log(capsys):
     """The real 1 Hz rig export (headerless) through an explicit channel map: its 1,458 null
     rows and its repeated time stamps are counted, its rotating segments found."""
-    args = ["inspect", str(PDC), "--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map", "surface_torque=9:ft.lbf",
-            "--map", "hook_load=4:klbf", "--map", "bit_depth=2:ft", "--json"]
+    args = ["inspect", str(PDC), "--map", "time=1:s", "--map", "surface_speed=5:rpm",
+            "--map", "surface_torque=9:ft.lbf", "--map", "hook_load=4:klbf", "--map", "bit_depth=2:ft", "--json"]
     assert main(args) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["samples"] == 50000 - 2  # two repeated time stamps (README: two non-positive steps)

@@ -362,3 +362,18 @@ def test_simulate_refuses_a_file_written_meanwhile_and_read_only_places(tmp_path
 
 def test_errors_are_drillscope_errors():
     assert issubclass(FormatError, DrillscopeError) and issubclass(ParameterError, DrillscopeError)
+
+
+def test_an_edr_date_past_2262_is_refused_or_dropped_never_wrapped(tmp_path):
+    """pandas 3 parses the date at microseconds; a conversion to nanoseconds would wrap 2300 to 1715."""
+    from drillscope.errors import FormatError
+    from drillscope.pipeline.api import read_log
+
+    path = tmp_path / "far.csv"
+    rows = ["2300/01/01,00:00:00,100,10"] + [f"2024/01/01,00:00:0{i},100,10" for i in range(1, 6)]
+    path.write_text("YYYY/MM/DD,HH:MM:SS,Top Drive Rotary (RPM),Top Drive Torque (kN_m)\n" + "\n".join(rows) + "\n")
+    with pytest.raises(FormatError, match="1677-09-21 to 2262-04-11"):
+        read_log(path)
+    log = read_log(path, policy="lenient")
+    assert len(log) == 5 and log.start_time.year == 2024
+    assert any("1 date outside 1677-09-21 to 2262-04-11" in w for w in log.warnings)

@@ -472,6 +472,10 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         if bad.any() and (policy == "strict" or bad.all()):
             k = int(np.argmax(bad))
             cell = _series(tcol).iloc[k] if dj is None else f"{_series(frame[dj]).iloc[k]} {_series(tcol).iloc[k]}"
+            if any("outside 1677-09-21 to 2262-04-11" in note for note in stamps.notes):
+                raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {cell!r} is not a time "
+                                  "stamp drillscope can hold (1677-09-21 to 2262-04-11); check the date, or read "
+                                  "with --policy lenient to drop such rows.")
             raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {cell!r} is not a time "
                               "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
         if bad.any():

@@ -107,6 +107,27 @@ def _strip(text: Any) -> Any:
     return pd.Series(text).astype("string").str.strip().replace("", pd.NA)
 
 
+#: The range of time stamps a nanosecond datetime64 holds (1677-09-21 to 2262-04-11), as
+#: microseconds since the epoch; stamps beyond it (which pandas 3 parses at microseconds)
+#: would wrap silently in a conversion to nanoseconds, so they are read as missing and counted.
+_NS_RANGE_US = (-9_223_372_036_854_775, 9_223_372_036_854_775)
+
+
+def _ns(parsed: Any) -> tuple[np.ndarray, int]:
+    """Nanoseconds since the epoch of parsed date-times (a pandas Series or index, naive or
+    UTC), NAT where missing or outside the range nanoseconds hold; and how many were outside."""
+    import pandas as pd
+
+    values = pd.DatetimeIndex(parsed)
+    if values.tz is not None:
+        values = values.tz_convert("UTC").tz_localize(None)
+    us = values.as_unit("us").asi8
+    missing = values.isna()
+    outside = ~missing & ((us < _NS_RANGE_US[0]) | (us > _NS_RANGE_US[1]))
+    ns = np.where(missing | outside, NAT, np.where(missing | outside, 0, us) * 1000)
+    return ns.astype(np.int64), int(outside.sum())
+
+
 def _dates(uniques: Any, hint: str | None) -> tuple[np.ndarray, list[str]]:
     """Midnight [ns since the epoch, naive] of each distinct date text, NAT where none reads."""
     import pandas as pd
@@ -135,7 +156,10 @@ def _dates(uniques: Any, hint: str | None) -> tuple[np.ndarray, list[str]]:
                 notes.append(f"time: dates such as {values.dropna().iloc[0]!r} read month first "
                              f"({chosen.replace('%', '')}), as North American EDR exports write them; name the "
                              "date column DD/MM/YYYY for day-first dates")
-    out = parsed_best.to_numpy(dtype="datetime64[ns]").astype(np.int64)
+    out, outside = _ns(parsed_best)
+    if outside:
+        notes.append(f"time: {outside} date{'s' if outside > 1 else ''} outside 1677-09-21 to 2262-04-11 "
+                     "(beyond what drillscope's time base holds) read as missing")
     return out, notes
 
 
@@ -212,7 +236,10 @@ def parse_stamps(time_text: Any, date_text: Any | None = None, *, zone: str | No
         retry = parsed.isna() & text.notna()
         if retry.any():  # not all in the first stamp's format
             parsed[retry] = pd.to_datetime(text[retry], utc=True, errors="coerce", format="mixed")
-        ns = parsed.to_numpy(dtype="datetime64[ns]").astype(np.int64)
+        ns, outside = _ns(parsed)
+        if outside:
+            notes.append(f"time: {outside} stamp{'s' if outside > 1 else ''} outside 1677-09-21 to 2262-04-11 "
+                         "(beyond what drillscope's time base holds) read as missing")
         given = text.notna().to_numpy()
     if aware:
         name = "offset in the stamps"
