@@ -16,10 +16,7 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from drillscope.io.chunks import CHUNK_ROWS, ChunkedLog
-from drillscope.io.log import Log
-from drillscope.io.mnemonics import ChannelMap
-from drillscope.tomlio import atomic_write_bytes
+from drillscope.io import CHUNK_ROWS, ChannelMap, ChunkedLog, Log, atomic_write_bytes
 
 from .reader import csv_chunks, read_csv_log
 

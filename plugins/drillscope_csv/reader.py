@@ -16,20 +16,26 @@ from typing import Iterator
 
 import numpy as np
 
-from drillscope.errors import FormatError
-from drillscope.io import qc
-from drillscope.io.chunks import CHUNK_ROWS, Chunk, ChunkedLog, text_blocks
-from drillscope.io.log import ROLES, Channel, Log, role_unit
-from drillscope.io.mnemonics import (
+from drillscope.io import (
+    CHUNK_ROWS,
     DEFAULT_UNITS,
+    ROLES,
+    Channel,
     ChannelMap,
+    Chunk,
+    ChunkedLog,
+    FormatError,
+    Log,
     is_plain_unit,
     match_columns,
     normalise_name,
+    qc,
+    role_unit,
+    si_factor,
+    text_blocks,
     unmapped_columns,
     vendor_unit,
 )
-from drillscope.io.units import si_factor
 
 from .stamps import NAT, parse_stamps
 
