@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import socket
+import sys
 from functools import lru_cache
 
 import numpy as np
@@ -72,3 +74,16 @@ def assert_same_document(a, b, rel: float, abs_: float, path: str = "") -> None:
         assert math.isclose(a, b, rel_tol=rel, abs_tol=abs_), (path, a, b)
     else:
         assert a == b, (path, a, b)
+
+
+def load_tool(name: str):  # type: ignore[no-untyped-def]
+    """The script ``tools/<name>.py`` as a module (the tools are scripts, not a package)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location(f"drillscope_tools_{name}", root / "tools" / f"{name}.py")
+    assert spec and spec.loader
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up there
+    spec.loader.exec_module(module)
+    return module

@@ -4,13 +4,12 @@ command."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 from pathlib import Path
 from typing import Optional
 
 import typer
+from conftest import load_tool
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -21,16 +20,7 @@ QUICK_START = [
 ]
 
 
-def _tool(name: str):  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location(f"drillscope_tools_{name}", ROOT / "tools" / f"{name}.py")
-    assert spec and spec.loader
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
-
-
-cli_docs = _tool("cli_docs")
+cli_docs = load_tool("cli_docs")
 
 
 def _section(text: str, heading: str) -> str:
