@@ -185,3 +185,19 @@ def test_identify_writes_a_complete_string_and_the_command_it_prints_runs(tmp_pa
     assert a["estimator"]["noise"]["torque"] == pytest.approx(b["estimator"]["noise"]["torque"], rel=1e-3)
     assert a["overall"]["severity"] == b["overall"]["severity"] and a["overall"]["worst"] == b["overall"]["worst"]
     assert [w["severity"] for w in a["windows"]] == [w["severity"] for w in b["windows"]]
+
+
+def test_a_log_too_slow_for_its_string_classifies_nothing_and_says_what_it_resolves():
+    """The 1 Hz recorder log with a string 100 times stiffer (first natural period 1.4 s,
+    under the 4 s that 1 Hz resolves): every window is unresolved, and the summary says why."""
+    from drillscope.string.modes import natural_period
+    from drillscope.string.params import PAPER_STRING
+
+    stiff = PAPER_STRING.updated(kp=100 * PAPER_STRING.kp, kc=100 * PAPER_STRING.kc, kb=100 * PAPER_STRING.kb)
+    assert natural_period(stiff) < 2.0
+    doc = drillscope.summary(drillscope.analyze(drillscope.read_log(SAMPLES / "recorder_1hz.csv"), string=stiff,
+                                                string_source="stiff.toml"))
+    assert doc["limits"]["sentence"].endswith("is not resolved")
+    assert {w["severity"] for w in doc["windows"]} <= {"unresolved", "stopped", "gap", "unsettled"}
+    assert doc["overall"]["severity"] is None
+    assert any("cannot resolve the string's first natural period" in c for c in doc["consequences"])
