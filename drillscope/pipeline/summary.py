@@ -115,6 +115,7 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "duration_s": duration,
         "sample_rate_hz": 1.0 / step if step > 0 else None,
         "warnings": [*warnings, *(f"{note}." for note in det.notes)],
+        "consequences": [],  # the warnings that withhold or change a result (lead), first to last
         "history": [*history,
                     f"estimated: {settings.model} model, {'RTS smoother' if settings.smoother else 'causal filter'}, "
                     f"string {string_source}",
@@ -132,6 +133,9 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
         "rotating": [list(r) for r in rotating],
         "windows": det.windows,
     }
+    for note in det.notes:  # windows the sampling cannot resolve are unresolved: a consequence
+        if "cannot resolve the string's first natural period" in note:
+            lead(doc, f"{note}.")
     doc["overall"] = {**det.overall, "surface_indices": surface_indices(det.windows)}
     # one torque period everywhere: the surface-only figure (the windows' median), not the
     # classified windows' (which a withheld verdict would hide)
@@ -170,7 +174,14 @@ def withhold(doc: dict[str, Any], reason: str) -> None:
         doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
     else:
         doc["overall"]["withheld"] = f"{reason} {doc['overall']['withheld']}"
-    doc["warnings"] = [reason, *(w for w in doc["warnings"] if w != reason)]
+    lead(doc, reason)
+
+
+def lead(doc: dict[str, Any], sentence: str) -> None:
+    """Put ``sentence``, a warning that withholds or changes a result, first in ``doc``'s
+    ``consequences`` and ``warnings`` (the console and the report show every consequence)."""
+    doc["consequences"] = [sentence, *(c for c in doc["consequences"] if c != sentence)]
+    doc["warnings"] = [sentence, *(w for w in doc["warnings"] if w != sentence)]
 
 
 def limits(step: float, natural: float | None) -> dict[str, Any]:
@@ -255,7 +266,7 @@ def rig_state_gate(doc: dict[str, Any]) -> None:
         doc["overall"] = {**dict.fromkeys(HEADLINE), "withheld": sentence, "surface_indices": surface}
         doc["events"], doc["period_s"] = [], None
         doc["severity_fraction"] = {k: None for k in doc["severity_fraction"]}
-        doc["warnings"] = [sentence, *doc["warnings"]]
+        lead(doc, sentence)
         return
     doc["overall"] = {**{k: by[k] for k in HEADLINE}, "states": by["states"], "surface_indices": surface}
     doc["events"], doc["period_s"], doc["severity_fraction"] = by["events"], by["period_s"], by["severity_fraction"]
@@ -412,7 +423,7 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
         if withheld and bit_speed_source == "estimate":
             withhold(doc, sentence)  # type: ignore[arg-type]
         elif sentence is not None:
-            doc["warnings"] = [sentence, *doc["warnings"]]
+            lead(doc, sentence)
     doc.update(withhold_rig(doc, clean(rig_sections)))
     rig_state_gate(doc)
     if segments:
@@ -426,22 +437,6 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
         if identification.identifiable:
             doc["history"].append(sentence)
         else:  # what the log cannot show comes first
-            doc["warnings"] = [sentence, *doc["warnings"]]
-    doc["consequences"] = consequences(doc)
-    doc["warnings"] = [*doc["consequences"], *(w for w in doc["warnings"] if w not in doc["consequences"])]
+            lead(doc, sentence)
     return clean(doc)
 
-
-def consequences(doc: dict[str, Any]) -> list[str]:
-    """The warnings that withhold or change a result, each saying its consequence: why the
-    verdict is withheld, what the sampling cannot resolve, a string that cannot be this
-    log's, a string that could not be identified. They lead ``warnings`` (and the console
-    and the report show every one of them)."""
-    leading = []
-    for w in doc["warnings"]:
-        if (w == doc["overall"].get("withheld") or w in (doc["overall"].get("withheld") or "")
-                or w.startswith(("The string model does not fit", "No ", "The paper string", "The given string",
-                                 "The string could not be identified", HELD_TORQUE))
-                or "cannot resolve the string's first natural period" in w):
-            leading.append(w)
-    return leading
