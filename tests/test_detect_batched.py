@@ -48,7 +48,13 @@ def recorded(monkeypatch):
     def recorder(name, function):  # type: ignore[no-untyped-def]
         def wrapper(*args, **kwargs):  # type: ignore[no-untyped-def]
             new = function(*args, **kwargs)
-            calls.append((name, copy.deepcopy(new), getattr(ref, name)(*args, **kwargs)))  # the pipeline adds keys
+            # the reference predates the band gate and the windows' reason (issue 25): both
+            # are compared without them (tests/test_gates.py tests the gate)
+            plain = {k: v for k, v in kwargs.items() if k not in ("bit_speed_std", "band_scale")}
+            answer = function(*args, **plain) if plain != kwargs else copy.deepcopy(new)  # the pipeline adds keys
+            if name == "classify_windows":
+                answer = _unreasoned(answer)
+            calls.append((name, answer, getattr(ref, name)(*args, **plain)))
             return new
         return wrapper
 
@@ -56,6 +62,11 @@ def recorded(monkeypatch):
         for name in ("classify_windows", "provisional_periods"):
             monkeypatch.setattr(module, name, recorder(name, getattr(windows, name)))
     return calls
+
+
+def _unreasoned(found):  # type: ignore[no-untyped-def]
+    """The windows without their ``reason``: the reference predates it (issue 25)."""
+    return [{k: v for k, v in w.items() if k != "reason"} for w in found]
 
 
 def _identical(new, old) -> bool:  # type: ignore[no-untyped-def]
@@ -164,7 +175,7 @@ def test_same_windows_as_the_reference_on_synthetic_logs(seed, measured, setting
     edges = windows.window_edges(t[0], t[-1], length)
     kwargs = {"origin": float(t[0]), "gaps": gaps, "restart_gap": 5.0, "settings": settings, "windup": windup,
               "step": step, "natural": NATURAL}
-    new = windows.classify_windows(t, bit, surface, torque, settled, stopped, edges, **kwargs)
+    new = _unreasoned(windows.classify_windows(t, bit, surface, torque, settled, stopped, edges, **kwargs))
     old = ref.classify_windows(t, bit, surface, torque, settled, stopped, edges, **kwargs)
     labels = {w["severity"] for w in old}  # the log holds what it was built to hold
     assert labels > {"gap", "stopped"} and labels & {"moderate", "severe", "critical"}
@@ -178,7 +189,7 @@ def test_same_windows_as_the_reference_on_synthetic_logs(seed, measured, setting
     part = slice(cut, end)
     args = (t[part], bit[part], surface[part], torque[part], settled[part], stopped[part], edges[3:])
     kwargs["windup"] = windup[part]
-    assert _identical(windows.classify_windows(*args, **kwargs), ref.classify_windows(*args, **kwargs))
+    assert _identical(_unreasoned(windows.classify_windows(*args, **kwargs)), ref.classify_windows(*args, **kwargs))
 
 
 def test_dominant_period_as_the_reference():

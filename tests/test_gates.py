@@ -201,3 +201,124 @@ def test_a_log_too_slow_for_its_string_classifies_nothing_and_says_what_it_resol
     assert {w["severity"] for w in doc["windows"]} <= {"unresolved", "stopped", "gap", "unsettled"}
     assert doc["overall"]["severity"] is None
     assert any("cannot resolve the string's first natural period" in c for c in doc["consequences"])
+
+
+def test_a_window_whose_swing_its_own_band_hides_is_unresolved():
+    """The smooth sample (truth: no stick-slip, SSI under 0.1) is ``none`` with the noise
+    levels measured on it; told its surface speed is 20 times noisier (1 rad/s), the
+    estimate's ±2σ band (about ±4 rad/s on an 11.6 rad/s bit) is wider than its swing and
+    wide enough to hide mild stick-slip, so every window is unresolved, reason ``band``. The
+    severe sample's swing (twice the mean) is far outside the same band: still classified."""
+    from drillscope.detect.windows import band_hides
+    from drillscope.io.noise import Noise
+
+    noisy = Noise(1.0, 20_000.0, 0.0)
+    smooth = drillscope.read_log(SAMPLES / "no_stick_slip.csv")
+    plain = drillscope.summary(drillscope.analyze(smooth))
+    assert {w["severity"] for w in plain["windows"]} == {"none"} and plain["reason_fraction"]["verdict"] == 1.0
+    doc = drillscope.summary(drillscope.analyze(smooth, noise=noisy))
+    assert {(w["severity"], w["reason"]) for w in doc["windows"]} == {("unresolved", "band")}
+    assert doc["reason_fraction"]["band"] == pytest.approx(1.0) and doc["overall"]["severity"] is None
+    assert any("not larger than its own ±2σ band" in w for w in doc["warnings"])
+    severe = drillscope.summary(drillscope.analyze(_sample(), noise=noisy))
+    assert severe["overall"]["severity"] in ("severe", "critical") and severe["reason_fraction"]["band"] == 0.0
+    # the rule itself: a swing inside a band that could hide mild (0.2) is unresolved; a band too narrow
+    # to hide mild leaves a smooth bit "none"; a swing outside the band is seen whatever the band
+    assert band_hides(1.0, 5.0, 10.0, 0.2) and not band_hides(1.0, 3.0, 10.0, 0.2)
+    assert not band_hides(6.0, 5.0, 10.0, 0.2) and band_hides(0.1, 0.5, 0.0, 0.2)
+
+
+def test_every_window_carries_its_reason_and_the_shares_add_up(tmp_path, capsys):
+    """The stick-slip sample: its wind-up window has reason ``windup``, the rest ``None``
+    (in the verdict); the shares per reason add up to the whole log, and the console says
+    what is not in the verdict."""
+    assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "-o", str(tmp_path / "o"), "--viewer", "none",
+                 "--no-report"]) == 0
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert [w["reason"] for w in doc["windows"]] == [w["severity"] if w["severity"] == "windup" else None
+                                                     for w in doc["windows"]]
+    assert sum(doc["reason_fraction"].values()) == pytest.approx(1.0)
+    assert doc["reason_fraction"]["windup"] == pytest.approx(doc["severity_fraction"]["windup"])
+    out = capsys.readouterr().out
+    assert "not in the verdict" in out and f"windup {doc['reason_fraction']['windup']:.0%}" in out
+
+
+def test_off_bottom_windows_carry_the_rig_state_reason():
+    log, _ = _log()
+    doc = drillscope.summary(drillscope.analyze(log, start_depth=0.0, bit_diameter=0.2159))
+    cause = doc.get("withheld", {}).get("reason")
+    for w in doc["windows"]:
+        if w["severity"] in ("none", "mild", "moderate", "severe", "critical"):
+            expected = cause or (None if w["rig_state"] in doc["by_state"]["states"] else "rig_state")
+            assert w["reason"] == expected
+    assert sum(doc["reason_fraction"].values()) == pytest.approx(1.0)
+
+
+def _write_csv(path: Path, log: Log, torque: np.ndarray, unit: str = "N·m") -> Path:
+    cols = {"time [s]": log.time, "surface_speed [rad/s]": log["surface_speed"], f"surface_torque [{unit}]": torque}
+    import pandas as pd
+
+    pd.DataFrame(cols).to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.parametrize("chunk", [None, "120"])
+def test_spikes_beyond_any_rig_are_set_missing_and_counted(tmp_path, chunk):
+    """Torque spikes to 30 MN·m (no top drive delivers 1 MN·m) on 0.5 % of the samples of
+    the stick-slip sample: set missing and counted, whole and in chunks, and the verdict is
+    the clean log's."""
+    log = _sample()
+    torque = log["surface_torque"].copy()
+    torque[7::200] = 3.0e7
+    path = _write_csv(tmp_path / "spiky.csv", log, torque)
+    back = drillscope.read_log(path)
+    assert np.isnan(back["surface_torque"][7::200]).all()
+    sentence = f"surface_torque: {torque[7::200].size} values beyond 1e+06 N·m (beyond any rig's: spikes) set missing"
+    assert sentence in back.warnings
+    args = ["analyze", str(path), "-o", str(tmp_path / "o"), "--viewer", "none", "--no-report", "-q"]
+    assert main([*args, *(["--chunk", chunk] if chunk else [])]) == 0
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert sentence in doc["warnings"]
+    assert doc["overall"]["severity"] == "severe"
+    # a whole channel beyond (a unit three orders off) is kept as read: the plausibility warning names it
+    assert drillscope.read_log(_write_csv(tmp_path / "knm.csv", log, log["surface_torque"], "kN·m")).warnings
+
+
+def test_an_implausible_torque_unit_withholds_the_default_strings_estimate(tmp_path):
+    """The stick-slip sample's torque ten thousand times too small (median about 4 N·m): with the
+    paper's string the estimate it drives is withheld, reason ``input``, and the sentence
+    says so first; with a string the user gave (a laboratory rig turns at a few N·m) it is
+    only warned about."""
+    from drillscope.string.params import PAPER_STRING
+
+    log = _sample()
+    path = _write_csv(tmp_path / "small.csv", log, log["surface_torque"] / 1e4)
+    doc = drillscope.summary(drillscope.analyze(drillscope.read_log(path)))
+    assert doc["warnings"][0].startswith("surface_torque: implausible") and "withheld" in doc["warnings"][0]
+    assert doc["overall"]["severity"] is None and doc["withheld"]["reason"] == "input"
+    assert {w["reason"] for w in doc["windows"] if w["severity"] != "windup"} == {"input"}
+    given = drillscope.summary(drillscope.analyze(drillscope.read_log(path), string=PAPER_STRING,
+                                                  string_source="lab.toml"))
+    warned = [w for w in given["warnings"] if w.startswith("surface_torque: implausible")]
+    assert warned and "withheld" not in warned[0]  # a warning, not what withholds (the misfit may still)
+    assert given.get("withheld", {}).get("reason") != "input"
+
+
+VOLVE = Path(__file__).resolve().parents[2] / "shared" / "data" / "volve" / "F-4_GenTime_00022.xml"
+
+
+@pytest.mark.skipif(not VOLVE.exists(), reason="../shared/data/volve is absent: the real WITSML chunk cannot be tested")
+def test_the_volve_chunk_with_its_torque_in_kilonewton_metres_gets_no_verdict_and_says_why(tmp_path):
+    """Volve F-4's last GenTime chunk, TORQUE_AVG mapped as kN·m as its values say: no drilling
+    (rig states), a held torque with spikes to 24,600 kN·m, a bit at the surface. No headline,
+    the no-drilling sentence first, every cause among the consequences, the spikes beyond any
+    rig set missing, and no window in the verdict."""
+    assert main(["analyze", str(VOLVE), "--map", "surface_torque=TORQUE_AVG:kN.m", "-o", str(tmp_path / "o"),
+                 "--viewer", "none", "--no-report", "-q"]) == 0
+    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert doc["overall"]["severity"] is None and doc["overall"]["worst"] is None and doc["events"] == []
+    assert doc["warnings"][0].startswith("No drilling or sliding in this log: no stick-slip verdict")
+    assert any(c.startswith(HELD_TORQUE) for c in doc["consequences"])
+    assert any(c.startswith("The paper string") for c in doc["consequences"])
+    assert any("beyond 1e+06 N·m (beyond any rig's: spikes) set missing" in w for w in doc["warnings"])
+    assert doc["reason_fraction"]["verdict"] == 0.0

@@ -158,7 +158,9 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     table.add_column("value", justify="right")
     surface = o.get("surface_indices") or {}
     if o.get("withheld"):
-        table.add_row("model fit", f"inconsistent (NIS {num(doc['model_fit']['nis'], '.3g')})")
+        fit = doc.get("model_fit") or {}
+        verdict = {True: "consistent", False: "inconsistent"}.get(fit.get("consistent"), "not tested")
+        table.add_row("model fit", f"{verdict} (NIS {num(fit.get('nis'), '.3g')})")
         table.add_row("torque index (surface)", num(surface.get("torque_index"), ".2f"))
         table.add_row("speed index (surface)", num(surface.get("rpm_index"), ".2f"))
     table.add_row("severity (median window)", word(o["severity"]))
@@ -181,6 +183,10 @@ def _summary_table(doc: dict[str, Any], out: Path) -> None:
     if None in doc["severity_fraction"].values():
         shares += f"{', ' if shares else ''}classes withheld"
     table.add_row("time share", shares)
+    outside = [f"{k.replace('_', ' ')} {v:.0%}" for k, v in (doc.get("reason_fraction") or {}).items()
+               if k != "verdict" and v and v >= 0.005]
+    if outside:  # why the rest of the log is not in the verdict
+        table.add_row("not in the verdict", ", ".join(outside))
     table.add_row("events", str(len(doc["events"])))
     if "by_state" in doc:
         b, rig = doc["by_state"], doc["rig_state"]

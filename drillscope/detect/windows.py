@@ -21,7 +21,13 @@ none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Not classified, bu
   restarts, and stretches without measurements; such samples are left out of every
   window's statistics);
 * ``unresolved``: the log's step is longer than a :data:`RESOLVE_SAMPLES`-th of the first
-  natural period; the window keeps only its surface-only figures.
+  natural period (reason ``sampling``), or the estimated bit speed's swing is not larger
+  than its own ±2σ band, a band wide enough to hide ``mild`` stick-slip (reason ``band``,
+  :func:`band_hides`); the window keeps only its surface-only figures.
+
+Each window's ``reason`` says why it is not classified (``gap``, ``stopped``, ``windup``,
+``unsettled``, ``sampling``, ``band``; ``None`` for a classified window; the summary adds
+the log's own reasons, drillscope.pipeline.summary).
 
 Every other window gets, from bit speed (estimated or measured; an estimate is read as
 zero where it is below zero, :func:`clip_estimate`):
@@ -66,11 +72,15 @@ __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "
            "natural_period", "stick_speed", "severity_of", "dominant_period", "provisional_edges",
            "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
-           "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median"]
+           "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median",
+           "DETECTOR_REASONS", "band_hides", "window_band"]
 
 SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
 #: Every window label: a severity class, or why the window is not classified.
 LABELS = (*SEVERITIES, "stopped", "gap", "unsettled", "windup", "unresolved")
+#: Why a window is not classified, as the detector sees it (the labels, and an
+#: ``unresolved`` window's two causes).
+DETECTOR_REASONS = ("gap", "stopped", "windup", "unsettled", "sampling", "band")
 #: Samples whose bit-speed standard deviation exceeds this multiple of the estimator's
 #: steady-state one are "unsettled" (its start-up, at the log start and after restarts,
 #: and stretches predicted without measurements).
@@ -518,6 +528,32 @@ def window_length(periods: list[float | None], settings: DetectorSettings, natur
     return max(settings.periods * (period or fallback), WINDOW_MIN_SAMPLES * step), period
 
 
+def window_band(idx: np.ndarray, std: np.ndarray | None, usable: np.ndarray, scale: float = 1.0) -> np.ndarray | None:
+    """Per window (sample ranges ``idx[i]:idx[i+1]``) the full width of the estimate's ±2σ
+    band [rad/s]: four times the mean bit-speed standard deviation ``std`` over its
+    ``usable`` samples, times the model fit's band ``scale`` (the bands the report draws);
+    NaN where it has none. ``None`` without a standard deviation (a measured speed)."""
+    if std is None:
+        return None
+    ok = usable & np.isfinite(std)
+    total = np.concatenate([[0.0], np.cumsum(np.where(ok, std, 0.0))])
+    count = np.concatenate([[0], np.cumsum(ok)])
+    a, b = np.minimum(idx[:-1], std.size), np.minimum(idx[1:], std.size)
+    n = count[b] - count[a]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, 4.0 * scale * (total[b] - total[a]) / n, np.nan)
+
+
+def band_hides(swing: float, band: float, mean: float, mild: float) -> bool:
+    """Whether a window's class cannot be told from its estimate: its swing ``max − min``
+    [rad/s] is not larger than the full width of its ±2σ ``band`` [rad/s], and a swing as
+    large as the band would be ``mild`` [-, the SSI threshold] or more: a band narrower
+    than that cannot hide stick-slip, so a smooth bit still reads ``none`` (docs/model.md, 19)."""
+    if not np.isfinite(band) or swing > band:
+        return False
+    return not (mean > 0 and band / (2.0 * mean) < mild)
+
+
 def resolves(natural: float, step: float) -> bool:
     """Whether samples every ``step`` [s] resolve a first natural period ``natural`` [s]
     (it spans at least :data:`RESOLVE_SAMPLES` steps)."""
@@ -610,7 +646,7 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
            restart_gap: float = 5.0, settings: DetectorSettings | None = None,
            period_source: str = "bit_speed", where: str = "", estimated: bool = False,
-           measured: bool = False) -> Detection:
+           measured: bool = False, band_scale: float = 1.0) -> Detection:
     """Classify a log window by window.
 
     Parameters
@@ -652,6 +688,10 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         window, half of a detection window), it runs whether or not the log's step
         resolves the string's natural period, and its windows are never ``unresolved``
         for the string's sake (docs/model.md, 18).
+    band_scale : float
+        The model fit's factor on ``bit_speed_std`` for the ±2σ bands
+        (drillscope.estimation.fit ``applied_scale``): a window whose swing the band hides is
+        ``unresolved`` (:func:`band_hides`).
     """
     step = median_step(t) if t.size > 1 else 1.0
     settings = with_rotating_speed(settings or DetectorSettings(), surface_speed)
@@ -669,7 +709,8 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
                                window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings, windup=windup, step=step,
-                               natural=None if unbounded else natural_period_s)  # a measured speed: no string
+                               natural=None if unbounded else natural_period_s,  # a measured speed: no string
+                               bit_speed_std=bit_speed_std if estimated else None, band_scale=band_scale)
     return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step, clipped=clipped,
                      measured=measured)
 
@@ -688,7 +729,8 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
                      settled: np.ndarray, stopped: np.ndarray, edges: np.ndarray, *, origin: float,
                      gaps: list[tuple[float, float]], restart_gap: float,
                      settings: DetectorSettings, windup: np.ndarray | None = None, step: float | None = None,
-                     natural: float | None = None) -> list[dict[str, Any]]:
+                     natural: float | None = None, bit_speed_std: np.ndarray | None = None,
+                     band_scale: float = 1.0) -> list[dict[str, Any]]:
     """The windows between ``edges`` (keys as in docs/formats.md). The arrays cover the
     samples from ``edges[0]`` on (the last window takes the rest); the surface-only indices'
     blocks are counted from ``origin``, the log start [s].
@@ -700,8 +742,11 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
     are ``unresolved`` and keep only their surface-only figures. Without a string
     (``natural`` ``None``: so a measured bit speed is classified, :func:`detect`) the periods
     are searched from :data:`PERIOD_MIN_SAMPLES` steps to half a window
-    (:func:`period_lags`) and no window is ``unresolved``. ``settings.rotating_speed`` must
-    be resolved (:func:`with_rotating_speed`)."""
+    (:func:`period_lags`) and no window is ``unresolved`` for the sampling's sake. An
+    estimate's ``bit_speed_std`` [rad/s] (times the model fit's ``band_scale``) gives each
+    window its ±2σ band (:func:`window_band`); a window whose swing the band hides
+    (:func:`band_hides`) is ``unresolved`` too. ``settings.rotating_speed`` must be
+    resolved (:func:`with_rotating_speed`)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     step = step if step is not None else (median_step(t) if t.size > 1 else 1.0)
@@ -715,6 +760,7 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
     windup = np.zeros(t.size, bool) if windup is None else windup
     usable = settled & ~windup
     stats = _window_stats(idx, bit_speed, surface_speed, usable, stopped, windup, settings)
+    bands = window_band(idx, bit_speed_std, usable, band_scale)
     windows: list[dict[str, Any]] = []
     surface_only: list[int] = []  # windows given the surface-only figures
     oscillating: list[int] = []  # classified windows above "none": a bit-speed period
@@ -723,19 +769,20 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
         n, n_ok = b - a, stats["settled"][i]
         gap_time = _overlaps(float(ta), float(tb), gaps)
         long_gap = any(b_ - a_ > restart_gap and a_ < tb and b_ > ta for a_, b_ in gaps)
+        mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
         if gap_time > 0.1 * (tb - ta) or long_gap or n < 2:
-            w["severity"] = "gap"
+            w["severity"] = w["reason"] = "gap"
         elif stats["stopped"][i] > 0.1 * n:
-            w["severity"] = "stopped"
+            w["severity"] = w["reason"] = "stopped"
         elif stats["wound"][i] > 0.5 * n:
-            w["severity"] = "windup"
+            w["severity"] = w["reason"] = "windup"
         elif n_ok < 0.5 * n:
-            w["severity"] = "unsettled"
-        elif not resolved:
-            w.update(_UNCLASSIFIED, severity="unresolved")
+            w["severity"] = w["reason"] = "unsettled"
+        elif not resolved or (bands is not None and band_hides(float(hi - lo), float(bands[i]), float(mean),
+                                                                settings.thresholds[0])):
+            w.update(_UNCLASSIFIED, severity="unresolved", reason="sampling" if not resolved else "band")
             surface_only.append(i)
         else:
-            mean, lo, hi = stats["mean"][i], stats["min"][i], stats["max"][i]
             ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
             surface_mean = stats["surface_mean"][i]
             severity = severity_of(ssi, settings.thresholds)
@@ -750,7 +797,7 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
                 oscillating.append(i)
         if w["severity"] not in (*SEVERITIES, "unresolved"):
             w.update(_UNCLASSIFIED)
-        windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", *_UNCLASSIFIED)})
+        windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", "reason", *_UNCLASSIFIED)})
     # the period searches and block medians of all those windows at once
     a, b = idx[:-1], idx[1:]
     chosen = np.array(oscillating, np.int64)
@@ -827,6 +874,11 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float | Non
         _, why = short_window(settings, step, window)
         if why is not None:
             notes.append(why)
+    hidden = sum(w["t_end"] - w["t_start"] for w in windows if w.get("reason") == "band")
+    if hidden > 0 and duration > 0:
+        notes.append(f"{hidden / duration:.0%} of the log is unresolved because the estimated bit speed's swing there "
+                     "is not larger than its own ±2σ band (the estimate cannot tell its class; a measured bit speed or "
+                     "a string that fits the log narrows the band)")
     if clipped is not None and (sentence := clipped.note()) is not None:
         notes.append(sentence)
     return Detection(

@@ -6,7 +6,8 @@ whole-log ``read`` still works). A :class:`ChunkedLog` is what ``read`` would re
 its samples arrive as :class:`Chunk` pieces, as many times as it is opened: the time axis
 cleaned (finite, increasing, from the first kept sample), every channel in SI. The
 quality control that needs the whole log (gaps, spikes, dead channels, rotating segments)
-is the core's (drillscope.pipeline.longlog), not the reader's.
+is the core's (drillscope.pipeline.longlog), not the reader's; only the samples beyond
+what any rig reads are set missing as the pieces arrive (:attr:`ChunkedLog.beyond`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from .log import Channel
+from .qc import PHYSICAL_LIMITS, beyond_limit
 
 __all__ = ["Chunk", "ChunkedLog", "CHUNK_ROWS", "text_blocks"]
 
@@ -71,8 +73,19 @@ class ChunkedLog:
     history: list[str] = field(default_factory=list)
     metadata: dict[str, Any] = field(default_factory=dict)
 
+    #: Per role, the samples of the last whole pass set missing beyond what any rig reads
+    #: (drillscope.io.qc.beyond_limit, judged chunk by chunk), for the summary's warnings.
+    beyond: dict[str, int] = field(default_factory=dict)
+
     def __iter__(self) -> Iterator[Chunk]:
-        return self.pieces(self)
+        counts = dict.fromkeys(self.channels, 0)
+        for chunk in self.pieces(self):
+            for role, values in chunk.values.items():
+                if role in PHYSICAL_LIMITS and not values.flags.writeable:  # a reader's read-only view
+                    values = chunk.values[role] = values.copy()
+                counts[role] = counts.get(role, 0) + beyond_limit(role, values)
+            yield chunk
+        self.beyond = {role: n for role, n in counts.items() if n}
 
     def __contains__(self, role: object) -> bool:
         return role in self.channels

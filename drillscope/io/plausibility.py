@@ -37,7 +37,7 @@ from .log import Log
 from .strided import Strided, stride_for
 
 __all__ = ["check", "Plausibility", "SPEED_LIMIT", "TORQUE_HIGH", "TORQUE_LOW", "LINEAR_SHARE", "POINTS",
-           "HELD_SHARE", "HELD_TOLERANCE", "HELD_TORQUE"]
+           "HELD_SHARE", "HELD_TOLERANCE", "HELD_TORQUE", "distrusts"]
 
 #: Median rotating surface speed above which no top drive turns [rad/s] (382 rpm).
 SPEED_LIMIT = 40.0
@@ -51,6 +51,8 @@ HELD_SHARE = 0.75
 HELD_TOLERANCE = 1e-3
 #: How the held-torque warning starts (what the summary withholds the verdict on).
 HELD_TORQUE = "surface_torque: held at one value"
+_SPEED_IMPLAUSIBLE = "surface_speed: implausible"
+_TORQUE_IMPLAUSIBLE = "surface_torque: implausible"
 #: Share of moving samples with a zero second difference that marks an interpolated log.
 LINEAR_SHARE = 0.6
 #: Samples the speed and torque medians are taken from, at most: every ``s``-th
@@ -136,6 +138,18 @@ def _warnings(channels: Mapping[str, Any], n: int, speed: np.ndarray, torque: np
     return warnings
 
 
+def distrusts(warning: str, default_string: bool) -> bool:
+    """Whether a warning of this module makes the estimated bit speed untrustworthy, so that
+    its classes are withheld (drillscope.pipeline.summary): a held torque, or a speed or a
+    torque beyond any top drive's. A torque too small to turn a field string counts only
+    with the default (paper's) string: a laboratory rig's given string turns at a few N·m."""
+    if warning.startswith(HELD_TORQUE) or warning.startswith(f"{_SPEED_IMPLAUSIBLE} ("):
+        return True
+    if warning.startswith(f"{_TORQUE_IMPLAUSIBLE} ("):
+        return default_string or " above the " in warning
+    return False
+
+
 def _source_unit(channels: Mapping[str, Any], role: str) -> str:
     unit = channels[role].source_unit
     return unit if unit else channels[role].unit
@@ -147,7 +161,7 @@ def _speed(channels: Mapping[str, Any], median: float) -> list[str]:
     unit = _source_unit(channels, "surface_speed")
     likely = (f"the column is likely in rpm labelled rad/s (as rpm: {median * _RPM:.3g} rad/s)"
               if unit.replace(" ", "") == "rad/s" else f"check the column's unit ({unit})")
-    return [f"surface_speed: implausible (median {median:.4g} rad/s, {median / _RPM:.4g} rpm, while rotating, "
+    return [f"{_SPEED_IMPLAUSIBLE} (median {median:.4g} rad/s, {median / _RPM:.4g} rpm, while rotating, "
             f"beyond any top drive: about 30 rad/s, 300 rpm); {likely}; give the unit with --map or in the header"]
 
 
@@ -156,12 +170,12 @@ def _torque(channels: Mapping[str, Any], median: float) -> list[str]:
     if median > TORQUE_HIGH:
         likely = ("the column is likely in N·m labelled kN·m" if unit.lower().startswith("kn")
                   else "the unit is likely three orders too large")
-        return [f"surface_torque: implausible (median {median:.4g} N·m while rotating, above the {TORQUE_HIGH:.0e} "
+        return [f"{_TORQUE_IMPLAUSIBLE} (median {median:.4g} N·m while rotating, above the {TORQUE_HIGH:.0e} "
                 f"N·m no top drive reaches); {likely}; give the unit with --map or in the header"]
     if median < TORQUE_LOW:
         likely = ("the column is likely in kN·m labelled N·m" if unit in ("N·m", "N.m", "Nm", "N*m")
                   else "the unit is likely three orders too small")
-        return [f"surface_torque: implausible (median {median:.4g} N·m while rotating, below the {TORQUE_LOW:g} N·m "
+        return [f"{_TORQUE_IMPLAUSIBLE} (median {median:.4g} N·m while rotating, below the {TORQUE_LOW:g} N·m "
                 f"that turns a string); {likely}; give the unit with --map or in the header"]
     return []
 

@@ -2,7 +2,8 @@
 
 Every repair is counted by the caller into the log's warnings; nothing is dropped silently.
 Gaps are kept as gaps (never interpolated across), spikes and dead channels are flagged, not
-changed.
+changed, except samples beyond what any rig's sensor reads (:data:`PHYSICAL_LIMITS`), which
+are set missing and counted.
 """
 
 from __future__ import annotations
@@ -14,14 +15,15 @@ import numpy as np
 from .._numba import kernel_input, njit
 from ..errors import FormatError
 from . import plausibility
-from .log import DEPTH_ROLES, MAX_WELL_DEPTH, Log
+from .log import DEPTH_ROLES, MAX_WELL_DEPTH, ROLES, Log
 from .strided import STEP_POINTS, median_step, stride_for
 
 __all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder",
            "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
-           "non_finite_warning", "MAX_SPAN_RATIO", "check_span", "stamps_ns", "STAMP_RANGE"]
+           "non_finite_warning", "MAX_SPAN_RATIO", "PHYSICAL_LIMITS", "SPIKE_SHARE", "beyond_limit",
+           "beyond_warning", "check_span", "stamps_ns", "STAMP_RANGE"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
@@ -571,10 +573,47 @@ def channel_warnings(dead: dict[str, str | None], spikes: dict[str, int],
     return warnings
 
 
+#: The largest magnitude [SI] a rig's sensor of the role can read: a top drive turns at most
+#: about 30 rad/s and a bit in stick-slip six times that (so 300 rad/s, 2,865 rpm, for any
+#: speed); no top drive delivers 1 MN·m (about 100 kN·m at most); the largest rigs hoist
+#: about 12 MN (20 MN); no bit takes 5 MN; no well is deeper than
+#: :data:`drillscope.io.log.MAX_WELL_DEPTH`. A sample beyond is a spike or a unit fault.
+PHYSICAL_LIMITS = {"surface_speed": 300.0, "downhole_speed": 300.0, "surface_torque": 1.0e6, "hook_load": 2.0e7,
+                   "wob": 5.0e6, **dict.fromkeys(DEPTH_ROLES, MAX_WELL_DEPTH)}
+#: Up to this share of a channel's samples beyond its limit are spikes, set missing and
+#: counted (:func:`beyond_limit`); more, and the channel's level itself is off (a unit: the
+#: plausibility warnings name it), so it is kept as read. Depths beyond any well are always
+#: set missing.
+SPIKE_SHARE = 0.01
+
+
+def beyond_limit(role: str, values: np.ndarray) -> int:
+    """Set the samples of ``values`` (a channel of ``role``, SI) beyond its
+    :data:`PHYSICAL_LIMITS` missing, in place, where they are spikes (at most
+    :data:`SPIKE_SHARE` of the samples, or a depth); the count set missing."""
+    limit = PHYSICAL_LIMITS.get(role)
+    if limit is None or not values.size:
+        return 0
+    with np.errstate(invalid="ignore"):
+        beyond = (np.abs(values) > limit) & np.isfinite(values)  # infinities are bad cells (finish), not spikes
+    count = int(beyond.sum())
+    if not count or (role not in DEPTH_ROLES and count > SPIKE_SHARE * values.size):
+        return 0
+    values[beyond] = np.nan
+    return count
+
+
+def beyond_warning(role: str, count: int) -> str:
+    """The warning of the ``count`` samples :func:`beyond_limit` set missing."""
+    unit = ROLES[role][0]
+    what = "deeper than any well: a unit or sensor fault" if role in DEPTH_ROLES else "beyond any rig's: spikes"
+    return f"{role}: {counted(count, 'value')} beyond {PHYSICAL_LIMITS[role]:g} {unit} ({what}) set missing"
+
+
 def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) -> Log:
     """What every reader reports about the log it built, added to it in place (a time log's
-    span first checked against its samples, :func:`check_span`, and depth samples beyond
-    :data:`drillscope.io.log.MAX_WELL_DEPTH` set missing, counted): the gaps,
+    span first checked against its samples, :func:`check_span`, and the samples beyond
+    :data:`PHYSICAL_LIMITS` set missing, counted, :func:`beyond_limit`): the gaps,
     the rotating segments, and warnings for gaps, for dead or spiky sensor channels
     (ground-truth channels are not checked), for infinite values (set missing) and for
     implausible units or an interpolated log (:func:`drillscope.io.plausibility.check`).
@@ -595,16 +634,11 @@ def finish(log: Log, ranges: dict[str, tuple[int, float, float]] | None = None) 
     """
     if log.metadata.get("index") != "depth":
         check_span(log.time, log.source)
-    for role in DEPTH_ROLES:
-        if role in log:
-            values = log[role]
-            beyond = np.abs(values) > MAX_WELL_DEPTH  # NaN compares False
-            if beyond.any():
-                values[beyond] = np.nan
-                log.warnings.append(f"{role}: {counted(int(beyond.sum()), 'value')} beyond {MAX_WELL_DEPTH:g} m "
-                                    "(deeper than any well: a unit or sensor fault) set missing")
-                if ranges and role in ranges:
-                    del ranges[role]
+    for role, ch in log.channels.items():
+        if role in PHYSICAL_LIMITS and (count := beyond_limit(role, ch.values)):
+            log.warnings.append(beyond_warning(role, count))
+            if ranges and role in ranges:
+                del ranges[role]
     dead: dict[str, str | None] = {}
     spikes: dict[str, int] = {}
     for role, ch in log.channels.items():

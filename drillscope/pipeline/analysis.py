@@ -185,7 +185,8 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
                  steady_std=unscaled.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector, period_source=period_source(whole, measured), where=log.source,
                  estimated=not measured,  # an estimate is read as zero below zero (detect.clip_estimate)
-                 measured=measured)  # a measured speed's period search does not follow the string
+                 measured=measured,  # a measured speed's period search does not follow the string
+                 band_scale=scales["applied_scale"] if scales is not None else 1.0)  # the bands the report draws
     fit = None
     if whole is not None:
         fit = steps.fit_with_windows(whole, scales,  # type: ignore[arg-type]

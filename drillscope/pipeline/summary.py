@@ -24,11 +24,11 @@ from ..detect.windows import SEVERITIES, Detection
 from ..estimation.estimator import DepthSegment, EstimatorSettings
 from ..estimation.identify import Identification
 from ..io.log import Log
-from ..io.plausibility import HELD_TORQUE
+from ..io.plausibility import HELD_TORQUE, distrusts
 
 __all__ = ["SCHEMA", "clean", "DEPTH_ROLES", "window_depths", "depth_role", "source_entry", "document",
            "withhold_rig", "rig_summary", "misfit_sentence", "surface_indices", "identify_sentence", "segment_windows",
-           "write_summary", "summary_document"]
+           "write_summary", "summary_document", "LOG_REASONS", "window_reasons"]
 
 SCHEMA = "drillscope.summary/1"
 
@@ -146,7 +146,7 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
                                               "consistent": f["consistent"]}}
                           for w, f in zip(doc["windows"], fit["windows"])]
         if fit["consistent"] is False and bit_speed_source == "estimate":
-            withhold(doc, misfit_sentence(fit))
+            withhold(doc, misfit_sentence(fit), "model_fit")
     if depth is not None:
         doc["depth_source"] = depth[0]
         doc["windows"] = [{**w, "depth_m": d} for w, d in zip(doc["windows"], depth[1])]
@@ -158,23 +158,55 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
 HEADLINE = ("severity", "worst", "ssi", "period_s", "stick_fraction")
 
 
-def withhold(doc: dict[str, Any], reason: str) -> None:
+#: Why a window is not in the verdict (its ``reason``; docs/formats.md): the detector's
+#: (drillscope.detect.windows.DETECTOR_REASONS), then the log's: what withholds every class,
+#: the root cause first (an implausible input makes the model misfit too; a string at the
+#: wrong depth too), and the ``--states`` rig-state filter.
+LOG_REASONS = ("input", "string_depth", "model_fit", "rig_state")
+
+
+def withhold(doc: dict[str, Any], reason: str, cause: str) -> None:
     """Withhold the estimate's verdict of ``doc`` in place: the headline classes, the events,
     the period and the class time shares move into ``doc["withheld"]`` (the first reason's;
     a second reason only adds its sentence), ``overall.withheld`` says why, and the sentence
-    leads the warnings and ``consequences`` (what withholds or changes a result)."""
+    leads the warnings and ``consequences`` (what withholds or changes a result). ``cause``
+    (one of :data:`LOG_REASONS`) becomes the classified windows' ``reason``
+    (:func:`window_reasons`): of all those given, the first in :data:`LOG_REASONS`."""
     if "withheld" not in doc:
         fractions = doc["severity_fraction"]
         doc["withheld"] = {"overall": {k: v for k, v in doc["overall"].items() if k != "surface_indices"},
                            "events": doc["events"], "period_s": doc["period_s"],
-                           "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions}}
+                           "severity_fraction": {k: fractions[k] for k in SEVERITIES if k in fractions},
+                           "reason": cause}
         doc["overall"] = {**dict.fromkeys(HEADLINE), "withheld": reason,
                           "surface_indices": doc["overall"]["surface_indices"]}
         doc["events"], doc["period_s"] = [], None
         doc["severity_fraction"] = {**fractions, **dict.fromkeys(doc["withheld"]["severity_fraction"])}
     else:
         doc["overall"]["withheld"] = f"{reason} {doc['overall']['withheld']}"
+        doc["withheld"]["reason"] = min(cause, doc["withheld"]["reason"], key=LOG_REASONS.index)
     lead(doc, reason)
+
+
+def window_reasons(doc: dict[str, Any]) -> None:
+    """Each window's ``reason`` (``None``: in the verdict) and ``reason_fraction``, the time
+    share of the log per reason (``verdict`` for the windows in it), in place: the
+    detector's reason first, then, for a classified window, the first cause that withheld
+    the log's classes (:func:`withhold`), else ``rig_state`` for a window outside the
+    ``--states`` ones of a log with rig states."""
+    from ..detect.windows import DETECTOR_REASONS
+
+    cause = doc.get("withheld", {}).get("reason")
+    by = doc.get("by_state")
+    states = by["states"] if isinstance(by, dict) else None
+    duration = doc["duration_s"]
+    shares = dict.fromkeys(("verdict", *DETECTOR_REASONS, *LOG_REASONS), 0.0)
+    for w in doc["windows"]:
+        if w.get("reason") is None:
+            w["reason"] = cause or (None if states is None or w.get("rig_state") in states else "rig_state")
+        if duration > 0:
+            shares[w["reason"] or "verdict"] += (w["t_end"] - w["t_start"]) / duration
+    doc["reason_fraction"] = shares
 
 
 def lead(doc: dict[str, Any], sentence: str) -> None:
@@ -254,7 +286,7 @@ def rig_state_gate(doc: dict[str, Any]) -> None:
         return
     if "withheld" in doc:  # withheld already: a log without drilling says so too, first
         if not by["windows"]:
-            withhold(doc, _no_drilling(doc, by))
+            withhold(doc, _no_drilling(doc, by), "rig_state")
         return
     doc["all_states"] = {"overall": {k: doc["overall"][k] for k in HEADLINE}, "events": doc["events"],
                          "period_s": doc["period_s"], "severity_fraction": doc["severity_fraction"],
@@ -414,14 +446,21 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
     doc = document(source=source, samples=samples, duration=duration, warnings=warnings, history=history, gaps=gaps,
                    rotating=rotating, settings=settings, counts=counts, string_source=string_source,
                    detection=detection, bit_speed_source=bit_speed_source, depth=depth, fit=fit)
-    held = next((w for w in doc["warnings"] if w.startswith(HELD_TORQUE)), None)
-    if held is not None and bit_speed_source == "estimate":  # the estimate's input is a held channel
-        withhold(doc, held)
+    distrusted = [w for w in doc["warnings"] if distrusts(w, string_source == "paper")]
+    for sentence in reversed(distrusted):  # the estimate's input is held, or beyond any rig's
+        if bit_speed_source == "estimate" and not sentence.startswith(HELD_TORQUE):  # say the consequence
+            doc["warnings"].remove(sentence)
+            sentence = (f"{sentence.rstrip('.')}; until then the estimated bit speed, which it drives, cannot be "
+                        "trusted and its classes are withheld.")
+        if bit_speed_source == "estimate":
+            withhold(doc, sentence, "input")
+        else:
+            lead(doc, sentence)
     if not segments:  # a lumped string: can it be the string at the log's bit depth?
         sentence, withheld = string_depth_check(doc["natural_period_s"], [w.get("depth_m") for w in doc["windows"]],
                                                 string_source)
         if withheld and bit_speed_source == "estimate":
-            withhold(doc, sentence)  # type: ignore[arg-type]
+            withhold(doc, sentence, "string_depth")  # type: ignore[arg-type]
         elif sentence is not None:
             lead(doc, sentence)
     doc.update(withhold_rig(doc, clean(rig_sections)))
@@ -429,6 +468,7 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
     if segments:
         doc["windows"] = clean(segment_windows(doc["windows"], segments))
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in segments]
+    window_reasons(doc)
     if measured_comparison is not None:
         doc["measured_comparison"] = clean(measured_comparison)
     if identification is not None:

@@ -115,6 +115,14 @@ def _legend(doc: Mapping[str, Any]) -> str:
     return f'<div class="legend">{"".join(items)}</div>'
 
 
+def _outside(doc: Mapping[str, Any]) -> str:
+    """The time shares of the log outside the verdict, by reason (docs/formats.md), as a sentence."""
+    shares = doc.get("reason_fraction") if isinstance(doc.get("reason_fraction"), Mapping) else {}
+    parts = [f"{_e(str(k).replace('_', ' '))} {_pct(v)}" for k, v in shares.items()
+             if k != "verdict" and (_real(v) or 0) >= 0.005]
+    return f"Not in the verdict: {', '.join(parts)} of the log." if parts else ""
+
+
 def _verdict(doc: Mapping[str, Any]) -> str:
     """One sentence: how severe, for how long, when."""
     overall = doc.get("overall") if isinstance(doc.get("overall"), Mapping) else {}
@@ -126,16 +134,17 @@ def _verdict(doc: Mapping[str, Any]) -> str:
                f"{_num(surface.get('torque_period_s'), '.3g')} s.")
     limits = _get(doc, "limits", "sentence")
     limits = f" The log's limits: {_e(str(limits))}." if limits else ""
+    outside = f" {_outside(doc)}" if _outside(doc) else ""  # why the rest of the log is not in the verdict
     if overall.get("withheld"):  # no verdict: each reason first (what withholds it), the surface indices lead
         reasons = _list(doc.get("consequences")) or [overall["withheld"]]
         return ("<b>No stick-slip verdict for this log.</b> " + " ".join(_e(str(r)) for r in reasons)
-                + f" {indices}{limits}")
+                + f" {indices}{limits}{outside}")
     notes = _list(_get(doc, "detector", "notes"))
     if severity is None and notes:
-        return f"No window of this {duration} log is classified: {_e(str(notes[0]))}. {indices}"
+        return f"No window of this {duration} log is classified: {_e(str(notes[0]))}. {indices}{outside}"
     if severity is None:
         return (f"No window of this {duration} log could be classified (the rotary stopped, the log has gaps, "
-                "or the estimate never settled).")
+                f"or the estimate never settled).{outside}")
     share = _share(doc, _STICK_SLIP)
     events = _events(doc)
     start = _start(doc)
@@ -146,7 +155,7 @@ def _verdict(doc: Mapping[str, Any]) -> str:
         head += f" after the wind-up before the bit first broke free ({_pct(windup)} of the log, not classified)"
     if not events:
         tail = f"no stick-slip event; moderate or worse during {_pct(share)} of the {duration} log."
-        return f"{head}: {tail}"
+        return f"{head}: {tail}{outside}"
 
     def when(t: Any) -> str:
         clock = _clock(start, t)
@@ -159,7 +168,7 @@ def _verdict(doc: Mapping[str, Any]) -> str:
     else:
         length = _duration((_real(longest.get("t_end")) or 0) - (_real(longest.get("t_start")) or 0))
         what = f"in {len(events)} events, the longest ({length}) {span}"
-    return f"{head}: stick-slip (moderate or worse) during {_pct(share)} of the {duration} log, {what}."
+    return f"{head}: stick-slip (moderate or worse) during {_pct(share)} of the {duration} log, {what}.{outside}"
 
 
 def _card(key: str, value: str, note: str = "", cls: str = "", style: str = "") -> str:

@@ -335,12 +335,13 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
     torque_first = period_source(fit, s.measured_bit) == "surface_torque"
     window, _ = window_length(second.torque_periods if torque_first else second.periods, s.detector, natural, step)
     check_lengths(window, s.detector, step, where)
+    scales = steps.fit_scales(fit, second.fit) if fit is not None else None  # type: ignore[arg-type]
     windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
                                           sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
                                           est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
-                                          est_settings.measured)
+                                          est_settings.measured, scales["applied_scale"] if scales else 1.0)
     if fit is not None:
-        fit = steps.fit_with_windows(fit, steps.fit_scales(fit, second.fit), per_window)  # type: ignore[arg-type]
+        fit = steps.fit_with_windows(fit, scales, per_window)  # type: ignore[arg-type]
         # the table was written before the fit was known; the recording keeps the model's bands
         if fit["applied_scale"] != 1.0:
             if rescale_table(folder / f"estimates.{table_format}", table_format, fit["applied_scale"]):
@@ -362,7 +363,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
                             rig_log["surface_speed"] if "surface_speed" in rig_log else None)
     doc = summary_document(
         source=source_entry(log), samples=scan.n, duration=scan.t_last,
-        warnings=[*reader_warnings, *qc.channel_warnings(scan.dead(), spikes, second.gaps),
+        warnings=[*reader_warnings, *(qc.beyond_warning(r, n) for r, n in log.beyond.items()),
+                  *qc.channel_warnings(scan.dead(), spikes, second.gaps),
                   *scan.plausibility.warnings(),
                   *count_warnings(second.totals, len(second.blind), restart_gap),
                   *(stops_warning(along.stops, restart_gap) if along is not None else []),
@@ -425,7 +427,8 @@ def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:
 
 def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], restart_gap: float,
             settings: DetectorSettings, steady_std: float, measured_bit: bool, step: float,
-            natural: float, roles: tuple[str, ...]) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
+            natural: float, roles: tuple[str, ...],
+            band_scale: float = 1.0) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
     """The windows between ``edges`` from the spilled detector inputs, a batch of whole
     windows at a time; each window's median depth (when spilled) and model-fit figures
     (drillscope.estimation.fit, of the measured ``roles``). The wind-up state is carried from
@@ -446,7 +449,8 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
         windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0], settled)
         found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
                                  edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
-                                 windup=windup, step=step, natural=None if measured_bit else natural)
+                                 windup=windup, step=step, natural=None if measured_bit else natural,
+                                 bit_speed_std=None if measured_bit else part["std"], band_scale=band_scale)
         windows.extend(found)
         z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
         fits.extend(fit_statistics(z[:, cut], roles, whole=False) for cut in window_slices(part["time"], found, last))
