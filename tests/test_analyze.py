@@ -16,6 +16,7 @@ from drillscope.cli import main
 from drillscope.detect.windows import SEVERITIES
 from drillscope.estimation.estimator import COLUMNS
 from drillscope.pipeline.validation import validate_scenario
+from drillscope.report.results import read_summary
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc" / "SampleData1.csv"  # the real rig export, bundled
@@ -27,13 +28,22 @@ def test_analyze_writes_summary_and_table(tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["analyze", str(SAMPLES / "stick_slip.mcap"), "--out", str(out), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     for key in ("schema", "drillscope_version", "source", "samples", "duration_s", "sample_rate_hz", "warnings",
                 "estimator", "overall", "severity_fraction", "events", "windows"):
         assert key in doc, key
-    assert doc["schema"] == "drillscope.summary/1" and doc["sample_rate_hz"] == pytest.approx(20.0)
+    assert doc["schema"] == "drillscope.summary/2" and doc["sample_rate_hz"] == pytest.approx(20.0)
     assert {"severity", "ssi", "period_s", "stick_fraction"} <= set(doc["overall"])
     assert all(WINDOW_KEYS <= set(w) for w in doc["windows"])
+    # the per-window rows are the table beside summary.json, which names it (schema 2), and read back
+    # as the analysis made them
+    written = json.loads((out / "summary.json").read_text())
+    assert "windows" not in written and written["windows_table"] == {"path": "windows.csv", "rows": len(doc["windows"])}
+    from drillscope.io.formats import reader_for
+    from drillscope.pipeline.analysis import analyze, summary
+
+    path = SAMPLES / "stick_slip.mcap"
+    assert doc["windows"] == summary(analyze(reader_for(path).read(path)))["windows"]
     assert doc["overall"]["severity"] in ("severe", "critical")  # the pi case: SSI about 1.2
     assert doc["overall"]["period_s"] == pytest.approx(16.3, rel=0.03)
     assert doc["events"] and doc["events"][0]["worst"] in SEVERITIES[2:]
@@ -52,7 +62,9 @@ def test_same_input_same_summary_bytes_and_csv_format(tmp_path, capsys):
     assert main(["analyze", log, "--out", str(tmp_path / "a"), "--json"]) == 2  # exists, no --force
     assert_cli_error(capsys.readouterr().err, tmp_path / "a")
     assert main(["analyze", log, "--out", str(tmp_path / "a"), "--json", "--force"]) == 0
-    assert json.loads(capsys.readouterr().out)["schema"] == "drillscope.summary/1"
+    printed = json.loads(capsys.readouterr().out)  # as summary.json holds it
+    assert printed["schema"] == "drillscope.summary/2"
+    assert printed == json.loads((tmp_path / "a" / "summary.json").read_text())
 
 
 def test_terminal_summary(tmp_path, capsys):
@@ -88,7 +100,8 @@ def test_real_pdc_rig_log_end_to_end(tmp_path, capsys):
             "--map", "surface_torque=9:ft.lbf",
             "--map", "hook_load=4:klbf", "--map", "bit_depth=2:ft", "--out", str(tmp_path / "pdc"), "--json"]
     assert main(args) == 0
-    doc = json.loads(capsys.readouterr().out)
+    assert json.loads(capsys.readouterr().out)["windows_table"]["path"] == "windows.csv"  # as summary.json holds it
+    doc = read_summary(tmp_path / "pdc")
     for role in ("surface_speed", "surface_torque"):
         assert f"{role}: 1458 null values (-999.25) set missing" in doc["warnings"]
     # the nulls come in two long runs: left unestimated, as gaps, not predicted through blind

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 
 import pytest
 
 from drillscope.cli import main
+from drillscope.report.results import read_summary
 
 
 def _help(capsys, *command: str) -> str:  # type: ignore[no-untyped-def]
@@ -52,15 +52,15 @@ def test_summary_lists_the_warnings_counts_right_and_does_not_wrap(tmp_path, cap
     lines = out.splitlines()
     assert "  time: 1 row with a repeated time stamp dropped (first kept)" in lines
     assert "  surface_speed: 3 null values (-999.25) set missing" in lines
-    doc = json.loads((tmp_path / "r" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "r")
     count, length = len(doc["windows"]), doc["detector"]["window_s"]
     assert count > 1 and any(f"{count} windows of {length:.4g} s" in line for line in lines)  # plural, not "3 of 50 s"
-    assert f"wrote {tmp_path / 'r'}/: estimates.parquet, summary.json" in lines  # one line, piped
+    assert f"wrote {tmp_path / 'r'}/: estimates.parquet, summary.json, windows.csv" in lines  # one line, piped
 
 
 def test_many_warnings_are_cut_with_how_many_more(tmp_path, capsys):
     out = _analyze(capsys, str(SAMPLES / "pdc" / "SampleData1.csv"), *PDC_MAP, "--out", str(tmp_path / "p"))
-    doc = json.loads((tmp_path / "p" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "p")
     rest = [w for w in doc["warnings"] if w not in doc["consequences"]]  # the consequences are shown in full
     assert doc["consequences"] and len(rest) > 5
     assert f"  and {len(rest) - 5} more warnings (summary.json lists them all)" in out.splitlines()

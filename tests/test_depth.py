@@ -3,7 +3,6 @@ stops, and the command line."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,7 @@ from drillscope.estimation.estimator import depth_segments, estimate, estimate_a
 from drillscope.estimation.fit import fit_statistics
 from drillscope.pipeline.analysis import analyze, summary
 from drillscope.pipeline.validation import Tolerances, _surface_log, validate_scenario
+from drillscope.report.results import read_summary
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
 from drillscope.string.geometry import reduce
@@ -192,7 +192,7 @@ def test_cli_analyze_with_geometry_and_depth(tmp_path: Path, capsys: pytest.Capt
     code = main(["analyze", str(logs[0]), "--string", str(geometry), "--depth", "2000", "--out", str(res),
                  "--no-report", "--viewer", "none", "--quiet"])
     assert code == 0, capsys.readouterr().err
-    doc = json.loads((res / "summary.json").read_text())
+    doc = read_summary(res)
     assert {w["depth_m"] for w in doc["windows"]} == {2000.0}
     natural = doc["windows"][0]["natural_period_s"]
     assert natural == pytest.approx(4.06, abs=0.05) and natural == doc["natural_period_s"]

@@ -15,6 +15,7 @@ from ports import refusing_port
 from drillscope.cli import main
 from drillscope.errors import FormatError, ParameterError
 from drillscope.pipeline import pool
+from drillscope.report.results import read_summary
 from drillscope.viewer import sinks as viewer_sinks
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
@@ -121,8 +122,9 @@ def test_relative_paths_pattern_layout_defaults_and_fleet_json_guard(logs, tmp_p
     out = tmp_path / "fleet"
     assert main(["analyze", "stick_*.csv", "no_stick_slip.mcap", "--out", str(out), "--jobs", "2", "-q"]) == 0
     assert sorted(p.name for p in (out / "stick_slip").iterdir()) == [
-        ".drillscope-manifest.json", "estimates.parquet", "report.html", "stick_slip.rrd", "summary.json"]
-    doc = json.loads((out / "stick_slip" / "summary.json").read_text())
+        ".drillscope-manifest.json", "estimates.parquet", "report.html", "stick_slip.rrd", "summary.json",
+        "windows.csv"]
+    doc = read_summary(out / "stick_slip")
     assert doc["source"]["path"] == "stick_slip.csv"  # as given
     assert main(["analyze", "mild_*.csv", "--out", str(tmp_path / "one"), "--viewer", "none", "-q"]) == 0
     assert sorted(p.name for p in (tmp_path / "one").iterdir()) == ["fleet.json", "mild_oscillation"]

@@ -6,7 +6,6 @@ robust NIS); the whole-log and the chunked path share them."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,7 @@ from drillscope.estimation.fit import ROBUST_NIS_HIGH, FitSums
 from drillscope.io.log import Channel, Log
 from drillscope.io.plausibility import HELD_TORQUE
 from drillscope.pipeline.summary import NO_BIT, WAVE_SPEED
+from drillscope.report.results import read_summary
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
@@ -135,7 +135,7 @@ def test_one_torque_period_in_the_summary_and_the_console(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "--out", str(out), "--viewer", "none",
                  "--no-report"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     assert doc["torque_period_s"] == doc["overall"]["surface_indices"]["torque_period_s"] is not None
     assert f"{doc['torque_period_s']:.2f} s" in capsys.readouterr().out
 
@@ -179,8 +179,8 @@ def test_identify_writes_a_complete_string_and_the_command_it_prints_runs(tmp_pa
     assert main([*words[1:], "--out", str(tmp_path / "with-string"), "--viewer", "none", "--no-report", "-q"]) == 0
     assert main(["analyze", str(PDC), *PDC_MAP, "--identify", "--out", str(tmp_path / "identified"),
                  "--viewer", "none", "--no-report", "-q"]) == 0
-    a = json.loads((tmp_path / "with-string" / "summary.json").read_text())
-    b = json.loads((tmp_path / "identified" / "summary.json").read_text())
+    a = read_summary(tmp_path / "with-string")
+    b = read_summary(tmp_path / "identified")
     assert a["estimator"]["noise"]["speed"] == pytest.approx(b["estimator"]["noise"]["speed"], rel=1e-3)
     assert a["estimator"]["noise"]["torque"] == pytest.approx(b["estimator"]["noise"]["torque"], rel=1e-3)
     assert a["overall"]["severity"] == b["overall"]["severity"] and a["overall"]["worst"] == b["overall"]["worst"]
@@ -234,7 +234,7 @@ def test_every_window_carries_its_reason_and_the_shares_add_up(tmp_path, capsys)
     what is not in the verdict."""
     assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "-o", str(tmp_path / "o"), "--viewer", "none",
                  "--no-report"]) == 0
-    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "o")
     assert [w["reason"] for w in doc["windows"]] == [w["severity"] if w["severity"] == "windup" else None
                                                      for w in doc["windows"]]
     assert sum(doc["reason_fraction"].values()) == pytest.approx(1.0)
@@ -277,7 +277,7 @@ def test_spikes_beyond_any_rig_are_set_missing_and_counted(tmp_path, chunk):
     assert sentence in back.warnings
     args = ["analyze", str(path), "-o", str(tmp_path / "o"), "--viewer", "none", "--no-report", "-q"]
     assert main([*args, *(["--chunk", chunk] if chunk else [])]) == 0
-    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "o")
     assert sentence in doc["warnings"]
     assert doc["overall"]["severity"] == "severe"
     # a whole channel beyond (a unit three orders off) is kept as read: the plausibility warning names it
@@ -315,7 +315,7 @@ def test_the_volve_chunk_with_its_torque_in_kilonewton_metres_gets_no_verdict_an
     rig set missing, and no window in the verdict."""
     assert main(["analyze", str(VOLVE), "--map", "surface_torque=TORQUE_AVG:kN.m", "-o", str(tmp_path / "o"),
                  "--viewer", "none", "--no-report", "-q"]) == 0
-    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "o")
     assert doc["overall"]["severity"] is None and doc["overall"]["worst"] is None and doc["events"] == []
     assert doc["warnings"][0].startswith("No drilling or sliding in this log: no stick-slip verdict")
     assert any(c.startswith(HELD_TORQUE) for c in doc["consequences"])

@@ -14,6 +14,8 @@ from conftest import assert_cli_error
 
 from drillscope.cli import main
 from drillscope.io.formats import reader_for
+from drillscope.pipeline.summary import file_document
+from drillscope.report.results import read_summary
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 
@@ -55,11 +57,11 @@ def test_non_finite_cells_read_in_pieces(inf_csv):
 def test_non_finite_cell_does_not_spoil_the_analysis(inf_csv, tmp_path, capsys):
     out = tmp_path / "res"
     assert main(["analyze", str(inf_csv), "--out", str(out), "--quiet", "--no-report", "--viewer", "none"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     clean = tmp_path / "clean"
     assert main(["analyze", str(SAMPLES / "stick_slip.csv"), "--out", str(clean), "--quiet", "--no-report",
                  "--viewer", "none"]) == 0
-    ref = json.loads((clean / "summary.json").read_text())
+    ref = read_summary(clean)
     # three missing speed samples of 3000: the same class, the SSI within 5 % (was: every
     # estimate NaN and "critical" for 100 % of the time)
     assert doc["overall"]["severity"] == ref["overall"]["severity"]
@@ -196,7 +198,7 @@ def test_a_job_run_again_takes_the_folder_its_run_finished(tmp_path):
         second = analyze_file(again)
         assert second == {"summary": json.loads(text), "notes": []}
         assert json.dumps(second["summary"], indent=1, ensure_ascii=False) + "\n" == text
-        assert json.dumps(first["summary"], indent=1, ensure_ascii=False) + "\n" == text
+        assert json.dumps(file_document(first["summary"]), indent=1, ensure_ascii=False) + "\n" == text
         assert _folder_state(out) == before  # byte for byte, the same files, not rewritten
     for other in (replace(job, run=run_token()), replace(job, run="")):  # another run, or none: refused as before
         with pytest.raises(FormatError, match="the output folder already exists; pass --force to replace it"):
@@ -238,7 +240,7 @@ def test_force_removes_only_what_drillscope_wrote(tmp_path, capsys):
     out = tmp_path / "res"
     assert _analyze(LOG, out) == 0
     manifest = json.loads((out / MANIFEST).read_text())
-    assert set(manifest["files"]) == {"summary.json", "estimates.parquet"}
+    assert set(manifest["files"]) == {"summary.json", "windows.csv", "estimates.parquet"}
     assert _analyze(LOG, out, "--force") == 0  # a result drillscope wrote: replaced
     for name in ("report.html", "summary.json", "x.rrd"):  # a user's folder with a result's name
         user = out / name
@@ -640,7 +642,7 @@ def test_plausibility_on_the_chunked_path(stick_slip, tmp_path):
             out = tmp_path / f"{name}-{chunk}"
             assert main(["analyze", str(path), "--out", str(out), "--chunk", chunk, "--viewer", "none", "--no-report",
                          "-q"]) == 0
-            docs.append(json.loads((out / "summary.json").read_text()))
+            docs.append(read_summary(out))
         whole, chunked = ([w for w in d["warnings"] if "implausible" in w or "straight lines" in w] for d in docs)
         assert len(whole) == 1 and chunked == whole, name
         assert docs[1]["warnings"] == docs[0]["warnings"], name  # every other warning too

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +13,7 @@ from drillscope.estimation.identify import identify
 from drillscope.io.log import Channel, Log
 from drillscope.pipeline.analysis import analyze, summary
 from drillscope.pipeline.validation import _surface_log, compare
+from drillscope.report.results import read_summary
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
 from drillscope.string.geometry import chain_periods
@@ -144,7 +144,7 @@ def test_real_rig_export_identified_is_physical(tmp_path):
     out = tmp_path / "out"
     assert main(["analyze", str(part), *PDC_MAP, "--identify", "--out", str(out), "--viewer", "none", "--quiet",
                  "--no-report"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     ident = doc["identify"]
     # measured: first natural period 5.47 ± 0.07 s (the paper's string: 13.6 s), a plausible
     # string for a bit near 900 m; with it the model fits (coverage 97 %, the default string 77 %)

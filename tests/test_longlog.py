@@ -7,7 +7,6 @@ estimates table. Its only intended difference is one line of history.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -21,7 +20,7 @@ from drillscope.io.log import Channel, Log
 from drillscope.io.strided import Strided, stride_for
 from drillscope.pipeline import run as fleet
 from drillscope.report import envelope
-from drillscope.report.results import THIN_BINS, thin_rows
+from drillscope.report.results import THIN_BINS, read_summary, thin_rows
 from drillscope.sim.integrate import initial_state, integrate
 from drillscope.sim.scenario import load_preset
 
@@ -88,12 +87,13 @@ def _both(path: Path, tmp: Path, chunk: str, *extra: str) -> tuple[dict, dict, P
     base = ["analyze", str(path), "--viewer", "none", "--quiet", *extra]
     assert main([*base, "--out", str(whole), "--chunk", "off"]) == 0
     assert main([*base, "--out", str(chunked), "--chunk", chunk]) == 0
-    return (json.loads((whole / "summary.json").read_text()), json.loads((chunked / "summary.json").read_text()),
+    return (read_summary(whole), read_summary(chunked),
             whole, chunked)
 
 
 def _assert_same_analysis(a: dict, b: dict, whole: Path, chunked: Path,
-                          files: tuple[str, ...] | list[str] = ("estimates.parquet", "report.html", "summary.json")
+                          files: tuple[str, ...] | list[str] = ("estimates.parquet", "report.html", "summary.json",
+                                                                "windows.csv")
                           ) -> None:
     # the history says the log was read in pieces and analysed in chunks; nothing else differs
     plain = [h.split(", in pieces of")[0] for h in b["history"] if not h.startswith("analysed in ")]
@@ -194,7 +194,7 @@ def test_edge_cases_equal_the_whole_log(name: str, tmp_path: Path) -> None:
         writer_for(path).write(Log(time=cols.pop("time [s]"), channels={
             k.split()[0]: Channel(v, k.split()[1][1:-1], "", k.split()[1][1:-1]) for k, v in cols.items()}), path)
     a, b, whole, chunked = _both(path, tmp_path, "120", "--no-report")
-    _assert_same_analysis(a, b, whole, chunked, files=["estimates.parquet", "summary.json"])
+    _assert_same_analysis(a, b, whole, chunked, files=["estimates.parquet", "summary.json", "windows.csv"])
     if name == "two_runs_without_measurement":
         assert any("in 2 runs without a measurement" in w for w in b["warnings"])
 
@@ -255,7 +255,7 @@ def test_auto_chunks_a_large_file(damaged_csv: Path, tmp_path: Path, monkeypatch
     monkeypatch.setattr(fleet, "AUTO_CHUNK_S", 600.0)
     assert main(["analyze", str(damaged_csv), "--out", str(tmp_path / "o"), "--viewer", "none", "--quiet",
                  "--no-report"]) == 0
-    doc = json.loads((tmp_path / "o" / "summary.json").read_text())
+    doc = read_summary(tmp_path / "o")
     assert any(h.startswith("analysed in 4 chunks of up to 600 s") for h in doc["history"])
 
 

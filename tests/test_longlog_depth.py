@@ -4,8 +4,6 @@ a geometry was refused with --chunk)."""
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -14,6 +12,7 @@ from conftest import assert_same_document
 from drillscope.cli import main
 from drillscope.pipeline.run import AnalyzeJob, AnalyzeOptions, analyze_file
 from drillscope.pipeline.settings import Settings
+from drillscope.report.results import read_summary
 from drillscope.sim.scenario import load_preset
 
 # Summary figures: 1e-6 relative (as tests/test_longlog.py: the chunks' estimates equal the
@@ -61,7 +60,7 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
                                  report=False, viewer="none")
         analyze_file(AnalyzeJob(well_csv, out, options=options, source=str(well_csv)))
         outs[chunk] = out
-    a, b = (json.loads((outs[c] / "summary.json").read_text()) for c in (0.0, 120.0))
+    a, b = (read_summary(outs[c]) for c in (0.0, 120.0))
     assert any(h.startswith("analysed in 6 chunks") for h in b["history"]), b["history"]
     segments = a["estimator"]["depth_segments"]
     assert (len(segments) > 50) if depth is None else {s["depth_m"] for s in segments} == {2000.0}

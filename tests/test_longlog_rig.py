@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import pytest
 from conftest import assert_same_document
 
 from drillscope.cli import main
+from drillscope.report.results import read_summary
 
 PDC = Path(__file__).resolve().parents[1] / "sample_logs" / "pdc"
 # the README's map, and the contractor's WITS0 codes appended as a 13th column
@@ -52,7 +52,7 @@ def pdc_both(tmp_path_factory):
 
 def test_chunked_rig_states_equal_the_whole_log(pdc_both):
     whole, chunked = pdc_both
-    a, b = (json.loads((f / "summary.json").read_text()) for f in (whole, chunked))
+    a, b = (read_summary(f) for f in (whole, chunked))
     assert any(h.startswith("analysed in 14 chunks") for h in b["history"])
     assert b["rig_state"] == a["rig_state"]  # states, depths from the block, connections, agreement: exact
     assert a["rig_state"]["depth_source"] == "block" and a["rig_state"]["activity"] is not None

@@ -12,14 +12,13 @@ every channel.
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 
 from drillscope.detect import windows
 from drillscope.detect.windows import PERIOD_MIN_SAMPLES, DetectorSettings, detect, period_lags, provisional_periods
 from drillscope.io.log import Channel, Log
+from drillscope.report.results import read_summary
 from drillscope.string.params import PAPER_STRING
 
 PERIOD = 0.37  # the rig's mean stick-slip period [s]
@@ -159,7 +158,7 @@ def test_chunked_path_gives_the_whole_log_periods(tmp_path):  # type: ignore[no-
         out = tmp_path / how
         assert main(["analyze", str(path), *maps, "--out", str(out), "--chunk", how, "--viewer", "none", "--quiet",
                      "--no-report"]) == 0
-        docs[how] = json.loads((out / "summary.json").read_text())
+        docs[how] = read_summary(out)
     whole, chunked = docs["off"], docs["120"]
     assert any(h.startswith("analysed in 2 chunks") for h in chunked["history"])
     assert whole["detector"]["bit_speed_source"] == chunked["detector"]["bit_speed_source"] == "downhole_speed"

@@ -4,7 +4,6 @@ paper's string (it does not)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from drillscope.estimation.fit import (
 from drillscope.io.formats import reader_for
 from drillscope.io.mnemonics import parse_map_option
 from drillscope.pipeline.analysis import analyze, summary
+from drillscope.report.results import read_summary
 
 ROOT = Path(__file__).resolve().parents[1]
 PDC = ROOT / "sample_logs" / "pdc" / "SampleData1.csv"  # the bundled copy (sample_logs/pdc/README.md)
@@ -137,7 +137,7 @@ def test_real_rig_export_with_the_default_string_does_not_fit(tmp_path):
     out = tmp_path / "out"
     assert main(["analyze", str(part), "--map", "time=1:s", "--map", "surface_speed=5:rpm", "--map",
                  "surface_torque=9:ft.lbf", "--out", str(out), "--viewer", "none", "--quiet"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     fit = doc["model_fit"]
     assert fit["consistent"] is False and fit["nis"] > 10 and fit["std_scale"] > 3
     # the bands are widened by sqrt(NIS) (the 1 Hz log is too slow for the long-run
@@ -183,7 +183,7 @@ def test_the_rig_sections_withhold_what_the_overall_withholds(tmp_path, chunk):
                  "--map", "surface_torque=9:ft.lbf", "--start-depth", "914.4", "--policy", "lenient", "--chunk", chunk,
                  "--bit-diameter", "0.2159",  # 8.5 in: the export names no bit, and MSE needs one
                  "--out", str(out), "--viewer", "none", "--no-report", "--quiet"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     assert doc["overall"]["withheld"] and doc["overall"]["severity"] is None
     held = doc["withheld"]
     # the log's period and class time shares are the estimate's too; the other labels stay

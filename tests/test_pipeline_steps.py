@@ -8,13 +8,13 @@ change both results; these tests change a step and look at both.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
 
 from drillscope.cli import main
 from drillscope.pipeline import steps, summary
+from drillscope.report.results import read_summary
 
 SAMPLES = Path(__file__).resolve().parents[1] / "sample_logs"
 LOG = SAMPLES / "stick_slip.csv"
@@ -27,7 +27,7 @@ def _both(tmp_path: Path, tag: str) -> tuple[dict, dict]:
         out = tmp_path / f"{tag}-{chunk}"
         assert main(["analyze", str(LOG), "--out", str(out), "--viewer", "none", "--no-report", "-q",
                      "--chunk", chunk]) == 0
-        docs.append(json.loads((out / "summary.json").read_text()))
+        docs.append(read_summary(out))
     return docs[0], docs[1]
 
 

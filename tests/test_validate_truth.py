@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from drillscope.cli import main
+from drillscope.report.results import read_summary
 
 SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.csv"
 
@@ -46,7 +47,7 @@ def test_a_log_with_measured_bit_speed_and_no_torque_is_analysed(tmp_path):
     out = tmp_path / "out"
     assert main(["analyze", str(path), "--map", "surface_speed=rpm", "--map", "downhole_speed=bit encoder",
                  "--viewer", "none", "--quiet", "--no-report", "--out", str(out)]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     assert doc["detector"]["bit_speed_source"] == "downhole_speed"
     assert any(w.startswith("no estimate: the log has no surface_torque") for w in doc["warnings"])
     # the bit swings from 0 to 25 rad/s about a mean near 11: SSI above 1 (severe or worse)

@@ -32,6 +32,7 @@ from drillscope.errors import FormatError, ParameterError  # noqa: E402
 from drillscope.io.log import Channel, Log  # noqa: E402
 from drillscope.io.qc import find_gaps  # noqa: E402
 from drillscope.pipeline.analysis import analyze, summary  # noqa: E402
+from drillscope.report.results import read_summary  # noqa: E402
 from drillscope.sim.scenario import load_preset  # noqa: E402
 from drillscope.sim.simulate import simulate  # noqa: E402
 
@@ -116,7 +117,6 @@ def _values(batches: list[pa.RecordBatch], series: int) -> tuple[np.ndarray, np.
 def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type: ignore[no-untyped-def]
     """drillscope.pipeline.longlog sends each chunk's estimates as it goes, then the results: the
     recording holds every sample of the table once, in order."""
-    import json
 
     import pyarrow.parquet as pq
 
@@ -134,7 +134,7 @@ def test_a_log_analysed_in_chunks_is_recorded_chunk_by_chunk(tmp_path):  # type:
     out = tmp_path / "out"
     assert main(["analyze", str(log), "--out", str(out), "--chunk", "120", "--viewer", "save", "--quiet",
                  "--no-report"]) == 0
-    doc = json.loads((out / "summary.json").read_text())
+    doc = read_summary(out)
     assert any(h.startswith("analysed in 3 chunks") for h in doc["history"])
     temporal, _ = _read(out / "run.rrd")
     table = pq.read_table(out / "estimates.parquet")

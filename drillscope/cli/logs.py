@@ -315,6 +315,7 @@ def analyze(
     from ..pipeline.folder import check_output_folder
     from ..pipeline.run import AnalyzeJob, AnalyzeOptions, ReadOptions, analyze_file
     from ..pipeline.settings import Settings, load_settings
+    from ..pipeline.summary import file_document
     from ..pipeline.tables import table_formats
     from ..viewer import preflight
 
@@ -369,7 +370,7 @@ def analyze(
     if fleet_path is not None:
         write_fleet(fleet, fleet_path)
     if as_json:
-        payload = fleet if fleet_path is not None else docs[0][0] if docs else None
+        payload = fleet if fleet_path is not None else file_document(docs[0][0]) if docs else None  # as written
         if payload is not None:
             typer.echo(json.dumps(payload, indent=1, ensure_ascii=False))
     elif not quiet:

@@ -270,11 +270,65 @@ def model_fit(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: lis
     return doc
 
 
-def window_fits(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...],
-                windows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+def window_fits(t: np.ndarray, z: np.ndarray, roles: tuple[str, ...], windows: list[dict[str, Any]],
+                last: bool = True) -> list[dict[str, Any]]:
     """Each window's :func:`fit_statistics` (without whiteness) of the normalised
-    innovations ``z`` at times ``t`` [s]."""
-    return [fit_statistics(z[:, part], roles, whole=False) for part in window_slices(t, windows, True)]
+    innovations ``z`` (channels × samples) at times ``t`` [s] (``last``: the windows end
+    the log, :func:`window_slices`), all windows at once: sums per window by ``bincount``,
+    and the robust NIS from each window's innovations sorted by magnitude (the exact mean
+    ``z²`` of the smallest :data:`ROBUST_SHARE`, the last one pro rata, where the whole
+    log's, streamed, takes it from bins of |z|). A month's 100,000 windows in a second,
+    where one call per window took 20 s (issue 26)."""
+    count = len(windows)
+    if not count:
+        return []
+    a = np.searchsorted(t, [w["t_start"] for w in windows])
+    b = np.searchsorted(t, [w["t_end"] for w in windows])
+    if last:
+        b[-1] = t.size
+    z = np.atleast_2d(z)
+    m = len(roles)
+    n, z2, inside, robust = (np.zeros((m, count)) for _ in range(4))
+    index = np.arange(t.size)
+    wid = np.searchsorted(a, index, side="right") - 1
+    within = (wid >= 0) & (index < b[np.maximum(wid, 0)])
+    for r in range(m):
+        sel = within & np.isfinite(z[r])
+        zs, ws = z[r][sel], wid[sel]
+        sq = zs * zs
+        n[r] = np.bincount(ws, minlength=count)
+        z2[r] = np.bincount(ws, weights=sq, minlength=count)
+        inside[r] = np.bincount(ws, weights=(np.abs(zs) <= 2.0).astype(float), minlength=count)
+        if not zs.size:
+            continue
+        ordered = sq[np.lexsort((np.abs(zs), ws))]
+        cum = np.concatenate([[0.0], np.cumsum(ordered)])
+        start = np.concatenate([[0], np.cumsum(n[r])[:-1]]).astype(np.int64)
+        keep = ROBUST_SHARE * n[r]
+        k = np.floor(keep).astype(np.int64)
+        nxt = ordered[np.minimum(start + k, ordered.size - 1)]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            robust[r] = np.where(n[r] > 0, (cum[start + k] - cum[start] + (keep - k) * nxt) / keep, np.nan)
+    return [_window_figures(roles, n[:, i], z2[:, i], inside[:, i], robust[:, i]) for i in range(count)]
+
+
+def _window_figures(roles: tuple[str, ...], n: np.ndarray, z2: np.ndarray, inside: np.ndarray,
+                    robust: np.ndarray) -> dict[str, Any]:
+    """One window's figures (:meth:`FitSums.statistics` without whiteness) from its counts,
+    sums of ``z²``, samples within ±2σ and robust NIS per channel."""
+    total = int(n.sum())
+    if total == 0:
+        return {"nis": None, "samples": 0, "coverage": {}, "consistent": None}
+    coverage = {role: float(c / k) if k else None for role, c, k in zip(roles, inside, n)}
+    ok, conservative = True, True
+    for role, k in zip(roles, n):
+        lo, hi = _coverage_bounds(int(k))
+        ok = ok and (coverage[role] is None or lo <= coverage[role])
+        conservative = conservative and coverage[role] is not None and coverage[role] > hi
+    nis = {role: float(v) if k else None for role, v, k in zip(roles, robust, n)}
+    ok = ok and all(v is None or v <= ROBUST_NIS_HIGH for v in nis.values())
+    return {"nis": float(z2.sum() / total), "samples": total, "coverage": coverage, "robust_nis": nis,
+            "conservative": conservative, "consistent": bool(ok)}
 
 
 def std_scale(fit: dict[str, Any]) -> float:

@@ -2,7 +2,7 @@
 
 :func:`analyze` turns a canonical log and its :class:`~drillscope.pipeline.settings.Settings`
 into an :class:`Analysis` (estimates and detection); :func:`summary` makes its
-``drillscope.summary/1`` document (:mod:`drillscope.pipeline.summary`). The steps it shares
+``drillscope.summary/2`` document (:mod:`drillscope.pipeline.summary`). The steps it shares
 with the chunked path (:mod:`drillscope.pipeline.longlog`) live in
 :mod:`drillscope.pipeline.steps`, detection's in :mod:`drillscope.detect.windows`; the
 result folder is :mod:`drillscope.pipeline.folder`'s, the table :mod:`drillscope.pipeline.tables`'.
@@ -314,7 +314,7 @@ def rig_sections(analysis: Analysis) -> dict[str, Any]:
 
 
 def summary(analysis: Analysis) -> dict[str, Any]:
-    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start;
+    """The ``drillscope.summary/2`` document (SI units, times in seconds from the log start;
     :func:`drillscope.pipeline.summary.summary_document`)."""
     log, est, det, rig = analysis.log, analysis.estimates, analysis.detection, analysis.rig
     t = log.time

@@ -79,7 +79,7 @@ def analyze(source: str | os.PathLike[str] | Log, settings: Settings | None = No
     -------
     Analysis
         The log, its estimates [SI] and detection; ``drillscope.summary(result)`` gives the
-        ``drillscope.summary/1`` document.
+        ``drillscope.summary/2`` document.
     """
     log = source if isinstance(source, Log) else read_log(source, channel_map=channel_map, policy=policy,
                                                           reader=reader)

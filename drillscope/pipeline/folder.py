@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from ..detect.stands import to_csv
 from ..errors import FormatError
+from ..report.windowtable import WINDOWS_TABLE
 from .outputs import BackgroundFile, atomic_folder, check_folder
 from .summary import write_summary
 from .tables import table_formats, write_table
@@ -33,7 +34,7 @@ def write_rig_tables(doc: dict[str, Any], folder: Path) -> None:
                                               encoding="utf-8")
 
 
-RESULT_FILES = ("summary.json", "report.html", "stands.csv", "intervals.csv")
+RESULT_FILES = ("summary.json", WINDOWS_TABLE, "report.html", "stands.csv", "intervals.csv")
 
 
 def is_result(name: str) -> bool:

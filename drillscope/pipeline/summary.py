@@ -1,4 +1,4 @@
-"""The ``drillscope.summary/1`` document (docs/formats.md) from the stages' results.
+"""The ``drillscope.summary/2`` document (docs/formats.md) from the stages' results.
 
 :func:`summary_document` is the one step both the whole-log analysis
 (:func:`drillscope.pipeline.analysis.summary`) and the chunked path
@@ -25,12 +25,14 @@ from ..estimation.estimator import DepthSegment, EstimatorSettings
 from ..estimation.identify import Identification
 from ..io.log import Log
 from ..io.plausibility import HELD_TORQUE, distrusts
+from ..report.windowtable import WINDOWS_TABLE, windows_csv
 
 __all__ = ["SCHEMA", "clean", "DEPTH_ROLES", "window_depths", "depth_role", "source_entry", "document",
            "withhold_rig", "rig_summary", "misfit_sentence", "surface_indices", "identify_sentence", "segment_windows",
-           "write_summary", "summary_document", "LOG_REASONS", "window_reasons"]
+           "write_summary", "file_document", "summary_document", "LOG_REASONS", "window_reasons"]
 
-SCHEMA = "drillscope.summary/1"
+#: Version 2 (issue 26): the per-window rows moved from ``windows`` to the table ``windows_table`` names.
+SCHEMA = "drillscope.summary/2"
 
 
 def segment_windows(windows: list[dict[str, Any]], segments: Sequence[DepthSegment]) -> list[dict[str, Any]]:
@@ -97,7 +99,7 @@ def document(*, source: dict[str, Any], samples: int, duration: float, warnings:
              gaps: list[tuple[float, float]], rotating: list[tuple[float, float]], settings: EstimatorSettings,
              counts: dict[str, int], string_source: str, detection: Detection, bit_speed_source: str,
              depth: tuple[str, list[float]] | None, fit: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The ``drillscope.summary/1`` document (SI units, times in seconds from the log start)
+    """The ``drillscope.summary/2`` document (SI units, times in seconds from the log start)
     from its parts: ``warnings`` are the reader's and the estimator's, ``history`` the
     reader's, ``depth`` the depth channel's role and each window's depth, ``fit`` the
     model-fit check (drillscope.estimation.fit.model_fit, with ``std_scale``).
@@ -410,9 +412,20 @@ def identify_sentence(ident: Identification) -> str:
             f"{ident.natural_period_std_s:.2g} s (the start's {ident.start_natural_period_s:.4g} s), {torque}")
 
 
+def file_document(doc: dict[str, Any]) -> dict[str, Any]:
+    """The summary ``doc`` as ``summary.json`` holds it: its per-window rows replaced, in
+    place, by ``windows_table`` (the table's file name and row count;
+    drillscope.report.windowtable)."""
+    return {("windows_table" if k == "windows" else k): ({"path": WINDOWS_TABLE, "rows": len(v)} if k == "windows"
+                                                         else v) for k, v in doc.items()}
+
+
 def write_summary(doc: dict[str, Any], folder: Path) -> None:
-    """``summary.json`` into ``folder`` (one space of indent, UTF-8, a final newline)."""
-    (folder / "summary.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    """``summary.json`` (:func:`file_document`, one space of indent, UTF-8, a final newline)
+    and the windows table (:data:`~drillscope.report.windowtable.WINDOWS_TABLE`) into ``folder``."""
+    (folder / WINDOWS_TABLE).write_text(windows_csv(doc["windows"]), encoding="utf-8")
+    (folder / "summary.json").write_text(json.dumps(file_document(doc), indent=1, ensure_ascii=False) + "\n",
+                                         encoding="utf-8")
 
 
 
@@ -436,7 +449,7 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
                      rig_sections: dict[str, Any], segments: Sequence[DepthSegment] = (),
                      measured_comparison: dict[str, Any] | None = None,
                      identification: Identification | None = None) -> dict[str, Any]:
-    """The ``drillscope.summary/1`` document of one analysis, whole or chunked.
+    """The ``drillscope.summary/2`` document of one analysis, whole or chunked.
 
     :func:`document` of the estimator's and the detector's results; then the rig-state
     ``rig_sections`` (:func:`rig_summary`; withheld where the classes are,
@@ -463,16 +476,16 @@ def summary_document(*, source: dict[str, Any], samples: int, duration: float, w
             withhold(doc, sentence, "string_depth")  # type: ignore[arg-type]
         elif sentence is not None:
             lead(doc, sentence)
-    doc.update(withhold_rig(doc, clean(rig_sections)))
+    doc.update(withhold_rig(doc, rig_sections))  # rig_summary's: clean already
     rig_state_gate(doc)
     if segments:
-        doc["windows"] = clean(segment_windows(doc["windows"], segments))
+        doc["windows"] = segment_windows(doc["windows"], segments)
         doc["estimator"]["depth_segments"] = [s.as_dict() for s in segments]
     window_reasons(doc)
     if measured_comparison is not None:
-        doc["measured_comparison"] = clean(measured_comparison)
+        doc["measured_comparison"] = measured_comparison
     if identification is not None:
-        doc["identify"] = clean(identification.as_dict())
+        doc["identify"] = identification.as_dict()
         sentence = identify_sentence(identification)
         if identification.identifiable:
             doc["history"].append(sentence)

@@ -42,8 +42,8 @@ from __future__ import annotations
 from .decimation import envelope
 from .figures import _COLUMNS, _SAVE_DPI, _SHOW_DPI, _WIDTH_IN  # noqa: F401  (bench/report.py)
 from .page import render_report
-from .results import SCHEMA, Result, load_result, order_results, write_report
+from .results import SCHEMA, Result, load_result, order_results, read_summary, write_report
 from .values import COLOURS
 
-__all__ = ["Result", "load_result", "render_report", "write_report", "envelope", "order_results",
+__all__ = ["Result", "load_result", "read_summary", "render_report", "write_report", "envelope", "order_results",
            "COLOURS", "SCHEMA"]

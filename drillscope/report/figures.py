@@ -156,9 +156,17 @@ def _rects(ax, x0: np.ndarray, x1: np.ndarray, y0: Any, y1: Any, colours: Sequen
 
 def _strip(ax, windows: _Windows, axis: _Axis, offset: float = 0.0, y: float = 0.0,  # type: ignore[no-untyped-def]
            height: float = 1.0) -> None:
-    """Window labels as coloured bands in the row ``[y, y + height]``."""
-    _rects(ax, axis.x(windows.t0 + offset), axis.x(windows.t1 + offset), y, y + height,
-           [_colour(k) for k in windows.label])
+    """Window labels as coloured bands in the row ``[y, y + height]``: each run of adjacent
+    windows with one label as one band (a month's 100,000 windows are a few thousand runs)."""
+    label = np.array(windows.label, dtype=object)
+    if not label.size:
+        return
+    new = np.ones(label.size, bool)
+    new[1:] = (label[1:] != label[:-1]) | (windows.t0[1:] != windows.t1[:-1])
+    first = np.flatnonzero(new)
+    last = np.append(first[1:], label.size) - 1
+    _rects(ax, axis.x(windows.t0[first] + offset), axis.x(windows.t1[last] + offset), y, y + height,
+           [_colour(k) for k in label[first]])
 
 
 def _label_row(ax, name: str) -> None:  # type: ignore[no-untyped-def]

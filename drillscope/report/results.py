@@ -17,10 +17,13 @@ import numpy as np
 from ..errors import FormatError
 from ..tomlio import atomic_write_bytes
 from .values import _start
+from .windowtable import WINDOWS_TABLE, read_windows
 
 #: The summary schema this module reads (``drillscope.pipeline.summary.SCHEMA``, repeated here so
-#: that reading a report does not import the estimator).
-SCHEMA = "drillscope.summary/1"
+#: that reading a report does not import the estimator), and the one before it (the windows
+#: inside ``summary.json``), still read.
+SCHEMA = "drillscope.summary/2"
+SCHEMAS = (SCHEMA, "drillscope.summary/1")
 
 
 @dataclass(frozen=True)
@@ -30,7 +33,8 @@ class Result:
     Attributes
     ----------
     summary : dict
-        The ``drillscope.summary/1`` document (docs/formats.md).
+        The ``drillscope.summary/2`` document (docs/formats.md), its ``windows`` read back
+        from the windows table.
     estimates : mapping of str to ndarray
         The estimates table's columns (``time_s`` [s], ``surface_speed`` [rad/s],
         ``surface_torque`` [N·m], ``bit_speed``, ``bit_speed_std`` [rad/s],
@@ -66,7 +70,7 @@ def _read_summary(path: Path) -> dict[str, Any]:
         raise FormatError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}); rerun drillscope "
                           "analyze to rewrite it.") from None
     found = doc.get("schema") if isinstance(doc, dict) else None
-    if found != SCHEMA:
+    if found not in SCHEMAS:
         shown = repr(found)[:60] if found is not None else "none"
         raise FormatError(f"{path}: is not a {SCHEMA} document (schema {shown}); give a summary.json written by "
                           "drillscope analyze.")
@@ -197,6 +201,34 @@ def _read_estimates(folder: Path, span: tuple[float, float] | None) -> dict[str,
     return columns
 
 
+def read_summary(folder: Path) -> dict[str, Any]:
+    """The summary of an output folder of ``drillscope analyze``: its ``summary.json`` with
+    ``windows``, the per-window rows, read back from the windows table
+    (drillscope.report.windowtable) where the summary names one.
+
+    Raises
+    ------
+    FormatError
+        As :func:`load_result`.
+    """
+    folder = Path(folder)
+    if not folder.exists():
+        raise FormatError(f"{folder}: no such folder; give an output folder of drillscope analyze.")
+    if not folder.is_dir():
+        raise FormatError(f"{folder}: is a file, not a folder; give the output folder of drillscope analyze, "
+                          "which holds summary.json.")
+    path = folder / "summary.json"
+    if not path.is_file():
+        raise FormatError(f"{folder}: holds no summary.json; give an output folder of drillscope analyze, or "
+                          "rerun it into this one.")
+    doc = _read_summary(path)
+    table = doc.pop("windows_table", None)
+    if table is not None:  # schema 2: the rows are in the table beside it (always that name: no path is followed)
+        rows = table.get("rows") if isinstance(table, dict) else None
+        doc["windows"] = read_windows(folder / WINDOWS_TABLE, rows if isinstance(rows, int) else None)
+    return doc
+
+
 def load_result(folder: Path) -> Result:
     """Read an output folder of ``drillscope analyze``.
 
@@ -213,20 +245,11 @@ def load_result(folder: Path) -> Result:
     Raises
     ------
     FormatError
-        When the folder or a file is missing, unreadable, or not a ``drillscope.summary/1``
-        document: one sentence naming the path and the fix.
+        When the folder or a file is missing, unreadable, or not a ``drillscope.summary/2``
+        (or ``/1``) document with its windows table: one sentence naming the path and the fix.
     """
     folder = Path(folder)
-    if not folder.exists():
-        raise FormatError(f"{folder}: no such folder; give an output folder of drillscope analyze.")
-    if not folder.is_dir():
-        raise FormatError(f"{folder}: is a file, not a folder; give the output folder of drillscope analyze, "
-                          "which holds summary.json.")
-    path = folder / "summary.json"
-    if not path.is_file():
-        raise FormatError(f"{folder}: holds no summary.json; give an output folder of drillscope analyze, or "
-                          "rerun it into this one.")
-    doc = _read_summary(path)
+    doc = read_summary(folder)
     duration = doc.get("duration_s")
     span = (0.0, float(duration)) if isinstance(duration, (int, float)) and duration > 0 else None
     return Result(doc, _read_estimates(folder, span), folder.name or folder.resolve().name)

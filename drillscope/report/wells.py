@@ -102,13 +102,15 @@ def depth_track_figure(doc: Mapping[str, Any]):  # type: ignore[no-untyped-def]
     grid = fig.add_gridspec(1, len(tracks), wspace=0.28, left=0.06, right=0.985, top=0.86, bottom=0.09)
     axes = [fig.add_subplot(grid[0, 0])]
     axes += [fig.add_subplot(grid[0, i], sharey=axes[0]) for i in range(1, len(tracks))]
-    # class shares as stacked bars
+    # class shares as stacked bars, one collection each (a month's hundreds of intervals in
+    # milliseconds, where a patch per bar takes seconds)
     left = np.zeros(len(rows))
+    y0, y1 = mid - 0.45 * step, mid + 0.45 * step
     for label, colour in zip(SEVERITIES, _CLASS_COLOURS):
         share = 100 * np.nan_to_num(np.array([_real(_get(r, "share", label)) or 0.0 for r in rows]))
-        axes[0].barh(mid, share, left=left, height=0.9 * step, color=colour, linewidth=0)
+        _rects(axes[0], left, left + share, y0, y1, [colour] * len(rows))
         left += share
-    axes[0].barh(mid, 100 - left, left=left, height=0.9 * step, color="#d5d9de", linewidth=0)
+    _rects(axes[0], left, np.full(len(rows), 100.0), y0, y1, ["#d5d9de"] * len(rows))
     axes[0].set_xlim(0, 100)
     ssi, p90 = _col(rows, "ssi_median"), _col(rows, "ssi_p90")
     axes[1].hlines(mid, ssi, p90, color="#777777", linewidth=1.2)

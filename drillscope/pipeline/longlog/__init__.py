@@ -55,7 +55,7 @@ from ...detect.windows import (
 )
 from ...errors import FormatError
 from ...estimation.estimator import Estimates, count_warnings, estimate, restart_gap_for
-from ...estimation.fit import FitSums, band_block, fit_statistics, window_slices
+from ...estimation.fit import FitSums, band_block, window_fits
 from ...io import qc
 from ...io.chunks import ChunkedLog
 from ...io.log import Log
@@ -453,7 +453,7 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
                                  bit_speed_std=None if measured_bit else part["std"], band_scale=band_scale)
         windows.extend(found)
         z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
-        fits.extend(fit_statistics(z[:, cut], roles, whole=False) for cut in window_slices(part["time"], found, last))
+        fits.extend(window_fits(part["time"], z, roles, found, last))
         if "depth" in part:
             depths.extend(window_depths(part["time"], part["depth"], found))
         buffer.drop_before(edges[j] if not last else math.inf)
