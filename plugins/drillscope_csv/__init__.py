@@ -58,6 +58,8 @@ class CsvFormat:
 
     def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                rows: int = CHUNK_ROWS) -> ChunkedLog | None:
-        """The log in pieces of about ``rows`` rows (drillscope.io.chunks), or ``None`` for a
-        layout only :meth:`read` handles."""
+        """The log in pieces of about ``rows`` rows (drillscope.io.chunks): elapsed time or time
+        stamps (EDR date and time columns too), the samples, start time, warnings and history
+        :meth:`read` gives; ``None`` for a layout only :meth:`read` handles (white-space
+        delimiters, decimal commas)."""
         return csv_chunks(path, channel_map, policy, rows, reader=self.name, version=self.version)

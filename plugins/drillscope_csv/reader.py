@@ -5,12 +5,19 @@ read the table (pandas, pyarrow engine where it applies), resolve each role from
 channel map or the mnemonic table, convert units once to SI, then quality control: missing
 values (empty cells and null sentinels), non-numeric cells, time stamps, gaps, spikes, dead
 channels and rotating segments. Every repair is counted in the log's warnings.
+
+:func:`csv_chunks` reads the same file in pieces of bounded size (drillscope.io.chunks): the
+time axis, time stamps included (:class:`_Clock`, drillscope_csv.stamps), and the channels are
+made block by block by the functions the whole read applies to its one block, so the pieces
+join to the whole read's samples bit for bit.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from datetime import datetime
+from itertools import islice
 from pathlib import Path
 from typing import Iterator
 
@@ -37,7 +44,7 @@ from drillscope.io import (
     vendor_unit,
 )
 
-from .stamps import NAT, parse_stamps
+from .stamps import NAT, StampPlan, block_stamps, distinct, holds_dates, plan_stamps, sample_complete, stamp_notes
 
 __all__ = ["read_csv_log", "csv_chunks", "REQUIRED"]
 
@@ -245,11 +252,20 @@ def _series(col: "list[np.ndarray] | object") -> object:
 
 def _text(col: "list[np.ndarray] | object") -> object:
     """A column as :func:`_read_columns` returns it, as one pandas series of text (a date
-    column of numbers such as 20240501 as their digits)."""
+    column of numbers such as 20240501 as their digits; a number with a fraction, or too
+    large for its digits to be exact, as Python writes it, which no date format reads)."""
     if isinstance(col, list):
         import pandas as pd
 
-        return pd.Series(np.concatenate(col)).astype("Int64").astype("string")
+        x = np.concatenate(col) if col else np.empty(0)
+        with np.errstate(invalid="ignore"):
+            whole = (np.abs(x) < 2.0**53) & (x == np.floor(x))
+        out = pd.Series(pd.NA, index=range(x.size), dtype="string")
+        out[whole] = pd.Series(x[whole]).astype("int64").astype("string").to_numpy()
+        other = ~whole & ~np.isnan(x)
+        if other.any():
+            out[other] = [repr(float(v)) for v in x[other]]
+        return out
     return _series(col)
 
 
@@ -413,6 +429,88 @@ def _factors(path: Path, layout: _Layout) -> list[tuple[str, int, str, float, st
     return out
 
 
+def _utc(ns: int) -> datetime:
+    """A time-zone aware datetime (UTC) of ``ns`` [ns since the epoch]."""
+    import pandas as pd
+
+    return pd.Timestamp(ns, tz="UTC").to_pydatetime()
+
+
+class _Clock:
+    """The time axis of a file whose time column holds stamps, one block of rows at a time
+    (the whole file is one block): the stamps as the file's plan reads them
+    (drillscope_csv.stamps), the unreadable ones refused (strict) or counted (lenient), and
+    each row's time [s] after the file's first readable stamp. The whole read and the read in
+    pieces share it, so they give the same time axis and warnings to the bit.
+
+    Parameters
+    ----------
+    path : Path
+        The file, for messages.
+    layout : _Layout
+        Its layout (the time and date columns, their names).
+    policy : str
+        ``strict`` or ``lenient``.
+    plan : StampPlan
+        How the file's stamps are read (:func:`drillscope_csv.stamps.plan_stamps`).
+    """
+
+    def __init__(self, path: Path, layout: _Layout, policy: str, plan: StampPlan) -> None:
+        self.path, self.policy, self.plan = path, policy, plan
+        self.label = _column_label(layout.specs["time"][0], layout.names)
+        #: The file's first readable stamp [ns since the epoch]: known before any time is asked for.
+        self.first: int | None = None
+        self.rows = self.bad = self.beyond = 0
+        #: The first unreadable row: its line, its cell as written, and whether it is a stamp
+        #: outside the range (not one that does not read).
+        self.first_bad: tuple[int, str, bool] | None = None
+
+    def ns(self, tcol: object, dcol: object, line0: int) -> np.ndarray:
+        """The stamps of one block [ns since the epoch, :data:`NAT` where none]: its time column
+        ``tcol`` and date column ``dcol`` (``None`` where the plan reads none) as
+        :func:`_read_columns` returns them, its first row on file line ``line0``."""
+        time_text = _series(tcol)
+        date_text = None if dcol is None else _text(dcol)
+        stamps = block_stamps(self.plan, time_text, date_text)
+        self.rows += stamps.ns.size
+        self.beyond += stamps.beyond
+        if stamps.bad.any():
+            self.bad += int(stamps.bad.sum())
+            if self.first_bad is None:
+                k = int(np.argmax(stamps.bad))
+                cell = str(time_text.iloc[k]) if date_text is None else f"{date_text.iloc[k]} {time_text.iloc[k]}"
+                self.first_bad = (line0 + k, cell, bool(stamps.outside[k]))
+            if self.policy == "strict":
+                self.refuse()
+        return stamps.ns
+
+    def refuse(self) -> None:
+        """Raise for the first unreadable stamp, in one sentence."""
+        assert self.first_bad is not None
+        line, cell, outside = self.first_bad
+        if outside:
+            raise FormatError(f"{self.path}: line {line}, {self.label}: {cell!r} is not a time stamp drillscope can "
+                              "hold (1677-09-21 to 2262-04-11); check the date, or read with --policy lenient to "
+                              "drop such rows.")
+        raise FormatError(f"{self.path}: line {line}, {self.label}: {cell!r} is not a time stamp; use ISO 8601 "
+                          "(2024-05-01T12:00:00Z) or elapsed seconds.")
+
+    def seconds(self, ns: np.ndarray) -> np.ndarray:
+        """Time [s] after the first stamp (:attr:`first`), NaN where ``ns`` has none."""
+        assert self.first is not None
+        return np.where(ns != NAT, (ns - self.first) / 1e9, np.nan)
+
+    def start_time(self) -> datetime:
+        """The first stamp (:attr:`first`), a time-zone aware datetime (UTC)."""
+        assert self.first is not None
+        return _utc(self.first)
+
+    def warnings(self) -> list[str]:
+        """The unreadable stamps dropped and the stamps' notes, counted over the blocks so far."""
+        out = [f"time: {qc.counted(self.bad, 'unreadable time stamp')} dropped"] if self.bad else []
+        return out + stamp_notes(self.plan, self.beyond)
+
+
 def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                  required: tuple[str, ...] = REQUIRED, reader: str = "csv", version: str = "") -> Log:
     """Read a CSV export into a :class:`~drillscope.io.log.Log` (SI units, quality-controlled).
@@ -471,30 +569,20 @@ def read_csv_log(path: str | Path, channel_map: ChannelMap | None = None, policy
         t = _scaled(numeric(tj, label), si_factor(vendor_unit(tunit) or "s", "s", f"{path}: {label}"))
     else:  # time stamps (drillscope_csv.stamps)
         dj = specs["date"][0] if "date" in specs else None
-        stamps = parse_stamps(_series(tcol), None if dj is None else _text(frame[dj]),
-                              zone=layout.raw_units.get("time"),
-                              date_name=names[dj] if names and dj is not None else None)
-        bad = stamps.bad
-        if bad.any() and (policy == "strict" or bad.all()):
-            k = int(np.argmax(bad))
-            cell = _series(tcol).iloc[k] if dj is None else f"{_series(frame[dj]).iloc[k]} {_series(tcol).iloc[k]}"
-            if any("outside 1677-09-21 to 2262-04-11" in note for note in stamps.notes):
-                raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {cell!r} is not a time "
-                                  "stamp drillscope can hold (1677-09-21 to 2262-04-11); check the date, or read "
-                                  "with --policy lenient to drop such rows.")
-            raise FormatError(f"{path}: line {line_of[k]}, {_column_label(tj, names)}: {cell!r} is not a time "
-                              "stamp; use ISO 8601 (2024-05-01T12:00:00Z) or elapsed seconds.")
-        if bad.any():
-            warnings.append(f"time: {qc.counted(int(bad.sum()), 'unreadable time stamp')} dropped")
-        warnings.extend(stamps.notes)
-        ok = stamps.ns != NAT
+        dates = None if dj is None else _text(frame[dj])
+        plan = plan_stamps(_series(tcol), dates, zone=layout.raw_units.get("time"),
+                           date_name=names[dj] if names and dj is not None else None)
+        clock = _Clock(path, layout, policy, plan)
+        ns = clock.ns(tcol, frame[dj] if plan.dates is not None else None, header_rows + 1)
+        if clock.bad and clock.bad == n_rows:  # every row unreadable: no policy reads this
+            clock.refuse()
+        warnings.extend(clock.warnings())
+        ok = ns != NAT
         if not ok.any():
             raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
-        first = int(stamps.ns[int(np.argmax(ok))])
-        import pandas as pd
-
-        start_time = pd.Timestamp(first, tz="UTC").to_pydatetime()
-        t = np.where(ok, (stamps.ns - first) / 1e9, np.nan)
+        clock.first = int(ns[int(np.argmax(ok))])
+        start_time = clock.start_time()
+        t = clock.seconds(ns)
 
     keep, time_warnings = qc.clean_time(t, policy, str(path), line_of)
     warnings.extend(time_warnings)
@@ -548,84 +636,212 @@ def _history(reader: str, version: str, kept: int, rows: int, layout: _Layout, p
             + (f", time offset {offset:g} s removed" if offset else ""))
 
 
-def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
-               rows: int = CHUNK_ROWS, required: tuple[str, ...] = REQUIRED, reader: str = "csv",
-               version: str = "") -> ChunkedLog | None:
-    """:func:`read_csv_log` in pieces of about ``rows`` rows (drillscope.io.chunks), or
-    ``None`` for a layout only the whole-file reader handles: white-space delimiters,
-    decimal commas, and time stamps that are not elapsed numbers. Cells must be numbers
-    (or empty, or null words pyarrow knows): a text cell is an error here under either
-    policy, where the whole-file reader sets it missing under ``lenient``."""
+#: Bytes of text read and parsed at a time (:func:`_blocks`): a block of more is parsed in parts.
+_PARSE_BYTES = 4 << 20
+_CONVERSION = re.compile(r"In CSV column #(\d+): (?:Row #\d+: )?CSV conversion error to \w+: invalid value '(.*)'$",
+                         re.DOTALL)
+_FIELDS = re.compile(r"CSV parse error: Expected (\d+) columns, got (\d+)")
+
+
+def _broken_row(path: Path, layout: _Layout, text: bytes, lines_before: int, detail: str) -> FormatError:
+    """The error of a block pyarrow cannot parse (its message ``detail``), naming the file line
+    it names: the first line of ``text`` (after ``lines_before`` lines of the file) holding
+    the cell that is not a number, or the fields too few or too many."""
+    lines = text.decode("utf-8" if layout.encoding == "utf-8" else layout.encoding, errors="replace").split("\n")
+    if (m := _CONVERSION.match(detail)) is not None:
+        j, value = int(m.group(1)), m.group(2)
+        k = next((k for k, ln in enumerate(lines) if (cells := _split(ln, layout.sep)) and len(cells) > j
+                  and cells[j] == value.strip().strip('"')), None)
+        if k is not None:
+            return FormatError(f"{path}: line {lines_before + k + 1}, {_column_label(j, layout.names)}: {value!r} "
+                               "is not a number; fix the cell, or analyze with --chunk off to read text cells (as "
+                               "missing under policy lenient).")
+    if (m := _FIELDS.match(detail)) is not None:
+        got = int(m.group(2))
+        k = next((k for k, ln in enumerate(lines) if ln.strip() and len(ln.split(layout.sep)) == got), None)
+        if k is not None:
+            return FormatError(f"{path}: line {lines_before + k + 1} has {got} fields but the header has "
+                               f"{layout.width}; fix the row, or remove it.")
+    return FormatError(f"{path}: after line {lines_before}, a row cannot be read ({detail.splitlines()[0]}); fix "
+                       "the row, or analyze with --chunk off to read text cells (as missing under policy lenient).")
+
+
+def _blocks(path: Path, layout: _Layout, size: int, needed: list[int],
+            texts: tuple[int, ...]) -> Iterator[tuple[int, int, dict[int, object]]]:
+    """The rows after the header in blocks of about ``size`` bytes of whole lines, parsed by
+    pyarrow: per block, the file line of its first row, its rows, and its ``needed`` columns
+    as :func:`_read_columns` returns them (the ``texts`` columns as text, the others as
+    float64 chunks). The text is read and parsed :data:`_PARSE_BYTES` at a time
+    (drillscope.io.text_blocks) and the parts joined, so that the memory a block takes beyond
+    its columns does not grow with ``size``. A row pyarrow cannot parse is an error naming
+    its line (:func:`_broken_row`)."""
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
+    names = [f"c{i}" for i in range(layout.width)]
+    options = {"read_options": pacsv.ReadOptions(column_names=names, block_size=_block_size(layout.lines),
+                                                 encoding="utf8" if layout.encoding == "utf-8" else layout.encoding),
+               "parse_options": pacsv.ParseOptions(delimiter=layout.sep),
+               "convert_options": pacsv.ConvertOptions(
+                   include_columns=[names[j] for j in needed],
+                   column_types={names[j]: pa.string() if j in texts else pa.float64() for j in needed})}
+    part = min(size, _PARSE_BYTES)
+
+    def joined(parts: list[dict[int, object]]) -> dict[int, object]:
+        if len(parts) == 1:
+            return parts[0]
+        import pandas as pd
+
+        return {j: pd.concat([c[j] for c in parts], ignore_index=True) if j in texts
+                else [chunk for c in parts for chunk in c[j]] for j in needed}  # type: ignore[attr-defined]
+
+    row = held = rows = 0
+    parts: list[dict[int, object]] = []
+    for k, text in enumerate(text_blocks(path, layout.header_rows, part)):
+        try:
+            batch = pacsv.read_csv(pa.py_buffer(text), **options)
+        except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
+            # the file lines before this part, blank ones too (pyarrow skips them): counted only now
+            before = sum(b.count(b"\n") for b in islice(text_blocks(path, layout.header_rows, part), k))
+            raise _broken_row(path, layout, text, layout.header_rows + before,
+                              str(exc).strip() or type(exc).__name__) from None
+        parts.append({j: batch.column(names[j]).to_pandas() if j in texts else _float_chunks(batch.column(names[j]))
+                      for j in needed})
+        held += len(text)
+        rows += batch.num_rows
+        if held + part > size:  # another part would take the block past its size
+            yield layout.header_rows + 1 + row, rows, joined(parts)
+            row, held, rows, parts = row + rows, 0, 0, []
+    if parts:
+        yield layout.header_rows + 1 + row, rows, joined(parts)
+
+
+def _stamp_plan(path: Path, layout: _Layout, policy: str, size: int,
+                texts: tuple[int, ...]) -> tuple[StampPlan, int] | None:
+    """How the file's stamps are read and its first readable stamp [ns since the epoch],
+    decided as the whole read decides them, before any piece is read: the time column's first
+    cells (the layout, the format of a date-time column), the distinct dates of the whole
+    file (a first pass over the date column alone, in blocks), then the rows up to the first
+    readable stamp (unreadable ones before it refused under strict). ``None`` where the whole
+    read takes the time column for numbers after all."""
+    import pandas as pd
+
+    tj = layout.specs["time"][0]
+    dj = layout.specs["date"][0] if "date" in layout.specs else None
+    small = min(size, 1 << 20)
+    head: list[object] = []
+    for _, _, columns in _blocks(path, layout, small, [tj], texts):
+        head.append(columns[tj])
+        if sample_complete(pd.concat(head, ignore_index=True)):
+            break
+    first_cells = pd.concat(head, ignore_index=True) if head else pd.Series([], dtype="string")
+    if all(_is_number(c) for c in first_cells.astype("string").dropna().head(20)):
+        return None  # numbers in the first cells: the whole read takes them for elapsed time
+    dates = None
+    if dj is not None and not holds_dates(first_cells):
+        seen: dict[str, None] = {}
+        for _, _, columns in _blocks(path, layout, _PARSE_BYTES, [dj], texts):
+            seen.update(dict.fromkeys(distinct(_text(columns[dj]))))
+        dates = list(seen)
+    plan = plan_stamps(first_cells, dates, zone=layout.raw_units.get("time"),
+                       date_name=layout.names[dj] if layout.names and dj is not None else None)
+    probe = _Clock(path, layout, policy, plan)
+    read = [tj] if plan.dates is None else [tj, dj]
+    for line0, _, columns in _blocks(path, layout, small, read, texts):  # type: ignore[arg-type]
+        ns = probe.ns(columns[tj], None if plan.dates is None else columns[dj], line0)
+        ok = ns != NAT
+        if ok.any():
+            return plan, int(ns[int(np.argmax(ok))])
+    if probe.bad and probe.bad == probe.rows:
+        probe.refuse()
+    raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
+
+
+def csv_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+               rows: int = CHUNK_ROWS, required: tuple[str, ...] = REQUIRED, reader: str = "csv",
+               version: str = "") -> ChunkedLog | None:
+    """:func:`read_csv_log` in pieces of about ``rows`` rows (drillscope.io.chunks): the same
+    samples, start time, warnings (those of the reader: the core checks gaps, spikes and dead
+    channels over the pieces) and history, or ``None`` for a layout only the whole-file reader
+    handles: white-space delimiters and decimal commas.
+
+    The time column may hold elapsed numbers or time stamps: a date-time column, or a date
+    column and a time-of-day column (EDR exports), read by the same plan as the whole read
+    (drillscope_csv.stamps), which is made before the first piece: from the time column's
+    first cells and, with a date column, every distinct date of the file (a first pass over
+    that column alone). An unreadable stamp is refused (strict) when its piece is read, so a
+    strict read may refuse, in one sentence, a file whose pieces it has begun to give. Cells
+    of the channels must be numbers (or empty, or null words pyarrow knows): a text cell is an
+    error here under either policy, where the whole-file reader sets it missing under
+    ``lenient``.
+    """
     path = Path(path)
     layout = _layout(path, channel_map, policy, required)
-    if layout.sep == r"\s+" or len(layout.sep) != 1 or layout.decimal != "." or "date" in layout.specs:
+    if layout.sep == r"\s+" or len(layout.sep) != 1 or layout.decimal != ".":
         return None
     tj, tunit, _ = layout.specs["time"]
-    sample = [_split(line, layout.sep) for line in layout.lines[layout.header_rows:]]
-    if not all(_is_number(row[tj]) for row in sample if tj < len(row) and row[tj]):
-        return None  # time stamps: the whole-file reader parses them
-    tfactor = si_factor(tunit or "s", "s", f"{path}: {_column_label(tj, layout.names)}")
     factors = _factors(path, layout)
-    names = [f"c{i}" for i in range(layout.width)]
-    needed = sorted({j for j, _, _ in layout.specs.values()})
+    line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])
+    block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
+    texts = _stamp_columns(layout)
+    plan: StampPlan | None = None
+    first = 0
+    tfactor = 1.0
+    if tj in texts:  # time stamps, not numbers, in the sampled cells
+        found = _stamp_plan(path, layout, policy, block, texts)
+        if found is None:
+            return None
+        plan, first = found
+    else:
+        tfactor = si_factor(vendor_unit(tunit) or "s", "s", f"{path}: {_column_label(tj, layout.names)}")
+    dj = layout.specs["date"][0] if plan is not None and plan.dates is not None else None
+    needed = sorted({tj, *(() if dj is None else (dj,)), *(j for _, j, *_ in factors)})
     channels = {role: Channel(np.empty(0), role_unit(role, unit),
                               layout.names[j] if layout.names else f"column {j + 1}",
                               layout.raw_units.get(role) or unit, _conversion(factor))
                 for role, j, unit, factor, _ in factors}
     sentinels = np.asarray(qc.NULL_SENTINELS)
-    line_bytes = np.mean([len(line.encode()) + 1 for line in layout.lines[layout.header_rows:]])
-    block = max(1 << 12, int(rows * line_bytes))  # bytes of text pyarrow parses at a time
 
     def pieces(log: ChunkedLog) -> Iterator[Chunk]:
-        encoding = "utf8" if layout.encoding == "utf-8" else layout.encoding
-        options = {"read_options": pacsv.ReadOptions(column_names=names, block_size=_block_size(layout.lines),
-                                                     encoding=encoding),
-                   "parse_options": pacsv.ParseOptions(delimiter=layout.sep),
-                   "convert_options": pacsv.ConvertOptions(include_columns=[names[j] for j in needed],
-                                                           column_types={names[j]: pa.float64() for j in needed})}
         order = qc.TimeOrder(policy, str(path))
+        clock = None if plan is None else _Clock(path, layout, policy, plan)
+        if clock is not None:
+            clock.first = first
         empty = {role: 0 for role, *_ in factors}
         infinite = {role: 0 for role, *_ in factors}
         hits = {role: np.zeros(len(sentinels), np.int64) for role, *_ in factors}
         row = kept = 0
         offset = None
-        try:
-            for text in text_blocks(path, layout.header_rows, block):
-                batch = pacsv.read_csv(pa.py_buffer(text), **options)
-                columns = {j: _float_chunks(batch.column(names[j])) for j in needed}
-                line0 = layout.header_rows + 1 + row
-                row += batch.num_rows
-                t = _scaled(columns[tj], tfactor)
-                keep = order.add(t, range(line0, line0 + t.size))
-                t = t[keep]
-                if not t.size:
-                    continue
-                if offset is None:
-                    offset = float(t[0])
-                t -= offset
-                kept += t.size
-                values = {}
-                for role, j, _unit, factor, _label in factors:
-                    values[role], n_empty, found, _, n_inf = qc.convert_channel(columns[j], sentinels, keep,
-                                                                                factor)
-                    empty[role] += n_empty
-                    infinite[role] += n_inf
-                    hits[role] += found
-                yield Chunk(t, values)
-        except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
-            detail = str(exc).strip().splitlines()[0]
-            raise FormatError(f"{path}: after line {layout.header_rows + row}, a cell is not a number ({detail}); "
-                              "fix the cell, or analyze with --chunk off to read text cells (as missing under "
-                              "policy lenient).") from None
+        for line0, n, columns in _blocks(path, layout, block, needed, texts if plan is not None else ()):
+            row += n
+            if clock is None:
+                t = _scaled(columns[tj], tfactor)  # type: ignore[arg-type]
+            else:
+                t = clock.seconds(clock.ns(columns[tj], None if dj is None else columns[dj], line0))
+            keep = order.add(t, range(line0, line0 + n))
+            t = t[keep]
+            if not t.size:
+                continue
+            if offset is None:
+                offset = float(t[0])
+            t -= offset
+            kept += t.size
+            values = {}
+            for role, j, _unit, factor, _label in factors:
+                values[role], n_empty, found, _, n_inf = qc.convert_channel(columns[j], sentinels,  # type: ignore[arg-type]
+                                                                            keep, factor)
+                empty[role] += n_empty
+                infinite[role] += n_inf
+                hits[role] += found
+            yield Chunk(t, values)
         if not kept:
             raise FormatError(f"{path}: no row has a usable time stamp; check the time column.")
-        log.warnings = list(layout.notes) + order.warnings() + [w for role, *_ in factors
-                                           for w in _missing_warnings(role, empty[role], hits[role], infinite[role])]
+        log.warnings = (list(layout.notes) + (clock.warnings() if clock is not None else []) + order.warnings()
+                        + [w for role, *_ in factors
+                           for w in _missing_warnings(role, empty[role], hits[role], infinite[role])])
         log.history = [_history(reader, version, kept, row, layout, policy, offset or 0.0)
                        + f", in pieces of about {rows} rows"]
 
     return ChunkedLog(channels, pieces, source=str(path), reader=reader,
+                      start_time=None if plan is None else _utc(first),
                       metadata=layout.metadata())
