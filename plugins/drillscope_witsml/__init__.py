@@ -2,17 +2,19 @@
 
 Reads WITSML 1.3.1 and 1.4.1.1 ``log`` objects, time-indexed (``date time`` with ISO 8601
 zones, or ``elapsed time``) and depth-indexed, one file or a folder of one log's chunk
-files (``drillscope_witsml.reader``). WITSML 2.0 is not read: no well-kept Python library
-parses its ``Log``/``ChannelSet`` objects, and the error says so in one sentence.
+files (``drillscope_witsml.reader``): whole, or a time log in pieces with one file of the
+folder in memory at a time (:meth:`WitsmlFormat.chunks`). WITSML 2.0 is not read: no
+well-kept Python library parses its ``Log``/``ChannelSet`` objects, and the error says so in
+one sentence.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from drillscope.io import ChannelMap, Log
+from drillscope.io import CHUNK_ROWS, ChannelMap, ChunkedLog, Log
 
-from .reader import is_witsml, read_witsml
+from .reader import is_witsml, read_witsml, witsml_chunks
 
 __all__ = ["WitsmlFormat"]
 
@@ -31,3 +33,9 @@ class WitsmlFormat:
     def read(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict") -> Log:
         """Read a WITSML log: a file or a folder of its chunk files."""
         return read_witsml(path, channel_map, policy, reader=self.name, version=self.version)
+
+    def chunks(self, path: Path, channel_map: ChannelMap | None = None, policy: str = "strict",
+               rows: int = CHUNK_ROWS) -> ChunkedLog | None:
+        """The log in pieces of ``rows`` rows [-] (drillscope.io.chunks), a folder's files read
+        one at a time, or ``None`` for a depth-indexed log (only :meth:`read` reads it)."""
+        return witsml_chunks(path, channel_map, policy, rows, reader=self.name, version=self.version)
