@@ -269,9 +269,10 @@ def test_impossible_chunk_length(damaged_csv: Path, tmp_path: Path, capsys: pyte
 
 
 def test_a_layout_that_cannot_be_streamed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Time stamps (not elapsed seconds) are parsed by the whole-file reader only."""
+    """Decimal commas are parsed by the whole-file reader only (time stamps, EDR date and time
+    columns included, stream: tests/test_csv_edr_chunks.py)."""
     path = tmp_path / "stamps.csv"
-    rows = ["TIME,TD_RPM (rpm),TQ (N·m)"] + [f"2024-05-01T12:{k // 60:02d}:{k % 60:02d}Z,100,20000" for k in range(600)]
+    rows = ["TIME;TD_RPM (rpm);TQ (N·m)"] + [f"{k},5;100,5;20000,25" for k in range(600)]
     path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "o"
     assert main(["analyze", str(path), "--out", str(out), "--chunk", "600", "--viewer", "none"]) == 2
