@@ -295,3 +295,18 @@ def test_chunks_without_any_measurement(tmp_path: Path) -> None:
     a, b, whole, chunked = _both(path, tmp_path, "120")
     _assert_same_analysis(a, b, whole, chunked)
     assert b["estimator"]["counts"]["samples_unestimated"] == 9999
+
+
+def test_a_stamp_decades_off_is_refused_in_chunks_as_whole(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """One stamp 40 years after an hour at 1 s: the chunked path refuses it in the whole
+    read's sentence (drillscope.io.qc.span_check), before anything is sized by the span."""
+    rows = ["TIME,TD_RPM (rpm),TQ (N·m)"] + [f"{k},100,20000" for k in range(3600)] + [f"{40 * 365 * 86400},100,20000"]
+    path = tmp_path / "jump.csv"
+    path.write_text("\n".join(rows) + "\n")
+    errors = []
+    for chunk in ("off", "600"):
+        assert main(["analyze", str(path), "--out", str(tmp_path / chunk), "--chunk", chunk, "--viewer", "none"]) == 2
+        err = capsys.readouterr().err
+        assert_cli_error(err, path)
+        errors.append(err)
+    assert errors[0] == errors[1] and "the time jumps" in errors[0] and "after sample 3600" in errors[0]

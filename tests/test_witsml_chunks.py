@@ -233,9 +233,6 @@ def test_analyze_in_chunks_gives_the_whole_summary(tmp_path, shape):
     assert all(x["ssi"] == y["ssi"] or _close(float(x["ssi"]), float(y["ssi"]))
                for x, y in zip(whole_windows, chunked_windows))
     assert [h for h in chunked["history"] if not h.startswith("analysed in ")] == whole["history"]
-    if not any(h.startswith("analysed in ") for h in chunked["history"]):
-        pytest.xfail("drillscope.pipeline.run.chunked_log reads a folder whole (it chunks only a path that "
-                     "is_file()), so --chunk 3600 on a folder is not yet the chunked path")
     assert any(h.startswith("analysed in ") and "chunks" in h for h in chunked["history"]), chunked["history"]
 
 

@@ -22,7 +22,7 @@ __all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy"
            "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
-           "non_finite_warning", "MAX_SPAN_RATIO", "PHYSICAL_LIMITS", "SPIKE_SHARE", "beyond_limit",
+           "non_finite_warning", "MAX_SPAN_RATIO", "span_check", "PHYSICAL_LIMITS", "SPIKE_SHARE", "beyond_limit",
            "beyond_warning", "check_span", "stamps_ns", "STAMP_RANGE"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
@@ -212,16 +212,25 @@ def check_span(t: np.ndarray, where: str) -> None:
     """
     if t.size < 3:
         return
-    span = float(t[-1] - t[0])
-    step = median_step(t)
-    if not (step > 0 and np.isfinite(span)) or span <= MAX_SPAN_RATIO * t.size * step:
+
+    def longest() -> tuple[int, float, float]:
+        k = int(np.argmax(np.diff(t)))
+        return k, float(t[k + 1] - t[k]), float(t[k] - t[0])
+
+    span_check(t.size, float(t[-1] - t[0]), median_step(t), longest, where)
+
+
+def span_check(n: int, span: float, step: float, longest: Any, where: str) -> None:
+    """:func:`check_span` of a time axis known by its figures (a log read in chunks): ``n``
+    samples spanning ``span`` [s] at a median ``step`` [s]; ``longest()`` gives the longest
+    jump's sample index (0-based, the sample before it), length [s] and time from the start
+    [s], asked only when the span is refused."""
+    if n < 3 or not (step > 0 and np.isfinite(span)) or span <= MAX_SPAN_RATIO * n * step:
         return
-    k = int(np.argmax(np.diff(t)))
-    jump = float(t[k + 1] - t[k])
-    into = _duration(float(t[k] - t[0]))
-    raise FormatError(f"{where}: the time jumps {_duration(jump)} after sample {k + 1} ({into} into "
-                      f"the log), so {t.size} samples at a {step:.3g} s step claim a span of {_duration(span)}, "
-                      f"more than {MAX_SPAN_RATIO:g} times their {_duration(t.size * step)} of data; fix the stamp, "
+    k, jump, into = longest()
+    raise FormatError(f"{where}: the time jumps {_duration(jump)} after sample {k + 1} ({_duration(into)} into "
+                      f"the log), so {n} samples at a {step:.3g} s step claim a span of {_duration(span)}, "
+                      f"more than {MAX_SPAN_RATIO:g} times their {_duration(n * step)} of data; fix the stamp, "
                       "or cut the log at the jump and read each part.")
 
 

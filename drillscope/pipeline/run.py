@@ -121,6 +121,17 @@ def _report_from_table(doc: dict[str, Any], folder: Path, *, name: str) -> None:
     _write_report(result.summary, result.estimates, folder, name)
 
 
+def _size(path: Path) -> int:
+    """Bytes of a log: a file's, or the files' of a folder read as one log (WITSML chunk
+    files); 0 where the folder cannot be listed (its reader says why)."""
+    if not path.is_dir():
+        return path.stat().st_size
+    try:
+        return sum(p.stat().st_size for p in path.iterdir() if p.is_file())
+    except OSError:
+        return 0
+
+
 def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
     """The log in pieces and the chunk length [s] when ``job`` is analysed in chunks
     (:attr:`AnalyzeOptions.chunk`), else ``None``."""
@@ -128,9 +139,9 @@ def chunked_log(job: AnalyzeJob) -> "tuple[ChunkedLog, float] | None":
     from ..io.formats import capabilities, reader_for
 
     chunk = job.options.chunk
-    if chunk == 0 or not job.path.is_file():  # a missing file: the reader says so
+    if chunk == 0 or not job.path.exists():  # a missing file: the reader says so
         return None
-    if chunk is None and job.path.stat().st_size <= AUTO_CHUNK_BYTES:
+    if chunk is None and _size(job.path) <= AUTO_CHUNK_BYTES:
         return None
     plugin = reader_for(job.path, job.read.reader)
     log = (plugin.chunks(job.path, channel_map=job.read.channel_map or None, policy=job.read.policy)  # type: ignore[attr-defined]

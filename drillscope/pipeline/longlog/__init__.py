@@ -294,6 +294,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
             depth_channels.add(piece)
     if scan.n < 2:
         raise FormatError(f"{where}: {scan.n} sample; the estimator needs at least two.")
+    if log.metadata.get("index") != "depth":
+        scan.check_span(where)  # a stamp decades off is refused as the whole read refuses it
     if "surface_torque" not in log or ("surface_speed" not in log and "surface_angle" not in log):
         raise FormatError(f"{where}: the estimator needs surface_torque and surface_speed (or surface_angle); map "
                           "them with --map ROLE=COLUMN:UNIT.")
@@ -368,7 +370,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
                   *scan.plausibility.warnings(),
                   *count_warnings(second.totals, len(second.blind), restart_gap),
                   *(stops_warning(along.stops, restart_gap) if along is not None else []),
-                  *(f"rig states: {n}" for n in (s.rig.notes if s.rig is not None else ()))],
+                  *(f"rig states: {n}" for n in (rig.notes if rig is not None else ()))],  # as the whole log's
         history=history, gaps=second.gaps, rotating=scan.rotating.close() if "surface_speed" in log else [],
         settings=est_settings, counts=second.totals, string_source=string_source,
         detection=detection, bit_speed_source="downhole_speed" if s.measured_bit else "estimate",

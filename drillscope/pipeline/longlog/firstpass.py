@@ -25,6 +25,7 @@ class Scan:
         self.roles = [r for r in log.channels if not r.startswith("truth_")]
         self.n = 0
         self.t_last = math.nan
+        self.longest = (0, -math.inf, 0.0)  # the longest time step: (sample before it, length [s], its time [s])
         self.steps = Strided(STEP_POINTS)
         self.pairs = {r: Strided(STEP_POINTS) for r in self.roles}
         self.triples = {r: Strided(MAX_POINTS) for r in NOISE_PERIODS if r in log}
@@ -40,6 +41,11 @@ class Scan:
         tail = self._tail.get("time", np.empty(0))
         ext = np.concatenate([tail[-1:], t])
         self.steps.add(ext.size - 1, lambda p: ext[p + 1] - ext[p])
+        if ext.size > 1:  # the longest jump so far: sample index before it, its length, its time
+            d = np.diff(ext)
+            k = int(np.argmax(d))
+            if d[k] > self.longest[1]:
+                self.longest = (self.n - tail[-1:].size + k, float(d[k]), float(ext[k]))
         if "surface_speed" not in chunk.values and "surface_angle" in chunk.values:  # the direction from the angle
             angle = np.concatenate([self._tail.get("surface_angle", np.empty(0))[-1:], chunk.values["surface_angle"]])
             self.direction.add(angle.size - 1, lambda p: wrapped(angle[p + 1] - angle[p]) / (ext[p + 1] - ext[p]))
@@ -64,6 +70,12 @@ class Scan:
         self.n += t.size
         if t.size:
             self.t_last = float(t[-1])
+
+    def check_span(self, where: str) -> None:
+        """:func:`drillscope.io.qc.check_span` of the log seen (its time starts at zero), as
+        the whole read checks it: a stamp decades off is refused before anything is sized
+        by the span."""
+        qc.span_check(self.n, self.t_last, self.median_step(), lambda: self.longest, where)
 
     def median_step(self) -> float:
         return float(np.median(self.steps.values())) if self.n > 1 else math.nan
