@@ -145,13 +145,19 @@ NOT_FIGURES: list[tuple[str, str]] = [
 ]
 
 
+def _flexible(pattern: str) -> str:
+    """``pattern`` with each space matching any run of white space, so that a passage may be
+    wrapped anew in the README without its figure being lost."""
+    return pattern.replace(" ", r"\s+")
+
+
 def check(text: str) -> list[str]:
     """What is wrong with the figures of README ``text``: an entry whose passage is gone, and
     every number that no entry accounts for (empty when all is well)."""
     covered: list[tuple[int, int]] = []
     problems = []
     for figure in FIGURES:
-        found = list(re.finditer(figure.readme, text, flags=re.S))
+        found = list(re.finditer(_flexible(figure.readme), text, flags=re.S))
         if len(found) != 1:
             problems.append(f"figure {figure.name!r}: its passage is {'gone from' if not found else 'repeated in'} "
                             f"README.md (tools/readme_figures.py: {figure.readme!r})")
@@ -169,7 +175,7 @@ def check(text: str) -> list[str]:
 
 def stated(figure: Figure, text: str) -> list[str]:
     """The figures of ``figure`` as the README states them."""
-    m = re.search(figure.readme, text, flags=re.S)
+    m = re.search(_flexible(figure.readme), text, flags=re.S)
     return list(m.groups()) if m else []
 
 
