@@ -322,3 +322,40 @@ def test_the_volve_chunk_with_its_torque_in_kilonewton_metres_gets_no_verdict_an
     assert any(c.startswith("The paper string") for c in doc["consequences"])
     assert any("beyond 1e+06 N·m (beyond any rig's: spikes) set missing" in w for w in doc["warnings"])
     assert doc["reason_fraction"]["verdict"] == 0.0
+
+
+def test_spikes_in_one_piece_are_judged_by_the_whole_channel(tmp_path):
+    """Spikes on 0.5 % of the log, all in its last piece (10 % of that piece): set missing as
+    the whole read sets them, not kept for the piece's share; a channel beyond the limit
+    throughout (a unit three orders off) is kept as read once the whole channel is seen."""
+    from drillscope.io.formats import reader_for
+
+    log = _sample()
+    torque = log["surface_torque"].copy()
+    torque[-150::10] = 3.0e7  # 15 of 3,001 samples, in the last 150
+    path = _write_csv(tmp_path / "late.csv", log, torque)
+    whole = drillscope.read_log(path)
+    pieces = reader_for(path).chunks(path, rows=150)
+    values = np.concatenate([p.values["surface_torque"] for p in pieces])
+    assert np.array_equal(np.isnan(values), np.isnan(whole["surface_torque"])) and np.isnan(values[-150::10]).all()
+    assert pieces.beyond == {"surface_torque": 15} and pieces.kept_as_read() == frozenset()
+    off = _write_csv(tmp_path / "off.csv", log, log["surface_torque"] * 1000.0)  # N·m written as kN·m
+    pieces = reader_for(off).chunks(off, rows=150)
+    assert np.isnan(np.concatenate([p.values["surface_torque"] for p in pieces])).all()  # the first pass: provisional
+    assert pieces.keep_beyond == {"surface_torque"}  # what analyze_chunked then reads again, kept
+    kept = np.concatenate([p.values["surface_torque"] for p in pieces])
+    assert np.array_equal(kept, drillscope.read_log(off)["surface_torque"]) and pieces.beyond == {}
+
+
+def test_a_channel_beyond_the_limit_throughout_reads_alike_in_chunks(tmp_path):
+    log = _sample()
+    path = _write_csv(tmp_path / "off.csv", log, log["surface_torque"] * 1000.0)
+    docs = []
+    for chunk in ("off", "120"):
+        assert main(["analyze", str(path), "-o", str(tmp_path / chunk), "--chunk", chunk, "--viewer", "none",
+                     "--no-report", "-q"]) == 0
+        docs.append(read_summary(tmp_path / chunk))
+    implausible = [[w for w in d["warnings"] if "implausible" in w] for d in docs]
+    assert implausible[0] and implausible[0] == implausible[1]  # the unit warning, not a dead channel
+    assert not any("beyond any rig" in w for d in docs for w in d["warnings"])
+    assert docs[0]["withheld"]["reason"] == docs[1]["withheld"]["reason"] == "input"

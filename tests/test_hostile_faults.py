@@ -619,7 +619,8 @@ def _hostile_unit_logs(stick_slip, folder: Path) -> dict[str, Path]:
 
 def test_plausibility_read_in_pieces_equals_whole(stick_slip, tmp_path):
     """drillscope.io.plausibility.Plausibility fed the pieces of a chunked read gives the
-    warnings, to the digit, that the whole read gives (pieces of 700 rows: the interpolated
+    warnings, to the digit, that the whole read gives, once a first pass has settled which
+    channels are beyond their limit throughout (pieces of 700 rows: the interpolated
     log's knots and the strided medians cross piece boundaries)."""
     from drillscope.io.plausibility import Plausibility
     from drillscope_csv.reader import csv_chunks
@@ -627,6 +628,8 @@ def test_plausibility_read_in_pieces_equals_whole(stick_slip, tmp_path):
     for name, path in _hostile_unit_logs(stick_slip, tmp_path).items():
         whole = _implausible(path)
         pieces = csv_chunks(path, rows=700)
+        for _ in pieces:  # a first pass settles which channels are beyond their limit throughout
+            pass          # (drillscope.io.chunks.ChunkedLog.keep_beyond), as the chunked analysis does
         acc = Plausibility(pieces.channels)
         for piece in pieces:
             acc.add(piece.time, piece.values)

@@ -78,6 +78,8 @@ def _elapsed_rows(n: int, seed: int, damaged: bool) -> list[str]:
 
 def _gather(chunked: ChunkedLog) -> tuple[np.ndarray, dict[str, np.ndarray], int]:
     pieces = list(chunked)
+    if chunked.keep_beyond:  # a channel beyond any rig's limit throughout: the first pass was provisional
+        pieces = list(chunked)
     time = np.concatenate([p.time for p in pieces])
     values = {role: np.concatenate([p.values[role] for p in pieces]) for role in chunked.channels}
     return time, values, len(pieces)
@@ -414,10 +416,12 @@ def test_a_truncated_ascii_section_is_one_sentence(tmp_path: Path, capsys: pytes
 
 def test_crafted_ascii_sections_are_one_sentence(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     good = _rows(3000, lambda k: f"{k * 0.1:.1f} {100 + k % 7} {10 + k % 3}")
-    # a section after the data: lasio would end the data there and read on as header
-    message = _chunk_error(_hostile(tmp_path, good + ["~Other", "see you"]))
-    assert "the line '~Other' after data row 3000 starts a section inside the ~ASCII data" in message
-    assert "--chunk off" in message
+    # a section after the data (an ~Other, a second ~A): lasio ends the data there and reads on as
+    # header, so the file is left to the whole read, which reads it as lasio does
+    for after in (["~Other", "see you"], ["~A", "300.0 100 10"]):
+        path = _hostile(tmp_path, good + after)
+        assert las_chunks(path) is None
+        reader_for(path).read(path, policy="lenient")  # as lasio reads it (its last ~A), without an error
     # a line without an end, longer than the reader takes
     monkeypatch.setattr(blocks, "MAX_LINE", 1 << 20)
     endless = _hostile(tmp_path, good)

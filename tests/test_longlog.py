@@ -310,3 +310,21 @@ def test_a_stamp_decades_off_is_refused_in_chunks_as_whole(tmp_path: Path, capsy
         assert_cli_error(err, path)
         errors.append(err)
     assert errors[0] == errors[1] and "the time jumps" in errors[0] and "after sample 3600" in errors[0]
+
+
+def test_a_line_longer_than_any_row_is_refused_in_pieces(tmp_path: Path) -> None:
+    """A file without line ends past its header (65 MiB on one line): text_blocks refuses it
+    in one sentence instead of copying an ever longer carry block after block."""
+    from conftest import assert_one_sentence
+
+    from drillscope.errors import FormatError
+    from drillscope.io.chunks import MAX_LINE, text_blocks
+
+    path = tmp_path / "one.csv"
+    with open(path, "wb") as handle:
+        handle.write(b"time [s],surface_speed [rad/s]\n")
+        handle.write(b"1," * ((MAX_LINE >> 1) + 1024))
+    with pytest.raises(FormatError, match="longer than 64 MiB") as err:
+        for _ in text_blocks(path, 1, 1 << 20):
+            pass
+    assert_one_sentence(str(err.value), path)

@@ -39,7 +39,11 @@ def test_windows_round_trip_exactly(tmp_path):
     ("a,b\n1,2\n", "line 1"),
     ("t_start,t_end\n0.0,1.0\n1.0\n", "line 3"),
     ("t_start,t_end\n0.0,1.0\n", "1 rows where summary.json says 5"),
-    ("t_start,model_fit,model_fit.nis\n0.0,1.0,2.0\n", "do not nest"),
+    ("t_start,model_fit,model_fit.nis\n0.0,1.0,2.0\n", "a column and a dotted one"),
+    ("t_start,t_end,a.b,a\n0.0,1.0,2.0,3.0\n", "a column and a dotted one"),  # either order
+    ("t_start,t_end,ssi,ssi\n0.0,1.0,2.0,3.0\n", "names a column twice"),
+    ("t_start,t_end\nabc,1.0\n", "line 2: t_start and t_end must be finite"),
+    ("t_start,t_end\nnan,1.0\n", "line 2: t_start and t_end must be finite"),
 ])
 def test_a_crafted_windows_table_is_refused_in_one_sentence(tmp_path, text, where):
     path = tmp_path / WINDOWS_TABLE
@@ -62,3 +66,30 @@ def test_a_result_folder_reads_back_with_its_windows_and_a_missing_table_is_name
     assert main(["report", str(out), "-o", str(tmp_path / "r2.html"), "-q"]) == 2
     err = capsys.readouterr().err
     assert "windows.csv: missing beside summary.json; rerun drillscope analyze" in err and "Traceback" not in err
+
+
+def test_a_windows_table_that_is_no_regular_file_or_a_bad_count_is_refused(tmp_path, capsys):
+    """A FIFO (which would block the read for ever), a link to a device (which would never
+    end) and a summary whose windows_table is not an object with a whole row count: one
+    sentence each, exit 2, at once."""
+    import os
+
+    out = tmp_path / "o"
+    assert main(["analyze", str(SAMPLES / "no_stick_slip.csv"), "-o", str(out), "--viewer", "none", "-q"]) == 0
+    table = out / WINDOWS_TABLE
+    table.unlink()
+    os.mkfifo(table)
+    assert main(["report", str(out), "-o", str(tmp_path / "r.html"), "-q"]) == 2
+    assert "windows.csv: is not a regular file" in capsys.readouterr().err
+    table.unlink()
+    table.symlink_to("/dev/zero")
+    assert main(["report", str(out), "-o", str(tmp_path / "r.html"), "-q"]) == 2
+    assert "windows.csv: is not a regular file" in capsys.readouterr().err
+    table.unlink()
+    table.write_text(windows_csv(ROWS), encoding="utf-8")
+    doc = json.loads((out / "summary.json").read_text())
+    for bad in (None, "windows.csv", {"path": "windows.csv", "rows": 2.0}, {"rows": -1}, {"rows": True}):
+        (out / "summary.json").write_text(json.dumps({**doc, "windows_table": bad}))
+        with pytest.raises(FormatError, match="windows_table must be an object with a whole number of rows") as err:
+            read_summary(out)
+        assert_one_sentence(str(err.value), out / "summary.json")

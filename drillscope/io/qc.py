@@ -23,6 +23,7 @@ __all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy"
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
            "non_finite_warning", "MAX_SPAN_RATIO", "span_check", "PHYSICAL_LIMITS", "SPIKE_SHARE", "beyond_limit",
+           "beyond_mask", "spikes_beyond",
            "beyond_warning", "check_span", "stamps_ns", "STAMP_RANGE"]
 
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
@@ -596,17 +597,31 @@ PHYSICAL_LIMITS = {"surface_speed": 300.0, "downhole_speed": 300.0, "surface_tor
 SPIKE_SHARE = 0.01
 
 
-def beyond_limit(role: str, values: np.ndarray) -> int:
-    """Set the samples of ``values`` (a channel of ``role``, SI) beyond its
-    :data:`PHYSICAL_LIMITS` missing, in place, where they are spikes (at most
-    :data:`SPIKE_SHARE` of the samples, or a depth); the count set missing."""
+def beyond_mask(role: str, values: np.ndarray) -> np.ndarray | None:
+    """Which samples of ``values`` (a channel of ``role``, SI) lie beyond its
+    :data:`PHYSICAL_LIMITS` (``None`` for a role without one; infinities are bad cells,
+    :func:`finish`, not spikes)."""
     limit = PHYSICAL_LIMITS.get(role)
-    if limit is None or not values.size:
-        return 0
+    if limit is None:
+        return None
     with np.errstate(invalid="ignore"):
-        beyond = (np.abs(values) > limit) & np.isfinite(values)  # infinities are bad cells (finish), not spikes
-    count = int(beyond.sum())
-    if not count or (role not in DEPTH_ROLES and count > SPIKE_SHARE * values.size):
+        return (np.abs(values) > limit) & np.isfinite(values)
+
+
+def spikes_beyond(role: str, count: int, samples: int) -> bool:
+    """Whether ``count`` samples beyond the limit among a channel's ``samples`` are spikes,
+    to be set missing: at most :data:`SPIKE_SHARE` of them, or any for a depth. The share is
+    the whole channel's, so a log read in chunks decides as the whole read does
+    (drillscope.io.chunks, drillscope.pipeline.longlog)."""
+    return count > 0 and (role in DEPTH_ROLES or count <= SPIKE_SHARE * samples)
+
+
+def beyond_limit(role: str, values: np.ndarray) -> int:
+    """Set the samples of a whole channel ``values`` beyond its :data:`PHYSICAL_LIMITS`
+    missing, in place, where they are spikes (:func:`spikes_beyond`); the count set missing."""
+    beyond = beyond_mask(role, values)
+    count = 0 if beyond is None else int(beyond.sum())
+    if not spikes_beyond(role, count, values.size):
         return 0
     values[beyond] = np.nan
     return count

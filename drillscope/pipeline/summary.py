@@ -413,9 +413,9 @@ def identify_sentence(ident: Identification) -> str:
 
 
 def file_document(doc: dict[str, Any]) -> dict[str, Any]:
-    """The summary ``doc`` as ``summary.json`` holds it: its per-window rows replaced, in
-    place, by ``windows_table`` (the table's file name and row count;
-    drillscope.report.windowtable)."""
+    """The summary ``doc`` as ``summary.json`` holds it: a copy whose per-window rows are
+    replaced, at their place in the key order, by ``windows_table`` (the table's file name
+    and row count; drillscope.report.windowtable)."""
     return {("windows_table" if k == "windows" else k): ({"path": WINDOWS_TABLE, "rows": len(v)} if k == "windows"
                                                          else v) for k, v in doc.items()}
 

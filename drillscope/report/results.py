@@ -222,10 +222,15 @@ def read_summary(folder: Path) -> dict[str, Any]:
         raise FormatError(f"{folder}: holds no summary.json; give an output folder of drillscope analyze, or "
                           "rerun it into this one.")
     doc = _read_summary(path)
+    if doc.get("schema") != SCHEMA:  # version 1: the windows are inside
+        return doc
     table = doc.pop("windows_table", None)
-    if table is not None:  # schema 2: the rows are in the table beside it (always that name: no path is followed)
-        rows = table.get("rows") if isinstance(table, dict) else None
-        doc["windows"] = read_windows(folder / WINDOWS_TABLE, rows if isinstance(rows, int) else None)
+    rows = table.get("rows") if isinstance(table, dict) else None
+    if not (isinstance(rows, int) and not isinstance(rows, bool) and rows >= 0):
+        raise FormatError(f"{path}: windows_table must be an object with a whole number of rows (found "
+                          f"{json.dumps(table)[:60]}); rerun drillscope analyze to rewrite it.")
+    # the rows are in the table beside it, always of that name: no path from the file is followed
+    doc["windows"] = read_windows(folder / WINDOWS_TABLE, rows)
     return doc
 
 

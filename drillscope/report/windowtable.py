@@ -70,14 +70,13 @@ def _value(text: str) -> Any:
 
 
 def _nest(flat: dict[str, Any]) -> dict[str, Any]:
+    """Dotted keys as nested dicts (the header was checked: no key is also a parent)."""
     out: dict[str, Any] = {}
     for key, value in flat.items():
         *parents, last = key.split(".")
         node = out
         for p in parents:
             node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                raise ValueError(key)
         node[last] = value
     return out
 
@@ -94,6 +93,8 @@ def read_windows(path: Path, rows: int | None = None) -> list[dict[str, Any]]:
     """
     fix = "rerun drillscope analyze to rewrite the folder"
     try:
+        if path.exists() and not path.is_file():  # a folder, a FIFO, a device: nothing to read (or no end)
+            raise FormatError(f"{path}: is not a regular file; {fix}.")
         size = path.stat().st_size
         if size > MAX_TABLE_BYTES:
             raise FormatError(f"{path}: {size:,} bytes, more than any windows table ({MAX_TABLE_BYTES:,}); {fix}.")
@@ -102,11 +103,19 @@ def read_windows(path: Path, rows: int | None = None) -> list[dict[str, Any]]:
             header = next(reader, None)
             if not header or "t_start" not in header:
                 raise FormatError(f"{path}: line 1 is not a windows table header (no t_start column); {fix}.")
+            names = set(header)
+            parents = {".".join(h.split(".")[:i]) for h in header for i in range(1, h.count(".") + 1)}
+            if len(names) != len(header) or names & parents:
+                raise FormatError(f"{path}: line 1 names a column twice, or a column and a dotted one of the same "
+                                  f"name; {fix}.")
             windows = []
             for line, cells in enumerate(reader, start=2):
                 if len(cells) != len(header):
                     raise FormatError(f"{path}: line {line} has {len(cells)} cells for {len(header)} columns; {fix}.")
-                windows.append(_nest({k: _value(c) for k, c in zip(header, cells)}))
+                row = _nest({k: _value(c) for k, c in zip(header, cells)})
+                if not all(isinstance(row.get(k), float) and math.isfinite(row[k]) for k in ("t_start", "t_end")):
+                    raise FormatError(f"{path}: line {line}: t_start and t_end must be finite numbers; {fix}.")
+                windows.append(row)
     except FormatError:
         raise
     except FileNotFoundError:
@@ -115,9 +124,6 @@ def read_windows(path: Path, rows: int | None = None) -> list[dict[str, Any]]:
         raise FormatError(f"{path}: byte {exc.start} is not UTF-8 text; {fix}.") from None
     except (OSError, csv.Error) as exc:
         raise FormatError(f"{path}: cannot be read ({getattr(exc, 'strerror', None) or exc}); {fix}.") from None
-    except ValueError:
-        raise FormatError(f"{path}: its columns do not nest (a column and a dotted one of the same name); "
-                          f"{fix}.") from None
     if rows is not None and len(windows) != rows:
         raise FormatError(f"{path}: {len(windows)} rows where summary.json says {rows}; {fix}.")
     return windows

@@ -68,6 +68,19 @@ def data_start(path: Path) -> tuple[str, int] | None:
             size *= 4
 
 
+def section_after(path: Path, start: int) -> bool:
+    """Whether a ``~`` (a section line: a second ``~A``, an ``~Other`` after the data) comes
+    after byte ``start``: such a file is read whole, as lasio reads it (one scan of the
+    bytes, ``mmap.find``)."""
+    import mmap
+
+    with open(path, "rb") as handle:
+        if handle.seek(0, 2) <= start:
+            return False
+        with mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) as view:
+            return view.find(b"~", start) >= 0
+
+
 def column_count(path: Path, start: int) -> tuple[int, float] | None:
     """The columns lasio cuts the data stream into (the item count of the first
     :data:`INSPECT_LINES` lines after the comments, -1 where they differ) and the mean

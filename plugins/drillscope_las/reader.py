@@ -63,7 +63,7 @@ from drillscope.io import (
     vendor_unit,
 )
 
-from .blocks import AsciiData, column_count, data_start, is_number, short_rows
+from .blocks import AsciiData, column_count, data_start, is_number, section_after, short_rows
 
 __all__ = ["read_las", "las_chunks", "write_las", "is_las", "LasTableWriter", "REQUIRED", "NULL"]
 
@@ -540,7 +540,7 @@ def las_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
     qc.check_policy(policy, where)
     _check_file(path)
     found = data_start(path)
-    if found is None:
+    if found is None or section_after(path, found[1]):  # a section after the data: lasio's whole read
         return None
     header, start = found
     inspected = _check_width(path, found)

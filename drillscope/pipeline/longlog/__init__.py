@@ -252,6 +252,21 @@ class _Estimation:
                                                            swing=False))
 
 
+def _first_pass(log: ChunkedLog, along_depth: bool) -> tuple[Scan, KeptChannels | None, KeptChannels | None]:
+    """One pass over ``log``: its :class:`Scan`, and the rig channels and (``along_depth``)
+    the depth channels kept whole."""
+    scan = Scan(log)
+    rig_channels = KeptChannels(log, RIG_ROLES) if has_rig_channels(log.channels) else None
+    depth_channels = KeptChannels(log, DEPTH_ROLES) if along_depth else None
+    for piece in log:
+        scan.add(piece)
+        if rig_channels is not None:
+            rig_channels.add(piece)
+        if depth_channels is not None:
+            depth_channels.add(piece)
+    return scan, rig_channels, depth_channels
+
+
 def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: Settings | None = None,
                     table_format: str = "parquet", recording: Any = None) -> dict[str, Any]:
     """Analyze a log chunk by chunk into ``folder`` (the estimates table); return the
@@ -283,15 +298,10 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
     where = log.source or "the log"
     geometry = string if isinstance(string, Geometry) else None
     tune_allocator()  # the same arrays chunk after chunk: reused, not faulted in again (pipeline.memory)
-    scan = Scan(log)
-    rig_channels = KeptChannels(log, RIG_ROLES) if has_rig_channels(log.channels) else None
-    depth_channels = KeptChannels(log, DEPTH_ROLES) if geometry is not None else None
-    for piece in log:
-        scan.add(piece)
-        if rig_channels is not None:
-            rig_channels.add(piece)
-        if depth_channels is not None:
-            depth_channels.add(piece)
+    kept = log.keep_beyond
+    scan, rig_channels, depth_channels = _first_pass(log, geometry is not None)
+    if log.keep_beyond != kept:  # a channel beyond its limit throughout (a unit, not spikes): read again, kept
+        scan, rig_channels, depth_channels = _first_pass(log, geometry is not None)
     if scan.n < 2:
         raise FormatError(f"{where}: {scan.n} sample; the estimator needs at least two.")
     if log.metadata.get("index") != "depth":
