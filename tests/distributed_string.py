@@ -87,9 +87,11 @@ def _tube(od: float, id_: float) -> tuple[float, float]:
     return SHEAR_MODULUS * ip, STEEL_DENSITY * ip + MUD_DENSITY * math.pi / 32 * id_**4
 
 
-def geometry_toml() -> str:
-    """The same string as a drillscope geometry file (what a drilling engineer would write)."""
-    return (f"[rig]\ntop_drive_inertia = {TOP_DRIVE_INERTIA}\n[mud]\ndensity = {MUD_DENSITY}\n"
+def geometry_toml(torque_sensor: str | None = None) -> str:
+    """The same string as a drillscope geometry file (what a drilling engineer would write),
+    with ``torque_sensor`` in ``[rig]`` if given."""
+    sensor = f"torque_sensor = \"{torque_sensor}\"\n" if torque_sensor else ""
+    return (f"[rig]\ntop_drive_inertia = {TOP_DRIVE_INERTIA}\n{sensor}[mud]\ndensity = {MUD_DENSITY}\n"
             f"[bit]\ndiameter = {BIT_DIAMETER}\n"
             f"[[section]]\nname = \"collars\"\nlength = {BHA[0]}\nod = {BHA[1]}\nid = {BHA[2]}\n"
             f"[[section]]\nname = \"drill pipe\"\nod = {PIPE[1]}\nid = {PIPE[2]}\n")
@@ -126,7 +128,8 @@ def schedule() -> list[Phase]:
 @njit
 def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, depth_at, mode_at, setpoint_at,
          steps_per_sample, dt, ctrl, fric, damp, out):  # pragma: no cover - compiled
-    """Step the string sample by sample; ``out[:, s]`` gets top speed, motor torque and bit speed."""
+    """Step the string sample by sample; ``out[:, s]`` gets top speed, motor torque, bit speed and
+    the torque a torque sub between the top drive and the string reads."""
     n = n_pipe + n_bha  # elements; nodes 0 (top drive) .. n (bit)
     k = np.empty(n)
     c = np.empty(n)
@@ -139,6 +142,7 @@ def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, dept
     alpha, tau, c_td, c_bit, J_td, L_bha = damp[0], damp[1], damp[2], damp[3], damp[4], damp[5]
     dx_bha = L_bha / n_bha
     motor = 0.0
+    sub = 0.0
     for s in range(depth_at.size):
         # the pipe's elements at this sample's bit depth
         dx_pipe = (depth_at[s] - L_bha) / n_pipe
@@ -167,6 +171,7 @@ def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, dept
             # top drive
             if mode == 2:
                 motor = torque[0] + drag[0] * omega[0]
+                sub = torque[0]
                 omega[0] = 0.0
             else:
                 err = target - omega[0]
@@ -178,7 +183,9 @@ def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, dept
                 else:
                     integral += err * dt
                 motor = u
-                omega[0] += dt * (motor - torque[0] - drag[0] * omega[0]) / J[0]
+                accel = (motor - torque[0] - drag[0] * omega[0]) / J[0]
+                sub = motor - J_td * accel - c_td * omega[0]  # the drive's inertia and bearing above the sub
+                omega[0] += dt * accel
             for i in range(1, n):
                 omega[i] += dt * (torque[i - 1] - torque[i] - drag[i] * omega[i]) / J[i]
             # the bit: implicit stick and velocity-weakening slip
@@ -198,12 +205,14 @@ def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, dept
         out[0, s] = omega[0]
         out[1, s] = motor
         out[2, s] = omega[n]
+        out[3, s] = sub
 
 
-def simulate(seed: int = 15) -> dict[str, np.ndarray]:
+def simulate(seed: int = 15, torque_sensor: str = "top_drive") -> dict[str, np.ndarray]:
     """Run the schedule; the log's columns in SI (time [s], surface speed [rad/s] and torque
     [N·m] with noise, bit and hole depth [m], true bit speed [rad/s], phase kind code) and
-    the phases."""
+    the phases. The torque is the top drive's own (``torque_sensor="top_drive"``) or a
+    torque sub's at the top of the string (``"string"``)."""
     phases = schedule()
     t = np.arange(0.0, phases[-1].t1, 1.0 / RATE)
     depth = np.empty(t.size)
@@ -240,7 +249,7 @@ def simulate(seed: int = 15) -> dict[str, np.ndarray]:
     k_bha, j_bha = _tube(BHA[1], BHA[2])
     n = PIPE_ELEMENTS + BHA_ELEMENTS
     theta, omega = np.zeros(n + 1), np.zeros(n + 1)
-    out = np.empty((3, t.size))
+    out = np.empty((4, t.size))
     steps = round(1.0 / (RATE * DT))
     _run(theta, omega, k_pipe, k_bha, j_pipe, j_bha, PIPE_ELEMENTS, BHA_ELEMENTS, depth_bit, mode, setpoint, steps,
          1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION),
@@ -251,7 +260,8 @@ def simulate(seed: int = 15) -> dict[str, np.ndarray]:
     for p in phases:
         code[(t >= p.t0) & (t < p.t1)] = kinds[p.kind]
     return {"time": t, "surface_speed": out[0] + rng.normal(0.0, NOISE[0], t.size),
-            "surface_torque": out[1] + rng.normal(0.0, NOISE[1], t.size), "bit_depth": depth_bit,
+            "surface_torque": out[1 if torque_sensor == "top_drive" else 3] + rng.normal(0.0, NOISE[1], t.size),
+            "bit_depth": depth_bit,
             "hole_depth": hole, "true_bit_speed": out[2], "true_surface_speed": out[0], "phase": code}
 
 

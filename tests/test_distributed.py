@@ -149,3 +149,52 @@ def test_paper_string_misses_the_distributed_well(field, geometry_figures) -> No
     paper = _figures(log, true, PAPER_STRING)
     assert max(s["rms_share"] for s in paper["stages"]) > 0.20
     assert max(s["rms_share"] for s in paper["stages"]) > 2 * max(s["rms_share"] for s in geometry_figures["stages"])
+
+
+# --------------------------------------------------------------------------- where the torque is measured
+
+@pytest.fixture(scope="module")
+def sub_field(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The same well logged by a torque sub at the top of the string (below the top drive's
+    inertia and bearing), with the geometry declaring each convention."""
+    folder = tmp_path_factory.mktemp("distributed-sub")
+    csv = folder / "distributed_sub.csv"
+    csv.write_text(ds.field_csv(ds.simulate(torque_sensor="string")), encoding="utf-8")
+    log = reader_for(csv).read(csv)
+    true = np.loadtxt(csv, delimiter=",", skiprows=1, usecols=5) * 2 * np.pi / 60
+    geometries = {}
+    for sensor in ("top_drive", "string"):
+        path = folder / f"{sensor}.toml"
+        path.write_text(ds.geometry_toml(sensor), encoding="utf-8")
+        geometries[sensor] = load_geometry(path)
+    return log, true, geometries
+
+
+def _stage_rms(log: Any, true: np.ndarray, string: Any) -> list[float]:
+    return [s["rms_share"] for s in _figures(log, true, string)["stages"]]
+
+
+def test_torque_sub_declared_where_it_is(sub_field) -> None:  # type: ignore[no-untyped-def]
+    """A torque sub's log with ``torque_sensor = "string"`` declared: the estimator leaves the
+    drive's inertia out, and every stage's bit-speed RMS is lower than with the drive's
+    inertia subtracted (measured 8.4, 12.6, 15.3, 17.3 % against 17.9, 17.9, 18.5, 19.4 %
+    of the mean bit speed). Bounds: within the 20 % of the drive-torque log's must-show, and
+    below the wrong convention in every stage (the test fails if the convention is ignored:
+    both then give the same figures)."""
+    log, true, geometries = sub_field
+    right, wrong = (_stage_rms(log, true, geometries[s]) for s in ("string", "top_drive"))
+    assert len(right) == len(wrong) == 4
+    assert max(right) <= 0.20
+    assert all(r < w for r, w in zip(right, wrong)), (right, wrong)
+
+
+def test_drive_torque_with_a_torque_sub_declared_is_worse(field, geometry_figures, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """The converse: the drive's own torque (an EDR's) analysed as if a torque sub measured it
+    is off by far more in every stage (measured 30.8, 28.9, 25.2, 23.6 % against 8.2, 9.5,
+    13.7, 15.9 %): the drive's inertia belongs in the chain when the torque is the drive's."""
+    log, true, _ = field
+    path = tmp_path / "sub.toml"
+    path.write_text(ds.geometry_toml("string"), encoding="utf-8")
+    wrong = _stage_rms(log, true, load_geometry(path))
+    right = [s["rms_share"] for s in geometry_figures["stages"]]
+    assert all(w > 1.3 * r for r, w in zip(right, wrong)), (right, wrong)

@@ -284,10 +284,14 @@ def string_command(
                      "quarter_wave_s": r.quarter_wave, "inertia_scale": r.inertia_scale,
                      "bit_share": r.bit_share})
     if as_json:
-        typer.echo(json.dumps({"geometry": str(path), "depths": rows}, indent=2))
+        typer.echo(json.dumps({"geometry": str(path), "torque_sensor": geometry.torque_sensor, "depths": rows},
+                              indent=2))
         return
     keys = ("Jr", "Jp", "Jc", "Jb", "kp", "kc", "kb", "cr", "cp", "cc", "cb", "cm")
-    lines = [f"lumped chain of {path} (top drive held for the periods)"]
+    sensor = ("the top drive's own torque: Jr and cr hold the drive's inertia and bearing"
+              if geometry.torque_sensor == "top_drive" else
+              "a torque sub at the top of the string: Jr and cr leave out the drive's inertia and bearing")
+    lines = [f"lumped chain of {path} (top drive held for the periods)", f"torque sensor: {sensor}"]
     for row in rows:
         s = row["string"]
         lines += [

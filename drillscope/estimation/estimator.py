@@ -160,6 +160,11 @@ class Estimates:
     innovations : ndarray, shape (len(settings.measured), N)
         The causal filter's normalised innovations (drillscope.estimation.kalman.FilterResult), NaN
         where a measurement is missing; drillscope.estimation.fit tests the model with them.
+    speed_nll : ndarray, shape (N,)
+        The negative log-likelihood [nats] of each sample's first measurement (the surface
+        speed, or angle) given the samples before it, ``½ (log 2πS + ν²/S)`` from the causal
+        filter's innovation ``ν`` and its variance ``S``; NaN where it is missing
+        (:func:`speed_nll`: the score that compares two models of one log).
     """
 
     columns: dict[str, np.ndarray]
@@ -172,6 +177,7 @@ class Estimates:
     irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     segments: list["DepthSegment"] = field(default_factory=list)
     innovations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    speed_nll: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     units = COLUMNS
 
@@ -425,7 +431,19 @@ def estimate(
     )
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
-                     propagated, irregular, innovations=filtered.normalized)
+                     propagated, irregular, innovations=filtered.normalized,
+                     speed_nll=speed_nll(filtered.innovation[0], filtered.normalized[0]))
+
+
+def speed_nll(innovation: np.ndarray, normalized: np.ndarray) -> np.ndarray:
+    """Per sample, the negative log-likelihood [nats] ``½ (log 2πS + z²)`` of a measurement
+    whose innovation is ``innovation`` and normalised innovation ``z = ν/√S`` (NaN where
+    missing, or where ``ν`` is exactly zero and ``S`` cannot be read from it)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        var = (innovation / normalized) ** 2
+        out = 0.5 * (np.log(2.0 * np.pi * var) + normalized**2)
+    out[~np.isfinite(out)] = np.nan
+    return out
 
 
 def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,
@@ -767,6 +785,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
     # the estimates only: the logged channels (time, speed, torque) are the whole log's (_joined)
     columns = {name: np.empty(t.size) for name in _ESTIMATED}
     innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
+    nll = np.zeros(0)  # and their speed measurements' negative log-likelihood
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
@@ -779,7 +798,9 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
             columns[name][a:b] = part.columns[name][a - ea:b - ea]
         if innovations is None:  # the stretches cover the log: every sample is written
             innovations = np.empty((part.innovations.shape[0], t.size))
+            nll = np.empty(t.size)
         innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
+        nll[a:b] = part.speed_nll[a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
         settings.append(part.settings)
@@ -787,7 +808,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         del part
     return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
                    np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
-                   bounds[1:-1], innovations)
+                   bounds[1:-1], innovations, nll)
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -815,7 +836,7 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
             given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
             irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray,
-            innovations: np.ndarray | None = None) -> Estimates:
+            innovations: np.ndarray | None = None, nll: np.ndarray | None = None) -> Estimates:
     """One :class:`Estimates` from the stretches' table, settings and normalised innovations
     (each stretch's own samples), with the whole log's counts and the restarts at the edges
     of stops (``stops``, sample indices)."""
@@ -845,4 +866,5 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
         warnings.append(f"estimator: restarted at both ends of {stops.size // 2} stops of the top drive longer than "
                         f"{restart_gap:g} s (connections)")
     return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments,
-                     innovations=innovations if innovations is not None else np.zeros((0, 0)))
+                     innovations=innovations if innovations is not None else np.zeros((0, 0)),
+                     speed_nll=nll if nll is not None else np.zeros(0))

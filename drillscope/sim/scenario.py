@@ -366,7 +366,7 @@ def scenario_from_dict(doc: Mapping[str, Any], source: str = "<scenario>",
     rate = sc.number("output_rate", 100.0, ">0", "Hz")
     try:
         if geometry is not None and schedule is not None:
-            base_string = reduce(geometry, schedule.start_depth).string
+            base_string = reduce(geometry, schedule.start_depth).plant
         string = string_from_tables(doc.get("string", {}), doc.get("friction", {}), base=base_string, source=source)
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None

@@ -114,7 +114,7 @@ def _staged(scenario: Scenario) -> Trajectory:
     steps = rejected = 0
     aux0 = None
     for k, (a, b, depth, drilling) in enumerate(_stages(scenario)):
-        string = replace(reduce(scenario.geometry, depth).string, friction=scenario.string.friction,
+        string = replace(reduce(scenario.geometry, depth).plant, friction=scenario.string.friction,
                          wob=scenario.string.wob if drilling else 0.0)
         controller = scenario.controller if drilling else OpenLoop(torque=0.0)
         held = state[12:].copy()

@@ -6,6 +6,7 @@ such as ``"5 in"``, ``"30 ft"``, ``"10 ppg"``, converted once by :mod:`drillscop
 
     [rig]
     top_drive_inertia = 2900.0   # kg·m²; optional top_drive_damping [N·m·s/rad]
+    torque_sensor = "top_drive"  # optional: "top_drive" (default) or "string" (a torque sub)
     [mud]
     density = 1200.0             # kg/m³
     [bit]
@@ -45,6 +46,13 @@ paper's springs and dampers, and no unbalance (``e0 = 0``: a tally says nothing 
 the reduction's collar node is a point of the pipe, not the BHA), so it stays centred and
 out of the torsional motion; bit friction is the paper's law on ``W·R``, R the bottom
 section's radius as in the paper's model. docs/model.md, section 16, gives the errors.
+
+**Where the torque is measured** (``torque_sensor``). An EDR logs the top drive's own torque
+(``"top_drive"``): the drive's inertia and bearing damping lie between it and the string, and
+the chain's top inertia ``Jr`` holds both. A torque sub at the top of the string
+(``"string"``) measures what the string receives: the estimator's chain then drops the
+drive's inertia and bearing damping (``Jr`` is the string's own top share,
+:attr:`Reduction.string`), while the simulator's plant keeps them (:attr:`Reduction.plant`).
 """
 
 from __future__ import annotations
@@ -65,7 +73,11 @@ from .modes import chain_periods, held_chain
 from .params import PAPER_FRICTION, PAPER_STRING, DrillString, Friction, string_from_doc, string_from_tables
 
 __all__ = ["Section", "Geometry", "Reduction", "load_geometry", "geometry_from_doc", "load_string_or_geometry",
-           "reduce", "continuum_periods", "chain_periods", "is_geometry", "PAPER_DAMPING_RATIO"]
+           "reduce", "continuum_periods", "chain_periods", "is_geometry", "PAPER_DAMPING_RATIO", "TORQUE_SENSORS"]
+
+#: Where the logged surface torque is measured (module notes): the top drive's own torque
+#: (its inertia between it and the string), or a torque sub at the top of the string.
+TORQUE_SENSORS = ("top_drive", "string")
 
 #: Defaults of a section: shear modulus [Pa] and density [kg/m³] of steel (API 5DP, 7C1).
 STEEL_SHEAR_MODULUS = 79.3e9
@@ -161,6 +173,8 @@ class Geometry:
         Constants of the bit-rock friction law.
     source : str
         The file it was read from ("" if built in code).
+    torque_sensor : str
+        Where the logged torque is measured, one of :data:`TORQUE_SENSORS`.
     """
 
     sections: tuple[Section, ...]
@@ -174,6 +188,13 @@ class Geometry:
     damping_ratio: float = PAPER_DAMPING_RATIO
     friction: Friction = PAPER_FRICTION
     source: str = ""
+    torque_sensor: str = "top_drive"
+
+    def __post_init__(self) -> None:
+        if self.torque_sensor not in TORQUE_SENSORS:
+            where = f"{self.source}: " if self.source else ""
+            raise ParameterError(f"{where}[rig] torque_sensor = {self.torque_sensor!r} is unknown; write "
+                                 f"{' or '.join(repr(s) for s in TORQUE_SENSORS)}.")
 
     @property
     def fixed_length(self) -> float:
@@ -301,7 +322,8 @@ class Reduction:
     depth : float
         Bit depth [m].
     string : DrillString
-        The lumped parameters of the paper's chain.
+        The lumped parameters of the paper's chain as the estimator takes them: driven by the
+        logged torque where the geometry's ``torque_sensor`` measures it (the module notes).
     periods : ndarray
         First two natural periods of the chain, top held [s].
     continuum_periods : ndarray
@@ -314,6 +336,10 @@ class Reduction:
     bit_share : float
         The bit element's share [-] of the string's torsional compliance (the other two
         elements share the rest equally).
+    plant : DrillString
+        The chain with the top drive's inertia and bearing damping in ``Jr`` and ``cr``,
+        driven by the motor's torque: the simulator's (``string`` where the torque sensor is
+        the top drive's).
     """
 
     depth: float
@@ -323,6 +349,11 @@ class Reduction:
     quarter_wave: float
     inertia_scale: float
     bit_share: float = 1.0 / 3.0
+    plant: DrillString | None = None
+
+    def __post_init__(self) -> None:
+        if self.plant is None:
+            object.__setattr__(self, "plant", self.string)
 
 
 def _element_inertias(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray,
@@ -405,8 +436,12 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
     lumped = replace(lumped, cr=geometry.top_drive_damping, cp=tau * lumped.kp, cc=tau * lumped.kc, cb=tau * lumped.kb,
                      cm=geometry.mud_damping, wob=geometry.wob)
     quarter = float(4.0 * np.sum(lengths * np.sqrt(inertia / rigidity)))
-    return Reduction(depth=float(depth), string=lumped, periods=chain_periods(lumped)[:2],
-                     continuum_periods=target, quarter_wave=quarter, inertia_scale=scale, bit_share=share)
+    sensed = lumped
+    if geometry.torque_sensor == "string":  # a torque sub: the drive's inertia and bearing are above it
+        sensed = replace(lumped, Jr=lumped.Jr - geometry.top_drive_inertia, cr=0.0)
+    return Reduction(depth=float(depth), string=sensed, periods=chain_periods(lumped)[:2],
+                     continuum_periods=target, quarter_wave=quarter, inertia_scale=scale, bit_share=share,
+                     plant=lumped)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -459,6 +494,15 @@ def _quantity(where: str, key: str, value: Any, unit: str, rule: str, what: str)
     return value
 
 
+def _torque_sensor(source: str, rig: Any) -> str:
+    """The ``[rig]`` table's ``torque_sensor`` (default ``"top_drive"``), checked."""
+    value = rig.get("torque_sensor", "top_drive") if isinstance(rig, Mapping) else "top_drive"
+    if value not in TORQUE_SENSORS:
+        raise ParameterError(f"{source}: [rig] torque_sensor = {value!r} is unknown; write \"top_drive\" (the drive's "
+                             "own torque, as an EDR logs it) or \"string\" (a torque sub at the top of the string).")
+    return value
+
+
 def _table(source: str, name: str, given: Any, label: str | None = None) -> dict[str, float]:
     where = f"{source}: [{label or name}] "
     if not isinstance(given, Mapping):
@@ -466,10 +510,11 @@ def _table(source: str, name: str, given: Any, label: str | None = None) -> dict
     keys = _FIELDS[name]
     out: dict[str, float] = {}
     for key, value in given.items():
-        if name == "section" and key == "name":
+        if (name, key) in (("section", "name"), ("rig", "torque_sensor")):  # text, not quantities
             continue
         if key not in keys:
-            raise ParameterError(f"{where}has unknown key {key!r}; use one of {', '.join(keys)}.")
+            known = [*keys, *(("torque_sensor",) if name == "rig" else ())]
+            raise ParameterError(f"{where}has unknown key {key!r}; use one of {', '.join(known)}.")
         out[key] = _quantity(where, key, value, *keys[key])
     for key in _REQUIRED[name]:
         if key not in out:
@@ -506,6 +551,7 @@ def geometry_from_doc(doc: Mapping[str, Any], source: str = "") -> Geometry:
     for name in ("rig", "mud", "bit"):
         if name not in doc:
             raise ParameterError(f"{src}: has no [{name}] table; add it (see the geometry format in docs/formats.md).")
+    sensor = _torque_sensor(src, doc["rig"])
     rig, mud, bit = (_table(src, n, doc[n]) for n in ("rig", "mud", "bit"))
     damping = _table(src, "damping", doc.get("damping", {}))
     raw = doc.get("section")
@@ -540,7 +586,8 @@ def geometry_from_doc(doc: Mapping[str, Any], source: str = "") -> Geometry:
                     bit_inertia=bit.get("inertia", 0.0),
                     top_drive_damping=rig.get("top_drive_damping", PAPER_STRING.cr),
                     mud_damping=damping.get("mud", PAPER_STRING.cm), wob=bit.get("wob", PAPER_STRING.wob),
-                    damping_ratio=damping.get("ratio", PAPER_DAMPING_RATIO), friction=friction, source=source)
+                    damping_ratio=damping.get("ratio", PAPER_DAMPING_RATIO), friction=friction, source=source,
+                    torque_sensor=sensor)
 
 
 def load_geometry(path: str | os.PathLike[str]) -> Geometry:
