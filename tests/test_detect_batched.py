@@ -60,7 +60,8 @@ def recorded(monkeypatch):
 
     for module in (windows, longlog):
         for name in ("classify_windows", "provisional_periods"):
-            monkeypatch.setattr(module, name, recorder(name, getattr(windows, name)))
+            if hasattr(module, name):  # longlog calls provisional_periods through windows' stage rule
+                monkeypatch.setattr(module, name, recorder(name, getattr(windows, name)))
     return calls
 
 

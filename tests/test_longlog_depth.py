@@ -61,7 +61,11 @@ def test_geometry_on_the_chunked_path_equals_the_whole_log(well_csv, tmp_path, d
         analyze_file(AnalyzeJob(well_csv, out, options=options, source=str(well_csv)))
         outs[chunk] = out
     a, b = (read_summary(outs[c]) for c in (0.0, 120.0))
-    assert any(h.startswith("analysed in 6 chunks") for h in b["history"]), b["history"]
+    # along the depth the chunks lie on the grid of the stages' own provisional windows
+    # (detect.plan_stages; three stages here, their windows 26 to 41 s): 5 chunks; 6 at a
+    # fixed depth (one string, one stage)
+    chunks = 5 if depth is None else 6
+    assert any(h.startswith(f"analysed in {chunks} chunks") for h in b["history"]), b["history"]
     segments = a["estimator"]["depth_segments"]
     assert (len(segments) > 50) if depth is None else {s["depth_m"] for s in segments} == {2000.0}
     counts = a["estimator"]["counts"]

@@ -73,7 +73,9 @@ __all__ = ["SEVERITIES", "LABELS", "DetectorSettings", "Detection", "Clipped", "
            "provisional_periods",
            "window_length", "window_edges", "sample_masks", "check_lengths", "classify_windows", "summarise",
            "period_lags", "resolves", "with_rotating_speed", "short_window", "windup_mask", "weighted_median",
-           "DETECTOR_REASONS", "band_hides", "window_band"]
+           "DETECTOR_REASONS", "band_hides", "window_band", "NaturalPeriods", "Stages", "plan_stages",
+           "stage_provisional_periods", "stage_window_lengths", "stage_window_edges", "stage_summary",
+           "staged_detection", "STAGE_RATIO", "STAGE_MIN_WINDOWS"]
 
 SEVERITIES = ("none", "mild", "moderate", "severe", "critical")
 #: Every window label: a severity class, or why the window is not classified.
@@ -319,6 +321,10 @@ class Detection:
     clipped : Clipped or None
         The estimated bit speed's samples read as zero (:func:`clip_estimate`); ``None``
         for a measured bit speed, which is read as it is.
+    stages : list of dict
+        Along a geometry's depth, each stage's figures (:func:`stage_summary`: its span,
+        natural period, window length, provisional and windows' stick-slip period); empty
+        for a log of one stage.
     """
 
     windows: list[dict[str, Any]]
@@ -332,6 +338,7 @@ class Detection:
     settings: DetectorSettings = field(default_factory=DetectorSettings)
     notes: list[str] = field(default_factory=list)
     clipped: Clipped | None = None
+    stages: list[dict[str, Any]] = field(default_factory=list)
 
 
 @dataclass
@@ -528,6 +535,258 @@ def window_length(periods: list[float | None], settings: DetectorSettings, natur
     return max(settings.periods * (period or fallback), WINDOW_MIN_SAMPLES * step), period
 
 
+#: Along a geometry's bit depth (docs/model.md, 16, "Windows that follow the string"): a
+#: stage is a run of consecutive depth stretches whose first natural periods lie within this
+#: ratio of each other. A stage's windows are sized by the median period of its provisional
+#: windows, so its local period lies within this ratio of that median (within its square
+#: root where the period grows evenly through the stage): a window of three periods holds at
+#: least 3 / 1.4 = 2.1 local cycles (2.5 where it grows evenly), and the window's search,
+#: which reaches half a window (1.5 periods), still reaches the longest local period.
+STAGE_RATIO = 1.4
+#: A stage shorter than this many windows of ``periods`` natural periods joins its
+#: neighbour nearer in natural period (a connection's short stretch at a depth between).
+STAGE_MIN_WINDOWS = 2.0
+
+
+@dataclass(frozen=True)
+class NaturalPeriods:
+    """The string's first natural period as a step function of time, for a geometry rebuilt
+    along the bit depth (drillscope.estimation.estimator.estimate_along_depth's segments,
+    drillscope.pipeline.steps.natural_periods_of).
+
+    Attributes
+    ----------
+    starts : ndarray
+        Where each piece starts [s], increasing (the first holds from the log start, the
+        last to its end).
+    periods : ndarray
+        Each piece's first natural period [s].
+    median : float
+        The log's one natural period [s] (the pieces' median over the samples), which the
+        notes and a log of one stage take.
+    stops : ndarray
+        The top drive's stops (connections) as rows of start and end [s]
+        (drillscope.estimation.estimator.stop_runs); stages are cut in their middle.
+    """
+
+    starts: np.ndarray
+    periods: np.ndarray
+    median: float
+    stops: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+
+
+@dataclass(frozen=True)
+class Stages:
+    """The stretches of a log whose windows are sized apart (:func:`plan_stages`).
+
+    Attributes
+    ----------
+    edges : ndarray
+        Stage boundaries [s] (one more than the stages).
+    natural : tuple of float or None
+        Each stage's first natural period [s] (``None``: no string).
+    provisional : ndarray
+        Edges [s] of every stage's provisional windows (:data:`PROVISIONAL_PERIODS` of its
+        natural period from its start, the last taking the stage's remainder), end to end.
+    owner : ndarray of int
+        The stage of each provisional window.
+    """
+
+    edges: np.ndarray
+    natural: tuple[float | None, ...]
+    provisional: np.ndarray
+    owner: np.ndarray
+
+    @property
+    def staged(self) -> bool:
+        """Whether the log has more than one stage (a lumped string's has one)."""
+        return len(self.natural) > 1
+
+
+_Piece = tuple[float, float, float]  # start [s], end [s], natural period [s]
+
+
+def plan_stages(t0: float, t1: float, natural: float | NaturalPeriods | None, periods: float = 3.0) -> Stages:
+    """The stages of a log from ``t0`` to ``t1`` [s] (:class:`Stages`).
+
+    A constant ``natural`` period [s] (or ``None``: no string) makes one stage, whose
+    provisional windows are :func:`provisional_edges` (the lumped string's detection, as
+    before stages). Along a geometry's depth (``natural`` a :class:`NaturalPeriods`) the
+    pieces are cut until every stage's natural periods lie within :data:`STAGE_RATIO` of
+    each other: at the stop (connection) across which the natural period steps most, else
+    (a stage drilled without a stop) at the largest step between neighbouring pieces; a
+    stage shorter than :data:`STAGE_MIN_WINDOWS` windows of ``periods`` natural periods then
+    joins its neighbour nearer in natural period (the shortest first). A cut at a stop lies
+    in the stop's middle, so that the windows on either side that overlap the connection
+    are mostly stopped. Each stage's natural period is the time-weighted median of its
+    pieces'. A log of one stage takes ``natural.median``."""
+    if isinstance(natural, NaturalPeriods):
+        stops = np.asarray(natural.stops, float).reshape(-1, 2)
+        groups = _stage_groups(t0, t1, natural, periods, stops)
+        if len(groups) > 1:
+            naturals = tuple(_group_natural(g) for g in groups)
+            edges = np.array([t0, *(_cut(g[0][0], stops) for g in groups[1:]), t1], float)
+            if not np.all(np.diff(edges) > 0):  # a stage inside one stop: its own edges
+                edges = np.array([t0, *(g[0][0] for g in groups[1:]), t1], float)
+            parts = [provisional_edges(float(a), float(b), n) for a, b, n in zip(edges[:-1], edges[1:], naturals)]
+            provisional = np.concatenate([parts[0], *(p[1:] for p in parts[1:])])
+            owner = np.concatenate([np.full(p.size - 1, k, np.int64) for k, p in enumerate(parts)])
+            return Stages(edges, naturals, provisional, owner)
+        natural = natural.median
+    provisional = provisional_edges(t0, t1, natural)
+    return Stages(np.array([t0, t1], float), (natural,), provisional, np.zeros(provisional.size - 1, np.int64))
+
+
+def _group_natural(group: list[_Piece]) -> float:
+    """The time-weighted (lower) median natural period [s] of a stage's pieces."""
+    return float(weighted_median([p for _, _, p in group], [b - a for a, b, _ in group]))  # type: ignore[arg-type]
+
+
+def _stop_at(time: float, stops: np.ndarray) -> int:
+    """The stop (row of ``stops``) that ``time`` [s] lies in, ends included; -1 for none."""
+    inside = np.flatnonzero((stops[:, 0] <= time) & (time <= stops[:, 1]))
+    return int(inside[0]) if inside.size else -1
+
+
+def _cut(time: float, stops: np.ndarray) -> float:
+    """A stage boundary at ``time`` [s]: the middle of the stop it lies in, else itself."""
+    k = _stop_at(time, stops)
+    return time if k < 0 else float(0.5 * (stops[k, 0] + stops[k, 1]))
+
+
+def _split_at(group: list[_Piece], stops: np.ndarray) -> int:
+    """Where :func:`plan_stages` cuts ``group`` (the index of the first piece after the
+    cut): at the stop across which the natural period steps most, else at the largest step
+    between neighbours."""
+    values = np.log([p for _, _, p in group])
+    starts = np.array([a for a, _, _ in group])
+    best, across = -1, -1.0
+    for k in range(1, len(group)):
+        j = _stop_at(group[k][0], stops)
+        if j < 0:
+            continue
+        before = int(np.searchsorted(starts, stops[j, 0], side="left")) - 1  # the piece before the stop
+        after = int(np.searchsorted(starts, stops[j, 1], side="right")) - 1  # the piece holding its end
+        step = abs(values[min(after, len(group) - 1)] - values[max(before, 0)])
+        if step > across:
+            best, across = k, step
+    if best > 0 and across > 0:
+        return best
+    return int(np.argmax(np.abs(np.diff(values)))) + 1
+
+
+def _stage_groups(t0: float, t1: float, natural: NaturalPeriods, periods: float,
+                  stops: np.ndarray) -> list[list[_Piece]]:
+    """The pieces of :func:`plan_stages`'s stages."""
+    starts = np.clip(np.asarray(natural.starts, float), t0, t1)
+    if starts.size:
+        starts[0] = t0
+    ends = np.append(starts[1:], t1)
+    pieces = [(float(a), float(b), float(p)) for a, b, p in zip(starts, ends, natural.periods)
+              if b > a and np.isfinite(p) and p > 0]
+    if not pieces:
+        return [[(t0, t1, natural.median)]]
+    groups: list[list[_Piece]] = []
+    todo = [pieces]
+    while todo:
+        group = todo.pop()
+        values = np.array([p for _, _, p in group])
+        if values.max() <= STAGE_RATIO * values.min():
+            groups.append(group)
+            continue
+        k = _split_at(group, stops)
+        todo += [group[k:], group[:k]]  # the earlier part next
+    while len(groups) > 1:
+        need = [STAGE_MIN_WINDOWS * periods * _group_natural(g) for g in groups]
+        short = [(g[-1][1] - g[0][0]) / n for g, n in zip(groups, need)]
+        k = int(np.argmin(short))
+        if short[k] >= 1.0:
+            break
+        here = np.log(_group_natural(groups[k]))
+        near = [j for j in (k - 1, k + 1) if 0 <= j < len(groups)]
+        j = min(near, key=lambda j: abs(np.log(_group_natural(groups[j])) - here))
+        lo, hi = min(j, k), max(j, k)
+        groups[lo:hi + 1] = [groups[lo] + groups[hi]]
+    return groups
+
+
+def stage_provisional_periods(t: np.ndarray, x: np.ndarray, usable: np.ndarray, stages: Stages, first: int,
+                              last: int, settings: DetectorSettings, step: float, unbounded: bool,
+                              swing: bool = True) -> list[tuple[int, float | None]]:
+    """The periods [s] of the provisional windows ``first`` to ``last − 1`` of ``stages``
+    (:func:`provisional_periods` over each stage's own lags, :func:`period_lags`), each with
+    its stage: the arrays cover the samples from the first one's start on, the last window
+    taking the rest (the whole log, or a chunk of it: drillscope.pipeline.longlog). A stage
+    whose natural period the log's ``step`` does not resolve (:func:`resolves`) has none,
+    unless ``unbounded`` (a measured bit speed, or no string); with a configured window
+    length there are none."""
+    out: list[tuple[int, float | None]] = []
+    if settings.window_s is not None or last <= first:
+        return out
+    owner = stages.owner[first:last]
+    for k in dict.fromkeys(owner.tolist()):
+        natural = stages.natural[k]
+        if not (unbounded or natural is None or resolves(natural, step)):
+            continue
+        chosen = np.flatnonzero(owner == k)
+        i, j = first + int(chosen[0]), first + int(chosen[-1]) + 1
+        edges = stages.provisional[i:j + 1]
+        lo = int(np.searchsorted(t, edges[0]))
+        hi = t.size if j == last else int(np.searchsorted(t, edges[-1]))
+        lags = period_lags(step, natural, unbounded)  # as period_lags(step, natural, measured)
+        found = provisional_periods(t[lo:hi], x[lo:hi], usable[lo:hi], edges, settings, lags, swing=swing)
+        out.extend((k, p) for p in found)
+    return out
+
+
+def stage_window_lengths(found: list[tuple[int, float | None]], stages: Stages, settings: DetectorSettings,
+                         step: float = 0.0) -> tuple[list[float], list[float | None]]:
+    """Each stage's window length [s] and provisional period [s] (``None`` where it found
+    none) from the provisional windows' periods ``found`` (:func:`stage_provisional_periods`):
+    :func:`window_length` over each stage's own. Along the depth, a stage without a period
+    of its own takes its natural period times the median ratio of the other stages' periods
+    to their natural periods (the stick-slip period follows the natural period), or its
+    natural period where no stage has one."""
+    if not stages.staged:
+        window, period = window_length([p for _, p in found], settings, stages.natural[0], step)
+        return [window], [period]
+    own = [_median([p for k, p in found if k == i]) for i in range(len(stages.natural))]
+    ratios = [p / n for p, n in zip(own, stages.natural) if p is not None and n]
+    ratio = float(np.median(ratios)) if ratios else None
+    lengths, chosen = [], []
+    for period, natural in zip(own, stages.natural):
+        guess = period if period is not None or ratio is None or not natural else ratio * natural
+        lengths.append(window_length([guess], settings, natural, step)[0])
+        chosen.append(period)
+    return lengths, chosen
+
+
+def stage_window_edges(stages: Stages, lengths: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Edges [s] of the detection windows (each stage cut into windows of its own length
+    from its start, the last taking its remainder: :func:`window_edges`), and each window's
+    stage."""
+    parts = [window_edges(float(a), float(b), w) for a, b, w in zip(stages.edges[:-1], stages.edges[1:], lengths)]
+    edges = np.concatenate([parts[0], *(p[1:] for p in parts[1:])])
+    owner = np.concatenate([np.full(p.size - 1, k, np.int64) for k, p in enumerate(parts)])
+    return edges, owner
+
+
+def stage_summary(windows: list[dict[str, Any]], stages: Stages, lengths: list[float], provisional: list[float | None],
+                  owner: np.ndarray) -> tuple[float, list[dict[str, Any]]]:
+    """The window length a staged detection reports (the time-weighted median of its
+    stages') and each stage's figures: span, natural period, window length, provisional
+    period, windows and their median stick-slip period (``None`` where no window of the
+    stage shows stick-slip)."""
+    spans = np.diff(stages.edges)
+    rows = []
+    for k, (a, b) in enumerate(zip(stages.edges[:-1], stages.edges[1:])):
+        mine = [w for w, o in zip(windows, owner) if o == k]
+        rows.append({"t_start": float(a), "t_end": float(b), "natural_period_s": stages.natural[k],
+                     "window_s": float(lengths[k]), "provisional_period_s": provisional[k], "windows": len(mine),
+                     "period_s": _median([w["period_s"] for w in mine if w["severity"] in SEVERITIES[1:]])})
+    return float(weighted_median(list(lengths), list(spans))), rows  # type: ignore[arg-type]
+
+
 def window_band(idx: np.ndarray, std: np.ndarray | None, usable: np.ndarray, scale: float = 1.0) -> np.ndarray | None:
     """Per window (sample ranges ``idx[i]:idx[i+1]``) the full width of the estimate's ±2σ
     band [rad/s]: four times the mean bit-speed standard deviation ``std`` over its
@@ -642,7 +901,7 @@ def detector_inputs(bit_speed: np.ndarray, surface_speed: np.ndarray, bit_speed_
 
 
 def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surface_torque: np.ndarray, *,
-           natural_period_s: float | None, gaps: list[tuple[float, float]] | None = None,
+           natural_period_s: float | NaturalPeriods | None, gaps: list[tuple[float, float]] | None = None,
            bit_speed_std: np.ndarray | None = None, steady_std: float | None = None,
            restart_gap: float = 5.0, settings: DetectorSettings | None = None,
            period_source: str = "bit_speed", where: str = "", estimated: bool = False,
@@ -657,9 +916,12 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
         Bit speed, estimated or measured [rad/s].
     surface_speed, surface_torque : ndarray
         Surface channels [rad/s], [N·m] (NaN where missing).
-    natural_period_s : float or None
-        First natural period of the string model [s] (:func:`natural_period`); ``None``:
-        no string (the period search is then that of a ``measured`` bit speed).
+    natural_period_s : float, NaturalPeriods or None
+        First natural period of the string model [s] (:func:`natural_period`); along a
+        geometry's bit depth a step function of time (:class:`NaturalPeriods`), whose
+        stages (:func:`plan_stages`) get their own provisional windows, period search and
+        window length; ``None``: no string (the period search is then that of a
+        ``measured`` bit speed).
     gaps : list of (float, float), optional
         Gaps of the log [s] (Log.gaps).
     bit_speed_std : ndarray, optional
@@ -698,21 +960,43 @@ def detect(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.ndarray, surf
     bit_speed, settled, stopped, clipped = detector_inputs(bit_speed, surface_speed, bit_speed_std, steady_std,
                                                            settings, estimated)
     windup, _ = windup_mask(bit_speed, surface_speed, stopped, settled=settled)
-    unbounded = measured or natural_period_s is None  # no string bounds the period search
-    lags = period_lags(step, natural_period_s, measured)
-    periods = ([] if settings.window_s is not None or not (unbounded or resolves(natural_period_s, step)) else
-               provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,
-                                   settled & ~stopped & ~windup, provisional_edges(t[0], t[-1], natural_period_s),
-                                   settings, lags, swing=period_source != "surface_torque"))
-    window, _ = window_length(periods, settings, natural_period_s, step)
-    check_lengths(window, settings, step, where)
+    natural = natural_period_s.median if isinstance(natural_period_s, NaturalPeriods) else natural_period_s
+    unbounded = measured or natural is None  # no string bounds the period search
+    stages = plan_stages(float(t[0]), float(t[-1]), natural_period_s, settings.periods)
+    found = stage_provisional_periods(t, surface_torque if period_source == "surface_torque" else bit_speed,
+                                      settled & ~stopped & ~windup, stages, 0, stages.owner.size, settings, step,
+                                      unbounded, swing=period_source != "surface_torque")
+    lengths, provisional = stage_window_lengths(found, stages, settings, step)
+    check_lengths(min(lengths), settings, step, where)
+    edges, owner = stage_window_edges(stages, lengths)
+    local = {} if not stages.staged else {  # each window's stage's natural period (a measured speed: no string)
+        "natural": None if unbounded else np.array(stages.natural, float)[owner], "window": min(lengths)}
     windows = classify_windows(t, bit_speed, surface_speed, surface_torque, settled, stopped,
-                               window_edges(t[0], t[-1], window), origin=float(t[0]), gaps=gaps or [],
+                               edges, origin=float(t[0]), gaps=gaps or [],
                                restart_gap=restart_gap, settings=settings, windup=windup, step=step,
-                               natural=None if unbounded else natural_period_s,  # a measured speed: no string
+                               **{"natural": None if unbounded else natural, **local},  # type: ignore[arg-type]
                                bit_speed_std=bit_speed_std if estimated else None, band_scale=band_scale)
-    return summarise(windows, window, natural_period_s, settings, float(t[-1] - t[0]), step=step, clipped=clipped,
-                     measured=measured)
+    return staged_detection(windows, stages, lengths, provisional, owner, natural, settings, float(t[-1] - t[0]),
+                            step=step, clipped=clipped, measured=measured)
+
+
+def staged_detection(windows: list[dict[str, Any]], stages: Stages, lengths: list[float],
+                     provisional: list[float | None], owner: np.ndarray, natural: float | None,
+                     settings: DetectorSettings, duration: float, step: float | None = None,
+                     clipped: Clipped | None = None, measured: bool = False) -> Detection:
+    """:func:`summarise` of the windows of ``stages`` (:func:`stage_window_lengths`'
+    ``lengths`` and ``provisional`` periods, each window's stage ``owner``): the whole log
+    (:func:`detect`) or its chunks (drillscope.pipeline.longlog) alike. Along the depth the
+    :class:`Detection` reports the time-weighted median window length and each stage's
+    figures (:func:`stage_summary`); a log of one stage is summarised as before stages."""
+    if not stages.staged:
+        return summarise(windows, lengths[0], natural, settings, duration, step=step, clipped=clipped,
+                         measured=measured)
+    window, rows = stage_summary(windows, stages, lengths, provisional, owner)
+    det = summarise(windows, window, natural, settings, duration, step=step, clipped=clipped, measured=measured,
+                    shortest=min(lengths))
+    det.stages = rows
+    return det
 
 
 def window_edges(t0: float, t1: float, window: float) -> np.ndarray:
@@ -729,8 +1013,8 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
                      settled: np.ndarray, stopped: np.ndarray, edges: np.ndarray, *, origin: float,
                      gaps: list[tuple[float, float]], restart_gap: float,
                      settings: DetectorSettings, windup: np.ndarray | None = None, step: float | None = None,
-                     natural: float | None = None, bit_speed_std: np.ndarray | None = None,
-                     band_scale: float = 1.0) -> list[dict[str, Any]]:
+                     natural: float | np.ndarray | None = None, bit_speed_std: np.ndarray | None = None,
+                     band_scale: float = 1.0, window: float | None = None) -> list[dict[str, Any]]:
     """The windows between ``edges`` (keys as in docs/formats.md). The arrays cover the
     samples from ``edges[0]`` on (the last window takes the rest); the surface-only indices'
     blocks are counted from ``origin``, the log start [s].
@@ -746,13 +1030,22 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
     estimate's ``bit_speed_std`` [rad/s] (times the model fit's ``band_scale``) gives each
     window its ±2σ band (:func:`window_band`); a window whose swing the band hides
     (:func:`band_hides`) is ``unresolved`` too. ``settings.rotating_speed`` must be
-    resolved (:func:`with_rotating_speed`)."""
+    resolved (:func:`with_rotating_speed`).
+
+    Along a geometry's depth ``natural`` is each window's stage's natural period [s] (an
+    array, :func:`plan_stages`): each window's resolution and period search follow its own;
+    ``window`` [s] is then the shortest stage's window length, into which the surface-only
+    indices' blocks must fit twice (default: the first window's)."""
     idx = np.searchsorted(t, edges)
     idx[-1] = t.size
     step = step if step is not None else (median_step(t) if t.size > 1 else 1.0)
-    resolved = natural is None or resolves(natural, step)
-    lags = period_lags(step, natural)
-    window = float(edges[1] - edges[0]) if edges.size > 2 else float(edges[-1] - edges[0])
+    local = natural is not None and np.ndim(natural) == 1
+    naturals = np.asarray(natural, float) if local else None
+    resolved = natural is None or (bool(np.all(resolves(naturals, step))) if local  # type: ignore[arg-type]
+                                   else resolves(natural, step))  # type: ignore[arg-type]
+    lags = period_lags(step, None if local else natural)  # type: ignore[arg-type]
+    if window is None:
+        window = float(edges[1] - edges[0]) if edges.size > 2 else float(edges[-1] - edges[0])
     blocks, _ = short_window(settings, step, window)
     if blocks is not None:
         torque_blocks = _block_index(t, surface_torque, blocks, origin, float(edges[0]))
@@ -778,9 +1071,10 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
             w["severity"] = w["reason"] = "windup"
         elif n_ok < 0.5 * n:
             w["severity"] = w["reason"] = "unsettled"
-        elif not resolved or (bands is not None and band_hides(float(hi - lo), float(bands[i]), float(mean),
-                                                                settings.thresholds[0])):
-            w.update(_UNCLASSIFIED, severity="unresolved", reason="sampling" if not resolved else "band")
+        elif ((unsampled := not resolved and (not local or not resolves(float(naturals[i]), step)))  # type: ignore[index]
+              or (bands is not None and band_hides(float(hi - lo), float(bands[i]), float(mean),
+                                                   settings.thresholds[0]))):
+            w.update(_UNCLASSIFIED, severity="unresolved", reason="sampling" if unsampled else "band")
             surface_only.append(i)
         else:
             ssi = float((hi - lo) / (2 * mean)) if mean > 0 else float("inf")
@@ -800,12 +1094,18 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
         windows.append({k: w.get(k) for k in ("t_start", "t_end", "severity", "reason", *_UNCLASSIFIED)})
     # the period searches and block medians of all those windows at once
     a, b = idx[:-1], idx[1:]
-    chosen = np.array(oscillating, np.int64)
-    partial = stats["settled"][chosen] != b[chosen] - a[chosen]  # only the usable samples count
-    for i, period in zip(oscillating, window_periods(t, bit_speed, a[chosen], b[chosen], lags, usable, partial)):
-        windows[i]["period_s"] = _or_none(period)
+    if local:  # each stage's windows over its own lags
+        _local_periods(t, bit_speed, surface_torque, a, b, oscillating, surface_only, naturals, step, usable,
+                       stats["settled"], windows)
+        torque_periods = np.array([windows[i].pop("torque_period_s") for i in surface_only], float)
+    else:
+        chosen = np.array(oscillating, np.int64)
+        partial = stats["settled"][chosen] != b[chosen] - a[chosen]  # only the usable samples count
+        for i, period in zip(oscillating, window_periods(t, bit_speed, a[chosen], b[chosen], lags, usable, partial)):
+            windows[i]["period_s"] = _or_none(period)
+        chosen = np.array(surface_only, np.int64)
+        torque_periods = window_periods(t, surface_torque, a[chosen], b[chosen], lags)
     chosen = np.array(surface_only, np.int64)
-    torque_periods = window_periods(t, surface_torque, a[chosen], b[chosen], lags)
     if blocks is not None:
         torque_index = block_medians(*torque_blocks, edges[:-1][chosen], edges[1:][chosen], blocks)
         rpm_index = block_medians(*rpm_blocks, edges[:-1][chosen], edges[1:][chosen], blocks)
@@ -814,6 +1114,25 @@ def classify_windows(t: np.ndarray, bit_speed: np.ndarray, surface_speed: np.nda
                           torque_index=None if blocks is None else _or_none(torque_index[k]),
                           rpm_index=None if blocks is None else _or_none(rpm_index[k]))
     return windows
+
+
+def _local_periods(t: np.ndarray, bit: np.ndarray, torque: np.ndarray, a: np.ndarray, b: np.ndarray,
+                   oscillating: list[int], surface_only: list[int], naturals: np.ndarray, step: float,
+                   usable: np.ndarray, settled: np.ndarray, windows: list[dict[str, Any]]) -> None:
+    """:func:`classify_windows`'s period searches where each window has its own natural
+    period (``naturals`` [s]): the windows of one natural period at once, over its lags;
+    each window's ``period_s`` (oscillating) and ``torque_period_s`` (surface-only) set."""
+    for value in np.unique(naturals):
+        lags = period_lags(step, float(value))
+        mine = [i for i in oscillating if naturals[i] == value]
+        chosen = np.array(mine, np.int64)
+        partial = settled[chosen] != b[chosen] - a[chosen]
+        for i, period in zip(mine, window_periods(t, bit, a[chosen], b[chosen], lags, usable, partial)):
+            windows[i]["period_s"] = _or_none(period)
+        mine = [i for i in surface_only if naturals[i] == value]
+        chosen = np.array(mine, np.int64)
+        for i, period in zip(mine, window_periods(t, torque, a[chosen], b[chosen], lags)):
+            windows[i]["torque_period_s"] = float(period)
 
 
 def weighted_median(values: list[float], weights: list[float]) -> float | None:
@@ -829,13 +1148,15 @@ def weighted_median(values: list[float], weights: list[float]) -> float | None:
 
 def summarise(windows: list[dict[str, Any]], window: float, natural: float | None, settings: DetectorSettings,
               duration: float, step: float | None = None, clipped: Clipped | None = None,
-              measured: bool = False) -> Detection:
+              measured: bool = False, shortest: float | None = None) -> Detection:
     """The :class:`Detection` of classified ``windows``: overall figures (the severity of
     the time-weighted median SSI), label shares, events, and the notes on what the log
     cannot show at samples every ``step`` [s]; ``clipped`` (an estimate's samples read as
     zero, :func:`clip_estimate`) adds its warning (:meth:`Clipped.note`). A ``measured``
     bit speed (or no string, ``natural`` ``None``) gets no note on the string's natural
-    period (:func:`classify_windows` does not withhold it for that)."""
+    period (:func:`classify_windows` does not withhold it for that). ``shortest`` [s]: the
+    shortest window of a staged detection, into which the surface-only indices' blocks must
+    fit (default ``window``)."""
     classified = [w for w in windows if w["severity"] in SEVERITIES]
     lengths = np.array([w["t_end"] - w["t_start"] for w in classified])
     oscillating = [w for w in classified if w["severity"] != "none"]
@@ -871,7 +1192,7 @@ def summarise(windows: list[dict[str, Any]], window: float, natural: float | Non
                          "s "
                          f"(it needs {RESOLVE_SAMPLES:g} samples a period, a step of {natural / RESOLVE_SAMPLES:.3g} s "
                          "or less): the windows are unresolved, and only the surface-only indices are given")
-        _, why = short_window(settings, step, window)
+        _, why = short_window(settings, step, window if shortest is None else shortest)
         if why is not None:
             notes.append(why)
     hidden = sum(w["t_end"] - w["t_start"] for w in windows if w.get("reason") == "band")

@@ -180,7 +180,11 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
         on_estimates(log, est, rig)
     detector = with_rotating_speed(s.detector, direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
-                 natural_period_s=natural, gaps=sorted([*log.gaps, *est.blind]),
+                 # along the depth each stage's natural period, its stages cut at the top drive's stops
+                 natural_period_s=steps.natural_periods_of(string, est.segments, steps.stop_spans(
+                     log.time, log["surface_speed"] if "surface_speed" in log else None, est.settings.restart_gap)
+                     if est.segments else None),
+                 gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else unscaled["bit_speed_std"],
                  steady_std=unscaled.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
                  settings=detector, period_source=period_source(whole, measured), where=log.source,

@@ -15,14 +15,16 @@ import numpy as np
 
 from ..detect.rigstate import RigStates
 from ..detect.stands import window_states
-from ..estimation.estimator import DepthSegment
+from ..detect.windows import NaturalPeriods
+from ..estimation.estimator import STOP_SPEED, DepthSegment, stop_runs
 from ..estimation.fit import FitSums, applied_scale, std_scale
 from ..string.geometry import Geometry
 from ..string.modes import natural_period
 from ..string.params import DrillString
 
-__all__ = ["natural_period_of", "segments_natural_period", "oriented", "fit_scales", "fit_with_windows",
-           "label_windows", "bit_diameter"]
+__all__ = ["natural_period_of", "natural_periods_of", "stop_spans", "segments_natural_period", "oriented",
+           "fit_scales",
+           "fit_with_windows", "label_windows", "bit_diameter"]
 
 
 def segments_natural_period(segments: Sequence[DepthSegment]) -> float:
@@ -40,6 +42,32 @@ def natural_period_of(string: DrillString, segments: Sequence[DepthSegment] = ()
     (:func:`drillscope.string.params.natural_period`), or along the depth of a geometry the
     segments' median (:func:`segments_natural_period`)."""
     return segments_natural_period(segments) if segments else natural_period(string)
+
+
+def natural_periods_of(string: DrillString | Geometry, segments: Sequence[DepthSegment] = (),
+                       stops: np.ndarray | None = None) -> float | NaturalPeriods:
+    """The first natural period detection follows: a lumped string's (a constant,
+    :func:`natural_period_of`), or along the depth of a geometry each depth segment's from
+    its first sample on (a step function of time, drillscope.detect.windows.NaturalPeriods,
+    whose ``median`` is :func:`segments_natural_period`), with the top drive's ``stops``
+    (:func:`stop_spans`), where its stages are cut."""
+    if not segments:
+        return natural_period_of(string)  # type: ignore[arg-type]
+    return NaturalPeriods(np.array([s.t_start for s in segments], float),
+                          np.array([s.natural_period_s for s in segments], float), segments_natural_period(segments),
+                          np.zeros((0, 2)) if stops is None else stops)
+
+
+def stop_spans(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> np.ndarray:
+    """The top drive's stops that restart the estimate along the depth
+    (drillscope.estimation.estimator.stop_runs, restart gap ``restart_gap`` [s]), as rows of
+    start (first stopped sample) and end (first turning sample, or the last sample) [s]."""
+    if speed is None or not t.size:
+        return np.zeros((0, 2))
+    slow = np.abs(np.nan_to_num(speed, nan=np.inf)) < STOP_SPEED
+    rows = [(float(t[a]), float(t[min(b, t.size - 1)])) for a, b in stop_runs(t, speed, restart_gap)
+            if slow[a:b].all()]
+    return np.array(rows, float).reshape(-1, 2)
 
 
 def oriented(backwards: bool, *signals: np.ndarray) -> tuple[np.ndarray, ...]:

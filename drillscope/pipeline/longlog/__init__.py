@@ -39,17 +39,17 @@ from ...detect.rigstate import RigStates, classify_rig_states
 from ...detect.windows import (
     Clipped,
     DetectorSettings,
+    Stages,
     check_lengths,
     classify_windows,
     detector_inputs,
-    period_lags,
-    provisional_edges,
-    provisional_periods,
+    plan_stages,
     resolves,
     sample_masks,
-    summarise,
-    window_edges,
-    window_length,
+    stage_provisional_periods,
+    stage_window_edges,
+    stage_window_lengths,
+    staged_detection,
     windup_mask,
     with_rotating_speed,
 )
@@ -114,6 +114,7 @@ class _Settings:
     along: DepthRuns | None = None  # a geometry's stretches of one string each (.alongdepth)
     natural_s: float | None = None  # the natural period the detector takes, when not the string's
     steady_std: float | None = None  # the estimates' steady bit-speed std, when not each chunk's
+    stages: Stages | None = None  # the detector's stages (detect.plan_stages): the provisional grid's
 
     @property
     def natural(self) -> float:
@@ -141,12 +142,14 @@ class _Estimation:
         self.writer = table_writer(folder / f"estimates.{table_format}", table_format, s.rig is not None)
         self.buffer = Buffer()
         self.free = False  # the bit broke free before this chunk (detect.windup_mask)
-        self.torque_periods: list[float | None] = []  # the windows' periods where the model does not fit
+        # the provisional windows' periods with their stage (detect.stage_provisional_periods), of the
+        # bit speed and of the torque (where the model does not fit)
+        self.torque_periods: list[tuple[int, float | None]] = []
         self.fit: FitSums | None = None  # the normalised innovations' sums (drillscope.estimation.fit)
         self.held = math.nan  # the last finite torque before the buffer's samples
         self.gaps: list[tuple[float, float]] = []
         self.blind: list[tuple[float, float]] = []
-        self.periods: list[float | None] = []
+        self.periods: list[tuple[int, float | None]] = []
         self.settings: Any = None  # the estimator's (the same for every chunk)
         # an estimate's samples read as zero below zero, summed over the chunks (detect.clip_estimate)
         self.clipped: Clipped | None = None if s.measured_bit else Clipped()
@@ -243,13 +246,18 @@ class _Estimation:
         for r, z in enumerate(est.innovations[:, a:b]):
             det[f"z{r}"] = z
         np.savez(self.spill / f"{k:06d}.npz", **det)
-        if s.detector.window_s is None and (s.measured_bit or resolves(s.natural, s.step)):
+        stages = s.stages
+        assert stages is not None
+        if s.detector.window_s is None and (s.measured_bit or any(resolves(n, s.step) for n in stages.natural
+                                                                  if n is not None)):
             windup, self.free = windup_mask(det["bit"], det["surface"], stopped, self.free, settled)
-            edges = s.provisional[k * s.per: min((k + 1) * s.per, s.provisional.size - 1) + 1]
-            usable, lags = settled & ~stopped & ~windup, period_lags(s.step, s.natural, s.measured_bit)
-            self.periods.extend(provisional_periods(det["time"], det["bit"], usable, edges, s.detector, lags))
-            self.torque_periods.extend(provisional_periods(det["time"], det["torque"], usable, edges, s.detector, lags,
-                                                           swing=False))
+            first, last = k * s.per, min((k + 1) * s.per, s.provisional.size - 1)  # this chunk's provisional windows
+            usable = settled & ~stopped & ~windup
+            self.periods.extend(stage_provisional_periods(det["time"], det["bit"], usable, stages, first, last,
+                                                          s.detector, s.step, s.measured_bit))
+            self.torque_periods.extend(stage_provisional_periods(det["time"], det["torque"], usable, stages, first,
+                                                                 last, s.detector, s.step, s.measured_bit,
+                                                                 swing=False))
 
 
 def _first_pass(log: ChunkedLog, along_depth: bool) -> tuple[Scan, KeptChannels | None, KeptChannels | None]:
@@ -314,7 +322,8 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
     restart_gap = restart_gap_for(step)
     given = settings.noise
     levels = Noise(*(g if g > 0 else m for g, m in zip(_fields(given), _fields(scan.noise()))))
-    along = depth_runs(depth_channels.log(), geometry, restart_gap, depth) if geometry is not None else None
+    depth_log = depth_channels.log() if geometry is not None and depth_channels is not None else None
+    along = depth_runs(depth_log, geometry, restart_gap, depth) if depth_log is not None else None
     strings = [string] if along is None else [r.string for r in along.strings]
     string = strings[0]
     overlap = max(*(overlap_for(x, model, step, levels, log.channels) for x in strings), 2.0 * restart_gap)
@@ -322,17 +331,22 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
         raise FormatError(f"{where}: the estimator does not settle for this string and log; analyze it whole "
                           "(--chunk off).")
     natural = steps.natural_period_of(string, along.segments if along is not None else ())
-    bounds, per = chunk_bounds(scan.t_last, chunk_s, natural)
+    # along the depth, each stage's windows follow its own natural period (detect.plan_stages)
+    stops = (steps.stop_spans(depth_log.time, depth_log["surface_speed"] if "surface_speed" in depth_log else None,
+                              restart_gap) if depth_log is not None else None)  # as the whole log's
+    stages = plan_stages(0.0, scan.t_last, steps.natural_periods_of(string, along.segments if along is not None
+                                                                     else (), stops), settings.detector.periods)
+    bounds, per = chunk_bounds(scan.t_last, chunk_s, natural, stages.provisional if stages.staged else None)
     rig_log = rig_channels.log() if rig_channels is not None else None
     rig = classify_rig_states(rig_log, settings.rig_state, start_depth=settings.start_depth) if rig_log else None
     s = _Settings(log, string, model, smoother, levels,
                   with_rotating_speed(settings.detector, scan.direction.values()), step, restart_gap,
-                  overlap, bounds, per, provisional_edges(0.0, scan.t_last, natural), scan.backwards(),
+                  overlap, bounds, per, stages.provisional, scan.backwards(),
                   use_downhole and "downhole_speed" in log, depth_role(log),
                   rig if rig is not None and rig.available else None, None if rig_log is None else rig_log.time,
                   along, None if along is None else natural,
                   None if along is None else max(steady_std(x, model, step, levels, log.channels, smoother)
-                                                 for x in strings))
+                                                 for x in strings), stages)
     second = _Estimation(s, folder, table_format, recording)
     spikes = second.run(log, scan.spike_limits())
     if along is not None:  # estimate_along_depth's count
@@ -345,13 +359,17 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
         "measured_on_log": [r for r, g in zip(("speed", "torque", "angle"), _fields(given)) if g <= 0]})
     fit = second.fit.statistics() if second.fit is not None else None
     torque_first = period_source(fit, s.measured_bit) == "surface_torque"
-    window, _ = window_length(second.torque_periods if torque_first else second.periods, s.detector, natural, step)
-    check_lengths(window, s.detector, step, where)
+    lengths, provisional = stage_window_lengths(second.torque_periods if torque_first else second.periods, stages,
+                                                s.detector, step)
+    check_lengths(min(lengths), s.detector, step, where)
     scales = steps.fit_scales(fit, second.fit) if fit is not None else None  # type: ignore[arg-type]
-    windows, depths, per_window = _detect(second.spill, window_edges(0.0, scan.t_last, window),
+    edges, owner = stage_window_edges(stages, lengths)
+    windows, depths, per_window = _detect(second.spill, edges,
                                           sorted([*second.gaps, *second.blind]), restart_gap, s.detector,
-                                          est_settings.steady_bit_speed_std, s.measured_bit, step, natural,
-                                          est_settings.measured, scales["applied_scale"] if scales else 1.0)
+                                          est_settings.steady_bit_speed_std, s.measured_bit, step,
+                                          np.array(stages.natural, float)[owner] if stages.staged else natural,
+                                          est_settings.measured, scales["applied_scale"] if scales else 1.0,
+                                          min(lengths) if stages.staged else None)
     if fit is not None:
         fit = steps.fit_with_windows(fit, scales, per_window)  # type: ignore[arg-type]
         # the table was written before the fit was known; the recording keeps the model's bands
@@ -365,10 +383,12 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
                                        "(model_fit.applied_scale), or analyze the log whole (--chunk off).")
     shutil.rmtree(second.spill)
     length = per * (s.provisional[1] - s.provisional[0]) if bounds.size > 2 else scan.t_last
+    if stages.staged and bounds.size > 2:  # the stages' provisional windows differ: the longest chunk
+        length = float(np.max(np.diff(bounds[:-1])))
     history.append(f"analysed in {bounds.size - 1} chunk{'s' if bounds.size > 2 else ''} of up to {length:g} s with "
                    f"{overlap:.4g} s of overlap (drillscope.pipeline.longlog)")
-    detection = summarise(windows, window, natural, s.detector, scan.t_last, step, clipped=second.clipped,
-                          measured=s.measured_bit)
+    detection = staged_detection(windows, stages, lengths, provisional, owner, natural, s.detector, scan.t_last, step,
+                                 clipped=second.clipped, measured=s.measured_bit)
     if s.rig is not None and rig_log is not None:
         rig_log.gaps = second.gaps
         steps.label_windows(windows, rig_log.time, s.rig,
@@ -439,12 +459,14 @@ def _spilled(spill: Path) -> Iterator[dict[str, np.ndarray]]:
 
 def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], restart_gap: float,
             settings: DetectorSettings, steady_std: float, measured_bit: bool, step: float,
-            natural: float, roles: tuple[str, ...],
-            band_scale: float = 1.0) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
+            natural: float | np.ndarray, roles: tuple[str, ...],
+            band_scale: float = 1.0,
+            window: float | None = None) -> tuple[list[dict[str, Any]], list[float], list[dict[str, Any]]]:
     """The windows between ``edges`` from the spilled detector inputs, a batch of whole
     windows at a time; each window's median depth (when spilled) and model-fit figures
     (drillscope.estimation.fit, of the measured ``roles``). The wind-up state is carried from
-    batch to batch."""
+    batch to batch. Along the depth ``natural`` is each window's stage's natural period [s]
+    and ``window`` [s] the shortest stage's window length (detect.classify_windows)."""
     windows: list[dict[str, Any]] = []
     depths: list[float] = []
     fits: list[dict[str, Any]] = []
@@ -459,10 +481,13 @@ def _detect(spill: Path, edges: np.ndarray, gaps: list[tuple[float, float]], res
         settled, stopped = sample_masks(part["bit"], part["surface"], None if measured_bit else part["std"],
                                         steady_std, settings)
         windup, free[0] = windup_mask(part["bit"], part["surface"], stopped, free[0], settled)
+        local = {} if window is None else {"window": window}  # a staged detection's (detect.classify_windows)
+        mine = natural[i:j] if isinstance(natural, np.ndarray) else natural
         found = classify_windows(part["time"], part["bit"], part["surface"], part["torque"], settled, stopped,
                                  edges[i:j + 1], origin=0.0, gaps=gaps, restart_gap=restart_gap, settings=settings,
-                                 windup=windup, step=step, natural=None if measured_bit else natural,
-                                 bit_speed_std=None if measured_bit else part["std"], band_scale=band_scale)
+                                 windup=windup, step=step, natural=None if measured_bit else mine,
+                                 bit_speed_std=None if measured_bit else part["std"], band_scale=band_scale,
+                                 **local)
         windows.extend(found)
         z = np.stack([part[f"z{r}"] for r in range(len(roles))]) if roles else np.zeros((0, part["time"].size))
         fits.extend(window_fits(part["time"], z, roles, found, last))

@@ -77,12 +77,21 @@ class Buffer:
             self.parts = [self.merged]
 
 
-def chunk_bounds(t_last: float, chunk_s: float, natural: float | None = None) -> tuple[np.ndarray, int]:
+def chunk_bounds(t_last: float, chunk_s: float, natural: float | None = None,
+                 provisional: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Chunk boundaries [s] on the provisional-window grid of a string of first natural
     period ``natural`` [s] (detect.provisional_edges), every ``chunk_s`` seconds (a whole
-    number of provisional windows), and that number."""
-    prov = provisional_edges(0.0, t_last, natural)
-    per = max(1, int(round(chunk_s / (prov[1] - prov[0] if prov.size > 2 else chunk_s))))
+    number of provisional windows), and that number. Along a geometry's depth the grid is
+    ``provisional``, the stages' own (detect.plan_stages), and the number is taken from its
+    median window: the chunks last ``chunk_s`` on average, a stage of longer windows'
+    longer."""
+    if provisional is None:
+        prov = provisional_edges(0.0, t_last, natural)
+        length = prov[1] - prov[0] if prov.size > 2 else chunk_s
+    else:
+        prov = provisional
+        length = float(np.median(np.diff(prov[:-1]))) if prov.size > 2 else chunk_s
+    per = max(1, int(round(chunk_s / length)))
     return np.append(prov[:-1:per], prov[-1]), per
 
 
