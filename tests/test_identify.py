@@ -190,3 +190,82 @@ def test_an_optimiser_that_does_not_converge_is_reported(held_back, monkeypatch)
     monkeypatch.setattr(scipy.optimize, "minimize", one_step)
     ident = identify(log)
     assert not ident.identifiable and ident.reasons[0].startswith("the optimiser did not converge")
+
+
+#: Held-back cases far from the paper's string (issue 27 item 5, the issue's own two): the `pi`
+#: preset (seed 1, 100 Hz, from 30 s) with the drill pipe's length doubled (`deep`: kp/2, Jp×2,
+#: first natural period 24.29 s, 300 s so that the log holds ten of its periods) and halved
+#: (`stiff`: kp×2, Jp/2, 9.04 s, 150 s). Not used to choose any setting of the identification.
+FAR = {"deep": (2.0, 300.0), "stiff": (0.5, 150.0)}
+
+
+@pytest.fixture(scope="module", params=sorted(FAR))
+def far(request):
+    length, duration = FAR[request.param]
+    scenario = load_preset("pi").with_(duration=duration)
+    s = scenario.string
+    scenario = scenario.with_(string=s.updated(kp=s.kp / length, Jp=s.Jp * length))
+    sim = simulate(scenario).log()
+    log, true = _surface_log(sim, 30.0), sim["truth_bit_speed"][sim.time >= 30.0]
+    result = analyze(log, identify=True)
+    with_truth = compare(analyze(log, scenario.string), true, low_rate=False)["smoother_rms"]
+    return scenario, result, compare(result, true, low_rate=False)["smoother_rms"], with_truth
+
+
+def test_far_strings_period_found_or_said_undetermined(far):
+    scenario, result, _, _ = far
+    ident = result.identification
+    truth = chain_periods(scenario.string)[0]
+    period = ident.determination["period"]
+    # found (the issue's 5 %), or the identification says in a sentence that the log does not
+    # determine it: measured (docs/model.md 17) 17.65 s for the deep string's 24.29 s and 10.25 s
+    # for the stiff one's 9.04 s, the refits under the other model structures (the pipe's length,
+    # the friction's drift) 20.9-21.1 s and 9.3-10.9 s, a spread of ±9 % and ±8 %
+    if abs(ident.natural_period_s / truth - 1) > 0.05:
+        assert period["determined"] is False
+        assert ident.notes[0].startswith("the first natural period depends on the estimator's model")
+        assert [r["free"] for r in period["structure"]["refits"]] == ["pipe_length", "friction_drift"]
+        assert period["structure"]["log_spread"] > 0.05
+    # the global search: every local fit ends no more likely than the one reported
+    assert all(f["nll"] >= ident.nll - 1e-9 for f in ident.search["fits"])
+    assert len(ident.search["fits"]) >= 2 and ident.search["seed_periods_s"]["torque"]
+    # the profile likelihood rises on both sides of the optimum (the period's statistical error)
+    rises = {round(r["natural_period_s"] / ident.natural_period_s, 3): r["rise"] for r in ident.profile}
+    assert min(v for k, v in rises.items() if k < 1) > 0 and min(v for k, v in rises.items() if k > 1) > 0
+    assert period["method"] == "profile likelihood" and period["log_std"] > 0
+    # held parameters are said to be held, in a sentence
+    assert any(n.startswith("the impedance is held at the start's") for n in ident.notes)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 27 item 5 not met: the innovations' likelihood of the estimator's "
+                                       "model (random-walk friction) is lowest away from the true period on these "
+                                       "strings (docs/model.md 17)")
+def test_far_strings_must_show(far):
+    scenario, result, identified, with_truth = far
+    # the issue's figures: first natural period within 5 %, bit-speed RMS at most 1.5 times that
+    # with the true string; measured 17.65 / 24.29 s and 2.98 / 0.84 rad/s (deep), 10.25 / 9.04 s
+    # and 5.82 / 0.76 rad/s (stiff)
+    truth = chain_periods(scenario.string)[0]
+    assert abs(result.identification.natural_period_s / truth - 1) <= 0.05
+    assert identified <= 1.5 * with_truth
+
+
+def test_identification_json_keeps_its_keys_and_adds_the_determination(held_back):
+    import json
+
+    _, _, _, result = held_back
+    doc = json.loads(json.dumps(result.identification.as_dict()))
+    # the keys the CLI and summary.json had before (backwards compatible)
+    for key in ("identifiable", "converged", "reasons", "natural_period_s", "natural_period_std_s",
+                "start_natural_period_s", "period_check", "parameters", "log_std", "noise", "friction_q",
+                "friction_rate_q", "nll_per_sample", "start_nll_per_sample", "samples", "decimation", "step_s",
+                "span_s", "evaluations"):
+        assert key in doc
+    det = doc["determination"]
+    assert det["period"]["determined"] in (True, False) and det["period"]["log_std"] > 0
+    assert det["impedance"]["method"] == "held at the start"
+    assert all(det[p]["log_std"] is not None for p in ("speed_noise", "torque_noise", "friction_noise"))
+    assert isinstance(doc["notes"], list) and all(isinstance(n, str) for n in doc["notes"])
+    # the standard error reported is the profile likelihood's, near the inverse Hessian's where the
+    # likelihood is well curved (measured 0.33 against 0.32 s on stiff_light)
+    assert doc["natural_period_std_s"] == pytest.approx(doc["natural_period_hessian_std_s"], rel=0.5)

@@ -30,15 +30,35 @@ friction does not describe, from the surface):
 * ``torque_noise``: the surface-torque noise [N·m] (input noise of the filter);
 * ``friction_noise``: factor on the intensities of the bit-rock torque's random walk and
   of its drift (the estimator's default weights, both ``∝ (W·R)²``: written as a factor
-  ``sqrt(f)`` on the weight on bit).
+  ``sqrt(f)`` on the weight on bit);
+* ``pipe_length``: factor ``L`` on the drill pipe's length (kp by ``1/L``, Jp by ``L``, cp
+  kept: a deeper or shallower string of the same pipe, the collars unchanged);
+* ``friction_drift``: a further factor on the intensity of the bit-rock torque's drift
+  alone (not written to the string: the estimator keeps its default ratio).
 
 Start: the given string (a geometry reduced at the bit depth) or the paper's, its weight on
 bit set so that ``W·R`` is the median surface torque of the turning samples (the bit-rock
-torque's scale sets the default friction weights and the prior). A scan of
-:data:`SCAN_POINTS` period factors over the bounds picks the start of the bounded
-quasi-Newton method L-BFGS-B of scipy.optimize; the standard errors of the log-parameters
-come from the inverse of the NLL's Hessian (central differences) at the optimum, over the
-directions it bends along (:func:`_covariance`).
+torque's scale sets the default friction weights and the prior).
+
+Search (:func:`_global_search`): candidate first natural periods from the peaks of the
+surface torque's and speed's spectra (each peak over :data:`SEED_RATIOS`: stick-slip
+oscillates at one to one and a half natural periods) and :data:`SCAN_POINTS` periods over
+the bounds, each reached by the period factor (or the pipe's length, when free) and ranked
+by the NLL at the start's noise levels; the bounded quasi-Newton method L-BFGS-B of
+scipy.optimize from the :data:`STARTS` best distinct candidates and the best spectral
+seed; the most likely fit wins. Every candidate is evaluated on the same samples (the
+decimation and the burn-in follow the start, not the candidate), so the NLLs compare.
+
+Determination: the first natural period's standard error from its profile likelihood
+(:func:`_profile`: the other free parameters refitted at :data:`PROFILE_STEPS` offsets of
+the log-period, the curvature of the total NLL's rise), the others' from the inverse of the
+NLL's Hessian (central differences) at the optimum, over the directions it bends along
+(:func:`_covariance`); the period refitted with each of :data:`STRUCTURES` free in turn
+(:func:`_structure`), whose spread beyond :data:`STRUCTURE_STD` says that the estimator's
+model, not the log, sets the period. :attr:`Identification.determination` holds per
+parameter its value, standard error, method and whether it is determined;
+:attr:`Identification.notes` a sentence for each one that is not (and for the impedance,
+held). ``identifiable`` keeps its meaning (the statistical criteria, module constants).
 
 Logs are cut to their turning stretches (the top drive held by the brake at a connection
 is a plant the model does not describe), each put on a regular grid of at most
@@ -70,20 +90,29 @@ from .statespace import state_model
 
 __all__ = ["Identification", "identify", "PARAMETERS", "FREE", "PERIOD_RATIO", "BOUNDS", "MAX_SAMPLES", "STEP_PERIODS",
            "BURN_IN_PERIODS",
-           "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters"]
+           "MIN_PERIODS", "IDENTIFIABLE_STD", "apply_parameters", "STRUCTURES", "STRUCTURE_STD", "SEED_RATIOS",
+           "STARTS", "PROFILE_STEPS", "DETERMINED_STD"]
 
 #: The identified parameters, in order (module notes).
 PARAMETERS = ("period", "impedance", "top_drive_inertia", "bit_inertia", "damping", "speed_noise",
-              "torque_noise", "friction_noise")
+              "torque_noise", "friction_noise", "pipe_length", "friction_drift")
 #: The parameters identified by default; the others are held at the start (module notes:
 #: set free, they run to their bounds on stick-slip logs).
 FREE = ("period", "speed_noise", "torque_noise", "friction_noise")
+#: Alternative model structures the first natural period is refitted under, each a parameter
+#: set free besides :data:`FREE` (module notes): the period found must not depend on them
+#: for the log to determine it.
+STRUCTURES = ("pipe_length", "friction_drift")
+#: Half the spread, on its logarithm, of the first natural period over :data:`STRUCTURES`
+#: above which the log does not determine it [-].
+STRUCTURE_STD = 0.05
 #: Bounds of each parameter as a factor on its start value [-], either way: a string's
 #: first natural period and impedance known to a factor of 20; the top drive's inertia (the rig's, from
 #: its data sheet) to 2; the bit's share of the lower string's inertia and the damping
 #: ratio to 3; the noise levels to 1000.
 BOUNDS = {"period": 20.0, "impedance": 20.0, "top_drive_inertia": 2.0, "bit_inertia": 3.0,
-          "damping": 3.0, "speed_noise": 1000.0, "torque_noise": 1000.0, "friction_noise": 1000.0}
+          "damping": 3.0, "speed_noise": 1000.0, "torque_noise": 1000.0, "friction_noise": 1000.0,
+          "pipe_length": 10.0, "friction_drift": 1.0e4}
 #: Samples the likelihood is evaluated on, at most.
 MAX_SAMPLES = 6000
 #: Decimated step at most this share of the start's first natural period [-].
@@ -102,6 +131,24 @@ OSCILLATION = 3.0
 SCAN_POINTS = 13
 #: Curvature of the NLL, as a share of the largest, below which a direction counts as flat [-].
 FLAT = 1e-6
+#: Ratios of the surface torque's (or speed's) spectral peak period to a candidate first
+#: natural period [-]: stick-slip oscillates at one to one and a half natural periods.
+SEED_RATIOS = (1.0, 1.2, 1.5)
+#: Distinct candidate periods the local fit starts from (besides the best spectral seed).
+STARTS = 2
+#: Candidate periods closer than this on their logarithm are one start [-].
+DISTINCT = 0.1
+#: Offsets of the log-period at which the profile likelihood is evaluated [-].
+PROFILE_STEPS = (-0.1, -0.04, 0.04, 0.1)
+#: Iterations of each refit under another structure.
+STRUCTURE_ITERATIONS = 40
+#: Iterations of each profile point's refit.
+PROFILE_ITERATIONS = 20
+#: Largest standard error of the log-factor of a free parameter other than the period for
+#: it to count as determined [-] (a factor 1.65 at one sigma).
+DETERMINED_STD = 0.5
+#: Parameters held at the start by default whose not being determined is said in a note.
+HELD_NOTED = ("impedance",)
 #: Relative change of the NLL at which the optimiser stops.
 _FTOL = 1e-9
 
@@ -148,6 +195,20 @@ class Identification:
         Why not, as sentences (empty when identifiable).
     evaluations : int
         Likelihood evaluations.
+    natural_period_hessian_std_s : float
+        The first natural period's standard error by the inverse Hessian (delta method) [s];
+        ``natural_period_std_s`` is the profile likelihood's where it rises on both sides.
+    determination : dict of str to dict
+        Per parameter: ``value``, ``log_std`` (None where held or flat), ``method``
+        ("profile likelihood", "inverse Hessian", "held at the start"), ``determined``; the
+        period's also ``hessian_std_s`` and ``structure`` (its refits under
+        :data:`STRUCTURES` and their ``log_spread``).
+    notes : list of str
+        A sentence for each parameter the log does not determine (empty when all are).
+    profile : list of dict
+        The period's profile likelihood: ``natural_period_s`` and ``rise`` of the total NLL.
+    search : dict
+        The global search: the spectral seed periods, the starts and every local fit.
     """
 
     string: DrillString
@@ -171,6 +232,11 @@ class Identification:
     identifiable: bool
     reasons: list[str] = field(default_factory=list)
     evaluations: int = 0
+    natural_period_hessian_std_s: float = float("nan")
+    determination: dict[str, dict[str, Any]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    profile: list[dict[str, float]] = field(default_factory=list)
+    search: dict[str, Any] = field(default_factory=dict)
 
     def period_check(self) -> dict[str, Any]:
         """The identified first natural period against the surface torque's oscillation:
@@ -200,6 +266,12 @@ class Identification:
             "nll_per_sample": num(self.nll), "start_nll_per_sample": num(self.start_nll),
             "samples": self.samples, "decimation": self.decimation, "step_s": self.step_s, "span_s": self.span_s,
             "evaluations": self.evaluations,
+            "natural_period_hessian_std_s": num(self.natural_period_hessian_std_s),
+            "determination": {k: {kk: (num(vv) if isinstance(vv, float) else vv) for kk, vv in v.items()}
+                              for k, v in self.determination.items()},
+            "notes": list(self.notes),
+            "profile": [{k: num(v) for k, v in row.items()} for row in self.profile],
+            "search": self.search,
         }
 
 
@@ -216,11 +288,12 @@ def apply_parameters(start: DrillString, factors: dict[str, float]) -> DrillStri
     scales by ``p``, its impedance ``sqrt(k·J)`` by ``m``); ``bit_inertia`` is a further
     factor on Jb, ``top_drive_inertia`` one on Jr; the dampers cp, cc, cb scale by ``m``
     (which keeps every mode's damping ratio) and by ``damping``."""
-    f = {name: float(factors.get(name, 1.0)) for name in PARAMETERS[:5]}
+    f = {name: float(factors.get(name, 1.0)) for name in (*PARAMETERS[:5], "pipe_length")}
     k, j = f["impedance"] / f["period"], f["impedance"] * f["period"]
     c = f["damping"] * math.sqrt(k * j)
-    return replace(start, kp=start.kp * k, kc=start.kc * k, kb=start.kb * k,
-                   Jp=start.Jp * j, Jc=start.Jc * j, Jb=start.Jb * j * f["bit_inertia"],
+    length = f["pipe_length"]  # a longer pipe: its spring softer, its inertia larger, its damper kept
+    return replace(start, kp=start.kp * k / length, kc=start.kc * k, kb=start.kb * k,
+                   Jp=start.Jp * j * length, Jc=start.Jc * j, Jb=start.Jb * j * f["bit_inertia"],
                    Jr=start.Jr * f["top_drive_inertia"], cp=start.cp * c, cc=start.cc * c, cb=start.cb * c)
 
 
@@ -345,7 +418,7 @@ class _Objective:
         string = replace(apply_parameters(self.start, f), wob=self.start.wob * math.sqrt(f["friction_noise"]))
         noise = Noise(self.noise0.speed * f["speed_noise"], self.noise0.torque * f["torque_noise"])
         q, qr, _, _ = weights(string, "chain", ("surface_speed",), noise, self.data.step)
-        return string, noise, q, qr
+        return string, noise, q, qr * f["friction_drift"]
 
     def __call__(self, theta: np.ndarray) -> float:
         self.evaluations += 1
@@ -409,6 +482,238 @@ def _first_period(string: DrillString) -> float:
     return float(chain_periods(string)[0])
 
 
+def _spectral_periods(x: np.ndarray, step: float, shortest: float, longest: float) -> list[float]:
+    """The periods [s] of the two highest peaks of ``x``'s power spectrum (Welch, the
+    signal detrended) between ``shortest`` and ``longest``; empty where there is none."""
+    from scipy.signal import welch
+
+    x = np.asarray(x, dtype=np.float64)
+    x = x[np.isfinite(x)]
+    if x.size < 16:
+        return []
+    n = int(min(x.size, 2 ** math.ceil(math.log2(max(16.0, 4.0 * longest / step)))))
+    f, pxx = welch(x - x.mean(), fs=1.0 / step, nperseg=n, detrend="linear")
+    band = (f > 0) & (f >= 1.0 / longest) & (f <= 1.0 / shortest)
+    if band.sum() < 3:
+        return []
+    fb, pb = f[band], pxx[band]
+    peaks = [i for i in range(1, fb.size - 1) if pb[i] >= pb[i - 1] and pb[i] >= pb[i + 1]]
+    peaks = sorted(peaks, key=lambda i: -pb[i])[:2]
+    return [float(1.0 / fb[i]) for i in peaks]
+
+
+def _pipe_for_period(start: DrillString, period: float, bound: float) -> float | None:
+    """The ``pipe_length`` factor within ``bound`` either way that gives ``start`` the first
+    natural period ``period`` [s] (the other factors 1), or None where none does."""
+    from scipy.optimize import brentq
+
+    def gap(lg: float) -> float:
+        return math.log(_first_period(apply_parameters(start, {"pipe_length": math.exp(lg)})) / period)
+
+    lo, hi = -math.log(bound), math.log(bound)
+    if gap(lo) * gap(hi) > 0:
+        return None
+    return math.exp(brentq(gap, lo, hi, xtol=1e-6))
+
+
+def _theta_for(free: tuple[str, ...], zero: np.ndarray, **logs: float) -> np.ndarray | None:
+    """``zero`` with the log-factors ``logs`` set (None where one of them is not free)."""
+    theta = zero.copy()
+    for name, value in logs.items():
+        if name not in free:
+            return None
+        theta[free.index(name)] = value
+    return theta
+
+
+def _global_search(obj: _Objective, data: _Data, start: DrillString, start_period: float, free: tuple[str, ...],
+                   bounds: list[tuple[float, float]], zero: np.ndarray,
+                   start_nll: float) -> tuple[np.ndarray, float, Any, dict[str, Any]]:
+    """The most likely log-parameters: candidate first natural periods (the peaks of the
+    surface torque's and speed's spectra, the stick-slip period being one to one and a half
+    natural periods, and :data:`SCAN_POINTS` periods over the bounds), each reached either by
+    the period factor or by the pipe's length (when free), ranked by the NLL at the start's
+    noise levels; the local fit (L-BFGS-B) from the :data:`STARTS` best distinct ones and
+    from the best spectral seed; the most likely fit wins (all on the same samples)."""
+    from scipy.optimize import minimize
+
+    clip = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
+    lo_t, hi_t = start_period / BOUNDS["period"], start_period * BOUNDS["period"]
+    seeds = {}
+    for role, x in (("torque", data.torque), ("speed", data.y[:, 0])):
+        seeds[role] = _spectral_periods(x, data.step, max(8 * data.step, lo_t * SEED_RATIOS[0]),
+                                        min(0.5 * data.span, hi_t * SEED_RATIOS[-1]))
+    candidates: list[tuple[float, str]] = []
+    for t in sorted({float(t / r) for ts in seeds.values() for t in ts for r in SEED_RATIOS}):
+        if all(abs(math.log(t / c)) > 0.01 for c, _ in candidates):  # torque and speed often peak alike
+            candidates.append((t, "spectrum"))
+    if "period" in free or "pipe_length" in free:
+        candidates += [(float(t), "scan") for t in start_period * np.geomspace(1 / BOUNDS["period"],
+                                                                               BOUNDS["period"], SCAN_POINTS)]
+    trials = []  # (nll at the start's noise, first natural period, how it was reached, theta)
+    for period, origin in candidates:
+        ways = []
+        if "period" in free:
+            ways.append(("period", _theta_for(free, zero, period=math.log(period / start_period))))
+        if "pipe_length" in free:
+            length = _pipe_for_period(start, period, BOUNDS["pipe_length"])
+            if length is not None:
+                ways.append(("pipe_length", _theta_for(free, zero, pipe_length=math.log(length))))
+        for way, theta in ways:
+            if theta is None or (theta < clip[0]).any() or (theta > clip[1]).any():
+                continue
+            trials.append((obj(theta), period, f"{origin}/{way}", theta))
+    trials.sort(key=lambda x: x[0])
+    starts: list[tuple[float, float, str, np.ndarray]] = []
+    for trial in trials:
+        if len(starts) >= STARTS:
+            break
+        if all(abs(math.log(trial[1] / s[1])) > DISTINCT or trial[2].split("/")[1] != s[2].split("/")[1]
+               for s in starts):
+            starts.append(trial)
+    spectral = [t for t in trials if t[2].startswith("spectrum")]
+    if spectral and all(abs(math.log(spectral[0][1] / s[1])) > DISTINCT for s in starts):
+        starts.append(spectral[0])
+    if not starts:
+        starts = [(start_nll, start_period, "start", zero.copy())]
+    fits = []
+    for value, period, origin, theta0 in starts:
+        result = minimize(obj, theta0, method="L-BFGS-B", bounds=bounds,
+                          options={"ftol": _FTOL, "maxiter": 200, "eps": 1e-4})
+        fits.append((float(result.fun), result, period, origin))
+    fits.sort(key=lambda x: x[0])
+    nll, result = fits[0][0], fits[0][1]
+    search = {"seed_periods_s": {k: [float(x) for x in v] for k, v in seeds.items()},
+              "starts": [{"natural_period_s": float(p), "origin": o, "start_nll": float(v)}
+                         for v, p, o, _ in starts],
+              "fits": [{"natural_period_s": _first_period(obj.parts(np.asarray(r.x))[0]), "nll": float(f),
+                        "converged": bool(r.success), "origin": o} for f, r, _, o in fits],
+              "moved_by_profile": False}
+    return np.asarray(result.x), nll, result, search
+
+
+def _profile(obj: _Objective, theta: np.ndarray, nll: float, free: tuple[str, ...],
+             bounds: list[tuple[float, float]],
+             start: DrillString) -> tuple[list[dict[str, float]], float, tuple[np.ndarray, float] | None]:
+    """The profile likelihood of the first natural period around the fit ``theta``: at each
+    offset of :data:`PROFILE_STEPS` on its logarithm the other free parameters are refitted
+    (the period factor set to give that period); the rows (period [s], rise of the total
+    NLL), the log-period's standard error from the profile's curvature (NaN where the
+    profile does not rise on both sides), and a more likely point if one turned up."""
+    from scipy.optimize import minimize
+
+    if "period" not in free:
+        return [], float("nan"), None
+    i = free.index("period")
+    rest = [k for k in range(len(free)) if k != i]
+    lo, hi = bounds[i]
+
+    def full(log_period: float, r: np.ndarray) -> np.ndarray | None:
+        x = theta.copy()
+        x[rest] = r
+        x[i] = 0.0  # every natural period scales with the period factor: the one that gives log_period
+        x[i] = log_period - math.log(_first_period(obj.parts(x)[0]))
+        return x if lo <= x[i] <= hi else None
+
+    target0 = math.log(_first_period(obj.parts(theta)[0]))
+    rows, better = [{"natural_period_s": math.exp(target0), "rise": 0.0}], None
+    offsets, rises = [0.0], [0.0]
+    for d in PROFILE_STEPS:
+        target = target0 + d
+
+        def f(r: np.ndarray, target: float = target) -> float:
+            x = full(target, r)
+            return 1e6 if x is None else obj(x)
+
+        r0 = theta[rest]
+        if full(target, r0) is None:
+            continue
+        res = minimize(f, r0, method="L-BFGS-B", bounds=[bounds[k] for k in rest],
+                       options={"ftol": 1e-7, "maxiter": PROFILE_ITERATIONS, "eps": 1e-4})
+        rise = (float(res.fun) - nll) * obj.n
+        rows.append({"natural_period_s": math.exp(target), "rise": rise})
+        offsets.append(d)
+        rises.append(rise)
+        if float(res.fun) < nll - 1e-9 and (better is None or float(res.fun) < better[1]):
+            better = (full(target, np.asarray(res.x)), float(res.fun))
+    rows.sort(key=lambda r: r["natural_period_s"])
+    o, r = np.array(offsets), np.array(rises)
+    if (o < 0).any() and (o > 0).any() and min(r[o < 0].max(), r[o > 0].max()) > 0:
+        a = float(np.sum(r * o**2) / np.sum(o**4))  # rise ≈ a·d² (least squares through the fit)
+        std = 1.0 / math.sqrt(2.0 * a) if a > 0 else float("nan")
+    else:
+        std = float("nan")
+    return rows, std, better
+
+
+def _structure(data: _Data, start: DrillString, noise0: Noise, free: tuple[str, ...], theta: np.ndarray,
+               nll: float, period: float) -> dict[str, Any]:
+    """The fit refitted (local, from ``theta``) with each of :data:`STRUCTURES` free in turn:
+    the first natural period and the NLL of each, and half the spread of the log-periods
+    (the identified one included)."""
+    from scipy.optimize import minimize
+
+    refits = []
+    for extra in STRUCTURES:
+        if extra in free:
+            continue
+        more = tuple(p for p in PARAMETERS if p in free or p == extra)
+        obj = _Objective(data, start, noise0, more)
+        x0 = np.zeros(len(more))
+        for k, p in enumerate(free):
+            x0[more.index(p)] = theta[k]
+        bounds = [(-math.log(BOUNDS[p]), math.log(BOUNDS[p])) for p in more]
+        res = minimize(obj, x0, method="L-BFGS-B", bounds=bounds,
+                       options={"ftol": 1e-7, "maxiter": STRUCTURE_ITERATIONS, "eps": 1e-4})
+        x = np.asarray(res.x)
+        refits.append({"free": extra, "natural_period_s": _first_period(obj.parts(x)[0]), "nll": float(res.fun),
+                       "factor": float(math.exp(x[more.index(extra)]))})
+    logs = [math.log(period)] + [math.log(r["natural_period_s"]) for r in refits]
+    return {"refits": refits, "log_spread": 0.5 * (max(logs) - min(logs))}
+
+
+_NAMES = {"period": "first natural period", "pipe_length": "pipe's length (the split of the string between pipe "
+          "and collars at the period found)", "speed_noise": "speed noise", "torque_noise": "torque noise",
+          "friction_noise": "bit-rock torque's random-walk intensity",
+          "friction_drift": "intensity of the bit-rock torque's drift", "impedance": "impedance",
+          "top_drive_inertia": "top drive's inertia", "bit_inertia": "bit's inertia", "damping": "damping ratio"}
+
+
+def _determination(free: tuple[str, ...], values: dict[str, float], log_std: dict[str, float], period: float,
+                   period_log_std: float, profile_log_std: float,
+                   hessian_std: float) -> tuple[dict[str, dict[str, Any]], list[str]]:
+    """What the log determines: per parameter its value, the standard error of its
+    logarithm, how that was found and whether it is determined; a sentence for each one
+    that is not, and for each one held at the start."""
+    out, notes = {}, []
+    for p in PARAMETERS:
+        if p == "period" and p in free:
+            std = period_log_std
+            method = "profile likelihood" if math.isfinite(profile_log_std) else "inverse Hessian"
+            value, limit = period, IDENTIFIABLE_STD
+        elif p in free:
+            std, method, value, limit = log_std[p], "inverse Hessian", values[p], DETERMINED_STD
+        else:
+            out[p] = {"value": values[p], "log_std": None, "method": "held at the start", "determined": False}
+            if p in HELD_NOTED:
+                notes.append(f"the {_NAMES[p]} is held at the start's (factor {values[p]:.3g}): the surface "
+                             "likelihood does not determine it (it keeps improving towards its bound), so the "
+                             "bit speed depends on it being right")
+            continue
+        determined = bool(math.isfinite(std) and std <= limit)
+        entry = {"value": float(value), "log_std": float(std) if math.isfinite(std) else None, "method": method,
+                 "determined": determined}
+        if p == "period":
+            entry["hessian_std_s"] = float(hessian_std) if math.isfinite(hessian_std) else None
+        out[p] = entry
+        if not determined:
+            how = (f"its standard error of the log-factor is {std:.2g}, above {limit:g}" if math.isfinite(std)
+                   else "the likelihood is flat along it")
+            notes.append(f"the log does not determine the {_NAMES[p]} ({how}); the value found is one of many "
+                         "about as likely")
+    return out, notes
+
+
 def identify(log: Log, start: DrillString | None = None, *, torque_period_s: float | None = None,
              max_samples: int = MAX_SAMPLES, scale_start: bool | None = None,
              free: tuple[str, ...] = FREE) -> Identification:
@@ -445,8 +750,6 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     ParameterError
         An unknown parameter in ``free``.
     """
-    from scipy.optimize import minimize
-
     where = log.source or "the log"
     unknown = [p for p in free if p not in PARAMETERS]
     if unknown or not free:
@@ -481,25 +784,12 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     zero = np.zeros(len(free))
     start_nll = obj(zero)
     bounds = [(-math.log(BOUNDS[p]), math.log(BOUNDS[p])) for p in free]
-    x0 = zero.copy()
-    if "period" in free:  # a coarse scan of the period first: the likelihood has local minima along it
-        i = free.index("period")
-        best = start_nll
-        for lp in np.linspace(bounds[i][0], bounds[i][1], SCAN_POINTS):
-            trial = zero.copy()
-            trial[i] = lp
-            value = obj(trial)
-            if value < best:
-                best, x0 = value, trial
-    result = minimize(obj, x0, method="L-BFGS-B", bounds=bounds, options={"ftol": _FTOL, "maxiter": 200, "eps": 1e-4})
-    theta = np.asarray(result.x)
-    nll = float(result.fun)
+    theta, nll, result, search = _global_search(obj, data, start, start_period, free, bounds, zero, start_nll)
     H = _hessian(obj, theta) * obj.n  # the NLL per sample times the samples: the total NLL's Hessian
     cov = _covariance(H)
     diag = np.diag(cov)
     std = np.sqrt(np.where(diag > 0, diag, np.nan))
     string, noise, q, qr = obj.parts(theta)
-    noise = Noise(noise.speed, noise.torque * math.sqrt(data.decimation))  # per sample of the log, not its averages
     period = _first_period(string)
     grad = np.zeros(theta.size)  # the log-period's gradient, for its standard error (delta method)
     for i in range(theta.size):
@@ -508,7 +798,18 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
         grad[i] = (math.log(_first_period(obj.parts(theta + e)[0]))
                    - math.log(_first_period(obj.parts(theta - e)[0]))) / 2e-4
     var = float(grad @ cov @ grad) if np.isfinite(cov).all() else float("nan")
-    period_std = period * math.sqrt(var) if var >= 0 else float("nan")
+    hessian_std = period * math.sqrt(var) if var >= 0 else float("nan")
+    # the profile likelihood of the first natural period: the other parameters refitted at each
+    profile, profile_log_std, better = _profile(obj, theta, nll, free, bounds, start)
+    if better is not None and better[1] < nll:  # the profile found a more likely string: take it
+        theta, nll = better
+        string, noise, q, qr = obj.parts(theta)
+        period = _first_period(string)
+        search["moved_by_profile"] = True
+    period_log_std = profile_log_std if math.isfinite(profile_log_std) else (
+        hessian_std / period if math.isfinite(hessian_std) else float("nan"))
+    period_std = period * period_log_std if math.isfinite(period_log_std) else float("nan")
+    noise = Noise(noise.speed, noise.torque * math.sqrt(data.decimation))  # per sample of the log, not its averages
     factors = obj.values(theta)
     values = {**factors, "stiffness": factors["impedance"] / factors["period"],
               "string_inertia": factors["impedance"] * factors["period"], "speed_noise": noise.speed,
@@ -524,15 +825,31 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     if on_bound:
         reasons.append(f"the {' and '.join(on_bound)} reached the bound of a factor {BOUNDS[on_bound[0]]:g} on the "
                        "start")
-    loose = [p for p in ("period", "impedance") if p in free and not log_std[p] <= IDENTIFIABLE_STD]
+    # the first natural period is what must be pinned down (with the pipe's length free, the
+    # period factor alone trades against it: the period's own standard error is judged)
+    loose = [p for p in ("period", "impedance") if p in free and not (
+        (period_log_std if p == "period" else log_std[p]) <= IDENTIFIABLE_STD)]
     if loose:
         reasons.append(f"the log does not pin down the {' and '.join(loose)} (standard error of the log-factor "
                        f"above {IDENTIFIABLE_STD:g})")
     if nll >= start_nll - 1e-12 and any(abs(x) > 1e-9 for x in theta):
         reasons.append("the optimiser found nothing more likely than the start")
+    structure = _structure(data, start, noise0, free, theta, nll, period)
+    determination, notes = _determination(free, values, log_std, period, period_log_std, profile_log_std,
+                                          hessian_std)
+    determination["period"]["structure"] = structure
+    if "period" in free and structure["log_spread"] > STRUCTURE_STD:
+        alt = ", ".join(f"{r['natural_period_s']:.4g} s with the {_NAMES[r['free']].split(' (')[0]} free"
+                        for r in structure["refits"])
+        notes.insert(0, f"the first natural period depends on the estimator's model more than on the log: "
+                        f"{period:.4g} s as identified, {alt} (a spread of ±{100 * structure['log_spread']:.0f} %, "
+                        f"beyond ±{100 * STRUCTURE_STD:.0f} %), so the log does not determine it to that precision")
+        determination["period"]["determined"] = False
     return Identification(
         string=string, start=start, noise=noise, friction_q=q, friction_rate_q=qr, parameters=values,
         log_std=log_std, natural_period_s=period, natural_period_std_s=period_std,
         start_natural_period_s=start_period, torque_period_s=torque_period_s, nll=nll,
         start_nll=float(start_nll), samples=obj.n, decimation=data.decimation, step_s=data.step, span_s=data.span,
-        converged=converged, identifiable=not reasons, reasons=reasons, evaluations=obj.evaluations)
+        converged=converged, identifiable=not reasons, reasons=reasons, evaluations=obj.evaluations,
+        natural_period_hessian_std_s=hessian_std, determination=determination, notes=notes,
+        profile=profile, search=search)
