@@ -233,3 +233,26 @@ def test_detect_with_one_piece_is_the_constant_natural_period() -> None:
     b = detect(t, bit, surface, torque, natural_period_s=NaturalPeriods(np.array([0.0]), np.array([4.5]), 4.5),
                settings=settings)
     assert a.windows == b.windows and a.window_s == b.window_s and not b.stages
+
+
+def test_a_month_of_depth_segments_plans_at_once() -> None:
+    """3,000 depth segments (a month drilled from 1,000 m, the period growing 2.5 to 9 s)
+    with 500 connections: planned in well under a second (measured 0.02 s), the stages in
+    order, each stage's cut at a connection in the stop's middle, each of its provisional
+    windows inside it."""
+    import time
+
+    rng = np.random.default_rng(27)
+    starts = np.concatenate([[0.0], np.cumsum(rng.uniform(30.0, 2000.0, 2999))])
+    periods = 2.5 * np.exp(np.cumsum(rng.uniform(0.0, 0.00085, 3000)))
+    stops = np.column_stack([starts[5::6], starts[5::6] + 600.0])  # each sixth segment starts a connection
+    clock = time.perf_counter()
+    stages = plan_stages(0.0, starts[-1] + 1000.0, NaturalPeriods(starts, periods, float(np.median(periods)), stops))
+    assert time.perf_counter() - clock < 2.0
+    assert stages.staged and np.all(np.diff(stages.edges) > 0)
+    middles = set(np.round(stops.mean(axis=1), 6))
+    assert all(round(float(e), 6) in middles for e in stages.edges[1:-1])
+    assert np.all(np.diff(stages.owner) >= 0)
+    for k in range(len(stages.natural)):
+        inside = stages.provisional[:-1][stages.owner == k]
+        assert np.all((inside >= stages.edges[k]) & (inside < stages.edges[k + 1]))

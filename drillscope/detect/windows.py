@@ -7,7 +7,11 @@ the remainder). The default length is :attr:`DetectorSettings.periods` (three) s
 periods as computed, the period being the median over provisional windows of
 :data:`PROVISIONAL_PERIODS` natural periods that mostly rotate, are settled and past the
 wind-up, and swing at least as much as ``mild`` (or the string's first natural period when
-none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Not classified, but labelled:
+none does); at least :data:`WINDOW_MIN_SAMPLES` sample steps. Along a geometry's bit depth
+the natural period is a step function of time (:class:`NaturalPeriods`) and the log is cut
+into stages (:func:`plan_stages`: within :data:`STAGE_RATIO` in natural period, cut in the
+middle of a connection's stop), each with its own provisional windows, period search and
+window length by the same rule (docs/model.md, 16). Not classified, but labelled:
 
 * ``gap``: the window overlaps a gap longer than the estimator's restart limit, or its gaps
   add up to more than a tenth of it (shorter gaps are predicted through);
@@ -625,9 +629,11 @@ def plan_stages(t0: float, t1: float, natural: float | NaturalPeriods | None, pe
         groups = _stage_groups(t0, t1, natural, periods, stops)
         if len(groups) > 1:
             naturals = tuple(_group_natural(g) for g in groups)
-            edges = np.array([t0, *(_cut(g[0][0], stops) for g in groups[1:]), t1], float)
-            if not np.all(np.diff(edges) > 0):  # a stage inside one stop: its own edges
-                edges = np.array([t0, *(g[0][0] for g in groups[1:]), t1], float)
+            cuts = [t0]
+            for g, following in zip(groups[1:], [*(h[0][0] for h in groups[2:]), t1]):
+                at = _cut(g[0][0], stops)
+                cuts.append(at if cuts[-1] < at < following else g[0][0])  # within its neighbours
+            edges = np.array([*cuts, t1], float)
             parts = [provisional_edges(float(a), float(b), n) for a, b, n in zip(edges[:-1], edges[1:], naturals)]
             provisional = np.concatenate([parts[0], *(p[1:] for p in parts[1:])])
             owner = np.concatenate([np.full(p.size - 1, k, np.int64) for k, p in enumerate(parts)])
@@ -642,37 +648,18 @@ def _group_natural(group: list[_Piece]) -> float:
     return float(weighted_median([p for _, _, p in group], [b - a for a, b, _ in group]))  # type: ignore[arg-type]
 
 
-def _stop_at(time: float, stops: np.ndarray) -> int:
-    """The stop (row of ``stops``) that ``time`` [s] lies in, ends included; -1 for none."""
-    inside = np.flatnonzero((stops[:, 0] <= time) & (time <= stops[:, 1]))
-    return int(inside[0]) if inside.size else -1
+def _stop_at(times: np.ndarray, stops: np.ndarray) -> np.ndarray:
+    """Per time [s], the stop (row of ``stops``, disjoint and in order) it lies in, ends
+    included; -1 for none."""
+    k = np.searchsorted(stops[:, 0], times, side="right") - 1
+    inside = (k >= 0) & (times <= stops[np.maximum(k, 0), 1]) if stops.size else np.zeros(times.size, bool)
+    return np.where(inside, k, -1)
 
 
 def _cut(time: float, stops: np.ndarray) -> float:
     """A stage boundary at ``time`` [s]: the middle of the stop it lies in, else itself."""
-    k = _stop_at(time, stops)
+    k = int(_stop_at(np.array([time]), stops)[0])
     return time if k < 0 else float(0.5 * (stops[k, 0] + stops[k, 1]))
-
-
-def _split_at(group: list[_Piece], stops: np.ndarray) -> int:
-    """Where :func:`plan_stages` cuts ``group`` (the index of the first piece after the
-    cut): at the stop across which the natural period steps most, else at the largest step
-    between neighbours."""
-    values = np.log([p for _, _, p in group])
-    starts = np.array([a for a, _, _ in group])
-    best, across = -1, -1.0
-    for k in range(1, len(group)):
-        j = _stop_at(group[k][0], stops)
-        if j < 0:
-            continue
-        before = int(np.searchsorted(starts, stops[j, 0], side="left")) - 1  # the piece before the stop
-        after = int(np.searchsorted(starts, stops[j, 1], side="right")) - 1  # the piece holding its end
-        step = abs(values[min(after, len(group) - 1)] - values[max(before, 0)])
-        if step > across:
-            best, across = k, step
-    if best > 0 and across > 0:
-        return best
-    return int(np.argmax(np.abs(np.diff(values)))) + 1
 
 
 def _stage_groups(t0: float, t1: float, natural: NaturalPeriods, periods: float,
@@ -686,27 +673,42 @@ def _stage_groups(t0: float, t1: float, natural: NaturalPeriods, periods: float,
               if b > a and np.isfinite(p) and p > 0]
     if not pieces:
         return [[(t0, t1, natural.median)]]
-    groups: list[list[_Piece]] = []
-    todo = [pieces]
+    begin = np.array([a for a, _, _ in pieces])
+    value = np.log([p for _, _, p in pieces])
+    # per boundary k (between pieces k - 1 and k): the step to its neighbour, and where it
+    # lies in a stop, the step across the whole stop (the piece before it to the one holding its end)
+    step = np.abs(np.diff(value, prepend=value[0]))
+    stop = _stop_at(begin, stops)
+    later = np.flatnonzero((stop >= 0) & (np.diff(stop, prepend=-1) == 0))  # a stop's later boundaries:
+    step[later], stop[later] = 0.0, -1  # its pieces go with the stage after it
+    across = np.zeros(begin.size)
+    at = np.flatnonzero(stop >= 0)
+    if at.size:
+        before = np.maximum(np.searchsorted(begin, stops[stop[at], 0], side="left") - 1, 0)
+        after = np.searchsorted(begin, stops[stop[at], 1], side="right") - 1
+        across[at] = np.abs(value[after] - value[before])
+    ranges: list[tuple[int, int]] = []
+    todo = [(0, len(pieces))]
     while todo:
-        group = todo.pop()
-        values = np.array([p for _, _, p in group])
-        if values.max() <= STAGE_RATIO * values.min():
-            groups.append(group)
+        lo, hi = todo.pop()
+        if value[lo:hi].max() - value[lo:hi].min() <= np.log(STAGE_RATIO):
+            ranges.append((lo, hi))
             continue
-        k = _split_at(group, stops)
-        todo += [group[k:], group[:k]]  # the earlier part next
+        inner = across[lo + 1:hi]  # a cut at the stop across which the period steps most, else the largest step
+        k = lo + 1 + int(np.argmax(inner if inner.max() > 0 else step[lo + 1:hi]))
+        todo += [(k, hi), (lo, k)]  # the earlier part next
+    groups = [pieces[lo:hi] for lo, hi in ranges]
+    naturals = [_group_natural(g) for g in groups]
     while len(groups) > 1:
-        need = [STAGE_MIN_WINDOWS * periods * _group_natural(g) for g in groups]
-        short = [(g[-1][1] - g[0][0]) / n for g, n in zip(groups, need)]
+        short = [(g[-1][1] - g[0][0]) / (STAGE_MIN_WINDOWS * periods * n) for g, n in zip(groups, naturals)]
         k = int(np.argmin(short))
         if short[k] >= 1.0:
             break
-        here = np.log(_group_natural(groups[k]))
         near = [j for j in (k - 1, k + 1) if 0 <= j < len(groups)]
-        j = min(near, key=lambda j: abs(np.log(_group_natural(groups[j])) - here))
+        j = min(near, key=lambda j: abs(np.log(naturals[j]) - np.log(naturals[k])))
         lo, hi = min(j, k), max(j, k)
         groups[lo:hi + 1] = [groups[lo] + groups[hi]]
+        naturals[lo:hi + 1] = [_group_natural(groups[lo])]
     return groups
 
 
