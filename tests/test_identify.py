@@ -226,6 +226,10 @@ def test_far_strings_period_found_or_said_undetermined(far):
         assert ident.notes[0].startswith("the first natural period depends on the estimator's model")
         assert [r["free"] for r in period["structure"]["refits"]] == ["pipe_length", "friction_drift"]
         assert period["structure"]["log_spread"] > 0.05
+        # the summary's sentence (console, report) says so too, not only the JSON
+        from drillscope.pipeline.summary import identify_sentence
+
+        assert "; but the first natural period depends on the estimator's model" in identify_sentence(ident)
     # the global search: every local fit ends no more likely than the one reported
     assert all(f["nll"] >= ident.nll - 1e-9 for f in ident.search["fits"])
     assert len(ident.search["fits"]) >= 2 and ident.search["seed_periods_s"]["torque"]

@@ -580,6 +580,7 @@ def identified_toml(ident: Any, source: str, start: str) -> str:
         f"# noise levels identified: --speed-noise {ident.noise.speed:.4g} --torque-noise {ident.noise.torque:.4g}",
         f"# {ident.samples} samples at {ident.step_s:.4g} s over {ident.span_s:.6g} s turning, "
         f"negative log-likelihood per sample {ident.nll:.6g} (start {ident.start_nll:.6g})",
+        *(f"# note: {note}" for note in ident.notes),  # what the log does not determine
         "",
     ]
     # the noise levels fitted with the string: analyze --string reads them (drillscope.pipeline.settings)

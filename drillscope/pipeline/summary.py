@@ -408,8 +408,10 @@ def identify_sentence(ident: Identification) -> str:
               f"the surface torque oscillates every {check['torque_period_s']:.4g} s, "
               f"{check['ratio']:.3g} times it ({'consistent with' if check['agrees'] else 'not consistent with'} "
               "stick-slip of this string)")
+    undetermined = ident.determination.get("period", {}).get("determined") is False
     return (f"string identified from the log: first natural period {ident.natural_period_s:.4g} ± "
-            f"{ident.natural_period_std_s:.2g} s (the start's {ident.start_natural_period_s:.4g} s), {torque}")
+            f"{ident.natural_period_std_s:.2g} s (the start's {ident.start_natural_period_s:.4g} s), {torque}"
+            + (f"; but {ident.notes[0]}" if undetermined and ident.notes else ""))
 
 
 def file_document(doc: dict[str, Any]) -> dict[str, Any]:
