@@ -10,8 +10,11 @@ take over an hour). Both are single-threaded, so samples per second are per core
 baseline computes drillscope's estimate: drillscope's weights, input (the torque held over
 each step as the mean of its two samples), prior and discrete model, and filterpy's
 ``rts_smoother`` loop written out with the input term ``B·u`` in its prediction (filterpy's
-own leaves it out, which put it up to 6 rad/s off); its bit speed and standard deviation
-must agree with drillscope's estimate of the same samples within :data:`AGREE` rad/s.
+own leaves it out, which put it up to 6 rad/s off), and the bit held at zero where the
+smoothed mean undershoots it with the friction conditioned on the held bit from filterpy's
+full covariance (drillscope.estimation.constrain); its bit speed and standard deviation
+must agree with drillscope's estimate of the same samples within :data:`AGREE` rad/s, its
+friction within :data:`AGREE` of the friction's range.
 
 drillscope's figures are taken with numpy's transparent-huge-page advice off, as the
 ``drillscope`` command runs (drillscope.cli.main), and again with numpy's default: on a
@@ -139,11 +142,18 @@ else:
         x[k] += np.dot(K, x[k + 1] - (np.dot(F, x[k]) + Bd * u[k]))
         P[k] += np.dot(np.dot(K, P[k + 1] - Pp[k]), K.T)
     seconds = time.perf_counter() - t0
-    bit = x[:, :, 0] @ sm.bit_speed
+    bit, friction = x[:, :, 0] @ sm.bit_speed, x[:, :, 0] @ sm.friction
     std = np.sqrt(np.einsum("i,kij,j->k", sm.bit_speed, P, sm.bit_speed))
+    # a bit that does not turn backwards (drillscope.estimation.constrain), from the full covariance
+    held = (y > E.STOP_SPEED) & (bit < 0)
+    friction = np.where(held, friction - np.einsum("i,kij,j->k", sm.friction, P, sm.bit_speed) / std**2 * bit,
+                        friction)
+    bit = np.where(held, 0.0, bit)
     print(json.dumps({"n": n_base, "seconds": seconds,
                       "bit_speed_max_diff": float(np.max(np.abs(bit - ref["bit_speed"]))),
                       "bit_speed_std_max_diff": float(np.max(np.abs(std - ref["bit_speed_std"]))),
+                      "friction_max_diff": float(np.max(np.abs(friction - ref["friction_torque"]))),
+                      "friction_range": float(np.ptp(ref["friction_torque"])), "held": int(held.sum()),
                       "bit_speed_range": float(np.ptp(ref["bit_speed"]))}))
 """
 
@@ -167,6 +177,8 @@ def main() -> dict[str, object]:
     base_rate = base["n"] / base["seconds"]
     assert base["bit_speed_max_diff"] < AGREE and base["bit_speed_std_max_diff"] < AGREE, \
         f"the filterpy baseline does not compute drillscope's estimate: {base}"
+    assert base["friction_max_diff"] < AGREE * base["friction_range"], \
+        f"the filterpy baseline's friction, held bit and all, is not drillscope's: {base}"
     print(f"{HOURS:g} h at 100 Hz: {ours['n']} samples (log {ours['log_mb']:.0f} MB, estimates table "
           f"{ours['table_mb']:.0f} MB); covariance propagated on {ours['propagated']} samples, steady elsewhere")
     print(f"{'run':52s} {'seconds':>9s} {'samples/s':>12s}")
@@ -180,7 +192,9 @@ def main() -> dict[str, object]:
           f"   (first {base['n']} samples)")
     print(f"filterpy baseline against drillscope's estimate of the same {base['n']} samples: bit speed within "
           f"{base['bit_speed_max_diff']:.1e} rad/s (swing {base['bit_speed_range']:.1f} rad/s), its standard "
-          f"deviation within {base['bit_speed_std_max_diff']:.1e} rad/s")
+          f"deviation within {base['bit_speed_std_max_diff']:.1e} rad/s, friction torque within "
+          f"{base['friction_max_diff']:.1e} N·m ({base['held']} samples with the bit held at zero, the friction "
+          "conditioned on it from the full covariance)")
     print(f"peak memory (VmHWM) of the drillscope process after the first call: {ours['peak_mb']:.0f} MB")
     print(f"{'geometry string at one depth (estimate_along_depth)':52s} {depth['fixed_s']:9.2f} "
           f"{depth['n'] / depth['fixed_s']:12.3g}")

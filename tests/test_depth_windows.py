@@ -172,6 +172,13 @@ def test_the_chunked_path_detects_the_stages_alike(field, tmp_path) -> None:  # 
     assert_same_document([{k: w[k] for k in keys} for w in a["windows"]],
                          [{k: w[k] for k in keys} for w in b["windows"]], 1e-6, 1e-12, "windows")
     assert_same_document(a["detector"], b["detector"], 1e-6, 1e-12, "detector")
+    # summary.json lists the stages, each with its own window length and period
+    stages = a["detector"]["stages"]
+    assert len(stages) == 2 and stages[0]["window_s"] < stages[1]["window_s"]
+    assert all(st["period_s"] is not None and st["windows"] >= 3 for st in stages)
+    # the whole log (with the estimator's figures) read alike in chunks: the bit held at zero as well
+    assert b["estimator"]["counts"] == a["estimator"]["counts"]
+    assert a["estimator"]["counts"]["bit_speed_held"] > 0
 
 
 def _pieces(periods: list[float], span: float = 100.0) -> NaturalPeriods:

@@ -39,6 +39,7 @@ from ..io.noise import Noise
 from ..io.qc import counted
 from ..string.geometry import Geometry, reduce
 from ..string.params import PAPER_STRING, DrillString
+from .constrain import BELOW_BAND, TRUNCATED, TURNING, constrain_bit, cross_rows
 from .discretize import discretize, step_classes
 from .kalman import steady_state
 from .sensornoise import sensor_noise
@@ -165,6 +166,11 @@ class Estimates:
         speed, or angle) given the samples before it, ``½ (log 2πS + ν²/S)`` from the causal
         filter's innovation ``ν`` and its variance ``S``; NaN where it is missing
         (:func:`speed_nll`: the score that compares two models of one log).
+    constrained : ndarray of int8, shape (N,)
+        Per sample, whether the bit speed was held at zero, as a bit that does not turn
+        backwards (drillscope.estimation.constrain.constrain_bit: 0 the top drive stopped,
+        ``TURNING`` not held, ``TRUNCATED`` held, its mean below zero, ``BELOW_BAND`` held,
+        more than 2σ below).
     """
 
     columns: dict[str, np.ndarray]
@@ -178,6 +184,7 @@ class Estimates:
     segments: list["DepthSegment"] = field(default_factory=list)
     innovations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     speed_nll: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    constrained: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
 
     units = COLUMNS
 
@@ -397,13 +404,21 @@ def estimate(
     blind, starts = _restarts(t, y, classes, restart_gap)
     ref = speed if speed is not None else np.gradient(y[:, 0], t)
     X0, P0 = _prior(sm, string, levels, ref, torque, y, starts)
-    H = np.stack([sm.bit_speed, sm.friction, sm.twist])
+    # the bit speed, friction and twist, and the rows that give their covariances (estimation.constrain)
+    cross, cross_scale = cross_rows(sm.bit_speed, np.stack([sm.friction, sm.twist]),
+                                    steady.Ps if smoother else steady.Pf)
+    H = np.vstack([sm.bit_speed, sm.friction, sm.twist, cross])
 
     # split over the cores where the filter's convergence proves it exact (drillscope.estimation.split)
     filtered, bit_filtered, _ = filter_and_smooth(y, u, classes, disc, idx, R, X0, P0, steady, H, smoother)
     propagated = np.flatnonzero(filtered.slot >= 0)
     mean, var = filtered.mean, filtered.var
+    # the smoother's bit does not turn backwards (the causal filter's stays the paper's)
+    constrained = (constrain_bit(mean, var, ref, STOP_SPEED, cross_scale) if smoother
+                   else np.zeros(t.size, np.int8))
     columns = _table(t, ref, torque, mean, var, bit_filtered, blind)
+    for a, b in blind:
+        constrained[a:b] = 0
 
     n_blind = sum(b - a for a, b in blind)  # without any measurement: not predicted through
     irregular = np.flatnonzero(classes > 0)
@@ -414,6 +429,7 @@ def estimate(
         "irregular_steps": int(irregular.size),
         "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
+        **constraint_counts(constrained),
     }
     settings = EstimatorSettings(
         model=model,
@@ -432,7 +448,16 @@ def estimate(
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
                      propagated, irregular, innovations=filtered.normalized,
-                     speed_nll=speed_nll(filtered.innovation[0], filtered.normalized[0]))
+                     speed_nll=speed_nll(filtered.innovation[0], filtered.normalized[0]), constrained=constrained)
+
+
+def constraint_counts(constrained: np.ndarray) -> dict[str, int]:
+    """The counts of :attr:`Estimates.constrained`: samples of a turning string, and of
+    those the ones whose bit-speed estimate was held at zero (its mean below zero) and the
+    ones that lay more than 2σ below zero."""
+    return {"bit_speed_turning": int(np.count_nonzero(constrained >= TURNING)),
+            "bit_speed_held": int(np.count_nonzero(constrained >= TRUNCATED)),
+            "bit_speed_below_band": int(np.count_nonzero(constrained == BELOW_BAND))}
 
 
 def speed_nll(innovation: np.ndarray, normalized: np.ndarray) -> np.ndarray:
@@ -607,6 +632,12 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
     if counts["restarts"]:
         warnings.append(f"estimator: restarted after {counted(counts['restarts'], 'gap')} longer than "
                         f"{restart_gap:g} s")
+    below, turning = counts.get("bit_speed_below_band", 0), counts.get("bit_speed_turning", 0)
+    if turning and below > UNDERSHOOT_SHARE * turning:
+        warnings.append(f"estimator: the bit speed's estimate lay more than 2σ below zero on {below / turning:.1%} of "
+                        "the turning samples before it was held at zero, as a bit that does not turn backwards "
+                        "(docs/model.md, 13); an undershoot this large may mean that the string model does not fit "
+                        "the log")
     return warnings
 
 
@@ -626,6 +657,9 @@ DEPTH_OVERLAP = 10.0
 #: Surface speed below which the top drive counts as stopped [rad/s] (the detector's
 #: rotating limit).
 STOP_SPEED = 0.5
+#: The estimator warns of its bit speed's undershoot when more than this share of the
+#: turning samples lay more than 2σ below zero before it was held (drillscope.estimation.constrain) [-].
+UNDERSHOOT_SHARE = 0.02
 #: Depth segments are at least this long [s] (a trip does not rebuild the string every
 #: second).
 MIN_DEPTH_SEGMENT = DEPTH_OVERLAP
@@ -786,6 +820,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
     columns = {name: np.empty(t.size) for name in _ESTIMATED}
     innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
     nll = np.zeros(0)  # and their speed measurements' negative log-likelihood
+    constrained = np.zeros(t.size, np.int8)  # and where the bit speed was held at zero
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
     for (a, b, d), red in zip(runs, strings):
@@ -801,6 +836,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
             nll = np.empty(t.size)
         innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
         nll[a:b] = part.speed_nll[a - ea:b - ea]
+        constrained[a:b] = part.constrained[a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
         settings.append(part.settings)
@@ -808,7 +844,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         del part
     return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
                    np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
-                   bounds[1:-1], innovations, nll)
+                   bounds[1:-1], innovations, nll, constrained)
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -836,7 +872,8 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
             given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
             irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray,
-            innovations: np.ndarray | None = None, nll: np.ndarray | None = None) -> Estimates:
+            innovations: np.ndarray | None = None, nll: np.ndarray | None = None,
+            constrained: np.ndarray | None = None) -> Estimates:
     """One :class:`Estimates` from the stretches' table, settings and normalised innovations
     (each stretch's own samples), with the whole log's counts and the restarts at the edges
     of stops (``stops``, sample indices)."""
@@ -856,6 +893,7 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
         "irregular_steps": int(irregular.size),
         "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
+        **constraint_counts(constrained if constrained is not None else np.zeros(0, np.int8)),
         "restarts_at_stops": int(stops.size),
     }
     joined = replace(settings[0], noise={**settings[0].noise, "measured_on_log": _measured(given, angle)},
@@ -867,4 +905,5 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
                         f"{restart_gap:g} s (connections)")
     return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments,
                      innovations=innovations if innovations is not None else np.zeros((0, 0)),
-                     speed_nll=nll if nll is not None else np.zeros(0))
+                     speed_nll=nll if nll is not None else np.zeros(0),
+                     constrained=constrained if constrained is not None else np.zeros(0, np.int8))

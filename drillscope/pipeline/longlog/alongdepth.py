@@ -114,6 +114,7 @@ def chunk_estimate(sub: Log, first: int, a: int, b: int, runs: DepthRuns, model:
     steady = -math.inf
     settings = None
     innovations: np.ndarray | None = None
+    constrained = np.zeros(n, np.int8)
     for (ra, rb, _), (ea, eb), red in zip(runs.runs, runs.spans, runs.strings):
         ka, kb = max(ra - first, a), min(rb - first, b)  # the stretch's samples in this chunk
         if kb <= ka:
@@ -131,6 +132,7 @@ def chunk_estimate(sub: Log, first: int, a: int, b: int, runs: DepthRuns, model:
         if innovations is None:
             innovations = np.full((est.innovations.shape[0], n), np.nan)
         innovations[:, ka:kb] = est.innovations[:, ka - sa:kb - sa]
+        constrained[ka:kb] = est.constrained[ka - sa:kb - sa]
         for store, idx in ((starts, est.starts[est.starts > 0]), (propagated, est.propagated),
                            (irregular, est.irregular)):
             idx = idx + sa
@@ -142,7 +144,7 @@ def chunk_estimate(sub: Log, first: int, a: int, b: int, runs: DepthRuns, model:
         return np.unique(np.concatenate(parts)).astype(np.int64)
 
     return Estimates(columns, replace(settings, steady_bit_speed_std=steady), {}, [], blind, cat(starts),
-                     cat(propagated), cat(irregular), innovations=innovations)
+                     cat(propagated), cat(irregular), innovations=innovations, constrained=constrained)
 
 
 def steady_std(string: DrillString, model: str, step: float, noise: Noise, channels: Any, smoother: bool) -> float:
