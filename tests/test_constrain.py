@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import drillscope.estimation.estimator as estimator
-from drillscope.estimation.constrain import BELOW_BAND, TRUNCATED, TURNING, constrain_bit, cross_rows
+from drillscope.estimation.constrain import BELOW_BAND, HELD, TURNING, constrain_bit, cross_rows
 from drillscope.estimation.estimator import estimate
 from drillscope.sim.scenario import load_preset
 from drillscope.sim.simulate import simulate
@@ -33,7 +33,7 @@ def test_held_bit_and_the_others_conditioned_on_it() -> None:
     before = var.copy()
     surface = np.array([10.0, 10.0, 0.2, -10.0])
     codes = constrain_bit(mean, var, surface, 0.5, scale)
-    assert list(codes) == [TRUNCATED, TURNING, 0, TRUNCATED]  # −0.8 and (backwards) +0.6 within 2σ (σ 0.71)
+    assert list(codes) == [HELD, TURNING, 0, HELD]  # −0.8 and (backwards) +0.6 within 2σ (σ 0.71)
     assert mean[0, 0] == 0.0
     for row in (1, 2):  # conditional mean of a Gaussian given the bit speed at zero
         assert mean[row, 0] == pytest.approx(x[row, 0] + P[row, 0] / P[0, 0] * (0.0 - x[0, 0]), rel=1e-9)

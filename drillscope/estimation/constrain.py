@@ -38,13 +38,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross_rows", "constrain_bit", "TURNING", "TRUNCATED", "BELOW_BAND"]
+__all__ = ["cross_rows", "constrain_bit", "TURNING", "HELD", "BELOW_BAND"]
 
 #: Codes of :func:`constrain_bit`'s per-sample result (0: the top drive stopped, not
-#: constrained): the string turning (``TURNING``), and of those, the bit speed's mean below
-#: zero (``TRUNCATED``) or more than two standard deviations below (``BELOW_BAND``: an
-#: undershoot the model's own band does not cover).
-TURNING, TRUNCATED, BELOW_BAND = 1, 2, 3
+#: constrained): the string turning (``TURNING``), and of those, the bit held at zero, its
+#: mean below zero (``HELD``) or more than two standard deviations below (``BELOW_BAND``:
+#: an undershoot the model's own band does not cover).
+TURNING, HELD, BELOW_BAND = 1, 2, 3
 
 
 def cross_rows(bit: np.ndarray, others: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,7 +86,7 @@ def constrain_bit(mean: np.ndarray, var: np.ndarray, surface_speed: np.ndarray, 
     Returns
     -------
     ndarray of int8, shape (N,)
-        Per sample 0 (not constrained), :data:`TURNING`, :data:`TRUNCATED` (the mean was
+        Per sample 0 (not constrained), :data:`TURNING`, :data:`HELD` (held: the mean was
         below zero) or :data:`BELOW_BAND` (more than 2σ below).
     """
     k = scale.size
@@ -97,7 +97,7 @@ def constrain_bit(mean: np.ndarray, var: np.ndarray, surface_speed: np.ndarray, 
         idx = np.flatnonzero((sign != 0) & (v > 0) & (mu < 0.0))
     codes = (sign != 0).astype(np.int8)  # TURNING
     m, vv = mu[idx], v[idx]
-    codes[idx] = np.where(m < -2.0 * np.sqrt(vv), BELOW_BAND, TRUNCATED)
+    codes[idx] = np.where(m < -2.0 * np.sqrt(vv), BELOW_BAND, HELD)
     for j in range(k):  # the others conditioned on the bit held
         row, cross = 1 + j, 1 + k + j
         # the row's covariance with the signed bit speed sign·ω_b

@@ -39,7 +39,7 @@ from ..io.noise import Noise
 from ..io.qc import counted
 from ..string.geometry import Geometry, reduce
 from ..string.params import PAPER_STRING, DrillString
-from .constrain import BELOW_BAND, TRUNCATED, TURNING, constrain_bit, cross_rows
+from .constrain import BELOW_BAND, HELD, TURNING, constrain_bit, cross_rows
 from .discretize import discretize, step_classes
 from .kalman import steady_state
 from .sensornoise import sensor_noise
@@ -161,15 +161,10 @@ class Estimates:
     innovations : ndarray, shape (len(settings.measured), N)
         The causal filter's normalised innovations (drillscope.estimation.kalman.FilterResult), NaN
         where a measurement is missing; drillscope.estimation.fit tests the model with them.
-    speed_nll : ndarray, shape (N,)
-        The negative log-likelihood [nats] of each sample's first measurement (the surface
-        speed, or angle) given the samples before it, ``½ (log 2πS + ν²/S)`` from the causal
-        filter's innovation ``ν`` and its variance ``S``; NaN where it is missing
-        (:func:`speed_nll`: the score that compares two models of one log).
     constrained : ndarray of int8, shape (N,)
         Per sample, whether the bit speed was held at zero, as a bit that does not turn
         backwards (drillscope.estimation.constrain.constrain_bit: 0 the top drive stopped,
-        ``TURNING`` not held, ``TRUNCATED`` held, its mean below zero, ``BELOW_BAND`` held,
+        ``TURNING`` not held, ``HELD`` held, its mean below zero, ``BELOW_BAND`` held,
         more than 2σ below).
     """
 
@@ -183,7 +178,6 @@ class Estimates:
     irregular: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     segments: list["DepthSegment"] = field(default_factory=list)
     innovations: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
-    speed_nll: np.ndarray = field(default_factory=lambda: np.zeros(0))
     constrained: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
 
     units = COLUMNS
@@ -448,7 +442,7 @@ def estimate(
     spans = [(float(t[max(a - 1, 0)]), float(t[min(b, t.size - 1)])) for a, b in blind]
     return Estimates(columns, settings, counts, count_warnings(counts, len(blind), restart_gap), spans, starts,
                      propagated, irregular, innovations=filtered.normalized,
-                     speed_nll=speed_nll(filtered.innovation[0], filtered.normalized[0]), constrained=constrained)
+                     constrained=constrained)
 
 
 def constraint_counts(constrained: np.ndarray) -> dict[str, int]:
@@ -456,19 +450,8 @@ def constraint_counts(constrained: np.ndarray) -> dict[str, int]:
     those the ones whose bit-speed estimate was held at zero (its mean below zero) and the
     ones that lay more than 2σ below zero."""
     return {"bit_speed_turning": int(np.count_nonzero(constrained >= TURNING)),
-            "bit_speed_held": int(np.count_nonzero(constrained >= TRUNCATED)),
+            "bit_speed_held": int(np.count_nonzero(constrained >= HELD)),
             "bit_speed_below_band": int(np.count_nonzero(constrained == BELOW_BAND))}
-
-
-def speed_nll(innovation: np.ndarray, normalized: np.ndarray) -> np.ndarray:
-    """Per sample, the negative log-likelihood [nats] ``½ (log 2πS + z²)`` of a measurement
-    whose innovation is ``innovation`` and normalised innovation ``z = ν/√S`` (NaN where
-    missing, or where ``ν`` is exactly zero and ``S`` cannot be read from it)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        var = (innovation / normalized) ** 2
-        out = 0.5 * (np.log(2.0 * np.pi * var) + normalized**2)
-    out[~np.isfinite(out)] = np.nan
-    return out
 
 
 def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,
@@ -819,7 +802,6 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
     # the estimates only: the logged channels (time, speed, torque) are the whole log's (_joined)
     columns = {name: np.empty(t.size) for name in _ESTIMATED}
     innovations: np.ndarray | None = None  # the stretches' own innovations, joined (drillscope.estimation.fit)
-    nll = np.zeros(0)  # and their speed measurements' negative log-likelihood
     constrained = np.zeros(t.size, np.int8)  # and where the bit speed was held at zero
     segments, settings, propagated, irregular = [], [], [], []
     bounds = np.array([a for a, _ in pieces_at] + [t.size])
@@ -833,9 +815,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
             columns[name][a:b] = part.columns[name][a - ea:b - ea]
         if innovations is None:  # the stretches cover the log: every sample is written
             innovations = np.empty((part.innovations.shape[0], t.size))
-            nll = np.empty(t.size)
         innovations[:, a:b] = part.innovations[:, a - ea:b - ea]
-        nll[a:b] = part.speed_nll[a - ea:b - ea]
         constrained[a:b] = part.constrained[a - ea:b - ea]
         for store, idx in ((propagated, part.propagated), (irregular, part.irregular)):
             store.append(idx[(idx >= a - ea) & (idx < b - ea)] + ea)
@@ -844,7 +824,7 @@ def estimate_along_depth(log: Log, geometry: Geometry, model: str = "chain", *, 
         del part
     return _joined(log, t, classes, restart_gap, has_speed, angle, given, columns, settings,
                    np.concatenate(propagated).astype(np.int64), np.concatenate(irregular).astype(np.int64), segments,
-                   bounds[1:-1], innovations, nll, constrained)
+                   bounds[1:-1], innovations, constrained)
 
 
 def stop_runs(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> list[tuple[int, int]]:
@@ -872,8 +852,7 @@ def _measured(given: Noise, angle: bool) -> list[str]:
 def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, has_speed: bool, angle: bool,
             given: Noise, columns: dict[str, np.ndarray], settings: list[EstimatorSettings], propagated: np.ndarray,
             irregular: np.ndarray, segments: list[DepthSegment], stops: np.ndarray,
-            innovations: np.ndarray | None = None, nll: np.ndarray | None = None,
-            constrained: np.ndarray | None = None) -> Estimates:
+            innovations: np.ndarray | None = None, constrained: np.ndarray | None = None) -> Estimates:
     """One :class:`Estimates` from the stretches' table, settings and normalised innovations
     (each stretch's own samples), with the whole log's counts and the restarts at the edges
     of stops (``stops``, sample indices)."""
@@ -905,5 +884,4 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
                         f"{restart_gap:g} s (connections)")
     return Estimates(columns, joined, counts, warnings, spans, starts, propagated, irregular, segments=segments,
                      innovations=innovations if innovations is not None else np.zeros((0, 0)),
-                     speed_nll=nll if nll is not None else np.zeros(0),
                      constrained=constrained if constrained is not None else np.zeros(0, np.int8))
