@@ -87,7 +87,7 @@ def test_stuck_share_and_no_estimate_below_the_band_while_stuck(preset_run, monk
     assert f["below_band_stuck"] == 0.0, (name, f)
     assert f["cover_stuck"] >= 0.95, (name, f)
     assert est.counts["bit_speed_held"] > 0 and est.counts["bit_speed_turning"] > 0.9 * len(log)
-    monkeypatch.setattr(estimator, "constrain_bit", lambda mean, var, *a: np.ones(mean.shape[1], np.int8))
+    monkeypatch.setattr(estimator, "constrain_bit", lambda mean, var, *a, **k: np.ones(mean.shape[1], np.int8))
     free = _figures(log, estimate(log, scenario.string))
     assert f["rms"] <= free["rms"] and f["friction_rms_stuck"] <= free["friction_rms_stuck"], (name, f, free)
     assert free["stuck_est"] <= f["stuck_est"] + 1e-12  # holding the bit at zero adds no stuck samples

@@ -673,6 +673,13 @@ def _stage_groups(t0: float, t1: float, natural: NaturalPeriods, periods: float,
               if b > a and np.isfinite(p) and p > 0]
     if not pieces:
         return [[(t0, t1, natural.median)]]
+    # a piece wholly inside a stop (a depth read before the connection's end, or none while
+    # stopped) goes with the stand after it: it takes that stand's period, last first
+    inside = _stop_at(np.array([a for a, _, _ in pieces]), stops)
+    for i in range(len(pieces) - 2, -1, -1):
+        a, b, _ = pieces[i]
+        if inside[i] >= 0 and b <= stops[inside[i], 1]:
+            pieces[i] = (a, b, pieces[i + 1][2])
     begin = np.array([a for a, _, _ in pieces])
     value = np.log([p for _, _, p in pieces])
     # per boundary k (between pieces k - 1 and k): the step to its neighbour, and where it

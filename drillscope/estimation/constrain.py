@@ -19,8 +19,9 @@ so that during a stick the friction the estimate shows is the one consistent wit
 wound string holding the bit still. The standard deviations are left as they are: the
 ±2σ band is the smoother's on both sides of a stick and covers the held bit. Where the top
 drive is stopped (``|surface speed|`` at most
-:data:`drillscope.estimation.estimator.STOP_SPEED`) nothing is constrained: the string
-unwinds and the bit may turn back. The causal filter's estimate (``bit_speed_filtered``,
+:data:`drillscope.estimation.estimator.STOP_SPEED`; the angle's rate over a second where
+the speed is not logged, :func:`turning_speed`) nothing is constrained: the string unwinds
+and the bit may turn back. The causal filter's estimate (``bit_speed_filtered``,
 and the table of ``--causal``: the paper's filter) and its innovations are left as they are:
 the model-fit test reads the model, not the constraint. Measured against the simulator's truth (docs/model.md, 13):
 on the ``pi`` and ``lqg`` presets the bit-speed RMS falls from 0.618 to 0.581 and from
@@ -38,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cross_rows", "constrain_bit", "TURNING", "HELD", "BELOW_BAND"]
+__all__ = ["cross_rows", "constrain_bit", "turning_speed", "TURNING", "HELD", "BELOW_BAND", "ANGLE_SPAN"]
 
 #: Codes of :func:`constrain_bit`'s per-sample result (0: the top drive stopped, not
 #: constrained): the string turning (``TURNING``), and of those, the bit held at zero, its
@@ -65,8 +66,39 @@ def cross_rows(bit: np.ndarray, others: np.ndarray, P: np.ndarray) -> tuple[np.n
     return others + scale[:, None] * bit[None, :], scale
 
 
+#: The top drive's turning is read from its angle over this span [s] where the log has no
+#: surface speed (a sample-to-sample difference of an encoder's angle is its noise: 1 mrad
+#: at 1 kHz is 1.4 rad/s).
+ANGLE_SPAN = 1.0
+
+
+def turning_speed(t: np.ndarray, speed: np.ndarray | None, angle: np.ndarray | None) -> np.ndarray:
+    """The top drive's speed [rad/s] whose sign :func:`constrain_bit` reads: the surface
+    speed where it is logged, else the angle's mean rate over :data:`ANGLE_SPAN` about the
+    sample (NaN where neither is known).
+
+    Parameters
+    ----------
+    t : ndarray
+        Time [s], increasing.
+    speed, angle : ndarray or None
+        The logged surface speed [rad/s] and the unwrapped surface angle [rad], NaN where
+        missing (``None`` where the log has no such channel).
+    """
+    out = np.full(t.size, np.nan) if speed is None else np.asarray(speed, dtype=np.float64)
+    if angle is None:
+        return out
+    ok = np.isfinite(angle)
+    if ok.sum() < 2:
+        return out
+    lo, hi = np.maximum(t - ANGLE_SPAN / 2, t[ok][0]), np.minimum(t + ANGLE_SPAN / 2, t[ok][-1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate = (np.interp(hi, t[ok], angle[ok]) - np.interp(lo, t[ok], angle[ok])) / (hi - lo)
+    return np.where(np.isfinite(out), out, rate)
+
+
 def constrain_bit(mean: np.ndarray, var: np.ndarray, surface_speed: np.ndarray, stop_speed: float,
-             scale: np.ndarray) -> np.ndarray:
+                  scale: np.ndarray, hold: bool = True) -> np.ndarray:
     """Constrain, in place, each sample's mean to a bit that does not turn backwards (the
     module notes; the variances are read, not changed).
 
@@ -82,6 +114,9 @@ def constrain_bit(mean: np.ndarray, var: np.ndarray, surface_speed: np.ndarray, 
         Surface speed [rad/s] at or below which the top drive counts as stopped.
     scale : ndarray, shape (k,)
         The factors of the cross rows.
+    hold : bool
+        Hold the bit (default); without it only the turning samples are coded (the causal
+        filter's estimate, left as the paper's).
 
     Returns
     -------
@@ -96,6 +131,8 @@ def constrain_bit(mean: np.ndarray, var: np.ndarray, surface_speed: np.ndarray, 
     with np.errstate(invalid="ignore"):
         idx = np.flatnonzero((sign != 0) & (v > 0) & (mu < 0.0))
     codes = (sign != 0).astype(np.int8)  # TURNING
+    if not hold:
+        return codes
     m, vv = mu[idx], v[idx]
     codes[idx] = np.where(m < -2.0 * np.sqrt(vv), BELOW_BAND, HELD)
     for j in range(k):  # the others conditioned on the bit held

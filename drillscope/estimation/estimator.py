@@ -39,7 +39,7 @@ from ..io.noise import Noise
 from ..io.qc import counted
 from ..string.geometry import Geometry, reduce
 from ..string.params import PAPER_STRING, DrillString
-from .constrain import BELOW_BAND, HELD, TURNING, constrain_bit, cross_rows
+from .constrain import BELOW_BAND, HELD, TURNING, constrain_bit, cross_rows, turning_speed
 from .discretize import discretize, step_classes
 from .kalman import steady_state
 from .sensornoise import sensor_noise
@@ -408,8 +408,8 @@ def estimate(
     propagated = np.flatnonzero(filtered.slot >= 0)
     mean, var = filtered.mean, filtered.var
     # the smoother's bit does not turn backwards (the causal filter's stays the paper's)
-    constrained = (constrain_bit(mean, var, ref, STOP_SPEED, cross_scale) if smoother
-                   else np.zeros(t.size, np.int8))
+    turning = turning_speed(t, speed, y[:, -1] if angle else None)
+    constrained = constrain_bit(mean, var, turning, STOP_SPEED, cross_scale, hold=smoother)
     columns = _table(t, ref, torque, mean, var, bit_filtered, blind)
     for a, b in blind:
         constrained[a:b] = 0

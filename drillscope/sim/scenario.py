@@ -430,6 +430,10 @@ def _geometry(doc: Mapping[str, Any], source: str,
         geometry = geometry_from_doc(doc["geometry"], f"{source} [geometry]")
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None
+    if geometry.torque_sensor != "top_drive":  # the simulated log's torque is the motor's (simulate.to_log)
+        raise ScenarioError(f"{source}: [geometry.rig] torque_sensor = {geometry.torque_sensor!r}: the simulator logs "
+                            "the top drive's own torque, not a torque sub's; remove torque_sensor from the scenario "
+                            "(declare it in the geometry a log is analysed with).")
     schedule = _schedule(tables["schedule"])
     try:
         geometry.lengths(schedule.start_depth - schedule.lift)

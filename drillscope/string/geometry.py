@@ -374,9 +374,10 @@ BIT_SHARE_RANGE = (0.05, 1.0 / 3.0)
 
 
 def _fitted_chain(geometry: Geometry, lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray,
-                  target: float, bit_share: float) -> tuple[DrillString, float]:
+                  target: float, bit_share: float) -> tuple[DrillString, float, float]:
     """The chain whose bit element takes ``bit_share`` of the compliance, its inertias scaled
-    by the one factor that gives it the first period ``target`` [s]; and that factor."""
+    by the one factor that gives it the first period ``target`` [s]; that factor; and the
+    string's own share of the chain's top inertia ``Jr`` [kg·m²] (the rest is the drive's)."""
     total = float(np.sum(lengths / rigidity))
     shares = np.array([0.5 * (1.0 - bit_share), 0.5 * (1.0 - bit_share), bit_share])
     kp, kc, kb = 1.0 / (shares * total)
@@ -405,7 +406,7 @@ def _fitted_chain(geometry: Geometry, lengths: np.ndarray, rigidity: np.ndarray,
         where = f"{geometry.source}: " if geometry.source else ""
         raise ParameterError(f"{where}no lumped chain of the geometry at {depth:g} m has the continuum's first period "
                              f"{target:.4g} s; check the sections, the bit and the top-drive inertia.") from None
-    return chain(scale), scale
+    return chain(scale), scale, scale * float(elem[0]) / 2
 
 
 def reduce(geometry: Geometry, depth: float) -> Reduction:
@@ -424,21 +425,21 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
     target = continuum_periods(lengths, rigidity, inertia, geometry.bit_inertia)
 
     def second_miss(share: float) -> float:
-        chain, _ = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
+        chain, *_ = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
         return abs(math.log(chain_periods(chain)[1] / target[1]))
 
     from scipy.optimize import minimize_scalar  # off the analysis path of lumped strings
 
     share = float(minimize_scalar(second_miss, bounds=BIT_SHARE_RANGE, method="bounded",
                                   options={"xatol": 1e-4}).x)
-    lumped, scale = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
+    lumped, scale, own_top = _fitted_chain(geometry, lengths, rigidity, inertia, float(target[0]), share)
     tau = 2.0 * geometry.damping_ratio * target[0] / (2 * np.pi)
     lumped = replace(lumped, cr=geometry.top_drive_damping, cp=tau * lumped.kp, cc=tau * lumped.kc, cb=tau * lumped.kb,
                      cm=geometry.mud_damping, wob=geometry.wob)
     quarter = float(4.0 * np.sum(lengths * np.sqrt(inertia / rigidity)))
     sensed = lumped
     if geometry.torque_sensor == "string":  # a torque sub: the drive's inertia and bearing are above it
-        sensed = replace(lumped, Jr=lumped.Jr - geometry.top_drive_inertia, cr=0.0)
+        sensed = replace(lumped, Jr=own_top, cr=0.0)
     return Reduction(depth=float(depth), string=sensed, periods=chain_periods(lumped)[:2],
                      continuum_periods=target, quarter_wave=quarter, inertia_scale=scale, bit_share=share,
                      plant=lumped)
@@ -450,9 +451,13 @@ def reduce(geometry: Geometry, depth: float) -> Reduction:
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 
+#: Largest top-drive inertia a geometry may give [kg·m²]: a rig's top drive, its gearbox's
+#: reflected inertia included, is a few thousand at most (the paper's Jr 930; 2,900 in the tests).
+MAX_TOP_DRIVE_INERTIA = 1e5
+
 #: key -> (SI unit, rule, what it is) of every field of a geometry file, per table.
 _FIELDS: dict[str, dict[str, tuple[str, str, str]]] = {
-    "rig": {"top_drive_inertia": ("kg·m²", ">0", "the top drive's inertia"),
+    "rig": {"top_drive_inertia": ("kg·m²", "drive", "the top drive's inertia"),
             "top_drive_damping": ("N·m·s/rad", ">=0", "the top drive's bearing damping")},
     "mud": {"density": ("kg/m³", ">=0", "the mud density")},
     "bit": {"diameter": ("m", ">0", "the bit diameter"), "inertia": ("kg·m²", ">=0", "the bit's inertia"),
@@ -486,9 +491,10 @@ def _quantity(where: str, key: str, value: Any, unit: str, rule: str, what: str)
                              f"{' or as a string with its unit' if unit not in ('-', 'N·m·s/rad') else ''}.")
     value = float(value)
     bad = {">0": not value > 0, ">=0": not value >= 0, ">=1": not value >= 1,
-           "ratio": not 0 <= value < 1}[rule]
+           "ratio": not 0 <= value < 1, "drive": not 0 < value <= MAX_TOP_DRIVE_INERTIA}[rule]
     if bad:
-        need = {">0": "> 0", ">=0": ">= 0", ">=1": ">= 1", "ratio": "from 0 to below 1"}[rule]
+        need = {">0": "> 0", ">=0": ">= 0", ">=1": ">= 1", "ratio": "from 0 to below 1",
+                "drive": f"> 0 and at most {MAX_TOP_DRIVE_INERTIA:g}"}[rule]
         raise ParameterError(f"{where}{key} = {value:g} is impossible for {what}; give a value {need}"
                              f"{'' if unit == '-' else f' [{unit}]'}.")
     return value
