@@ -60,6 +60,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import reprlib
 from dataclasses import dataclass, replace
 from typing import Any, Mapping
 
@@ -504,8 +505,9 @@ def _torque_sensor(source: str, rig: Any) -> str:
     """The ``[rig]`` table's ``torque_sensor`` (default ``"top_drive"``), checked."""
     value = rig.get("torque_sensor", "top_drive") if isinstance(rig, Mapping) else "top_drive"
     if value not in TORQUE_SENSORS:
-        raise ParameterError(f"{source}: [rig] torque_sensor = {value!r} is unknown; write \"top_drive\" (the drive's "
-                             "own torque, as an EDR logs it) or \"string\" (a torque sub at the top of the string).")
+        raise ParameterError(f"{source}: [rig] torque_sensor = {reprlib.repr(value)} is unknown; write \"top_drive\" "
+                             "(the drive's own torque, as an EDR logs it) or \"string\" (a torque sub at the top of "
+                             "the string).")
     return value
 
 
