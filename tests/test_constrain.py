@@ -109,3 +109,14 @@ def test_a_large_undershoot_is_warned(monkeypatch) -> None:
     [warning] = estimator.count_warnings(counts, 0, 5.0)
     assert "2.1% of the turning samples" in warning and "may mean that the string model does not fit" in warning
     assert not estimator.count_warnings({**counts, "bit_speed_below_band": 20}, 0, 5.0)
+
+
+def test_a_lost_standard_deviation_is_counted_and_warned() -> None:
+    """A negative smoother variance (rounding) leaves the sample's standard deviation NaN:
+    counted (``bit_speed_std_lost``) and said in one sentence, not a numpy warning."""
+    counts = estimator.table_counts(np.array([1, 2, 0], np.int8), np.array([1.0, 0.0, np.nan]),
+                                    np.array([np.nan, 0.3, np.nan]))
+    assert counts == {"bit_speed_turning": 2, "bit_speed_held": 1, "bit_speed_below_band": 0, "bit_speed_std_lost": 1}
+    base = {"speed_missing_predicted": 0, "torque_held": 0, "restarts": 0, "samples_unestimated": 0}
+    [warning] = estimator.count_warnings({**base, **counts}, 0, 5.0)
+    assert warning.startswith("estimator: the smoother's variance came out negative on 1 sample")

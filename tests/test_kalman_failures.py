@@ -3,6 +3,8 @@ overflowing, and the estimator runs (issue 16)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -55,3 +57,22 @@ def test_riccati_failure_is_one_sentence():
     with pytest.raises(ParameterError, match="Riccati") as info:
         steady_state(np.full((n, n), np.nan), np.eye(n), np.array([0]), np.array([1.0]))
     assert str(info.value).endswith(".") and "\n" not in str(info.value)
+
+
+def test_an_ill_conditioned_geometry_is_refused_in_one_sentence(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """A string whose top section is a tube of wall 5 µm (found in review, issue 27): the
+    smoother's steady covariance sum diverged (numpy's overflow warning on stderr, negative
+    variances in the table, exit 0); now one sentence, exit 2."""
+    from drillscope.cli import main
+
+    path = tmp_path / "thin.toml"
+    path.write_text('[rig]\ntop_drive_inertia = 2900.0\n[mud]\ndensity = 1.0\n[bit]\ndiameter = 0.2159\n'
+                    '[[section]]\nlength = 230.0\nod = 0.1715\nid = 0.0714\n'
+                    '[[section]]\nlength = 1000\nod = 0.127\nid = 0.1086\n'
+                    '[[section]]\nod = 0.127\nid = 0.12699\n', encoding="utf-8")
+    log = Path(__file__).resolve().parents[1] / "sample_logs" / "stick_slip.mcap"
+    code = main(["analyze", str(log), "--string", str(path), "--depth", "1500", "--out", str(tmp_path / "out"),
+                 "--viewer", "none", "--no-report", "-q"])
+    err = capsys.readouterr().err
+    assert code == 2 and "the estimator's smoother has no steady state for this string" in err, err
+    assert "RuntimeWarning" not in err and "Traceback" not in err

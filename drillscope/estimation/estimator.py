@@ -423,7 +423,7 @@ def estimate(
         "irregular_steps": int(irregular.size),
         "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
-        **constraint_counts(constrained),
+        **table_counts(constrained, columns["bit_speed"], columns["bit_speed_std"]),
     }
     settings = EstimatorSettings(
         model=model,
@@ -445,13 +445,16 @@ def estimate(
                      constrained=constrained)
 
 
-def constraint_counts(constrained: np.ndarray) -> dict[str, int]:
-    """The counts of :attr:`Estimates.constrained`: samples of a turning string, and of
-    those the ones whose bit-speed estimate was held at zero (its mean below zero) and the
-    ones that lay more than 2σ below zero."""
+def table_counts(constrained: np.ndarray, bit_speed: np.ndarray, bit_speed_std: np.ndarray) -> dict[str, int]:
+    """The counts of the table's samples: of :attr:`Estimates.constrained`, the samples of a
+    turning string, and of those the ones whose bit-speed estimate was held at zero (its
+    mean below zero) and the ones that lay more than 2σ below zero; and the estimated
+    samples whose standard deviation is lost (NaN: the smoother's variance came out
+    negative, rounding in an ill-conditioned string model)."""
     return {"bit_speed_turning": int(np.count_nonzero(constrained >= TURNING)),
             "bit_speed_held": int(np.count_nonzero(constrained >= HELD)),
-            "bit_speed_below_band": int(np.count_nonzero(constrained == BELOW_BAND))}
+            "bit_speed_below_band": int(np.count_nonzero(constrained == BELOW_BAND)),
+            "bit_speed_std_lost": int(np.count_nonzero(np.isfinite(bit_speed) & ~np.isfinite(bit_speed_std)))}
 
 
 def _check_inputs(log: Log, where: str, model: str, use_angle: bool, restart_gap: float | None,
@@ -579,7 +582,8 @@ def _table(t: np.ndarray, surface_speed: np.ndarray, torque: np.ndarray, mean: n
     """The estimates table (:data:`COLUMNS`) from the estimated rows (bit speed, friction,
     twist) and their variances (turned into standard deviations in place); NaN over the runs
     without measurements."""
-    np.sqrt(var, out=var)
+    with np.errstate(invalid="ignore"):  # a negative variance (rounding) is lost, counted (table_counts)
+        np.sqrt(var, out=var)
     columns = {
         "time_s": t,
         "surface_speed": surface_speed,
@@ -615,6 +619,10 @@ def count_warnings(counts: dict[str, int], blind_runs: int, restart_gap: float) 
     if counts["restarts"]:
         warnings.append(f"estimator: restarted after {counted(counts['restarts'], 'gap')} longer than "
                         f"{restart_gap:g} s")
+    if counts.get("bit_speed_std_lost"):
+        warnings.append(f"estimator: the smoother's variance came out negative on "
+                        f"{counted(counts['bit_speed_std_lost'], 'sample')} (rounding in an ill-conditioned string "
+                        "model: a section far lighter or stiffer than the rest); their ±2σ band is unknown (NaN)")
     below, turning = counts.get("bit_speed_below_band", 0), counts.get("bit_speed_turning", 0)
     if turning and below > UNDERSHOOT_SHARE * turning:
         warnings.append(f"estimator: the bit speed's estimate lay more than 2σ below zero on {below / turning:.1%} of "
@@ -872,7 +880,8 @@ def _joined(log: Log, t: np.ndarray, classes: np.ndarray, restart_gap: float, ha
         "irregular_steps": int(irregular.size),
         "covariance_propagated": int(propagated.size),
         "samples_unestimated": n_blind,
-        **constraint_counts(constrained if constrained is not None else np.zeros(0, np.int8)),
+        **table_counts(constrained if constrained is not None else np.zeros(0, np.int8), columns["bit_speed"],
+                       columns["bit_speed_std"]),
         "restarts_at_stops": int(stops.size),
     }
     joined = replace(settings[0], noise={**settings[0].noise, "measured_on_log": _measured(given, angle)},

@@ -92,12 +92,18 @@ def steady_state(Ad: np.ndarray, Qd: np.ndarray, idx: np.ndarray, R: np.ndarray)
     Pf, K = _update_all(Pp, idx, R)
     G = np.linalg.solve(Pp, Ad @ Pf).T
     Ps = _stein(G, Pf - G @ Pp @ G.T)
-    for _ in range(200):
-        new = Pf + G @ (Ps - Pp) @ G.T
-        done = _close(new, Ps, 1e-14)
-        Ps = 0.5 * (new + new.T)
-        if done:
-            break
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(200):
+            new = Pf + G @ (Ps - Pp) @ G.T
+            done = _close(new, Ps, 1e-14)
+            Ps = 0.5 * (new + new.T)
+            if done or not np.isfinite(Ps).all():
+                break
+    if not (np.isfinite(Ps).all() and _close(Pf + G @ (Ps - Pp) @ G.T, Ps, 1e-6)):
+        raise ParameterError("the estimator's smoother has no steady state for this string at this log's sample step "
+                             "(its covariance diverges: the string model is ill-conditioned, such as a section far "
+                             "lighter or stiffer than the rest); check the string's sections, stiffnesses and "
+                             "inertias.")
     # C order whatever the solves returned (K is F-ordered unless one channel is measured):
     # the kernels are compiled once, for C-ordered arrays, not once per layout
     return Steady(*(np.ascontiguousarray(a) for a in (Pp, Pf, Ps, K, G)))
@@ -108,18 +114,19 @@ def _stein(G: np.ndarray, W: np.ndarray) -> np.ndarray:
     solve of scipy's ``solve_discrete_lyapunov`` is ill-conditioned (covariances here span
     twenty orders of magnitude)."""
     X, A = W.copy(), G.copy()
-    for _ in range(64):
-        step = A @ X @ A.T
-        X = X + step
-        A = A @ A
-        if _close(X + step, X, 1e-16):
-            break
+    with np.errstate(over="ignore", invalid="ignore"):  # a divergent sum is refused (steady_state)
+        for _ in range(64):
+            step = A @ X @ A.T
+            X = X + step
+            A = A @ A
+            if not np.isfinite(X).all() or _close(X + step, X, 1e-16):
+                break
     return 0.5 * (X + X.T)
 
 
 def _close(P: np.ndarray, Q: np.ndarray, tol: float) -> bool:
-    d = np.sqrt(np.abs(np.outer(np.diag(Q), np.diag(Q))))
-    return bool(np.all(np.abs(P - Q) <= tol * d))
+    root = np.sqrt(np.abs(np.diag(Q)))  # the square roots first: a covariance of 1e200 does not overflow
+    return bool(np.all(np.abs(P - Q) <= tol * np.outer(root, root)))
 
 
 @njit_inline

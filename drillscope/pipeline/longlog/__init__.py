@@ -54,7 +54,7 @@ from ...detect.windows import (
     with_rotating_speed,
 )
 from ...errors import FormatError
-from ...estimation.estimator import Estimates, constraint_counts, count_warnings, estimate, restart_gap_for
+from ...estimation.estimator import Estimates, count_warnings, estimate, restart_gap_for, table_counts
 from ...estimation.fit import FitSums, band_block, window_fits
 from ...io import qc
 from ...io.chunks import ChunkedLog
@@ -155,7 +155,7 @@ class _Estimation:
         self.clipped: Clipped | None = None if s.measured_bit else Clipped()
         self.totals = dict.fromkeys(("speed_missing_predicted", "torque_held", "restarts", "irregular_steps",
                                      "covariance_propagated", "samples_unestimated",
-                                     *constraint_counts(np.zeros(0, np.int8))), 0)
+                                     *table_counts(*(np.zeros(0),) * 3)), 0)
 
     def run(self, pieces: ChunkedLog, spike_limits: dict[str, float]) -> dict[str, int]:
         """Read the log again, estimate every chunk; return the spike counts."""
@@ -450,7 +450,7 @@ def _tally(totals: dict[str, int], est: Estimates, sub: Log, raw_torque: np.ndar
     totals["restarts"] += inside(est.starts) - (1 if first and a == 0 else 0)
     totals["irregular_steps"] += inside(est.irregular)
     totals["covariance_propagated"] += inside(est.propagated)
-    for key, n in constraint_counts(est.constrained[a:b]).items():
+    for key, n in table_counts(est.constrained[a:b], est["bit_speed"][a:b], est["bit_speed_std"][a:b]).items():
         totals[key] += n
 
 
