@@ -74,5 +74,5 @@ def test_an_ill_conditioned_geometry_is_refused_in_one_sentence(tmp_path, capsys
     code = main(["analyze", str(log), "--string", str(path), "--depth", "1500", "--out", str(tmp_path / "out"),
                  "--viewer", "none", "--no-report", "-q"])
     err = capsys.readouterr().err
-    assert code == 2 and "the estimator's smoother has no steady state for this string" in err, err
+    assert code == 2 and "stick_slip.mcap: the estimator's smoother has no steady state for this string" in err, err
     assert "RuntimeWarning" not in err and "Traceback" not in err

@@ -64,3 +64,13 @@ def test_drillscope_string_prints_the_sensor(tmp_path, capsys) -> None:  # type:
     assert main(["string", str(path), "--depth", "2000", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["torque_sensor"] == "string" and doc["depths"][0]["string"]["cr"] == 0.0
+
+
+def test_a_sensor_in_a_lumped_file_is_sent_to_a_geometry_s_rig(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from drillscope.string.geometry import load_string_or_geometry
+
+    path = tmp_path / "lumped.toml"
+    path.write_text('torque_sensor = "string"\n[string]\nJr = 900.0\n', encoding="utf-8")
+    with pytest.raises(ParameterError, match=r"'torque_sensor' stands outside any table; put it under a geometry's "
+                                             r"\[rig\]"):
+        load_string_or_geometry(path)

@@ -392,7 +392,10 @@ def estimate(
     given, levels = _noise_levels(log, noise, angle)
     q, q_rate, R, input_std = weights(string, model, measured, levels, median, friction_q, friction_rate_q)
     disc = discretize(sm.A, sm.B, sm.noise_intensity(q, q_rate), steps, input_std)
-    steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
+    try:
+        steady = steady_state(disc.Ad[0], disc.Qd[0], idx, R)
+    except ParameterError as exc:  # the log it was tried on, named
+        raise ParameterError(f"{where}: {exc}") from None
     torque, n_held, u = _input(log)
     speed, y = _measurements(log, t, has_speed, angle)
     blind, starts = _restarts(t, y, classes, restart_gap)

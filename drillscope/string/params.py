@@ -245,9 +245,10 @@ def string_from_doc(doc: Mapping[str, Any], path: str) -> DrillString:
         )
     loose = [k for k, v in doc.items() if not isinstance(v, dict)]
     if loose:
-        raise ParameterError(
-            f"{path}: key {loose[0]!r} stands outside any table; put it under [string] or [friction]."
-        )
+        rig = ("top_drive_inertia", "top_drive_damping", "torque_sensor")  # a geometry's keys
+        home = ("a geometry's [rig] (with its [mud], [bit] and [[section]] tables)" if loose[0] in rig
+                else "[string] or [friction]")
+        raise ParameterError(f"{path}: key {loose[0]!r} stands outside any table; put it under {home}.")
     extra = sorted(set(doc) - {"string", "friction", "noise"})
     if extra:
         raise ParameterError(
