@@ -448,11 +448,7 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
 
     order = qc.TimeOrder("lenient", where)
     keep = order.add(index, range(1, index.size + 1))
-    if order.backward and policy == "strict":
-        first = int(order.first_line or 0)
-        what = "depth" if depth else "time"
-        raise FormatError(f"{where}: {row} {first}: {what} goes back; sort the log by its index, or read it with "
-                          "policy lenient to drop such rows.")
+    order.refuse_backward(policy, row, "depth" if depth else "time")
     log_warnings = list(warnings) + [w.replace(" at line ", f" at {row} ") for w in order.warnings()]
     t = index[keep]
     if t.size == 0:
@@ -462,9 +458,7 @@ def build_log(where: str, index: np.ndarray, specs: Mapping[str, tuple[int, str,
     if start_time is not None:
         start_time = start_time + timedelta(microseconds=round(offset * 1e6))
     t = t - offset
-    sentinels = [null] if null is not None and np.isfinite(null) else []
-    sentinels += [s for s in qc.NULL_SENTINELS if s not in sentinels]
-    sentinels = np.asarray(sentinels[:4], dtype=np.float64)
+    sentinels = qc.null_sentinels(null)
     channels: dict[str, Channel] = {}
     ranges: dict[str, tuple[int, float, float]] = {}
     for role, (j, unit, scale) in specs.items():

@@ -18,8 +18,8 @@ from . import plausibility
 from .log import DEPTH_ROLES, MAX_WELL_DEPTH, ROLES, Log
 from .strided import STEP_POINTS, median_step, stride_for
 
-__all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy", "clean_time", "TimeOrder",
-           "find_gaps", "count_spikes",
+__all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "null_sentinels", "POLICIES", "check_policy", "clean_time",
+           "TimeOrder", "find_gaps", "count_spikes",
            "dead_channel", "dead_reason", "finite_range", "count_outliers", "rotating_segments", "Rotating",
            "channel_warnings", "step_stats", "convert_channel", "finish", "spike_limit", "mask_non_finite",
            "non_finite_warning", "MAX_SPAN_RATIO", "span_check", "PHYSICAL_LIMITS", "SPIKE_SHARE", "beyond_limit",
@@ -29,6 +29,17 @@ __all__ = ["KERNELS", "long_steps", "NULL_SENTINELS", "POLICIES", "check_policy"
 #: Values that mean "no data" in field exports (LAS convention and common variants); four,
 #: as :func:`convert_channel` compares them unrolled.
 NULL_SENTINELS = (-999.25, -9999.0, -999.0, -99999.0)
+
+
+def null_sentinels(null: float | None) -> np.ndarray:
+    """The values that mean "no data" in a log whose own null value is ``null``: it first
+    (if finite), then :data:`NULL_SENTINELS`, four in all (as :func:`convert_channel`
+    compares them)."""
+    found = [null] if null is not None and np.isfinite(null) else []
+    found += [s for s in NULL_SENTINELS if s not in found]
+    return np.asarray(found[:4], dtype=np.float64)
+
+
 #: ``strict``: a backward time step or a non-numeric cell is an error. ``lenient``: such rows
 #: and cells are dropped or set missing, and counted.
 POLICIES = ("strict", "lenient")
@@ -119,6 +130,13 @@ class TimeOrder:
         if kept.size:
             self.last = float(t[kept[-1]])
         return keep
+
+    def refuse_backward(self, policy: str, row: str = "data row", what: str = "time") -> None:
+        """Under the ``strict`` ``policy``, refuse an index that went back (the readers that
+        count it with a ``lenient`` order and name the row as their format calls it)."""
+        if self.backward and policy == "strict":
+            raise FormatError(f"{self.where}: {row} {int(self.first_line or 0)}: {what} goes back; sort the log by its "
+                              "index, or read it with policy lenient to drop such rows.")
 
     def warnings(self) -> list[str]:
         """The repairs, as sentences for the log's warnings."""

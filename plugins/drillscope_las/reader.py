@@ -499,13 +499,6 @@ def _streamable(las: Any) -> bool:
     return vers < 3 and wrap == "NO" and dlm == "SPACE" and len(las.curves) > 0
 
 
-def _sentinels(null: float | None) -> np.ndarray:
-    """The values that mean "no data", as :func:`drillscope.io.build_log` takes them."""
-    found = [null] if null is not None and np.isfinite(null) else []
-    found += [s for s in qc.NULL_SENTINELS if s not in found]
-    return np.asarray(found[:4], dtype=np.float64)
-
-
 def las_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: str = "strict",
                rows: int = CHUNK_ROWS, required: Sequence[str] = REQUIRED, reader: str = "las",
                version: str = "") -> ChunkedLog | None:
@@ -565,7 +558,7 @@ def las_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
         return None
     start_time = _first_time(plan, data, las)
     meta, history = _described(las, plan)
-    sentinels = _sentinels(plan.null)
+    sentinels = qc.null_sentinels(plan.null)
     roles: list[tuple[str, int, float]] = []
     channels: dict[str, Channel] = {}
     for role, (j, unit, scale) in plan.specs.items():
@@ -590,9 +583,7 @@ def las_chunks(path: str | Path, channel_map: ChannelMap | None = None, policy: 
         for row0, block in data.blocks(size):
             index, columns = _convert(plan, block.column, row0, tally)
             keep = order.add(index, range(row0 + 1, row0 + 1 + index.size))
-            if order.backward and policy == "strict":
-                raise FormatError(f"{where}: data row {order.first_line}: time goes back; sort the log by its index, "
-                                  "or read it with policy lenient to drop such rows.")
+            order.refuse_backward(policy)
             total += index.size
             t = index[keep]
             if not t.size:

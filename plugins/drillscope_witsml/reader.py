@@ -696,13 +696,6 @@ def _file(head: _Piece, channel_map: ChannelMap | None, policy: str, required: S
     return piece
 
 
-def _sentinels(null: float | None) -> np.ndarray:
-    """The log's null value and the usual sentinels, four (as build_log sets them missing)."""
-    found = [null] if null is not None and np.isfinite(null) else []
-    found += [s for s in qc.NULL_SENTINELS if s not in found]
-    return np.asarray(found[:4], dtype=np.float64)
-
-
 class _Blocks:
     """Kept samples re-blocked into chunks of ``rows`` rows (the last one shorter), copied
     into one chunk's arrays as they come: the reader holds one chunk, not the samples of
@@ -789,7 +782,7 @@ def witsml_chunks(path: str | Path | Sequence[str | Path], channel_map: ChannelM
     if not np.isfinite(plan[0][1]):
         raise FormatError(f"{where}: no row has a usable time index; check the index channel.")
     null = _null(first)
-    sentinels = _sentinels(null)
+    sentinels = qc.null_sentinels(null)
     factors = {}
     channels = {}
     for role, (j, unit, scale) in roles.items():
@@ -822,9 +815,7 @@ def witsml_chunks(path: str | Path | Sequence[str | Path], channel_map: ChannelM
             joins.add(piece, index)
             notes.extend(_piece_notes(piece, roles))
             keep = order.add(index, range(total + 1, total + 1 + index.size))
-            if order.backward and policy == "strict":
-                raise FormatError(f"{where}: data row {order.first_line}: time goes back; sort the log by its "
-                                  "index, or read it with policy lenient to drop such rows.")
+            order.refuse_backward(policy)
             total += index.size
             t = index[keep]
             if t.size and offset is None:
