@@ -194,8 +194,9 @@ class Geometry:
     def __post_init__(self) -> None:
         if self.torque_sensor not in TORQUE_SENSORS:
             where = f"{self.source}: " if self.source else ""
-            raise ParameterError(f"{where}[rig] torque_sensor = {self.torque_sensor!r} is unknown; write "
-                                 f"{' or '.join(repr(s) for s in TORQUE_SENSORS)}.")
+            raise ParameterError(f"{where}[rig] torque_sensor = {reprlib.repr(self.torque_sensor)} is unknown; write "
+                                 "\"top_drive\" (the drive's own torque, as an EDR logs it) or \"string\" (a torque "
+                                 "sub at the top of the string).")
 
     @property
     def fixed_length(self) -> float:
@@ -349,12 +350,8 @@ class Reduction:
     continuum_periods: np.ndarray
     quarter_wave: float
     inertia_scale: float
+    plant: DrillString
     bit_share: float = 1.0 / 3.0
-    plant: DrillString | None = None
-
-    def __post_init__(self) -> None:
-        if self.plant is None:
-            object.__setattr__(self, "plant", self.string)
 
 
 def _element_inertias(lengths: np.ndarray, rigidity: np.ndarray, inertia: np.ndarray,
@@ -501,16 +498,6 @@ def _quantity(where: str, key: str, value: Any, unit: str, rule: str, what: str)
     return value
 
 
-def _torque_sensor(source: str, rig: Any) -> str:
-    """The ``[rig]`` table's ``torque_sensor`` (default ``"top_drive"``), checked."""
-    value = rig.get("torque_sensor", "top_drive") if isinstance(rig, Mapping) else "top_drive"
-    if value not in TORQUE_SENSORS:
-        raise ParameterError(f"{source}: [rig] torque_sensor = {reprlib.repr(value)} is unknown; write \"top_drive\" "
-                             "(the drive's own torque, as an EDR logs it) or \"string\" (a torque sub at the top of "
-                             "the string).")
-    return value
-
-
 def _table(source: str, name: str, given: Any, label: str | None = None) -> dict[str, float]:
     where = f"{source}: [{label or name}] "
     if not isinstance(given, Mapping):
@@ -559,7 +546,6 @@ def geometry_from_doc(doc: Mapping[str, Any], source: str = "") -> Geometry:
     for name in ("rig", "mud", "bit"):
         if name not in doc:
             raise ParameterError(f"{src}: has no [{name}] table; add it (see the geometry format in docs/formats.md).")
-    sensor = _torque_sensor(src, doc["rig"])
     rig, mud, bit = (_table(src, n, doc[n]) for n in ("rig", "mud", "bit"))
     damping = _table(src, "damping", doc.get("damping", {}))
     raw = doc.get("section")
@@ -595,7 +581,7 @@ def geometry_from_doc(doc: Mapping[str, Any], source: str = "") -> Geometry:
                     top_drive_damping=rig.get("top_drive_damping", PAPER_STRING.cr),
                     mud_damping=damping.get("mud", PAPER_STRING.cm), wob=bit.get("wob", PAPER_STRING.wob),
                     damping_ratio=damping.get("ratio", PAPER_DAMPING_RATIO), friction=friction, source=source,
-                    torque_sensor=sensor)
+                    torque_sensor=doc["rig"].get("torque_sensor", "top_drive"))
 
 
 def load_geometry(path: str | os.PathLike[str]) -> Geometry:
