@@ -592,9 +592,8 @@ def _global_search(obj: _Objective, data: _Data, start: DrillString, start_perio
     return np.asarray(result.x), nll, result, search
 
 
-def _profile(obj: _Objective, theta: np.ndarray, nll: float, free: tuple[str, ...],
-             bounds: list[tuple[float, float]],
-             start: DrillString) -> tuple[list[dict[str, float]], float, tuple[np.ndarray, float] | None]:
+def _profile(obj: _Objective, theta: np.ndarray, nll: float, free: tuple[str, ...], bounds: list[tuple[float, float]]
+             ) -> tuple[list[dict[str, float]], float, tuple[np.ndarray, float] | None]:
     """The profile likelihood of the first natural period around the fit ``theta``: at each
     offset of :data:`PROFILE_STEPS` on its logarithm the other free parameters are refitted
     (the period factor set to give that period); the rows (period [s], rise of the total
@@ -800,7 +799,7 @@ def identify(log: Log, start: DrillString | None = None, *, torque_period_s: flo
     var = float(grad @ cov @ grad) if np.isfinite(cov).all() else float("nan")
     hessian_std = period * math.sqrt(var) if var >= 0 else float("nan")
     # the profile likelihood of the first natural period: the other parameters refitted at each
-    profile, profile_log_std, better = _profile(obj, theta, nll, free, bounds, start)
+    profile, profile_log_std, better = _profile(obj, theta, nll, free, bounds)
     if better is not None and better[1] < nll:  # the profile found a more likely string: take it
         theta, nll = better
         string, noise, q, qr = obj.parts(theta)
