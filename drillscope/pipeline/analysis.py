@@ -163,6 +163,9 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
     else:
         est = unestimated(log)
     natural = steps.natural_period_of(string, est.segments)
+    # along the depth each stage's natural period, its stages cut at the top drive's stops
+    stops = (steps.stop_spans(log.time, log["surface_speed"] if "surface_speed" in log else None,
+                              est.settings.restart_gap) if est.segments else None)
     bit, surface, torque = steps.oriented(turns_backwards(est["surface_speed"]),
                                           log["downhole_speed"] if measured else est["bit_speed"],
                                           est["surface_speed"], est["surface_torque"])
@@ -180,10 +183,7 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
         on_estimates(log, est, rig)
     detector = with_rotating_speed(s.detector, direction_speeds(log))
     det = detect(log.time, bit, surface, torque,
-                 # along the depth each stage's natural period, its stages cut at the top drive's stops
-                 natural_period_s=steps.natural_periods_of(string, est.segments, steps.stop_spans(
-                     log.time, log["surface_speed"] if "surface_speed" in log else None, est.settings.restart_gap)
-                     if est.segments else None),
+                 natural_period_s=steps.natural_periods_of(string, est.segments, stops),
                  gaps=sorted([*log.gaps, *est.blind]),
                  bit_speed_std=None if measured else unscaled["bit_speed_std"],
                  steady_std=unscaled.settings.steady_bit_speed_std, restart_gap=est.settings.restart_gap,
