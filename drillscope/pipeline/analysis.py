@@ -164,8 +164,7 @@ def analyze(log: Log, string: DrillString | Geometry | None = None, *, settings:
         est = unestimated(log)
     natural = steps.natural_period_of(string, est.segments)
     # along the depth each stage's natural period, its stages cut at the top drive's stops
-    stops = (steps.stop_spans(log.time, log["surface_speed"] if "surface_speed" in log else None,
-                              est.settings.restart_gap) if est.segments else None)
+    stops = steps.stop_spans(log, est.settings.restart_gap) if est.segments else None
     bit, surface, torque = steps.oriented(turns_backwards(est["surface_speed"]),
                                           log["downhole_speed"] if measured else est["bit_speed"],
                                           est["surface_speed"], est["surface_torque"])

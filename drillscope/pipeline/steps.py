@@ -18,6 +18,7 @@ from ..detect.stands import window_states
 from ..detect.windows import NaturalPeriods
 from ..estimation.estimator import STOP_SPEED, DepthSegment, stop_runs
 from ..estimation.fit import FitSums, applied_scale, std_scale
+from ..io.log import Log
 from ..string.geometry import Geometry
 from ..string.modes import natural_period
 from ..string.params import DrillString
@@ -58,10 +59,12 @@ def natural_periods_of(string: DrillString | Geometry, segments: Sequence[DepthS
                           np.zeros((0, 2)) if stops is None else stops)
 
 
-def stop_spans(t: np.ndarray, speed: np.ndarray | None, restart_gap: float) -> np.ndarray:
-    """The top drive's stops that restart the estimate along the depth
+def stop_spans(log: Log, restart_gap: float) -> np.ndarray:
+    """The top drive's stops in ``log`` that restart the estimate along the depth
     (drillscope.estimation.estimator.stop_runs, restart gap ``restart_gap`` [s]), as rows of
-    start (first stopped sample) and end (first turning sample, or the last sample) [s]."""
+    start (first stopped sample) and end (first turning sample, or the last sample) [s];
+    none without a surface speed."""
+    t, speed = log.time, log["surface_speed"] if "surface_speed" in log else None
     if speed is None or not t.size:
         return np.zeros((0, 2))
     slow = np.abs(np.nan_to_num(speed, nan=np.inf)) < STOP_SPEED

@@ -333,8 +333,7 @@ def analyze_chunked(log: ChunkedLog, folder: Path, *, chunk_s: float, settings: 
                           "(--chunk off).")
     natural = steps.natural_period_of(string, along.segments if along is not None else ())
     # along the depth, each stage's windows follow its own natural period (detect.plan_stages)
-    stops = (steps.stop_spans(depth_log.time, depth_log["surface_speed"] if "surface_speed" in depth_log else None,
-                              restart_gap) if depth_log is not None else None)  # as the whole log's
+    stops = steps.stop_spans(depth_log, restart_gap) if depth_log is not None else None  # as the whole log's
     stages = plan_stages(0.0, scan.t_last, steps.natural_periods_of(string, along.segments if along is not None
                                                                      else (), stops), settings.detector.periods)
     bounds, per = chunk_bounds(scan.t_last, chunk_s, natural, stages.provisional if stages.staged else None)
