@@ -14,10 +14,18 @@ either there is no advice, and ``reason`` says so.
 torque and bit speed over its ``--states`` samples (drillscope.sim.frictionfit): the
 *dynamic level* (the median torque where the bit turns faster than the mean surface speed)
 sets the simulated weight on bit as a factor ``wob_scale`` on the logged one, and the
-*static level* (the 99.5th percentile, the torque held before the bit breaks free) the
-Stribeck factor ``α1`` of ``f₊``; every other constant is the paper's.
+*static level* (the 99.5th percentile, window by window, the torque held before the bit
+breaks free) the Stribeck factor ``α1`` of ``f₊``; every other constant is the paper's.
+That first guess is then calibrated through the estimator (drillscope.pipeline.bitcal: the
+stand simulated at its logged point for four ``α1``, each simulated log estimated as the log
+was, the ``α1`` whose estimate shows the log's static level), in a first round of runs.
 
-**The prediction.** Each run starts the string at rest, its collar centred
+**The prediction at the logged point** is the run at the calibrated bit, estimated and
+classified in the stand's windows as the log was (bitcal.through_run), so that like is
+compared with like; the grid and the damping controllers run with the design bit, ``α1``
+:data:`BIT_MARGIN` above the calibrated one.
+
+**The grid.** Each run starts the string at rest, its collar centred
 (:data:`CENTRED_REST`), with the logged controller, the
 stiff speed PI (``tuned("pi", string, setpoint)``), or with each damping controller
 (:data:`drillscope.sim.controllers.DAMPING`); runs last :data:`DURATION_PERIODS` first natural
@@ -30,7 +38,8 @@ grid's cell of factors 1, 1); the damping controllers run at the logged point. T
 searched in two rounds, speed first along a line: the speeds at the logged WOB and the
 damping controllers first, then, for the stands no speed advised, the speeds at the other
 WOBs (the cells not simulated are ``null`` in the map: on the ``well`` preset this halves the
-runs). Every run of every stand in a round is one task on the project's pool or a Dask
+runs). Every run of every stand in a round (the calibration, the speed line, the other
+WOBs) is one task on the project's pool or a Dask
 cluster (drillscope.pipeline.pool.run, as ``run_sweep``).
 
 **The advice** is the smallest change whose prediction is ``mild`` or ``none`` (its SSI at most
@@ -42,9 +51,10 @@ lowest predicted SSI at the logged point).
 **Honesty.** No advice numbers where the string is not known, where the stand has no
 logged WOB or too few fast-sliding samples to fit its bit, or where the predicted class at
 the logged point does not agree with the observed one (the same class, or the neighbouring
-class where the observed SSI lies within :data:`AGREE_SHARE` of the threshold between them:
-there the observed class is uncertain, the window SSI being within the validation's 15 % of
-the truth where the bit sticks, docs/model.md 13);
+class where the observed SSI lies within :data:`AGREE_SHARE` or :data:`AGREE_SE` standard
+errors of its median of the threshold between them: there the observed class is uncertain,
+the window SSI being within the validation's 15 % of the truth where the bit sticks,
+docs/model.md 13, and a stand holding a few windows);
 ``reason`` gives the sentence why.
 """
 
@@ -67,6 +77,7 @@ from ..sim.sweep import SweepSpec
 from ..string.geometry import Geometry, reduce
 from ..string.modes import natural_period
 from ..string.params import DrillString
+from .bitcal import FACTORS, Through, calibrate, through_run, through_settings
 from .pool import default_jobs, run
 from .sweeprun import _run_point
 
@@ -76,8 +87,9 @@ if TYPE_CHECKING:
 
 __all__ = ["AdvicePlan", "StandString", "advise", "advice_csv", "ADVICE_FIELDS", "STRING_SOURCES", "RPM_FACTORS",
            "WOB_FACTORS", "DURATION_PERIODS", "MIN_DURATION_S", "OUTPUT_RATE", "RTOL", "SKIP_SHARE", "AGREE_SHARE",
-           "ADVISED", "ADVISE_FROM", "agrees", "detector_settings", "analysis_string", "analysis_columns",
-           "UNKNOWN_STRING", "MARGIN"]
+           "ADVISED", "ADVISE_FROM", "agrees", "determined", "median_se", "AGREE_SE",
+           "detector_settings", "analysis_string", "analysis_columns",
+           "UNKNOWN_STRING", "MARGIN", "BIT_MARGIN"]
 
 #: Where a stand's string comes from.
 STRING_SOURCES = ("geometry", "identify")
@@ -87,10 +99,13 @@ STRING_SOURCES = ("geometry", "identify")
 RPM_FACTORS = (1.0, 1.25, 1.5, 2.0)
 #: The weights on bit of the grid, factors on the logged one [-].
 WOB_FACTORS = (0.5, 0.75, 1.0)
-#: Simulated time of a run, in first natural periods of the stand's string [-].
-DURATION_PERIODS = 10.0
+#: Simulated time of a run, in first natural periods of the stand's string [-]: a stick-slip
+#: that dies out from rest takes up to 20 (on the deeper test well at twice the speed, SSI
+#: 0.21 over periods 5 to 10 and 0.02 over 10 to 20), and one that grows from a calm start
+#: as long, so a run of 10 could advise either way by its transient.
+DURATION_PERIODS = 20.0
 #: The shortest run [s].
-MIN_DURATION_S = 30.0
+MIN_DURATION_S = 60.0
 #: Output rate of a run [Hz].
 OUTPUT_RATE = 20.0
 #: Relative tolerance of a run's integration [-].
@@ -102,12 +117,21 @@ SKIP_SHARE = 0.5
 #: class itself is uncertain: the window SSI is within 15 % of the truth where the bit sticks,
 #: docs/model.md 13).
 AGREE_SHARE = 0.1
+#: ... or within this many standard errors of the observed median SSI [-] (a stand of a few
+#: windows: on the test wells 4 to 9 windows per stand, their SSI scattered by 0.03 to 0.15).
+AGREE_SE = 2.0
 #: The classes advice aims for.
 ADVISED = ("none", "mild")
 #: An advised point's predicted SSI is at most this share of the ``moderate`` threshold [-]:
 #: at the ``well`` preset's logged points the prediction fell 10 to 28 % below the observed SSI
 #: (1.12 to 1.36 against 1.49 to 1.55), so a point predicted just under the threshold may not be.
 MARGIN = 0.8
+#: The grid and the damping controllers run with the bit's ``α1`` this share above the
+#: calibrated one [-]: the stick-slip's boundary is a cliff in it (on the deeper test well at
+#: twice the speed and 0.75 of the WOB, SSI 0.04 at ``α1`` 6.88 and 1.05 at 7.0), and the
+#: calibration's error on the test wells was -1.9 to +0.3 %, so advice is designed against a
+#: bit somewhat sharper than the one fitted.
+BIT_MARGIN = 0.05
 #: The observed class from which a stand is advised.
 ADVISE_FROM = "moderate"
 
@@ -167,29 +191,47 @@ def _tuned(kind: str, string: DrillString, setpoint: float) -> "Controller":
 
 
 def _observed(stand: Mapping[str, Any], windows: Sequence[Mapping[str, Any]], states: Sequence[str],
-              thresholds: tuple[float, float, float, float]) -> tuple[str | None, float | None]:
-    """The class and median SSI of the stand's classified ``states`` windows (middle in its span)."""
+              thresholds: tuple[float, float, float, float]
+              ) -> tuple[str | None, float | None, float | None, float | None]:
+    """The class and median SSI of the stand's classified ``states`` windows (middle in its
+    span), the median's standard error [-] and the windows' median length [s]."""
     t0, t1 = stand["t_start"], stand["t_end"]
-    ssi = [w["ssi"] for w in windows
-           if t0 <= 0.5 * (w["t_start"] + w["t_end"]) < t1 and w.get("rig_state") in states
-           and w.get("severity") in SEVERITIES and w.get("ssi") is not None]
-    if not ssi:
-        return None, None
+    used = [w for w in windows
+            if t0 <= 0.5 * (w["t_start"] + w["t_end"]) < t1 and w.get("rig_state") in states
+            and w.get("severity") in SEVERITIES and w.get("ssi") is not None]
+    if not used:
+        return None, None, None, None
+    ssi = np.array([w["ssi"] for w in used], dtype=float)
     median = float(np.median(ssi))
-    return severity_of(median, thresholds), median
+    return (severity_of(median, thresholds), median, median_se(ssi),
+            float(np.median([w["t_end"] - w["t_start"] for w in used])))
 
 
-def agrees(predicted: str, observed: str, ssi_observed: float, thresholds: Sequence[float]) -> bool:
+def median_se(values: np.ndarray) -> float:
+    """The standard error of a sample's median, ``√(π/2)·s/√n`` [its unit] (``s`` the
+    sample standard deviation; infinite for fewer than two values)."""
+    n = values.size
+    return float(math.sqrt(math.pi / 2) * np.std(values, ddof=1) / math.sqrt(n)) if n > 1 else math.inf
+
+
+def agrees(predicted: str, observed: str, ssi_observed: float, thresholds: Sequence[float], se: float = 0.0) -> bool:
     """Whether a predicted class agrees with the observed one (module notes, :data:`AGREE_SHARE`):
     equal, or neighbouring with the observed SSI within :data:`AGREE_SHARE` of the threshold
-    between them (``thresholds``: the lower bounds of ``mild`` to ``critical``)."""
+    between them or within :data:`AGREE_SE` standard errors ``se`` of its median
+    (``thresholds``: the lower bounds of ``mild`` to ``critical``)."""
     p, o = SEVERITIES.index(predicted), SEVERITIES.index(observed)
     if p == o:
         return True
     if abs(p - o) != 1:
         return False
     bound = thresholds[max(p, o) - 1]
-    return abs(ssi_observed - bound) <= AGREE_SHARE * bound
+    return abs(ssi_observed - bound) <= max(AGREE_SHARE * bound, AGREE_SE * se)
+
+
+def determined(ssi_observed: float, se: float, thresholds: Sequence[float]) -> bool:
+    """Whether an observed class is determined: its median SSI more than :data:`AGREE_SE`
+    standard errors from every threshold."""
+    return all(abs(ssi_observed - b) > AGREE_SE * se for b in thresholds)
 
 
 def _samples(columns: Mapping[str, np.ndarray], t0: float, t1: float, states: Sequence[str]) -> np.ndarray:
@@ -214,7 +256,14 @@ class _Stand:
     row: dict[str, Any]
     advice: dict[str, Any]
     observed_ssi: float
+    observed_se: float = math.inf  # the median's standard error [-]
+    window: float | None = None  # the stand's median window length [s]
     string: DrillString | None = None
+    plant: DrillString | None = None  # the estimator's string at the stand
+    design: DrillString | None = None  # the string with the design bit, for the grid
+    levels: tuple[float, float] = (math.nan, math.nan)  # the log's static ratio [-] and dynamic level [N·m]
+    calibration: dict[int, dict[str, Any] | None] = field(default_factory=dict)
+    logged: dict[str, Any] | None = None  # the logged point seen through the estimator (bitcal.through_run)
     duration: float = 0.0
     speed: float = 0.0  # the logged surface speed [rad/s]
     rpm_axis: np.ndarray | None = None  # [rad/s]
@@ -224,38 +273,45 @@ class _Stand:
     done: bool = True
 
     def spec(self, kind: str, axes: dict[str, Any], plan: AdvicePlan) -> SweepSpec:
-        """The runs of ``kind`` over ``axes`` (from rest, classified after :data:`SKIP_SHARE`)."""
-        assert self.string is not None
+        """The runs of ``kind`` over ``axes`` (from rest, classified after :data:`SKIP_SHARE`),
+        with the design bit (:data:`BIT_MARGIN`)."""
+        assert self.design is not None
         name = f"stand {self.row['stand']}"
         base = Scenario(name=f"{name} {kind}", duration=self.duration, output_rate=plan.output_rate,
-                        controller=_tuned(kind, self.string, self.speed),
-                        string=self.string, rtol=plan.rtol, state0=CENTRED_REST)
+                        controller=_tuned(kind, self.design, self.speed),
+                        string=self.design, rtol=plan.rtol, state0=CENTRED_REST)
         return SweepSpec(base=base, axes=axes, skip=plan.skip_share * self.duration, start="base",
                          name=f"advice {name}", source=name)
 
 
 def _empty(rpm: float | None, wob: float | None, observed: str | None) -> dict[str, Any]:
     return {"rpm_logged": rpm, "wob_logged_n": wob, "ssi_predicted_logged": None, "class_predicted_logged": None,
-            "class_observed": observed, "rpm_advised": None, "wob_advised_n": None, "ssi_predicted_advised": None,
+            "class_observed": observed, "ssi_observed": None, "ssi_observed_se": None,
+            "rpm_advised": None, "wob_advised_n": None, "ssi_predicted_advised": None,
             "class_predicted_advised": None, "controller": None, "ssi_predicted_controller": {}, "map": None,
             "friction": None, "string_source": None, "reason": None}
 
 
 def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Sequence[Mapping[str, Any]],
              states: Sequence[str], settings: DetectorSettings, string: StandString,
-             plan: AdvicePlan) -> _Stand | None:
+             plan: AdvicePlan, how: Through | None) -> _Stand | None:
     """The stand's logged point, fitted bit and simulations; None for a stand that does not
     stick-slip ``moderate`` or worse."""
-    observed, ssi_observed = _observed(row, windows, states, settings.thresholds)
+    observed, ssi_observed, se, window = _observed(row, windows, states, settings.thresholds)
     if observed is None or SEVERITIES.index(observed) < SEVERITIES.index(ADVISE_FROM):
         return None
     speed, wob = row.get("surface_speed_mean"), row.get("wob_mean")
     rpm = speed * 30 / math.pi if speed is not None and math.isfinite(speed) else None
     wob = wob if wob is not None and math.isfinite(wob) and wob > 0 else None
     advice = _empty(rpm, wob, observed)
-    stand = _Stand(row, advice, float(ssi_observed))  # type: ignore[arg-type]
+    advice.update(ssi_observed=ssi_observed, ssi_observed_se=se if se is not None and math.isfinite(se) else None)
+    stand = _Stand(row, advice, float(ssi_observed), float(se), window)  # type: ignore[arg-type]
     if string.string is None:
         advice["reason"] = string.reason
+        return stand
+    if how is None:
+        advice["reason"] = ("The summary does not say how the log was estimated (its estimator's model, sample step "
+                            "and noise levels), so the stand's bit cannot be calibrated through it.")
         return stand
     if rpm is None or not speed > 0:
         advice["reason"] = "The stand has no rotary drilling with a surface speed, so its operating point is unknown."
@@ -271,42 +327,87 @@ def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Se
     plant = string.at(depth if depth is not None else 0.0)
     idx = _samples(columns, row["t_start"], row["t_end"], states)
     fit = fit_friction(columns["bit_speed"][idx], columns["friction_torque"][idx], speed, wob, plant.R,
-                       plant.friction)
+                       plant.friction, columns["time_s"][idx], window)
     if fit is None:
         advice["reason"] = ("The stand's estimate has too few samples of the bit sliding faster than the top drive "
                             "to fit its friction, so the simulator has no bit to predict with.")
         return stand
     sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * wob)
     advice.update(friction=fit.as_dict(), string_source=string.source)
-    stand.string, stand.duration, stand.speed, stand.done = sim_string, plan.duration(sim_string), speed, False
-    stand.rpm_axis = speed * np.array(plan.rpm_factors)
-    stand.wob_axis = sim_string.wob * np.array(plan.wob_factors)
+    stand.string, stand.plant, stand.speed, stand.done = sim_string, plant, speed, False
+    stand.levels = (fit.static_torque / fit.dynamic_torque, fit.dynamic_torque)
     return stand
 
 
-Task = tuple[SweepSpec, int, DetectorSettings]
-#: Where a task's result goes: ``("cell", (i, j))`` or ``("controller", kind)``.
+def _calibrated(stand: _Stand, plan: AdvicePlan) -> None:
+    """After the calibration runs: the stand's law at the calibrated ``α1`` and WOB scale
+    (drillscope.pipeline.bitcal.calibrate), its duration and grid axes."""
+    assert stand.string is not None and stand.plant is not None
+    f = stand.advice["friction"]
+    first = stand.string.friction.alpha1
+    runs = [(first * FACTORS[k], v) for k, v in sorted(stand.calibration.items())]
+    alpha, factor, held = calibrate(first, runs, *stand.levels, stand.plant.friction.alpha1)
+    stand.string = replace(stand.string, friction=replace(stand.string.friction, alpha1=alpha),
+                           wob=stand.string.wob * factor)
+    f.update(alpha1_first=first, wob_scale_first=f["wob_scale"], alpha1=alpha, wob_scale=f["wob_scale"] * factor,
+             calibrated=held, calibration=[{"alpha1": a, "static_ratio": None if v is None else v["static_ratio"]}
+                                           for a, v in runs])
+    stand.design = replace(stand.string, friction=replace(stand.string.friction, alpha1=alpha * (1 + BIT_MARGIN)))
+    f["alpha1_design"] = stand.design.friction.alpha1
+    stand.duration = plan.duration(stand.string)
+    stand.rpm_axis = stand.speed * np.array(plan.rpm_factors)
+    stand.wob_axis = stand.string.wob * np.array(plan.wob_factors)
+
+
+#: A pool job: ``("point", (spec, index, settings))`` for drillscope.pipeline.sweeprun's
+#: ``_run_point``, or ``("through", task)`` for drillscope.pipeline.bitcal.through_run.
+Job = tuple[str, Any]
+#: Where a job's result goes: ``("cell", (i, j))``, ``("controller", kind)``,
+#: ``("calibration", k)`` or ``("logged", None)``.
 Slot = tuple[str, Any]
+#: The attribute of a stand each kind of slot fills.
+_SLOTS = {"cell": "cells", "controller": "controllers", "calibration": "calibration"}
 
 
-def _speed_line(stand: _Stand, plan: AdvicePlan) -> list[tuple[SweepSpec, int, Slot]]:
-    """The first round: the speeds at the logged WOB with the PI, and each damping controller
-    at the logged point."""
+def _job(job: Job) -> dict[str, Any]:
+    """Run one pool job (module level so that it pickles)."""
+    kind, task = job
+    return through_run(task) if kind == "through" else _run_point(task)
+
+
+def _through(stand: _Stand, string: DrillString, how: Through, window: float | None) -> Job:
+    return "through", (string, stand.plant, stand.speed, CENTRED_REST, how, window)
+
+
+def _calibration(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
+    """The first round: the logged point at each calibration ``α1`` (drillscope.pipeline.bitcal)."""
+    assert stand.string is not None
+    law = stand.string.friction
+    return [(_through(stand, replace(stand.string, friction=replace(law, alpha1=law.alpha1 * f)), how, stand.window),
+             ("calibration", k)) for k, f in enumerate(FACTORS)]
+
+
+def _speed_line(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
+    """The second round: the logged point through the estimator, the speeds at the logged
+    WOB with the PI, and each damping controller at the logged point."""
+    assert stand.string is not None
     j0 = plan.wob_factors.index(1.0)
     line = stand.spec("pi", {"setpoint": stand.rpm_axis, "wob": [stand.wob_axis[j0]]}, plan)  # type: ignore[index]
-    out = [(line, i, ("cell", (i, j0))) for i in range(line.size)]
+    out: list[tuple[Job, Slot]] = [(_through(stand, stand.string, how, stand.window), ("logged", None))]
+    out += [(("point", (line, i, how.settings)), ("cell", (i, j0))) for i in range(line.size)]
     for kind in plan.damping():
-        out.append((stand.spec(kind, {"wob": [stand.wob_axis[j0]]}, plan), 0, ("controller", kind)))  # type: ignore
+        spec = stand.spec(kind, {"wob": [stand.wob_axis[j0]]}, plan)  # type: ignore[index]
+        out.append((("point", (spec, 0, how.settings)), ("controller", kind)))
     return out
 
 
-def _other_weights(stand: _Stand, plan: AdvicePlan) -> list[tuple[SweepSpec, int, Slot]]:
-    """The second round, for a stand no speed advised: the speeds at the other WOBs."""
+def _other_weights(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
+    """The third round, for a stand no speed advised: the speeds at the other WOBs."""
     j0 = plan.wob_factors.index(1.0)
     others = [j for j in range(len(plan.wob_factors)) if j != j0]
     grid = stand.spec("pi", {"setpoint": stand.rpm_axis, "wob": stand.wob_axis[others]}, plan)  # type: ignore[index]
     n = len(others)
-    return [(grid, k, ("cell", (k // n, others[k % n]))) for k in range(grid.size)]
+    return [(("point", (grid, k, how.settings)), ("cell", (k // n, others[k % n]))) for k in range(grid.size)]
 
 
 def _fine(result: dict[str, Any] | None, limit: float) -> bool:
@@ -316,21 +417,25 @@ def _fine(result: dict[str, Any] | None, limit: float) -> bool:
 
 
 def _judge(stand: _Stand, plan: AdvicePlan, thresholds: Sequence[float]) -> None:
-    """After the first round: the prediction at the logged point against the observed class
+    """After the second round: the prediction at the logged point, seen through the
+    estimator as the log was (drillscope.pipeline.bitcal), against the observed class
     (honesty), then a speed that brings it to mild or none; ``done`` unless the other WOBs
     are to be simulated."""
     a = stand.advice
-    i0, j0 = plan.rpm_factors.index(1.0), plan.wob_factors.index(1.0)
-    logged = stand.cells.get((i0, j0))
-    a["ssi_predicted_logged"], a["class_predicted_logged"] = _ssi(logged), _class(logged)
+    j0 = plan.wob_factors.index(1.0)
+    logged = stand.logged
+    predicted = None if logged is None else logged["severity_estimated"]
     stand.done = True
-    if logged is None:
-        a["reason"] = "The simulation of the logged point failed, so there is nothing to compare the log with."
+    if logged is None or predicted is None:
+        a["reason"] = ("The simulation of the logged point failed or gave no window to classify, so there is "
+                       "nothing to compare the log with.")
         return
-    if not agrees(logged["severity"], a["class_observed"], stand.observed_ssi, thresholds):
-        a["reason"] = (f"The simulator predicts {logged['severity']} (SSI {_ssi(logged) or math.inf:.2f}) at the "
-                       f"logged point where the log shows {a['class_observed']} (SSI {stand.observed_ssi:.2f}), so "
-                       "its string and bit do not reproduce this stand and it gives no advice.")
+    a["ssi_predicted_logged"], a["class_predicted_logged"] = logged["ssi_estimated"], predicted
+    if not agrees(predicted, a["class_observed"], stand.observed_ssi, thresholds, stand.observed_se):
+        a["reason"] = (f"The simulator predicts {predicted} (SSI {logged['ssi_estimated']:.2f}, as the log's "
+                       f"estimate would show it) at the logged point where the log shows {a['class_observed']} "
+                       f"(SSI {stand.observed_ssi:.2f}), so its string and bit do not reproduce this stand and it "
+                       "gives no advice.")
         return
     a["ssi_predicted_controller"] = {k: _ssi(v) for k, v in stand.controllers.items()}
     limit = MARGIN * thresholds[SEVERITIES.index("moderate") - 1]
@@ -382,22 +487,26 @@ def _map(stand: _Stand, plan: AdvicePlan) -> dict[str, Any]:
             "class": [[_class(stand.cells.get((i, j))) for i in range(nr)] for j in range(nw)]}
 
 
-def _round(stands: Sequence[_Stand], make: Callable[[_Stand, AdvicePlan], list[tuple[SweepSpec, int, Slot]]],
-           plan: AdvicePlan, settings: DetectorSettings, jobs: int | None, scheduler: str | None,
+def _round(stands: Sequence[_Stand], make: Callable[[_Stand, AdvicePlan, Through], list[tuple[Job, Slot]]],
+           plan: AdvicePlan, how: Through, jobs: int | None, scheduler: str | None,
            on_done: Callable[[Any], None] | None) -> tuple[int, int]:
     """One round of runs of every stand on the pool; return the runs and the failed ones."""
     slots: list[tuple[_Stand, Slot]] = []
-    tasks: list[Task] = []
+    tasks: list[Job] = []
     for stand in stands:
-        for spec, index, slot in make(stand, plan):
-            tasks.append((spec, index, settings))
+        for job, slot in make(stand, plan, how):
+            tasks.append(job)
             slots.append((stand, slot))
     if not tasks:
         return 0, 0
-    outcomes = run(_run_point, tasks, jobs=jobs, scheduler=scheduler, preload=("drillscope.pipeline.sweeprun",),
+    outcomes = run(_job, tasks, jobs=jobs, scheduler=scheduler, preload=("drillscope.pipeline.advice",),
                    on_done=on_done)
     for (stand, (where, key)), o in zip(slots, outcomes):
-        getattr(stand, "cells" if where == "cell" else "controllers")[key] = o.value if o.ok else None
+        value = o.value if o.ok else None
+        if where == "logged":
+            stand.logged = value
+        else:
+            getattr(stand, _SLOTS[where])[key] = value
     return len(tasks), sum(not o.ok for o in outcomes)
 
 
@@ -459,15 +568,25 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
     detector = doc.get("detector", {})
     settings = detector_settings(detector)
     states = tuple((doc.get("by_state") or {}).get("states") or ("drilling", "sliding"))
-    prepared = [_prepare(dict(row), columns, doc.get("windows", []), states, settings, string, plan)
+    how = through_settings(doc.get("estimator") or {}, settings)
+    prepared = [_prepare(dict(row), columns, doc.get("windows", []), states, settings, string, plan, how)
                 for row in doc.get("stands", [])]
     live = [stand for stand in prepared if stand is not None and not stand.done]
-    runs, failed = _round(live, _speed_line, plan, settings, jobs, scheduler, on_done)
+    runs = failed = 0
+    if live:
+        assert how is not None
+        runs, failed = _round(live, _calibration, plan, how, jobs, scheduler, on_done)
+        for stand in live:
+            _calibrated(stand, plan)
+        extra = _round(live, _speed_line, plan, how, jobs, scheduler, on_done)
+        runs, failed = runs + extra[0], failed + extra[1]
     for stand in live:
         _judge(stand, plan, settings.thresholds)
     more = [stand for stand in live if not stand.done]
-    extra = _round(more, _other_weights, plan, settings, jobs, scheduler, on_done)
-    runs, failed = runs + extra[0], failed + extra[1]
+    if more:
+        assert how is not None
+        extra = _round(more, _other_weights, plan, how, jobs, scheduler, on_done)
+        runs, failed = runs + extra[0], failed + extra[1]
     for stand in more:
         _finish(stand, plan, settings.thresholds)
     for stand in live:
@@ -494,8 +613,9 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
 
 #: The columns of ``advice.csv`` (one row per stand advised or considered).
 ADVICE_FIELDS = ("stand", "depth_start_m", "depth_end_m", "rpm_logged", "wob_logged_n", "ssi_predicted_logged",
-                 "class_predicted_logged", "class_observed", "rpm_advised", "wob_advised_n", "ssi_predicted_advised",
-                 "class_predicted_advised", "controller", "string_source", "reason")
+                 "class_predicted_logged", "class_observed", "ssi_observed", "ssi_observed_se", "rpm_advised",
+                 "wob_advised_n", "ssi_predicted_advised", "class_predicted_advised", "controller", "string_source",
+                 "reason")
 
 
 def advice_csv(stands: Sequence[Mapping[str, Any]]) -> str:

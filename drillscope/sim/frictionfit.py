@@ -8,7 +8,11 @@ along the log. Two of their levels fix the law's scale and its static peak:
 * the **dynamic level** ``T_dyn``: the median of ``T̂`` over the samples where the bit turns
   faster than the mean surface speed (sliding fast, past the Stribeck drop);
 * the **static level** ``T_stat``: the :data:`STATIC_PERCENTILE` percentile of ``T̂``, the
-  torque the bit holds just before it breaks free.
+  torque the bit holds just before it breaks free; given a block length (a detector
+  window's), the median over the blocks of each block's percentile, so that one transient
+  (the estimate's torque as the bit is picked up off bottom at a stand's end: on the third
+  test well it set a whole stand's percentile, 1.365 times the dynamic level against its
+  blocks' 1.309 to 1.321) does not.
 
 They are mapped onto the law as follows. The paper's law, run in the simulator, puts these
 two statistics at :data:`DYNAMIC_LEVEL` and :data:`STATIC_LEVEL` times ``W·R`` (measured on
@@ -36,7 +40,8 @@ import numpy as np
 
 from ..string.params import Friction
 
-__all__ = ["FrictionFit", "fit_friction", "DYNAMIC_LEVEL", "STATIC_LEVEL", "STATIC_PERCENTILE", "MIN_SAMPLES"]
+__all__ = ["FrictionFit", "fit_friction", "torque_levels", "DYNAMIC_LEVEL", "STATIC_LEVEL", "STATIC_PERCENTILE",
+           "MIN_SAMPLES"]
 
 #: The dynamic level of the paper's law in the simulator, a multiple of ``W·R`` [-] (module notes).
 DYNAMIC_LEVEL = 1.004
@@ -79,8 +84,49 @@ class FrictionFit:
                 "alpha1": self.friction.alpha1, "samples": self.samples}
 
 
+def torque_levels(bit_speed: np.ndarray, torque: np.ndarray, surface_speed: float, time: np.ndarray | None = None,
+                  block: float | None = None) -> tuple[float, float, int] | None:
+    """The dynamic and static levels of an estimated bit torque (module notes).
+
+    Parameters
+    ----------
+    bit_speed : ndarray
+        Estimated bit speed [rad/s].
+    torque : ndarray
+        Estimated bit-rock (friction) torque over the same samples [N·m].
+    surface_speed : float
+        The mean surface speed [rad/s].
+    time : ndarray, optional
+        The samples' times [s], with ``block``.
+    block : float, optional
+        Block length [s] over which the static level is taken block by block (module notes);
+        None: over all the samples at once.
+
+    Returns
+    -------
+    (float, float, int) or None
+        ``T_dyn`` and ``T_stat`` [N·m] and the samples ``T_dyn`` was taken over; None where
+        fewer than :data:`MIN_SAMPLES` samples slide fast or the dynamic level is not positive.
+    """
+    ok = np.isfinite(bit_speed) & np.isfinite(torque)
+    w, t = np.asarray(bit_speed)[ok], np.asarray(torque)[ok]
+    fast = w > surface_speed
+    if int(fast.sum()) < MIN_SAMPLES:
+        return None
+    dynamic = float(np.median(t[fast]))
+    static = float(np.percentile(t, STATIC_PERCENTILE))
+    if time is not None and block is not None and block > 0:
+        index = np.floor((np.asarray(time)[ok] - np.asarray(time)[ok][0]) / block).astype(np.int64)
+        edges = np.flatnonzero(np.diff(index)) + 1
+        peaks = [np.percentile(part, STATIC_PERCENTILE) for part in np.split(t, edges) if part.size >= MIN_SAMPLES]
+        static = float(np.median(peaks)) if peaks else static
+    if not (dynamic > 0 and math.isfinite(static)):
+        return None
+    return dynamic, static, int(fast.sum())
+
+
 def fit_friction(bit_speed: np.ndarray, torque: np.ndarray, surface_speed: float, wob: float, radius: float,
-                 base: Friction) -> FrictionFit | None:
+                 base: Friction, time: np.ndarray | None = None, block: float | None = None) -> FrictionFit | None:
     """Fit the dynamic and static levels (module notes) of one stand.
 
     Parameters
@@ -97,23 +143,20 @@ def fit_friction(bit_speed: np.ndarray, torque: np.ndarray, surface_speed: float
         The string's collar radius ``R`` [m].
     base : Friction
         The law whose ``α1`` is refitted (the string's).
+    time, block
+        As for :func:`torque_levels`.
 
     Returns
     -------
     FrictionFit or None
-        None where fewer than :data:`MIN_SAMPLES` samples slide fast or a level is not positive.
+        None where :func:`torque_levels` finds no levels or the weight or radius is not positive.
     """
-    ok = np.isfinite(bit_speed) & np.isfinite(torque)
-    w, t = np.asarray(bit_speed)[ok], np.asarray(torque)[ok]
-    fast = w > surface_speed
-    if int(fast.sum()) < MIN_SAMPLES or not (wob > 0 and radius > 0):
+    levels = torque_levels(bit_speed, torque, surface_speed, time, block)
+    if levels is None or not (wob > 0 and radius > 0):
         return None
-    dynamic = float(np.median(t[fast]))
-    static = float(np.percentile(t, STATIC_PERCENTILE))
-    if not (dynamic > 0 and math.isfinite(static)):
-        return None
+    dynamic, static, samples = levels
     excess = max(static / dynamic - 1.0, 0.0) / (STATIC_LEVEL / DYNAMIC_LEVEL - 1.0)
     lo, hi = ALPHA1_RANGE
     alpha1 = base.alpha1 * min(max(excess, lo), hi)
     return FrictionFit(dynamic_torque=dynamic, static_torque=static, wob_scale=dynamic / (DYNAMIC_LEVEL * wob * radius),
-                       friction=replace(base, alpha1=alpha1), samples=int(fast.sum()))
+                       friction=replace(base, alpha1=alpha1), samples=samples)
