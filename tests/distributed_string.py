@@ -208,11 +208,19 @@ def _run(theta, omega, k_pipe_per_len, k_bha, j_pipe, j_bha, n_pipe, n_bha, dept
         out[3, s] = sub
 
 
-def simulate(seed: int = 15, torque_sensor: str = "top_drive") -> dict[str, np.ndarray]:
+def simulate(seed: int = 15, torque_sensor: str = "top_drive", setpoint: float | None = None,
+             wob: float | None = None) -> dict[str, np.ndarray]:
     """Run the schedule; the log's columns in SI (time [s], surface speed [rad/s] and torque
-    [N·m] with noise, bit and hole depth [m], true bit speed [rad/s], phase kind code) and
-    the phases. The torque is the top drive's own (``torque_sensor="top_drive"``) or a
-    torque sub's at the top of the string (``"string"``)."""
+    [N·m] with noise, bit and hole depth [m], true bit speed [rad/s], weight on bit [N] while
+    drilling and 0 off bottom, phase kind code) and the phases. The torque is the top drive's
+    own (``torque_sensor="top_drive"``) or a torque sub's at the top of the string
+    (``"string"``). ``setpoint`` [rad/s] and ``wob`` [N] replace :data:`CONTROLLER`'s and
+    :data:`FRICTION`'s."""
+    ctrl, fric = np.array(CONTROLLER), np.array(FRICTION)
+    if setpoint is not None:
+        ctrl[0] = setpoint
+    if wob is not None:
+        fric[0] = wob
     phases = schedule()
     t = np.arange(0.0, phases[-1].t1, 1.0 / RATE)
     depth = np.empty(t.size)
@@ -252,7 +260,7 @@ def simulate(seed: int = 15, torque_sensor: str = "top_drive") -> dict[str, np.n
     out = np.empty((4, t.size))
     steps = round(1.0 / (RATE * DT))
     _run(theta, omega, k_pipe, k_bha, j_pipe, j_bha, PIPE_ELEMENTS, BHA_ELEMENTS, depth_bit, mode, setpoint, steps,
-         1.0 / (RATE * steps), np.array(CONTROLLER), np.array(FRICTION),
+         1.0 / (RATE * steps), ctrl, fric,
          np.array([MUD_DRAG, MATERIAL_DAMPING, TOP_DRIVE_DAMPING, BIT_MUD_DAMPING, TOP_DRIVE_INERTIA, BHA[0]]), out)
     rng = np.random.default_rng(seed)
     kinds = {"startup": 1, "drill": 0, "down": 2, "hold": 3, "up": 4}
@@ -262,15 +270,19 @@ def simulate(seed: int = 15, torque_sensor: str = "top_drive") -> dict[str, np.n
     return {"time": t, "surface_speed": out[0] + rng.normal(0.0, NOISE[0], t.size),
             "surface_torque": out[1 if torque_sensor == "top_drive" else 3] + rng.normal(0.0, NOISE[1], t.size),
             "bit_depth": depth_bit,
-            "hole_depth": hole, "true_bit_speed": out[2], "true_surface_speed": out[0], "phase": code}
+            "hole_depth": hole, "true_bit_speed": out[2], "true_surface_speed": out[0],
+            "wob": np.where(code == 0, fric[0], 0.0), "phase": code}
 
 
-def field_csv(columns: dict[str, np.ndarray]) -> str:
-    """The log as a rig's CSV export: rpm, kN·m, metres, 100 Hz."""
+def field_csv(columns: dict[str, np.ndarray], wob: bool = False) -> str:
+    """The log as a rig's CSV export: rpm, kN·m, metres, 100 Hz; with ``wob`` a weight on bit
+    column [kN] too."""
     rpm = 60.0 / (2 * math.pi)
     table = np.column_stack([columns["time"], columns["surface_speed"] * rpm, columns["surface_torque"] / 1e3,
-                             columns["bit_depth"], columns["hole_depth"], columns["true_bit_speed"] * rpm])
-    head = "TIME [s],TDRPM [rpm],TDTORQUE [kN.m],BITDEPTH [m],HOLEDEPTH [m],TRUE_BIT_SPEED [rpm]\n"
+                             columns["bit_depth"], columns["hole_depth"], columns["true_bit_speed"] * rpm,
+                             *([columns["wob"] / 1e3] if wob else [])])
+    head = ("TIME [s],TDRPM [rpm],TDTORQUE [kN.m],BITDEPTH [m],HOLEDEPTH [m],TRUE_BIT_SPEED [rpm]"
+            + (",WOB [kN]" if wob else "") + "\n")
     return (head + "\n".join(",".join(f"{v:.6g}" if j else f"{v:.2f}" for j, v in enumerate(row)) for row in table)
             + "\n")
 
