@@ -47,6 +47,7 @@ def _advice(k: int, rpm: float, wob: float, controller: str | None = None) -> di
     observed = severity_of(logged, THRESHOLDS)
     return {"rpm_logged": rpm, "wob_logged_n": wob, "ssi_predicted_logged": logged,
             "class_predicted_logged": observed, "class_observed": observed,
+            "ssi_observed": round(logged + 0.02, 3), "ssi_observed_se": 0.04,
             "rpm_advised": rpm_a, "wob_advised_n": wob_a, "ssi_predicted_advised": advised,
             "class_predicted_advised": severity_of(advised, THRESHOLDS), "controller": controller,
             "ssi_predicted_controller": by,
@@ -155,6 +156,7 @@ def test_the_points_table(doc, section):
         for key in ("ssi_predicted_logged", "ssi_predicted_advised"):  # beside its class
             assert f"</span> {a[key]:.2f}</span>" in html_row, key
         assert f"{a['class_observed']}</span>" in html_row and f"<td>{a['string_source']}</td>" in html_row
+        assert f"</span> {a['ssi_observed']:.2f} ± 0.04</span>" in html_row  # the observed SSI and its s.e.
     assert "<td>ztorque</td><td class=r>0.15</td>" in rows[1]  # the controller and its predicted SSI
     assert "<td>no change</td>" in rows[0]
 

@@ -244,10 +244,19 @@ def _ssi_class(ssi: Any, label: Any) -> str:
     return f'<span class="nw">{_chip(label)} {_num(ssi, ".2f")}</span>'
 
 
+def _observed(a: Mapping[str, Any]) -> str:
+    """The observed class, with its median SSI ± the median's standard error where known."""
+    ssi, se = _real(a.get("ssi_observed")), _real(a.get("ssi_observed_se"))
+    if ssi is None:
+        return _chip(a.get("class_observed"))
+    spread = f" ± {se:.2f}" if se is not None else ""
+    return f'<span class="nw">{_chip(a.get("class_observed"))} {ssi:.2f}{spread}</span>'
+
+
 def _advised_table(rows: Sequence[Mapping[str, Any]]) -> str:
     head = ("<tr><th class=r>stand</th><th class=r>depth [m]</th><th>string</th>"
             "<th class=r>logged RPM [rpm]</th><th class=r>logged WOB [kN] / [klbf]</th>"
-            "<th>predicted there (SSI)</th><th>observed</th>"
+            "<th>predicted there (SSI, as the log's estimate)</th><th>observed (SSI ± s.e.)</th>"
             "<th class=r>advised RPM [rpm]</th><th class=r>advised WOB [kN] / [klbf]</th>"
             "<th>predicted there (SSI)</th><th>advised controller</th><th class=r>its predicted SSI</th></tr>")
     body = []
@@ -262,7 +271,7 @@ def _advised_table(rows: Sequence[Mapping[str, Any]]) -> str:
             f"<td class=r>{_num(a.get('rpm_logged'), '.0f')}</td>"
             f"<td class='r nw'>{_units(_real(a.get('wob_logged_n')), 1e3, '.1f', _KLBF, '.1f')}</td>"
             f"<td>{_ssi_class(a.get('ssi_predicted_logged'), a.get('class_predicted_logged'))}</td>"
-            f"<td>{_chip(a.get('class_observed'))}</td>"
+            f"<td>{_observed(a)}</td>"
             f"<td class=r>{_num(a.get('rpm_advised'), '.0f')}</td>"
             f"<td class='r nw'>{_units(_real(a.get('wob_advised_n')), 1e3, '.1f', _KLBF, '.1f')}</td>"
             f"<td>{_ssi_class(a.get('ssi_predicted_advised'), a.get('class_predicted_advised'))}</td>"
@@ -273,11 +282,11 @@ def _advised_table(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _without_table(rows: Sequence[Mapping[str, Any]]) -> str:
-    head = ("<tr><th class=r>stand</th><th class=r>depth [m]</th><th>observed</th><th>string</th>"
+    head = ("<tr><th class=r>stand</th><th class=r>depth [m]</th><th>observed (SSI ± s.e.)</th><th>string</th>"
             "<th>why there is no advice</th></tr>")
     body = "".join(
         f"<tr><td class=r>{_num(r.get('stand'), 'g')}</td><td class='r nw'>{_depth(r)}</td>"
-        f"<td>{_chip((_advice(r) or {}).get('class_observed'))}</td>"
+        f"<td>{_observed(_advice(r) or {})}</td>"
         f"<td>{_e((_advice(r) or {}).get('string_source') or '—')}</td>"
         f"<td class=reason>{_e((_advice(r) or {}).get('reason'))}</td></tr>" for r in rows)
     return (f'<div class="tablewrap full"><table class="without"><thead>{head}</thead>'
