@@ -208,15 +208,16 @@ def _calm_after_advice(case: dict) -> list[bool]:
 def test_advice_removes_the_stick_slip_on_the_well_preset(wells: dict) -> None:
     """Re-simulated with the truth at the advised point (started as the well starts: at rest,
     the collar centred), at least 90 % of the advised stands drill mild or none (measured: 3 of
-    3, SSI 0.008 to 0.011 at 200 rpm and 0.75 of the WOB; the first stand has no logged WOB)."""
+    3, SSI 0.004 to 0.009 at 200 rpm and 0.5 or 0.75 of the WOB; the first stand has no logged
+    WOB)."""
     assert np.mean(_calm_after_advice(wells["well"])) >= 0.9
 
 
 @pytest.mark.parametrize("name", ["deep", "mid"])
 def test_advice_removes_the_stick_slip_on_other_strings(wells: dict, name: str) -> None:
     """The same on the deeper well on 5.5-inch pipe and on the third string (measured: 2 of 2
-    at twice the speed and half the WOB, SSI 0.012 and 0.013; 4 of 4 at 1.5 to 2 times the
-    speed, SSI 0.003 to 0.009). Without the bit calibrated through the estimator the deeper
+    at twice the speed and half the WOB, SSI 0.012 and 0.013; 4 of 4 at twice the speed,
+    SSI 0.001 to 0.003). Without the bit calibrated through the estimator the deeper
     well's advice, 0.75 of the WOB, drilled at SSI 1.05, and with it but without the design
     bit's margin one stand's still did (docs/model.md 20)."""
     assert np.mean(_calm_after_advice(wells[name])) >= 0.9
@@ -224,8 +225,8 @@ def test_advice_removes_the_stick_slip_on_other_strings(wells: dict, name: str) 
 
 def test_calibrated_bit_matches_the_truth(wells: dict) -> None:
     """The bit calibrated through the estimator (drillscope.pipeline.bitcal) recovers the
-    simulator's Stribeck factor within 5 % at every stand of the three wells (measured 6.87
-    to 7.02 against 7.0; the first guess from the fixed levels was 6.1 to 6.6, up to 13 % low
+    simulator's Stribeck factor within 5 % at every stand of the three wells (measured 6.78
+    to 7.01 against 7.0, the paper's decay kept; the first guess from the fixed levels was 6.1 to 6.6, up to 13 % low
     where the smoother rounds the breakaway peak more on a longer string), with every
     calibration run giving its levels."""
     for case in wells.values():
@@ -235,6 +236,7 @@ def test_calibrated_bit_matches_the_truth(wells: dict) -> None:
         for f in fits:
             assert f["calibrated"] and all(c["static_ratio"] is not None for c in f["calibration"])
             assert abs(f["alpha1"] - truth) <= 0.05 * truth, (f["alpha1_first"], f["alpha1"])
+            assert f["alpha2"] == case["scenario"].string.friction.alpha2  # the paper's decay reproduces them
 
 
 def test_prediction_agrees_with_the_observed_class(wells: dict) -> None:
@@ -262,8 +264,9 @@ def test_predicted_class_matches_the_observed_class(wells: dict) -> None:
     between severe and critical with standard errors of 0.02 to 0.08 (4 to 9 windows a
     stand), so their observed class is not determined: the simulator's truth itself, seen
     through the estimator, falls on the other side at one of them (docs/model.md 20); there
-    the figure is 4 of 5 (1.49 predicted for 1.51 observed), all agreeing by the honesty rule,
-    8 of 9 over every stand."""
+    the figure is 4 of 5 (1.45 predicted for 1.51 observed), all agreeing by the honesty rule,
+    8 of 9 over every stand (12 of 13 with the independent well's four,
+    tests/test_advice_distributed.py)."""
     thresholds = DetectorSettings().thresholds
     clear = [a for a in _predictions(wells) if determined(a["ssi_observed"], a["ssi_observed_se"], thresholds)]
     assert len(clear) >= 3
@@ -388,6 +391,7 @@ def test_calibrate_closed_form() -> None:
     falling = [(a, {"static_ratio": 2.0 - 0.1 * a, "dynamic_torque": 1000.0}) for a in (6.0, 7.0)]
     assert calibrate(6.5, falling, 1.3, 1000.0, 7.0) == (6.5, 1.0, False)
     assert calibrate(6.5, runs, 9.0, 1000.0, 7.0)[0] == pytest.approx(4.0 * 7.0)  # held within ALPHA1_RANGE
+    assert calibrate(6.5, runs, 1.1, 1000.0, 7.0)[0] == pytest.approx(6.0)  # not below the least sticking run
 
 
 def test_through_settings_need_the_estimator() -> None:
@@ -400,3 +404,27 @@ def test_through_settings_need_the_estimator() -> None:
     for bad in ({**good, "model": None}, {**good, "median_step": 0.0}, {**good, "median_step": "x"},
                 {**good, "noise": {"speed": math.nan, "torque": 1.0, "angle": 0.0}}, {}):
         assert through_settings(bad, DetectorSettings()) is None
+
+
+def test_advice_with_an_identified_string(wells: dict, tmp_path: Path) -> None:
+    """A lumped string is advised with only where the log's identification determined its
+    period: then every stand is simulated with that one string (``string_source``
+    ``identify``); with the period undetermined the folder's string is refused in one sentence."""
+    from drillscope.errors import ParameterError
+    from drillscope.pipeline.advisefolder import folder_string
+    from drillscope.string.params import dump_string
+
+    case = wells["well"]
+    lumped = tmp_path / "identified.toml"
+    dump_string(reduce(load_geometry(case["geometry"]), 2250.0).plant, lumped)  # the string at stand 3's depth
+    doc = read_summary(case["clean"])
+    doc["identify"] = {"identifiable": True, "determination": {"period": {"determined": True}}}
+    string = folder_string(doc, lumped)
+    assert string.source == "identify"
+    result = advise(doc, read_estimates(case["clean"]), string, jobs=2)
+    entries = [e for e in result["stands"] if e is not None and e["class_predicted_logged"]]
+    assert entries and all(e["string_source"] == "identify" for e in entries)
+    assert result["advice"]["string_source"] == "identify"
+    doc["identify"]["determination"]["period"]["determined"] = False
+    with pytest.raises(ParameterError, match="did not determine its period"):
+        folder_string(doc, lumped)

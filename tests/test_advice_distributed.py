@@ -16,7 +16,7 @@ import pytest
 
 from drillscope.cli import main
 from drillscope.detect.metrics import classify_bit_speed
-from drillscope.pipeline.advice import ADVISED
+from drillscope.pipeline.advice import ADVISED, DECAYS
 from drillscope.report.results import read_summary
 
 
@@ -52,11 +52,13 @@ def test_advice_removes_the_stick_slip_on_an_unseen_string(trial: dict) -> None:
     of the advised stands then drill mild or none in the model at the advised point (a
     damping controller cannot be applied in it: such advice would count as not removing the
     stick-slip). Measured: the four stands severe in the truth (SSI 1.08 to 1.22 over their
-    second halves); stands 3 and 4 advised 200 and 150 rpm at the logged WOB, after which the
-    model drills at SSI 0.001 and 0.002."""
+    second halves), all four advised (145, 150, 200 and 200 rpm at the logged WOB), after which
+    the model drills at SSI 0.0001 to 0.0005. Before the law's decay was refitted and the
+    calibration held past the onset, stands 1 and 2 had no advice; before the advice kept a
+    grid step past the onset, stand 1's 121 rpm left it at SSI 1.07 in the model."""
     considered = [s for s in trial["stands"] if s.get("advice")]
     advised = [s for s in considered if s["advice"]["reason"] is None]
-    assert len(considered) == 4 and len(advised) >= 2, trial["advice"]["without_advice"]
+    assert len(considered) == 4 and len(advised) >= 3, trial["advice"]["without_advice"]
     logged = ds.simulate()
     for stand in considered:
         assert _truth(logged, stand)["severity"] not in ADVISED
@@ -66,23 +68,20 @@ def test_advice_removes_the_stick_slip_on_an_unseen_string(trial: dict) -> None:
         if a["controller"]:
             calm.append(False)
             continue
-        calm.append(_truth(_applied(a["rpm_advised"] * math.pi / 30, a["wob_advised_n"]), stand)["severity"]
-                    in ADVISED)
+        wob = ds.FRICTION[0] * a["wob_advised_n"] / a["wob_logged_n"]  # the change, on the model's own WOB
+        calm.append(_truth(_applied(a["rpm_advised"] * math.pi / 30, wob), stand)["severity"] in ADVISED)
     assert np.mean(calm) >= 0.9, calm
 
 
-def test_stands_the_model_does_not_reproduce_say_so(trial: dict) -> None:
-    """The stands without advice there are those whose prediction at the logged point the
-    paper's law (its Stribeck factor refitted) cannot bring to the log's class: the model's
-    bit is ``μc + (μs − μc)·exp(−ω/ωs)`` with a static excess of 60 % and a slow decay, which
-    the law reaches only past a cliff (measured: stands 1 and 2, predicted none at SSI 0.04
-    where the log shows severe at 1.07 and 1.14). Each says so, and carries no advice numbers;
-    what would move them is a fit of the law's decay (``α2``) as well (docs/model.md 20)."""
-    refused = [s["advice"] for s in trial["stands"] if s.get("advice") and s["advice"]["reason"] is not None]
-    for a in refused:
-        assert a["reason"].startswith("The simulator predicts") and "so its string and bit do not reproduce" in \
-            a["reason"]
-        assert a["rpm_advised"] is None and a["wob_advised_n"] is None and a["controller"] is None
+def test_prediction_there_matches_the_observed_class(trial: dict) -> None:
+    """The predicted class at the logged point equals the observed one for at least 90 % of
+    the stands (measured: 4 of 4, severe), the bit's law refitted where the paper's decay does
+    not reproduce the stand (measured: stands 1 and 3 with ``α2`` 3, half the paper's; the
+    model's bit is exponential with a 60 % static excess, docs/model.md 20)."""
+    predicted = [s["advice"] for s in trial["stands"] if s.get("advice") and s["advice"]["class_predicted_logged"]]
+    assert len(predicted) == 4
+    assert np.mean([a["class_predicted_logged"] == a["class_observed"] for a in predicted]) >= 0.9
+    assert {a["friction"]["alpha2"] for a in predicted} <= {6.0 * d for d in DECAYS}
 
 
 def test_the_log_carries_the_wob() -> None:

@@ -17,8 +17,10 @@ sets the simulated weight on bit as a factor ``wob_scale`` on the logged one, an
 *static level* (the 99.5th percentile, window by window, the torque held before the bit
 breaks free) the Stribeck factor ``α1`` of ``f₊``; every other constant is the paper's.
 That first guess is then calibrated through the estimator (drillscope.pipeline.bitcal: the
-stand simulated at its logged point for four ``α1``, each simulated log estimated as the log
-was, the ``α1`` whose estimate shows the log's static level), in a first round of runs.
+stand simulated at its logged point for five ``α1``, each simulated log estimated as the log
+was, the ``α1`` whose estimate shows the log's static level), in a first round of runs; a
+stand whose prediction at the logged point then disagrees with the log is calibrated again
+with a slower decay of the law (:data:`DECAYS`).
 
 **The prediction at the logged point** is the run at the calibrated bit, estimated and
 classified in the stand's windows as the log was (bitcal.through_run), so that like is
@@ -43,7 +45,8 @@ WOBs) is one task on the project's pool or a Dask
 cluster (drillscope.pipeline.pool.run, as ``run_sweep``).
 
 **The advice** is the smallest change whose prediction is ``mild`` or ``none`` (its SSI at most
-:data:`MARGIN` of the ``moderate`` threshold): speed first
+:data:`MARGIN` of the ``moderate`` threshold), one whose next slower grid speed is calm too
+preferred (:func:`_past_onset`): speed first
 (at the logged WOB, the speed nearest the logged one), then WOB (the WOB nearest the
 logged one, then the nearest speed), then a controller (the damping controller with the
 lowest predicted SSI at the logged point).
@@ -89,7 +92,7 @@ __all__ = ["AdvicePlan", "StandString", "advise", "advice_csv", "ADVICE_FIELDS",
            "WOB_FACTORS", "DURATION_PERIODS", "MIN_DURATION_S", "OUTPUT_RATE", "RTOL", "SKIP_SHARE", "AGREE_SHARE",
            "ADVISED", "ADVISE_FROM", "agrees", "determined", "median_se", "AGREE_SE",
            "detector_settings", "analysis_string", "analysis_columns",
-           "UNKNOWN_STRING", "MARGIN", "BIT_MARGIN"]
+           "UNKNOWN_STRING", "MARGIN", "BIT_MARGIN", "DECAYS"]
 
 #: Where a stand's string comes from.
 STRING_SOURCES = ("geometry", "identify")
@@ -132,6 +135,13 @@ MARGIN = 0.8
 #: calibration's error on the test wells was -1.9 to +0.3 %, so advice is designed against a
 #: bit somewhat sharper than the one fitted.
 BIT_MARGIN = 0.05
+#: The decays of the bit's law tried, factors on the string's ``α2`` [-], in order: a stand the
+#: paper's decay does not reproduce (its prediction at the logged point disagreeing with the
+#: log) is calibrated again with a slower one (``α1`` by the square root, the Stribeck peak
+#: kept). On the independent distributed-string well, whose bit is exponential with a 60 %
+#: static excess, the paper's decay had no ``α1`` between no stick-slip and a violent one
+#: (static ratio 1.06 up to ``α1`` 10, 2.81 at 14, the log's 1.51), a third of it 1.61 at 5.
+DECAYS = (1.0, 0.5, 1.0 / 3.0)
 #: The observed class from which a stand is advised.
 ADVISE_FROM = "moderate"
 
@@ -261,6 +271,8 @@ class _Stand:
     string: DrillString | None = None
     plant: DrillString | None = None  # the estimator's string at the stand
     design: DrillString | None = None  # the string with the design bit, for the grid
+    first: DrillString | None = None  # the string with the first guess of the bit (frictionfit)
+    decay: int = 0  # the index in DECAYS of the law's decay being calibrated
     levels: tuple[float, float] = (math.nan, math.nan)  # the log's static ratio [-] and dynamic level [N·m]
     calibration: dict[int, dict[str, Any] | None] = field(default_factory=dict)
     logged: dict[str, Any] | None = None  # the logged point seen through the estimator (bitcal.through_run)
@@ -334,24 +346,38 @@ def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Se
         return stand
     sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * wob)
     advice.update(friction=fit.as_dict(), string_source=string.source)
-    stand.string, stand.plant, stand.speed, stand.done = sim_string, plant, speed, False
+    stand.string, stand.first, stand.plant, stand.speed, stand.done = sim_string, sim_string, plant, speed, False
     stand.levels = (fit.static_torque / fit.dynamic_torque, fit.dynamic_torque)
     return stand
 
 
+def _decayed(stand: _Stand) -> DrillString:
+    """The first guess with the law's decay ``α2`` at :data:`DECAYS` ``[stand.decay]`` times
+    the string's and ``α1`` by its square root (the Stribeck peak ``α1/(2√α2)`` kept)."""
+    assert stand.first is not None
+    law, k = stand.first.friction, DECAYS[stand.decay]
+    return replace(stand.first, friction=replace(law, alpha1=law.alpha1 * math.sqrt(k), alpha2=law.alpha2 * k))
+
+
 def _calibrated(stand: _Stand, plan: AdvicePlan) -> None:
     """After the calibration runs: the stand's law at the calibrated ``α1`` and WOB scale
-    (drillscope.pipeline.bitcal.calibrate), its duration and grid axes."""
-    assert stand.string is not None and stand.plant is not None
+    (drillscope.pipeline.bitcal.calibrate) for its decay, its duration and grid axes."""
+    assert stand.first is not None and stand.plant is not None
     f = stand.advice["friction"]
-    first = stand.string.friction.alpha1
+    start = _decayed(stand)
+    first = start.friction.alpha1
     runs = [(first * FACTORS[k], v) for k, v in sorted(stand.calibration.items())]
-    alpha, factor, held = calibrate(first, runs, *stand.levels, stand.plant.friction.alpha1)
-    stand.string = replace(stand.string, friction=replace(stand.string.friction, alpha1=alpha),
-                           wob=stand.string.wob * factor)
-    f.update(alpha1_first=first, wob_scale_first=f["wob_scale"], alpha1=alpha, wob_scale=f["wob_scale"] * factor,
-             calibrated=held, calibration=[{"alpha1": a, "static_ratio": None if v is None else v["static_ratio"]}
-                                           for a, v in runs])
+    # only the runs that stick-slip as the stand does lie on its line: below the cliff of the
+    # stick-slip's onset the static ratio is the smooth sliding's (1.05), whatever α1
+    sticking = [(a, v if v is not None and v["severity_estimated"] not in ADVISED else None) for a, v in runs]
+    alpha, factor, held = calibrate(first, sticking, *stand.levels, stand.plant.friction.alpha1)
+    stand.string = replace(start, friction=replace(start.friction, alpha1=alpha), wob=start.wob * factor)
+    scale = stand.first.wob / (stand.advice["wob_logged_n"] or 1.0)
+    f.update(alpha1_first=stand.first.friction.alpha1, wob_scale_first=scale, alpha1=alpha, wob_scale=scale * factor,
+             alpha2=start.friction.alpha2, calibrated=held,
+             calibration=[*f.get("calibration", []), *({"alpha1": a, "alpha2": start.friction.alpha2,
+                                                         "static_ratio": None if v is None else v["static_ratio"]}
+                                                        for a, v in runs)])
     stand.design = replace(stand.string, friction=replace(stand.string.friction, alpha1=alpha * (1 + BIT_MARGIN)))
     f["alpha1_design"] = stand.design.friction.alpha1
     stand.duration = plan.duration(stand.string)
@@ -380,21 +406,24 @@ def _through(stand: _Stand, string: DrillString, how: Through, window: float | N
 
 
 def _calibration(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
-    """The first round: the logged point at each calibration ``α1`` (drillscope.pipeline.bitcal)."""
-    assert stand.string is not None
-    law = stand.string.friction
-    return [(_through(stand, replace(stand.string, friction=replace(law, alpha1=law.alpha1 * f)), how, stand.window),
+    """The logged point at each calibration ``α1`` for the stand's decay (drillscope.pipeline.bitcal)."""
+    start = _decayed(stand)
+    law = start.friction
+    return [(_through(stand, replace(start, friction=replace(law, alpha1=law.alpha1 * f)), how, stand.window),
              ("calibration", k)) for k, f in enumerate(FACTORS)]
 
 
-def _speed_line(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
-    """The second round: the logged point through the estimator, the speeds at the logged
-    WOB with the PI, and each damping controller at the logged point."""
+def _logged(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
+    """The logged point at the calibrated bit, through the estimator."""
     assert stand.string is not None
+    return [(_through(stand, stand.string, how, stand.window), ("logged", None))]
+
+
+def _speed_line(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
+    """The speeds at the logged WOB with the PI, and each damping controller at the logged point."""
     j0 = plan.wob_factors.index(1.0)
     line = stand.spec("pi", {"setpoint": stand.rpm_axis, "wob": [stand.wob_axis[j0]]}, plan)  # type: ignore[index]
-    out: list[tuple[Job, Slot]] = [(_through(stand, stand.string, how, stand.window), ("logged", None))]
-    out += [(("point", (line, i, how.settings)), ("cell", (i, j0))) for i in range(line.size)]
+    out: list[tuple[Job, Slot]] = [(("point", (line, i, how.settings)), ("cell", (i, j0))) for i in range(line.size)]
     for kind in plan.damping():
         spec = stand.spec(kind, {"wob": [stand.wob_axis[j0]]}, plan)  # type: ignore[index]
         out.append((("point", (spec, 0, how.settings)), ("controller", kind)))
@@ -402,7 +431,7 @@ def _speed_line(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job
 
 
 def _other_weights(stand: _Stand, plan: AdvicePlan, how: Through) -> list[tuple[Job, Slot]]:
-    """The third round, for a stand no speed advised: the speeds at the other WOBs."""
+    """For a stand no speed advised: the speeds at the other WOBs."""
     j0 = plan.wob_factors.index(1.0)
     others = [j for j in range(len(plan.wob_factors)) if j != j0]
     grid = stand.spec("pi", {"setpoint": stand.rpm_axis, "wob": stand.wob_axis[others]}, plan)  # type: ignore[index]
@@ -416,33 +445,52 @@ def _fine(result: dict[str, Any] | None, limit: float) -> bool:
     return result is not None and result["severity"] in ADVISED and ssi is not None and ssi <= limit
 
 
-def _judge(stand: _Stand, plan: AdvicePlan, thresholds: Sequence[float]) -> None:
-    """After the second round: the prediction at the logged point, seen through the
-    estimator as the log was (drillscope.pipeline.bitcal), against the observed class
-    (honesty), then a speed that brings it to mild or none; ``done`` unless the other WOBs
-    are to be simulated."""
+def _agreement(stand: _Stand, thresholds: Sequence[float]) -> bool:
+    """The prediction at the logged point, seen through the estimator as the log was
+    (drillscope.pipeline.bitcal), against the observed class (honesty); where it does not
+    agree, ``reason`` says why and the stand is ``done``."""
     a = stand.advice
-    j0 = plan.wob_factors.index(1.0)
     logged = stand.logged
     predicted = None if logged is None else logged["severity_estimated"]
-    stand.done = True
     if logged is None or predicted is None:
-        a["reason"] = ("The simulation of the logged point failed or gave no window to classify, so there is "
-                       "nothing to compare the log with.")
-        return
+        a.update(ssi_predicted_logged=None, class_predicted_logged=None,
+                 reason="The simulation of the logged point failed or gave no window to classify, so there is "
+                        "nothing to compare the log with.")
+        stand.done = True
+        return False
     a["ssi_predicted_logged"], a["class_predicted_logged"] = logged["ssi_estimated"], predicted
     if not agrees(predicted, a["class_observed"], stand.observed_ssi, thresholds, stand.observed_se):
         a["reason"] = (f"The simulator predicts {predicted} (SSI {logged['ssi_estimated']:.2f}, as the log's "
                        f"estimate would show it) at the logged point where the log shows {a['class_observed']} "
-                       f"(SSI {stand.observed_ssi:.2f}), so its string and bit do not reproduce this stand and it "
-                       "gives no advice.")
-        return
+                       f"(SSI {stand.observed_ssi:.2f}) with every decay of the bit's law tried, so its string and "
+                       "bit do not reproduce this stand and it gives no advice.")
+        stand.done = True
+        return False
+    a["reason"], stand.done = None, False
+    return True
+
+
+def _past_onset(stand: _Stand, i: int, j: int, limit: float) -> bool:
+    """Whether the next slower speed of the grid at the same WOB is predicted calm too: the
+    advised point then lies a grid step past the onset of the stick-slip the model predicts,
+    which is where a bit unlike the model's moves it most (on the independent distributed-
+    string well the first calm speed of the grid, 1.25 times the logged, left one stand of
+    four at SSI 1.07 in that model; the next, 1.5 times, none)."""
+    return i > 0 and _fine(stand.cells.get((i - 1, j)), limit)
+
+
+def _judge(stand: _Stand, plan: AdvicePlan, thresholds: Sequence[float]) -> None:
+    """After the speed line: a speed that brings the prediction to mild or none; ``done``
+    unless the other WOBs are to be simulated."""
+    a = stand.advice
+    j0 = plan.wob_factors.index(1.0)
+    stand.done = True
     a["ssi_predicted_controller"] = {k: _ssi(v) for k, v in stand.controllers.items()}
     limit = MARGIN * thresholds[SEVERITIES.index("moderate") - 1]
-    speeds = sorted((abs(plan.rpm_factors[i] - 1.0), -plan.rpm_factors[i], i)
+    speeds = sorted((not _past_onset(stand, i, j, limit), abs(plan.rpm_factors[i] - 1.0), -plan.rpm_factors[i], i)
                     for (i, j), v in stand.cells.items() if j == j0 and _fine(v, limit))
     if speeds:
-        _advise_cell(stand, plan, speeds[0][2], j0)
+        _advise_cell(stand, plan, speeds[0][3], j0)
         return
     stand.done = False
 
@@ -452,10 +500,11 @@ def _finish(stand: _Stand, plan: AdvicePlan, thresholds: Sequence[float]) -> Non
     brings the prediction to mild or none, else the calmest damping controller, else why not."""
     a = stand.advice
     limit = MARGIN * thresholds[SEVERITIES.index("moderate") - 1]
-    weights = sorted((abs(plan.wob_factors[j] - 1.0), abs(plan.rpm_factors[i] - 1.0), i, j)
+    weights = sorted((not _past_onset(stand, i, j, limit), abs(plan.wob_factors[j] - 1.0),
+                      abs(plan.rpm_factors[i] - 1.0), i, j)
                      for (i, j), v in stand.cells.items() if _fine(v, limit))
     if weights:
-        _advise_cell(stand, plan, weights[0][2], weights[0][3])
+        _advise_cell(stand, plan, weights[0][3], weights[0][4])
         return
     calm = sorted((_ssi(v), k) for k, v in stand.controllers.items() if _fine(v, limit))
     if calm:
@@ -572,23 +621,35 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
     prepared = [_prepare(dict(row), columns, doc.get("windows", []), states, settings, string, plan, how)
                 for row in doc.get("stands", [])]
     live = [stand for stand in prepared if stand is not None and not stand.done]
-    runs = failed = 0
-    if live:
-        assert how is not None
-        runs, failed = _round(live, _calibration, plan, how, jobs, scheduler, on_done)
-        for stand in live:
+    counts = [0, 0]
+
+    def rounds(stands: list[_Stand], make: Callable[[_Stand, AdvicePlan, Through], list[tuple[Job, Slot]]]) -> None:
+        if stands:
+            assert how is not None
+            n, bad = _round(stands, make, plan, how, jobs, scheduler, on_done)
+            counts[0], counts[1] = counts[0] + n, counts[1] + bad
+
+    pending = list(live)
+    for decay in range(len(DECAYS)):  # the law's decays in turn, for the stands not yet reproduced
+        for stand in pending:
+            stand.decay, stand.calibration = decay, {}
+        rounds(pending, _calibration)
+        for stand in pending:
             _calibrated(stand, plan)
-        extra = _round(live, _speed_line, plan, how, jobs, scheduler, on_done)
-        runs, failed = runs + extra[0], failed + extra[1]
-    for stand in live:
+        rounds(pending, _logged)
+        pending = [stand for stand in pending if not _agreement(stand, settings.thresholds)
+                   and decay + 1 < len(DECAYS) and stand.logged is not None]
+        for stand in pending:
+            stand.done = False
+    agreed = [stand for stand in live if not stand.done]
+    rounds(agreed, _speed_line)
+    for stand in agreed:
         _judge(stand, plan, settings.thresholds)
-    more = [stand for stand in live if not stand.done]
-    if more:
-        assert how is not None
-        extra = _round(more, _other_weights, plan, how, jobs, scheduler, on_done)
-        runs, failed = runs + extra[0], failed + extra[1]
+    more = [stand for stand in agreed if not stand.done]
+    rounds(more, _other_weights)
     for stand in more:
         _finish(stand, plan, settings.thresholds)
+    runs, failed = counts
     for stand in live:
         stand.advice["map"] = _map(stand, plan)
     entries = [None if stand is None else stand.advice for stand in prepared]

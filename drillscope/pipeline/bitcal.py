@@ -18,11 +18,14 @@ measurement:
    (drillscope.sim.frictionfit.torque_levels, in blocks of the stand's window length as the
    log's were) is a straight line in ``α1`` (least squares);
    the calibrated ``α1`` is where the line meets the log's ratio, held within
-   :data:`drillscope.sim.frictionfit.ALPHA1_RANGE` times the law's, and the WOB scale is
-   corrected by the log's dynamic level over the runs' there.
+   :data:`drillscope.sim.frictionfit.ALPHA1_RANGE` times the law's and not below the least
+   ``α1`` of the runs that stick-slip (only those are on the line: below the onset of the
+   stick-slip, a cliff, the ratio is the smooth sliding's, 1.05, whatever ``α1``; the log
+   stick-slips, so its bit lies past the onset), and the WOB scale is corrected by the log's
+   dynamic level over the runs' there.
 
-Measured on the two test wells (40 periods): the line's points lie within 0.01 of it, and
-the calibrated ``α1`` is 6.84 to 7.01 against the truth's 7.0.
+Measured on the three test wells (40 periods): the line's points lie within 0.01 of it, and
+the calibrated ``α1`` is 6.78 to 7.01 against the truth's 7.0 (docs/model.md 20).
 
 The same run at the calibrated law (:func:`through_run`) classifies the estimate, clipped at
 zero (drillscope.detect.windows.clip_estimate), in windows of the stand's own length, their
@@ -51,8 +54,9 @@ __all__ = ["Through", "ThroughTask", "through_settings", "through_run", "calibra
            "MIN_DURATION_S", "SKIP_SHARE", "SEED"]
 
 #: ``α1`` of the calibration runs, factors on the first guess [-]: the first guess lies below
-#: the truth where the smoother rounds the peak, so the factors reach further above it.
-FACTORS = (0.9, 1.05, 1.2, 1.35)
+#: the truth where the smoother rounds the peak (the paper's law: 6.1 to 6.6 for 7.0), and above
+#: it for a bit whose static excess is large (the independent well's exponential bit).
+FACTORS = (0.6, 0.8, 1.0, 1.2, 1.4)
 #: Simulated time of a calibration run, in first natural periods of the stand's string [-]
 #: (at 20 periods the 99.5th percentile scattered by up to 0.1 about the line; at 40, 0.01).
 PERIODS = 40.0
@@ -170,7 +174,8 @@ def calibrate(first: float, runs: Sequence[tuple[float, dict[str, Any] | None]],
     first : float
         The first guess of ``α1`` [-].
     runs : sequence of (float, dict or None)
-        Each run's ``α1`` and :func:`through_run` result (None: it failed).
+        Each run's ``α1`` and :func:`through_run` result (None: it failed, or does not
+        stick-slip as the stand does).
     ratio, dynamic : float
         The log's static ratio [-] and dynamic level [N·m].
     base_alpha1 : float
@@ -193,6 +198,7 @@ def calibrate(first: float, runs: Sequence[tuple[float, dict[str, Any] | None]],
     if not (math.isfinite(slope) and slope > 0):
         return first, 1.0, False
     lo, hi = ALPHA1_RANGE
-    alpha = min(max((ratio - intercept) / slope, lo * base_alpha1), hi * base_alpha1)
+    # not below the least α1 of the runs: they are those that stick-slip, and the log does
+    alpha = min(max((ratio - intercept) / slope, lo * base_alpha1, float(a.min())), hi * base_alpha1)
     level = float(np.polyval(np.polyfit(a, d, 1), alpha))
     return float(alpha), (dynamic / level if level > 0 else 1.0), True
