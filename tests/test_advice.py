@@ -428,3 +428,25 @@ def test_advice_with_an_identified_string(wells: dict, tmp_path: Path) -> None:
     doc["identify"]["determination"]["period"]["determined"] = False
     with pytest.raises(ParameterError, match="did not determine its period"):
         folder_string(doc, lumped)
+
+
+def test_crafted_summaries_stay_bounded(wells: dict) -> None:
+    """A summary whose estimator claims a nanosecond step, or whose stand's windows are a
+    nanosecond long, is advised without a run that memory cannot hold: each stand says why
+    (the calibration's sample count refused; no window to classify at the logged point)."""
+    case = wells["well"]
+    doc = read_summary(case["clean"])
+    columns = read_estimates(case["clean"])
+    string = StandString(load_geometry(case["geometry"]), "geometry")
+    fine = copy.deepcopy(doc)
+    fine["estimator"]["median_step"] = 1e-9
+    result = advise(fine, columns, string, jobs=1)
+    entries = [e for e in result["stands"] if e is not None and e["wob_logged_n"] is not None]
+    assert entries and result["advice"]["runs"] == 0
+    assert all("resample the log to a coarser step" in e["reason"] for e in entries)
+    short = copy.deepcopy(doc)
+    for w in short["windows"]:
+        w["t_end"] = w["t_start"] + 1e-9
+    result = advise(short, columns, string, jobs=2)
+    entries = [e for e in result["stands"] if e is not None and e["wob_logged_n"] is not None]
+    assert entries and all("no window to classify" in e["reason"] and e["rpm_advised"] is None for e in entries)

@@ -80,7 +80,7 @@ from ..sim.sweep import SweepSpec
 from ..string.geometry import Geometry, reduce
 from ..string.modes import natural_period
 from ..string.params import DrillString
-from .bitcal import FACTORS, Through, calibrate, through_run, through_settings
+from .bitcal import FACTORS, MAX_RUN_SAMPLES, Through, calibrate, run_samples, through_run, through_settings
 from .pool import default_jobs, run
 from .sweeprun import _run_point
 
@@ -345,6 +345,12 @@ def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Se
                             "to fit its friction, so the simulator has no bit to predict with.")
         return stand
     sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * wob)
+    assert how is not None
+    if not run_samples(sim_string, how) <= MAX_RUN_SAMPLES:
+        advice["reason"] = (f"The log's sample step ({how.step:.3g} s) would give the stand's calibration runs "
+                            f"{run_samples(sim_string, how):.3g} samples each, more than {MAX_RUN_SAMPLES:,}; "
+                            "resample the log to a coarser step to advise it.")
+        return stand
     advice.update(friction=fit.as_dict(), string_source=string.source)
     stand.string, stand.first, stand.plant, stand.speed, stand.done = sim_string, sim_string, plant, speed, False
     stand.levels = (fit.static_torque / fit.dynamic_torque, fit.dynamic_torque)

@@ -50,8 +50,8 @@ from ..sim.scenario import Scenario
 from ..string.modes import natural_period
 from ..string.params import DrillString
 
-__all__ = ["Through", "ThroughTask", "through_settings", "through_run", "calibrate", "FACTORS", "PERIODS",
-           "MIN_DURATION_S", "SKIP_SHARE", "SEED"]
+__all__ = ["Through", "ThroughTask", "through_settings", "through_run", "calibrate", "run_samples", "FACTORS",
+           "PERIODS", "MIN_DURATION_S", "SKIP_SHARE", "SEED", "MAX_RUN_SAMPLES", "MIN_WINDOW_SAMPLES"]
 
 #: ``α1`` of the calibration runs, factors on the first guess [-]: the first guess lies below
 #: the truth where the smoother rounds the peak (the paper's law: 6.1 to 6.6 for 7.0), and above
@@ -66,6 +66,11 @@ MIN_DURATION_S = 60.0
 SKIP_SHARE = 0.25
 #: Seed of the simulated sensor noise [-] (fixed: the calibration is reproducible).
 SEED = 0
+#: The most samples a calibration run may hold [-] (memory stays bounded: the smoother keeps a
+#: covariance per sample; 40 periods of a 20 s string at 100 Hz are 80,000).
+MAX_RUN_SAMPLES = 400_000
+#: A window shorter than this many sample steps is not classified [-].
+MIN_WINDOW_SAMPLES = 4
 
 
 @dataclass(frozen=True)
@@ -115,6 +120,12 @@ def _duration(string: DrillString) -> float:
     return max(MIN_DURATION_S, PERIODS * natural_period(string))
 
 
+def run_samples(string: DrillString, how: Through) -> float:
+    """The samples a calibration run of ``string`` at the log's step holds [-] (at most
+    :data:`MAX_RUN_SAMPLES` for a run to be made)."""
+    return _duration(string) / how.step
+
+
 #: A :func:`through_run` task: simulated string, estimator's string, surface speed [rad/s],
 #: initial state, :class:`Through`, window length [s] or None.
 ThroughTask = tuple[DrillString, DrillString, float, tuple[float, ...], Through, float | None]
@@ -154,7 +165,7 @@ def through_run(task: ThroughTask) -> dict[str, Any]:
                            "ssi": classify_bit_speed(t[keep], np.asarray(log["truth_bit_speed"])[keep])["ssi"]}
     if levels is not None:
         out.update(dynamic_torque=levels[0], static_torque=levels[1], static_ratio=levels[1] / levels[0])
-    if window is not None and window > 0:
+    if window is not None and window >= MIN_WINDOW_SAMPLES * how.step:
         clipped, _ = clip_estimate(bit, surface, how.settings)
         edges = np.arange(t[keep][0], t[keep][-1] - window + 1e-9, window)
         ssi = [classify_bit_speed(t[keep][m], clipped[m], settings=how.settings)["ssi"]
