@@ -248,7 +248,7 @@ def test_prediction_agrees_with_the_observed_class(wells: dict) -> None:
         thresholds = tuple(doc["detector"]["thresholds"].values())
         predicted = [s["advice"] for s in doc["stands"] if s.get("advice") and s["advice"]["class_predicted_logged"]]
         assert predicted and all(agrees(a["class_predicted_logged"], a["class_observed"], a["ssi_observed"],
-                                        thresholds, a["ssi_observed_se"]) for a in predicted)
+                                        thresholds, a["ssi_observed_se"] or math.inf) for a in predicted)
 
 
 def _predictions(wells: dict) -> list[dict]:
@@ -268,7 +268,8 @@ def test_predicted_class_matches_the_observed_class(wells: dict) -> None:
     8 of 9 over every stand (12 of 13 with the independent well's four,
     tests/test_advice_distributed.py)."""
     thresholds = DetectorSettings().thresholds
-    clear = [a for a in _predictions(wells) if determined(a["ssi_observed"], a["ssi_observed_se"], thresholds)]
+    clear = [a for a in _predictions(wells)
+             if determined(a["ssi_observed"], a["ssi_observed_se"] or math.inf, thresholds)]
     assert len(clear) >= 3
     assert np.mean([a["class_predicted_logged"] == a["class_observed"] for a in clear]) >= 0.9
 
@@ -284,6 +285,7 @@ def test_agrees_closed_form() -> None:
     assert not agrees("severe", "critical", 1.7, thresholds, se=0.09)
     assert determined(1.25, 0.1, thresholds) and not determined(1.45, 0.1, thresholds)
     assert not determined(1.25, math.inf, thresholds)  # one window: nothing determined
+    assert not agrees("severe", "critical", 5.0, thresholds, se=math.inf)  # ... and no spread granted
 
 
 def test_median_se_closed_form() -> None:
@@ -392,6 +394,8 @@ def test_calibrate_closed_form() -> None:
     assert calibrate(6.5, falling, 1.3, 1000.0, 7.0) == (6.5, 1.0, False)
     assert calibrate(6.5, runs, 9.0, 1000.0, 7.0)[0] == pytest.approx(4.0 * 7.0)  # held within ALPHA1_RANGE
     assert calibrate(6.5, runs, 1.1, 1000.0, 7.0)[0] == pytest.approx(6.0)  # not below the least sticking run
+    same = [(0.0, runs[0][1]), (0.0, runs[1][1])]
+    assert calibrate(0.0, same, 1.3, 1000.0, 0.0) == (0.0, 1.0, False)  # one α1 only: no line
 
 
 def test_through_settings_need_the_estimator() -> None:
@@ -402,8 +406,9 @@ def test_through_settings_need_the_estimator() -> None:
     how = through_settings(good, DetectorSettings())
     assert how is not None and not how.angle and how.step == 0.01
     for bad in ({**good, "model": None}, {**good, "median_step": 0.0}, {**good, "median_step": "x"},
-                {**good, "noise": {"speed": math.nan, "torque": 1.0, "angle": 0.0}}, {}):
-        assert through_settings(bad, DetectorSettings()) is None
+                {**good, "median_step": True}, {**good, "noise": [0.1, 500.0, 0.0]}, {**good, "measured": 5},
+                {**good, "noise": {"speed": math.nan, "torque": 1.0, "angle": 0.0}}, {}, [], "chain"):
+        assert through_settings(bad, DetectorSettings()) is None  # type: ignore[arg-type]
 
 
 def test_advice_with_an_identified_string(wells: dict, tmp_path: Path) -> None:
@@ -450,3 +455,4 @@ def test_crafted_summaries_stay_bounded(wells: dict) -> None:
     result = advise(short, columns, string, jobs=2)
     entries = [e for e in result["stands"] if e is not None and e["wob_logged_n"] is not None]
     assert entries and all("no window to classify" in e["reason"] and e["rpm_advised"] is None for e in entries)
+    assert result["advice"]["runs"] == len(entries) * 6  # five calibration runs and the logged point: no retries

@@ -52,7 +52,8 @@ def test_advice_removes_the_stick_slip_on_an_unseen_string(trial: dict) -> None:
     of the advised stands then drill mild or none in the model at the advised point (a
     damping controller cannot be applied in it: such advice would count as not removing the
     stick-slip). Measured: the four stands severe in the truth (SSI 1.08 to 1.22 over their
-    second halves), all four advised (145, 150, 200 and 200 rpm at the logged WOB), after which
+    second halves), all four advised (measured: 145, 150, 200 and 200 rpm at the logged WOB; at
+    least three required), after which
     the model drills at SSI 0.0001 to 0.0005. Before the law's decay was refitted and the
     calibration held past the onset, stands 1 and 2 had no advice; before the advice kept a
     grid step past the onset, stand 1's 121 rpm left it at SSI 1.07 in the model."""
@@ -81,7 +82,8 @@ def test_prediction_there_matches_the_observed_class(trial: dict) -> None:
     predicted = [s["advice"] for s in trial["stands"] if s.get("advice") and s["advice"]["class_predicted_logged"]]
     assert len(predicted) == 4
     assert np.mean([a["class_predicted_logged"] == a["class_observed"] for a in predicted]) >= 0.9
-    assert {a["friction"]["alpha2"] for a in predicted} <= {6.0 * d for d in DECAYS}
+    decays = [a["friction"]["alpha2"] / 6.0 for a in predicted]
+    assert all(any(math.isclose(d, k) for k in DECAYS) for d in decays) and min(decays) < 1.0  # a slower one used
 
 
 def test_the_log_carries_the_wob() -> None:

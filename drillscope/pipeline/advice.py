@@ -132,7 +132,7 @@ MARGIN = 0.8
 #: The grid and the damping controllers run with the bit's ``α1`` this share above the
 #: calibrated one [-]: the stick-slip's boundary is a cliff in it (on the deeper test well at
 #: twice the speed and 0.75 of the WOB, SSI 0.04 at ``α1`` 6.88 and 1.05 at 7.0), and the
-#: calibration's error on the test wells was -1.9 to +0.3 %, so advice is designed against a
+#: calibration's error on the test wells was -3.1 to +0.1 %, so advice is designed against a
 #: bit somewhat sharper than the one fitted.
 BIT_MARGIN = 0.05
 #: The decays of the bit's law tried, factors on the string's ``α2`` [-], in order: a stand the
@@ -235,7 +235,8 @@ def agrees(predicted: str, observed: str, ssi_observed: float, thresholds: Seque
     if abs(p - o) != 1:
         return False
     bound = thresholds[max(p, o) - 1]
-    return abs(ssi_observed - bound) <= max(AGREE_SHARE * bound, AGREE_SE * se)
+    spread = AGREE_SE * se if math.isfinite(se) else 0.0  # one window: no spread known, none granted
+    return abs(ssi_observed - bound) <= max(AGREE_SHARE * bound, spread)
 
 
 def determined(ssi_observed: float, se: float, thresholds: Sequence[float]) -> bool:
@@ -643,8 +644,11 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
         for stand in pending:
             _calibrated(stand, plan)
         rounds(pending, _logged)
+        # a slower decay for the stands whose prediction disagrees or whose run failed (not for
+        # those whose run gave no window: their windows are too short or long for any law)
         pending = [stand for stand in pending if not _agreement(stand, settings.thresholds)
-                   and decay + 1 < len(DECAYS) and stand.logged is not None]
+                   and decay + 1 < len(DECAYS)
+                   and (stand.logged is None or stand.logged["severity_estimated"] is not None)]
         for stand in pending:
             stand.done = False
     agreed = [stand for stand in live if not stand.done]

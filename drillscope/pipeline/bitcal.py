@@ -4,7 +4,7 @@ drillscope.sim.frictionfit maps the estimated bit torque's two levels onto the l
 constants measured once (the ``well`` preset's truth). But the levels a log gives are the
 estimator's: the smoother rounds off the breakaway peak, by an amount that depends on the
 string and the sampling (on the deeper test well the fixed constants put ``α1`` at 6.1
-against the truth's 7.0, on the ``well`` preset at 6.4 to 6.7; docs/model.md 20). So the
+against the truth's 7.0, on the ``well`` preset at 6.4 to 6.6; docs/model.md 20). So the
 first guess is refined by indirect inference, the estimator itself being part of the
 measurement:
 
@@ -104,13 +104,18 @@ class Through:
 def through_settings(estimator: Mapping[str, Any], settings: DetectorSettings) -> Through | None:
     """The :class:`Through` of a summary's ``estimator`` entry; None where it lacks a usable
     model, step or noise level (then no stand is calibrated, and the advice says why)."""
-    noise, step = estimator.get("noise") or {}, estimator.get("median_step")
-    levels = [noise.get(k) for k in ("speed", "torque", "angle")]
-    if estimator.get("model") not in ("chain", "reduced") or not isinstance(step, (int, float)) or \
-            not (math.isfinite(step) and step > 0) or \
-            not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in levels):
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if not isinstance(estimator, Mapping):
         return None
-    measured = tuple(estimator.get("measured") or ())
+    noise, step, measured = estimator.get("noise"), estimator.get("median_step"), estimator.get("measured") or ()
+    if not isinstance(noise, Mapping) or not isinstance(measured, (list, tuple)):
+        return None
+    levels = [noise.get(k) for k in ("speed", "torque", "angle")]
+    if estimator.get("model") not in ("chain", "reduced") or not (number(step) and step > 0) or \
+            not all(number(v) and v >= 0 for v in levels):
+        return None
     return Through(model=str(estimator["model"]), smoother=bool(estimator.get("smoother", True)),
                    noise=Noise(*(float(v) for v in levels)), step=float(step),  # type: ignore[arg-type]
                    angle="surface_angle" in measured, settings=settings)
@@ -158,6 +163,8 @@ def through_run(task: ThroughTask) -> dict[str, Any]:
     est = estimate(log, plant, how.model, smoother=how.smoother, noise=how.noise)
     t = np.asarray(log.time)
     keep = t >= SKIP_SHARE * duration
+    if np.count_nonzero(keep) < 2:
+        raise ValueError(f"a calibration run of {duration:.3g} s at a {how.step:.3g} s step holds too few samples")
     bit, surface = np.asarray(est["bit_speed"])[keep], np.asarray(est["surface_speed"])[keep]
     levels = torque_levels(bit, np.asarray(est["friction_torque"])[keep], float(np.nanmean(surface)), t[keep], window)
     out: dict[str, Any] = {"dynamic_torque": None, "static_torque": None, "static_ratio": None,
@@ -167,9 +174,11 @@ def through_run(task: ThroughTask) -> dict[str, Any]:
         out.update(dynamic_torque=levels[0], static_torque=levels[1], static_ratio=levels[1] / levels[0])
     if window is not None and window >= MIN_WINDOW_SAMPLES * how.step:
         clipped, _ = clip_estimate(bit, surface, how.settings)
-        edges = np.arange(t[keep][0], t[keep][-1] - window + 1e-9, window)
-        ssi = [classify_bit_speed(t[keep][m], clipped[m], settings=how.settings)["ssi"]
-               for a in edges if (m := (t[keep] >= a) & (t[keep] < a + window)).sum() > 1]
+        tk = t[keep]
+        starts = np.arange(tk[0], tk[-1] - window + 1e-9, window)
+        bounds = np.searchsorted(tk, np.stack([starts, starts + window]))
+        ssi = [classify_bit_speed(tk[i:j], clipped[i:j], settings=how.settings)["ssi"]
+               for i, j in bounds.T if j - i > 1]
         if ssi:
             median = float(np.median(ssi))
             out.update(ssi_estimated=median, severity_estimated=severity_of(median, how.settings.thresholds))
@@ -205,11 +214,13 @@ def calibrate(first: float, runs: Sequence[tuple[float, dict[str, Any] | None]],
     if len(points) < 2:
         return first, 1.0, False
     a, r, d = (np.array(v, dtype=float) for v in zip(*points))
+    if not np.ptp(a) > 0:
+        return first, 1.0, False
     slope, intercept = np.polyfit(a, r, 1)
     if not (math.isfinite(slope) and slope > 0):
         return first, 1.0, False
     lo, hi = ALPHA1_RANGE
     # not below the least α1 of the runs: they are those that stick-slip, and the log does
-    alpha = min(max((ratio - intercept) / slope, lo * base_alpha1, float(a.min())), hi * base_alpha1)
-    level = float(np.polyval(np.polyfit(a, d, 1), alpha))
+    alpha = max(min((ratio - intercept) / slope, hi * base_alpha1), lo * base_alpha1, float(a.min()))
+    level = float(np.clip(np.polyval(np.polyfit(a, d, 1), alpha), d.min(), d.max()))  # within the runs'
     return float(alpha), (dynamic / level if level > 0 else 1.0), True
