@@ -161,7 +161,7 @@ def _truth_task(case: dict, stand: dict) -> tuple[SweepSpec, int, DetectorSettin
     natural periods (at least 60 s), classified over the second half as a sweep point."""
     sc, a = case["scenario"], stand["advice"]
     depth = 0.5 * (stand["depth_start_m"] + stand["depth_end_m"])
-    wob = sc.string.wob * a["wob_advised_n"] / a["wob_logged_n"]
+    wob = sc.string.wob * (a["wob_advised_n"] / a["wob_logged_n"] if a["wob_logged_n"] else 1.0)  # unknown: kept
     plant = replace(reduce(sc.geometry, depth).plant, friction=sc.string.friction, wob=wob)
     speed = a["rpm_advised"] * math.pi / 30
     duration = max(60.0, 20 * natural_period(plant))
@@ -178,7 +178,7 @@ def test_advice_schema(wells: dict) -> None:
     """Every stick-slip stand carries the advice keys the report reads, exactly; the map is
     one row of SSI and class per WOB over the speeds; advice.csv has a row per such stand."""
     keys = {"rpm_logged", "wob_logged_n", "ssi_predicted_logged", "class_predicted_logged", "class_observed",
-            "ssi_observed", "ssi_observed_se",
+            "ssi_observed", "ssi_observed_se", "wob_source",
             "rpm_advised", "wob_advised_n", "ssi_predicted_advised", "class_predicted_advised", "controller",
             "ssi_predicted_controller", "map", "friction", "string_source", "reason"}
     for case in wells.values():
@@ -207,17 +207,17 @@ def _calm_after_advice(case: dict) -> list[bool]:
 
 def test_advice_removes_the_stick_slip_on_the_well_preset(wells: dict) -> None:
     """Re-simulated with the truth at the advised point (started as the well starts: at rest,
-    the collar centred), at least 90 % of the advised stands drill mild or none (measured: 3 of
-    3, SSI 0.004 to 0.009 at 200 rpm and 0.5 or 0.75 of the WOB; the first stand has no logged
-    WOB)."""
+    the collar centred), at least 90 % of the advised stands drill mild or none (measured: 4 of
+    4, SSI 0.004 to 0.009 at 200 rpm and 0.5 or 0.75 of the WOB, and 0.021 with SoftTorque at
+    the first stand, whose WOB is not logged: no off-bottom hook load before it)."""
     assert np.mean(_calm_after_advice(wells["well"])) >= 0.9
 
 
 @pytest.mark.parametrize("name", ["deep", "mid"])
 def test_advice_removes_the_stick_slip_on_other_strings(wells: dict, name: str) -> None:
-    """The same on the deeper well on 5.5-inch pipe and on the third string (measured: 2 of 2
-    at twice the speed and half the WOB, SSI 0.012 and 0.013; 4 of 4 at twice the speed,
-    SSI 0.001 to 0.003). Without the bit calibrated through the estimator the deeper
+    """The same on the deeper well on 5.5-inch pipe and on the third string (measured: 3 of 3,
+    twice the speed and half the WOB, SSI 0.012 and 0.013, and Z-Torque at the first stand,
+    0.036; 5 of 5 at twice the speed, SSI 0.001 to 0.004). Without the bit calibrated through the estimator the deeper
     well's advice, 0.75 of the WOB, drilled at SSI 1.05, and with it but without the design
     bit's margin one stand's still did (docs/model.md 20)."""
     assert np.mean(_calm_after_advice(wells[name])) >= 0.9
@@ -260,17 +260,17 @@ def test_predicted_class_matches_the_observed_class(wells: dict) -> None:
     """The issue's figure, on the stands whose observed class the log determines (its median
     SSI more than two standard errors from every threshold): the predicted class at the
     logged point equals the observed one for at least 90 % of them, the three wells together
-    (measured: 4 of 4, the third string's). The other wells' stands lie within 0.07 of the 1.5
+    (measured: 5 of 5, the third string's). The other wells' stands lie within 0.09 of the 1.5
     between severe and critical with standard errors of 0.02 to 0.08 (4 to 9 windows a
     stand), so their observed class is not determined: the simulator's truth itself, seen
     through the estimator, falls on the other side at one of them (docs/model.md 20); there
-    the figure is 4 of 5 (1.45 predicted for 1.51 observed), all agreeing by the honesty rule,
-    8 of 9 over every stand (12 of 13 with the independent well's four,
+    the figure is 6 of 7 (1.45 predicted for 1.51 observed), all agreeing by the honesty rule,
+    11 of 12 over every stand (15 of 16 with the independent well's four,
     tests/test_advice_distributed.py)."""
     thresholds = DetectorSettings().thresholds
     clear = [a for a in _predictions(wells)
              if determined(a["ssi_observed"], a["ssi_observed_se"] or math.inf, thresholds)]
-    assert len(clear) >= 3
+    assert len(clear) >= 4
     assert np.mean([a["class_predicted_logged"] == a["class_observed"] for a in clear]) >= 0.9
 
 
@@ -323,7 +323,7 @@ def test_no_advice_where_the_prediction_disagrees(wells: dict) -> None:
     assert entry["class_observed"] == "moderate" and entry["class_predicted_logged"] in ("severe", "critical")
     assert entry["rpm_advised"] is None and entry["wob_advised_n"] is None and entry["controller"] is None
     assert entry["reason"].startswith("The simulator predicts") and "moderate (SSI 0.70)" in entry["reason"]
-    assert sum(e is not None and e["reason"] is None for e in result["stands"]) == 2  # stands 3 and 4
+    assert sum(e is not None and e["reason"] is None for e in result["stands"]) == 3  # stands 1, 3 and 4
 
 
 def test_advise_refused_over_advice_without_force(wells: dict, capsys: pytest.CaptureFixture[str]) -> None:
@@ -446,13 +446,13 @@ def test_crafted_summaries_stay_bounded(wells: dict) -> None:
     fine = copy.deepcopy(doc)
     fine["estimator"]["median_step"] = 1e-9
     result = advise(fine, columns, string, jobs=1)
-    entries = [e for e in result["stands"] if e is not None and e["wob_logged_n"] is not None]
+    entries = [e for e in result["stands"] if e is not None]
     assert entries and result["advice"]["runs"] == 0
     assert all("resample the log to a coarser step" in e["reason"] for e in entries)
     short = copy.deepcopy(doc)
     for w in short["windows"]:
         w["t_end"] = w["t_start"] + 1e-9
     result = advise(short, columns, string, jobs=2)
-    entries = [e for e in result["stands"] if e is not None and e["wob_logged_n"] is not None]
+    entries = [e for e in result["stands"] if e is not None]
     assert entries and all("no window to classify" in e["reason"] and e["rpm_advised"] is None for e in entries)
     assert result["advice"]["runs"] == len(entries) * 6  # five calibration runs and the logged point: no retries

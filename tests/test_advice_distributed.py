@@ -20,11 +20,14 @@ from drillscope.pipeline.advice import ADVISED, DECAYS
 from drillscope.report.results import read_summary
 
 
-@pytest.fixture(scope="module")
-def trial(tmp_path_factory: pytest.TempPathFactory) -> dict:
+@pytest.fixture(scope="module", params=["wob", "no_wob"])
+def trial(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    """The analysed and advised log, with its WOB column, and without one (as the model's own
+    log is: the simulated weight is then the one the bit's torque shows, and only the speed
+    or a controller is advised)."""
     tmp = tmp_path_factory.mktemp("advice_distributed")
     log, geometry, out = tmp / "distributed.csv", tmp / "geometry.toml", tmp / "out"
-    log.write_text(ds.field_csv(ds.simulate(), wob=True), encoding="utf-8")
+    log.write_text(ds.field_csv(ds.simulate(), wob=request.param == "wob"), encoding="utf-8")
     geometry.write_text(ds.geometry_toml(), encoding="utf-8")
     assert main(["analyze", str(log), "--string", str(geometry), "--states", "drilling", "--advise", "--jobs", "2",
                  "--out", str(out), "--no-report", "--viewer", "none", "--quiet"]) == 0
@@ -69,7 +72,8 @@ def test_advice_removes_the_stick_slip_on_an_unseen_string(trial: dict) -> None:
         if a["controller"]:
             calm.append(False)
             continue
-        wob = ds.FRICTION[0] * a["wob_advised_n"] / a["wob_logged_n"]  # the change, on the model's own WOB
+        # the change, on the model's own WOB (none where no WOB was logged)
+        wob = ds.FRICTION[0] * (a["wob_advised_n"] / a["wob_logged_n"] if a["wob_logged_n"] else 1.0)
         calm.append(_truth(_applied(a["rpm_advised"] * math.pi / 30, wob), stand)["severity"] in ADVISED)
     assert np.mean(calm) >= 0.9, calm
 

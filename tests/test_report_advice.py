@@ -250,8 +250,10 @@ def test_the_well_preset_advised_for_real(tmp_path):
     assert advised, "the well preset's stick-slip stands have advice"
     assert len(PNG.findall(section)) == len(advised)
     assert f"<b>{len(advised)} stand{'s' if len(advised) != 1 else ''} advised</b>" in section
+    assert any(a["wob_source"] == "torque" for r, a in advised)  # the first stand: no WOB logged
     for r, a in advised:
-        assert f"advised: {a['rpm_advised']:.0f} rpm, {a['wob_advised_n'] / 1e3:.0f} kN" in section
+        weight = "WOB unchanged (not logged)" if a["wob_source"] == "torque" else f"{a['wob_advised_n'] / 1e3:.0f} kN"
+        assert f"advised: {a['rpm_advised']:.0f} rpm, {weight}" in section
         assert f"</span> {a['ssi_predicted_advised']:.2f}</span>" in section
         for name, ssi in a["ssi_predicted_controller"].items():
             assert f"{name} {ssi:.2f}" in section, name

@@ -51,8 +51,14 @@ preferred (:func:`_past_onset`): speed first
 logged one, then the nearest speed), then a controller (the damping controller with the
 lowest predicted SSI at the logged point).
 
-**Honesty.** No advice numbers where the string is not known, where the stand has no
-logged WOB or too few fast-sliding samples to fit its bit, or where the predicted class at
+**Without a logged WOB** (no WOB channel, nor one seen from the hook load) the simulated
+weight is the one the bit's torque shows, ``T_dyn/(1.004·R)`` (``wob_source`` ``torque``
+instead of ``logged``; on the test wells' first stands within 0.1 % of the truth's), and
+only the speed and the controllers are advised: a change of a weight that was not logged
+cannot be given in newtons.
+
+**Honesty.** No advice numbers where the string is not known, where the stand has too few
+fast-sliding samples to fit its bit, or where the predicted class at
 the logged point does not agree with the observed one (the same class, or the neighbouring
 class where the observed SSI lies within :data:`AGREE_SHARE` or :data:`AGREE_SE` standard
 errors of its median of the threshold between them: there the observed class is uncertain,
@@ -302,7 +308,7 @@ def _empty(rpm: float | None, wob: float | None, observed: str | None) -> dict[s
             "class_observed": observed, "ssi_observed": None, "ssi_observed_se": None,
             "rpm_advised": None, "wob_advised_n": None, "ssi_predicted_advised": None,
             "class_predicted_advised": None, "controller": None, "ssi_predicted_controller": {}, "map": None,
-            "friction": None, "string_source": None, "reason": None}
+            "friction": None, "string_source": None, "wob_source": None, "reason": None}
 
 
 def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Sequence[Mapping[str, Any]],
@@ -329,23 +335,21 @@ def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Se
     if rpm is None or not speed > 0:
         advice["reason"] = "The stand has no rotary drilling with a surface speed, so its operating point is unknown."
         return stand
-    if wob is None:
-        advice["reason"] = ("No weight on bit was logged in this stand (nor seen from the hook load), so its "
-                            "operating point is unknown.")
-        return stand
+    advice["wob_source"] = "logged" if wob is not None else "torque"
     depth = 0.5 * (row["depth_start_m"] + row["depth_end_m"]) if row.get("depth_start_m") is not None else None
     if isinstance(string.string, Geometry) and (depth is None or not math.isfinite(depth)):
         advice["reason"] = "The stand has no bit depth, so the geometry's string at it is unknown."
         return stand
     plant = string.at(depth if depth is not None else 0.0)
     idx = _samples(columns, row["t_start"], row["t_end"], states)
-    fit = fit_friction(columns["bit_speed"][idx], columns["friction_torque"][idx], speed, wob, plant.R,
+    # without a logged WOB the simulated one is the weight the bit's torque shows (a WOB scale on 1 N)
+    fit = fit_friction(columns["bit_speed"][idx], columns["friction_torque"][idx], speed, wob or 1.0, plant.R,
                        plant.friction, columns["time_s"][idx], window)
     if fit is None:
         advice["reason"] = ("The stand's estimate has too few samples of the bit sliding faster than the top drive "
                             "to fit its friction, so the simulator has no bit to predict with.")
         return stand
-    sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * wob)
+    sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * (wob or 1.0))
     assert how is not None
     if not run_samples(sim_string, how) <= MAX_RUN_SAMPLES:
         advice["reason"] = (f"The log's sample step ({how.step:.3g} s) would give the stand's calibration runs "
@@ -379,8 +383,10 @@ def _calibrated(stand: _Stand, plan: AdvicePlan) -> None:
     sticking = [(a, v if v is not None and v["severity_estimated"] not in ADVISED else None) for a, v in runs]
     alpha, factor, held = calibrate(first, sticking, *stand.levels, stand.plant.friction.alpha1)
     stand.string = replace(start, friction=replace(start.friction, alpha1=alpha), wob=start.wob * factor)
-    scale = stand.first.wob / (stand.advice["wob_logged_n"] or 1.0)
-    f.update(alpha1_first=stand.first.friction.alpha1, wob_scale_first=scale, alpha1=alpha, wob_scale=scale * factor,
+    logged = stand.advice["wob_logged_n"]
+    scale = stand.first.wob / logged if logged else None
+    f.update(alpha1_first=stand.first.friction.alpha1, wob_scale_first=scale, alpha1=alpha,
+             wob_scale=None if scale is None else scale * factor, wob_simulated_n=stand.string.wob,
              alpha2=start.friction.alpha2, calibrated=held,
              calibration=[*f.get("calibration", []), *({"alpha1": a, "alpha2": start.friction.alpha2,
                                                          "static_ratio": None if v is None else v["static_ratio"]}
@@ -521,24 +527,33 @@ def _finish(stand: _Stand, plan: AdvicePlan, thresholds: Sequence[float]) -> Non
                  class_predicted_advised=_class(stand.controllers[kind]))
         return
     rpm = [a["rpm_logged"] * f for f in plan.rpm_factors]
-    wob = [a["wob_logged_n"] * f for f in plan.wob_factors]
-    a["reason"] = (f"Neither a surface speed from {min(rpm):.0f} to {max(rpm):.0f} rpm, a WOB from "
-                   f"{min(wob) / 1e3:.0f} to {max(wob) / 1e3:.0f} kN nor a damping controller "
-                   f"({', '.join(stand.controllers)}) brings the predicted severity to mild or none.")
+    if a["wob_logged_n"] is None:
+        weights_tried = ", no WOB change (none was logged to change)"
+    else:
+        wob = [a["wob_logged_n"] * f for f in plan.wob_factors]
+        weights_tried = f", a WOB from {min(wob) / 1e3:.0f} to {max(wob) / 1e3:.0f} kN"
+    a["reason"] = (f"Neither a surface speed from {min(rpm):.0f} to {max(rpm):.0f} rpm{weights_tried} nor a damping "
+                   f"controller ({', '.join(stand.controllers)}) brings the predicted severity to mild or none.")
 
 
 def _advise_cell(stand: _Stand, plan: AdvicePlan, i: int, j: int) -> None:
     a, v = stand.advice, stand.cells[i, j]
-    a.update(rpm_advised=a["rpm_logged"] * plan.rpm_factors[i], wob_advised_n=a["wob_logged_n"] * plan.wob_factors[j],
+    wob = a["wob_logged_n"]
+    a.update(rpm_advised=a["rpm_logged"] * plan.rpm_factors[i],
+             wob_advised_n=None if wob is None else wob * plan.wob_factors[j],
              ssi_predicted_advised=_ssi(v), class_predicted_advised=_class(v))
 
 
 def _map(stand: _Stand, plan: AdvicePlan) -> dict[str, Any]:
-    """The ``map`` entry: every cell simulated (``null`` where it was not, or failed)."""
+    """The ``map`` entry: every cell simulated (``null`` where it was not, or failed); its WOB
+    axis the logged WOB's factors, or without one the weight the bit's torque shows
+    (``wob_source`` ``torque``, only its logged row simulated)."""
     a = stand.advice
     nr, nw = len(plan.rpm_factors), len(plan.wob_factors)
+    assert stand.string is not None
+    at = a["wob_logged_n"] if a["wob_logged_n"] is not None else stand.string.wob
     return {"rpm": [a["rpm_logged"] * f for f in plan.rpm_factors],
-            "wob_n": [a["wob_logged_n"] * f for f in plan.wob_factors],
+            "wob_n": [at * f for f in plan.wob_factors], "wob_at_logged_n": at, "wob_source": a["wob_source"],
             "ssi": [[_ssi(stand.cells.get((i, j))) for i in range(nr)] for j in range(nw)],
             "class": [[_class(stand.cells.get((i, j))) for i in range(nr)] for j in range(nw)]}
 
@@ -656,7 +671,7 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
     for stand in agreed:
         _judge(stand, plan, settings.thresholds)
     more = [stand for stand in agreed if not stand.done]
-    rounds(more, _other_weights)
+    rounds([stand for stand in more if stand.advice["wob_logged_n"] is not None], _other_weights)
     for stand in more:
         _finish(stand, plan, settings.thresholds)
     runs, failed = counts
@@ -686,7 +701,7 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
 ADVICE_FIELDS = ("stand", "depth_start_m", "depth_end_m", "rpm_logged", "wob_logged_n", "ssi_predicted_logged",
                  "class_predicted_logged", "class_observed", "ssi_observed", "ssi_observed_se", "rpm_advised",
                  "wob_advised_n", "ssi_predicted_advised", "class_predicted_advised", "controller", "string_source",
-                 "reason")
+                 "wob_source", "reason")
 
 
 def advice_csv(stands: Sequence[Mapping[str, Any]]) -> str:

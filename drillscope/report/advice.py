@@ -166,8 +166,11 @@ def advice_map_figure(doc: Mapping[str, Any], row: Mapping[str, Any], *, small: 
                             va="top", fontsize=7,
                             color="#222222" if classes[i][j] in _DARK_TEXT | {"unknown"} else "white")
     halo = [patheffects.withStroke(linewidth=2.4, foreground="white")]
-    points = [("logged", _real(advice.get("rpm_logged")), _real(advice.get("wob_logged_n")), "o", _LOGGED),
-              ("advised", _real(advice.get("rpm_advised")), _real(advice.get("wob_advised_n")), "*", _ADVISED)]
+    found = advice.get("map") if isinstance(advice.get("map"), Mapping) else {}
+    torque = found.get("wob_source") == "torque"  # no WOB logged: the map's axis is the torque's weight
+    at = _real(found.get("wob_at_logged_n")) if torque else None
+    points = [("logged", _real(advice.get("rpm_logged")), _real(advice.get("wob_logged_n")) or at, "o", _LOGGED),
+              ("advised", _real(advice.get("rpm_advised")), _real(advice.get("wob_advised_n")) or at, "*", _ADVISED)]
     shown = [(name, x, y * 1e-3, marker, fill) for name, x, y, marker, fill in points
              if x is not None and y is not None]
     same = len(shown) == 2 and shown[0][1:3] == shown[1][1:3]  # advice by a controller alone, at the logged point
@@ -192,7 +195,7 @@ def advice_map_figure(doc: Mapping[str, Any], row: Mapping[str, Any], *, small: 
     ax.set_xlim(min(xs), max(xs))
     ax.set_ylim(min(ys), max(ys))
     ax.set_xlabel("surface speed [rpm]", fontsize=fontsize + 0.5, labelpad=1)
-    ax.set_ylabel("WOB [kN]", fontsize=fontsize + 0.5, labelpad=1)
+    ax.set_ylabel("WOB the bit's torque shows [kN]" if torque else "WOB [kN]", fontsize=fontsize + 0.5, labelpad=1)
     _style(ax, grid=False)
     ax.tick_params(labelsize=fontsize)
     from matplotlib.ticker import MaxNLocator
@@ -228,8 +231,9 @@ def _map_cell(doc: Mapping[str, Any], row: Mapping[str, Any], small: bool) -> st
     figure = (_img(png, f"operating map of {name}", (_SMALL_IN if small else _LARGE_IN)[0]) if png is not None
               else '<p class="note">No readable map in its advice.</p>')
     controller = advice.get("controller")
-    change = (f"advised: {_num(advice.get('rpm_advised'), '.0f', ' rpm')}, "
-              f"{_num(_kn(advice.get('wob_advised_n')), '.0f', ' kN')}"
+    weight = ("WOB unchanged (not logged)" if advice.get("wob_source") == "torque"
+              else _num(_kn(advice.get("wob_advised_n")), ".0f", " kN"))
+    change = (f"advised: {_num(advice.get('rpm_advised'), '.0f', ' rpm')}, {weight}"
               + (f", with {_e(controller)}" if isinstance(controller, str) and controller else ""))
     return (f'<figure class="advice-map"><figcaption><b>{_e(name)}</b><br><span class="t">{change} · predicted '
             f'SSI per controller: {_controllers(advice)}</span></figcaption>{figure}</figure>')
