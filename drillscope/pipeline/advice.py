@@ -351,9 +351,10 @@ def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Se
         return stand
     sim_string = replace(plant, friction=fit.friction, wob=fit.wob_scale * (wob or 1.0))
     assert how is not None
-    if not run_samples(sim_string, how) <= MAX_RUN_SAMPLES:
+    samples = run_samples(sim_string, how)
+    if not samples <= MAX_RUN_SAMPLES:
         advice["reason"] = (f"The log's sample step ({how.step:.3g} s) would give the stand's calibration runs "
-                            f"{run_samples(sim_string, how):.3g} samples each, more than {MAX_RUN_SAMPLES:,}; "
+                            f"{samples:.3g} samples each, more than {MAX_RUN_SAMPLES:,}; "
                             "resample the log to a coarser step to advise it.")
         return stand
     advice.update(friction=fit.as_dict(), string_source=string.source)

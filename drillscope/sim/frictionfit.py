@@ -114,12 +114,12 @@ def torque_levels(bit_speed: np.ndarray, torque: np.ndarray, surface_speed: floa
     if int(fast.sum()) < MIN_SAMPLES:
         return None
     dynamic = float(np.median(t[fast]))
-    static = float(np.percentile(t, STATIC_PERCENTILE))
+    peaks: list[float] = []
     if time is not None and block is not None and block > 0:
-        index = np.floor((np.asarray(time)[ok] - np.asarray(time)[ok][0]) / block).astype(np.int64)
-        edges = np.flatnonzero(np.diff(index)) + 1
+        times = np.asarray(time)[ok]
+        edges = np.flatnonzero(np.diff(np.floor((times - times[0]) / block).astype(np.int64))) + 1
         peaks = [np.percentile(part, STATIC_PERCENTILE) for part in np.split(t, edges) if part.size >= MIN_SAMPLES]
-        static = float(np.median(peaks)) if peaks else static
+    static = float(np.median(peaks)) if peaks else float(np.percentile(t, STATIC_PERCENTILE))
     if not (dynamic > 0 and math.isfinite(static)):
         return None
     return dynamic, static, int(fast.sum())
