@@ -456,3 +456,19 @@ def test_crafted_summaries_stay_bounded(wells: dict) -> None:
     entries = [e for e in result["stands"] if e is not None]
     assert entries and all("no window to classify" in e["reason"] and e["rpm_advised"] is None for e in entries)
     assert result["advice"]["runs"] == len(entries) * 6  # five calibration runs and the logged point: no retries
+
+
+def test_no_advice_from_withheld_windows(wells: dict) -> None:
+    """Windows whose class the log withholds (a ``reason``: the string at the wrong depth,
+    the model not fitting) show nothing, so no stand is considered from them and nothing is
+    simulated (on the real PDC export, whose classes the paper's string withholds, 7 stands
+    were considered from such windows before)."""
+    case = wells["well"]
+    doc = copy.deepcopy(read_summary(case["clean"]))
+    assert advise(doc, read_estimates(case["clean"]), StandString(None, None, UNKNOWN_STRING))[
+        "advice"]["stands_considered"] >= 3  # in the verdict: considered (no string: nothing run)
+    for w in doc["windows"]:
+        w["reason"] = "string_depth"
+    result = advise(doc, read_estimates(case["clean"]), StandString(load_geometry(case["geometry"]), "geometry"))
+    assert result["advice"]["stands_considered"] == 0 and result["advice"]["runs"] == 0
+    assert all(e is None for e in result["stands"])

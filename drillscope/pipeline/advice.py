@@ -209,12 +209,14 @@ def _tuned(kind: str, string: DrillString, setpoint: float) -> "Controller":
 def _observed(stand: Mapping[str, Any], windows: Sequence[Mapping[str, Any]], states: Sequence[str],
               thresholds: tuple[float, float, float, float]
               ) -> tuple[str | None, float | None, float | None, float | None]:
-    """The class and median SSI of the stand's classified ``states`` windows (middle in its
-    span), the median's standard error [-] and the windows' median length [s]."""
+    """The class and median SSI of the stand's classified ``states`` windows in the verdict
+    (middle in its span, no ``reason``: a window whose class the log withholds, its string at
+    the wrong depth or its model not fitting, shows nothing), the median's standard error [-]
+    and the windows' median length [s]."""
     t0, t1 = stand["t_start"], stand["t_end"]
     used = [w for w in windows
             if t0 <= 0.5 * (w["t_start"] + w["t_end"]) < t1 and w.get("rig_state") in states
-            and w.get("severity") in SEVERITIES and w.get("ssi") is not None]
+            and w.get("severity") in SEVERITIES and w.get("ssi") is not None and w.get("reason") is None]
     if not used:
         return None, None, None, None
     ssi = np.array([w["ssi"] for w in used], dtype=float)
