@@ -206,17 +206,30 @@ def _tuned(kind: str, string: DrillString, setpoint: float) -> "Controller":
 # one stand
 
 
-def _observed(stand: Mapping[str, Any], windows: Sequence[Mapping[str, Any]], states: Sequence[str],
+#: The windows in order of their middles, and those middles [s] (:func:`_by_middle`).
+Windows = tuple[Sequence[Mapping[str, Any]], np.ndarray]
+
+
+def _by_middle(windows: Sequence[Mapping[str, Any]]) -> Windows:
+    """The windows sorted by their middles once, so that each stand finds its own by bisection
+    (linear in the log's windows, not their product with the stands)."""
+    middles = np.array([0.5 * (w["t_start"] + w["t_end"]) for w in windows], dtype=float)
+    order = np.argsort(middles, kind="stable")
+    return [windows[i] for i in order], middles[order]
+
+
+def _observed(stand: Mapping[str, Any], windows: Windows, states: Sequence[str],
               thresholds: tuple[float, float, float, float]
               ) -> tuple[str | None, float | None, float | None, float | None]:
     """The class and median SSI of the stand's classified ``states`` windows in the verdict
     (middle in its span, no ``reason``: a window whose class the log withholds, its string at
     the wrong depth or its model not fitting, shows nothing), the median's standard error [-]
     and the windows' median length [s]."""
-    t0, t1 = stand["t_start"], stand["t_end"]
-    used = [w for w in windows
-            if t0 <= 0.5 * (w["t_start"] + w["t_end"]) < t1 and w.get("rig_state") in states
-            and w.get("severity") in SEVERITIES and w.get("ssi") is not None and w.get("reason") is None]
+    ordered, middles = windows
+    lo, hi = np.searchsorted(middles, [stand["t_start"], stand["t_end"]], side="left")
+    used = [w for w in ordered[lo:hi]
+            if w.get("rig_state") in states and w.get("severity") in SEVERITIES and w.get("ssi") is not None
+            and w.get("reason") is None]
     if not used:
         return None, None, None, None
     ssi = np.array([w["ssi"] for w in used], dtype=float)
@@ -313,7 +326,7 @@ def _empty(rpm: float | None, wob: float | None, observed: str | None) -> dict[s
             "friction": None, "string_source": None, "wob_source": None, "reason": None}
 
 
-def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Sequence[Mapping[str, Any]],
+def _prepare(row: dict[str, Any], columns: Mapping[str, np.ndarray], windows: Windows,
              states: Sequence[str], settings: DetectorSettings, string: StandString,
              plan: AdvicePlan, how: Through | None) -> _Stand | None:
     """The stand's logged point, fitted bit and simulations; None for a stand that does not
@@ -643,7 +656,8 @@ def advise(doc: dict[str, Any], columns: Mapping[str, np.ndarray], string: Stand
     settings = detector_settings(detector)
     states = tuple((doc.get("by_state") or {}).get("states") or ("drilling", "sliding"))
     how = through_settings(doc.get("estimator") or {}, settings)
-    prepared = [_prepare(dict(row), columns, doc.get("windows", []), states, settings, string, plan, how)
+    windows = _by_middle(doc.get("windows", []))
+    prepared = [_prepare(dict(row), columns, windows, states, settings, string, plan, how)
                 for row in doc.get("stands", [])]
     live = [stand for stand in prepared if stand is not None and not stand.done]
     counts = [0, 0]
